@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Installs octvol's build and test dependencies from Debian's packages (idempotent)
+# and builds the project. Usage: scripts/setup.sh [--no-build] [BUILD_DIR]
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config git
+  libhdf5-dev hdf5-tools          # the .octv container, and h5dump for the interop test
+  libzstd-dev                     # brick compression (HDF5 filter 32015)
+  libxxhash-dev                   # per-brick checksums (XXH3-64)
+  zlib1g-dev                      # reading .nii.gz input as a stream
+  libcli11-dev                    # command-line parsing in tools/
+  libglm-dev                      # vector and matrix math
+  libtbb-dev                      # parallel loops on every core
+  nlohmann-json3-dev              # provenance and --stats JSON
+  libosmesa6-dev                  # offscreen OpenGL for texture mapping
+  libopenimageio-dev              # image output (PNG, TIFF, EXR)
+  libgtest-dev                    # the test suite
+  mricron-data                    # real input: ch2.nii.gz MRI head
+  libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
+  time                            # /usr/bin/time -v for peak RSS in bench/
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+  echo "setup: installing ${missing[*]}"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+build=1
+if [ "${1:-}" = "--no-build" ]; then build=0; shift; fi
+BUILD_DIR="${1:-build}"
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if ((build)); then
+  cmake -S "$root" -B "$root/$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build "$root/$BUILD_DIR" -j"$(nproc)"
+fi
