@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.22)
+project(octvol VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(OCTVOL_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(OCTVOL_WERROR "Treat warnings as errors" OFF)
+
+# Warning flags live in one INTERFACE target that every octvol target links.
+add_library(octvol_warnings INTERFACE)
+target_compile_options(octvol_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  -Wconversion -Wno-sign-conversion $<$<BOOL:${OCTVOL_WERROR}>:-Werror>)
+
+find_package(PkgConfig REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(TBB REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(glm CONFIG REQUIRED)
+pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+
+execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
+  OUTPUT_VARIABLE OCTVOL_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT OCTVOL_GIT_REVISION)
+  set(OCTVOL_GIT_REVISION "unknown")
+endif()
+
+# HDF5 plugins built here land in one folder, so tests and users can point
+# HDF5_PLUGIN_PATH at it.
+set(OCTVOL_PLUGIN_DIR ${CMAKE_BINARY_DIR}/hdf5-plugins)
+
+add_subdirectory(format)
+add_subdirectory(lib)
+add_subdirectory(samples)
+add_subdirectory(tools/common)
+add_subdirectory(tools/octbuild)
+add_subdirectory(tools/octrender)
+if(OCTVOL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,25 @@
+# format/: the .octv file (spec, writer, reader). Knows nothing of rendering.
+add_library(octvol_format STATIC
+  brick_codec.cpp
+  hdf5_util.cpp
+  mapped_file.cpp
+  reader.cpp
+  voxel_type.cpp
+  writer.cpp
+  zstd_filter.c)
+target_include_directories(octvol_format PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_format PRIVATE ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(octvol_format PRIVATE
+  OCTVOL_VERSION="${PROJECT_VERSION}" OCTVOL_GIT_REVISION="${OCTVOL_GIT_REVISION}")
+target_link_libraries(octvol_format
+  PUBLIC glm::glm
+  PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} PkgConfig::ZSTD PkgConfig::XXHASH
+          nlohmann_json::nlohmann_json)
+
+# The zstd filter (id 32015) as an HDF5 plugin, so h5dump, h5py and any HDF5 tool
+# read /voxels with HDF5_PLUGIN_PATH pointing at ${OCTVOL_PLUGIN_DIR}.
+add_library(h5zzstd_octvol MODULE plugin/h5z_zstd_plugin.c zstd_filter.c)
+target_include_directories(h5zzstd_octvol PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(h5zzstd_octvol PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::ZSTD)
+set_target_properties(h5zzstd_octvol PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${OCTVOL_PLUGIN_DIR} C_VISIBILITY_PRESET hidden)

@@ -1,0 +1,75 @@
+// HDF5 at the octvol boundary: RAII handles and the error stack turned into text.
+//
+// Callers never see a raw herr_t or hid_t failure: check() and the handle
+// constructors throw the Error subclass the caller names, with HDF5's own stack
+// appended. HDF5's automatic error printing is switched off once per process.
+#pragma once
+
+#include <hdf5.h>
+
+#include <string>
+#include <utility>
+
+#include "format/error.h"
+
+namespace octvol::h5 {
+
+// Silences HDF5's default stack printing (we report errors ourselves). Idempotent.
+void quietErrors();
+
+// The current HDF5 error stack as one line, innermost message last; empty if none.
+std::string errorStack();
+
+// Throws E(what + ": " + stack) when status < 0.
+template <class E = FormatError>
+inline void check(herr_t status, const std::string& what) {
+  if (status < 0) throw E(what + (errorStack().empty() ? "" : ": " + errorStack()));
+}
+
+// An owned hid_t, closed with the matching H5?close.
+class Handle {
+ public:
+  using Closer = herr_t (*)(hid_t);
+  Handle() = default;
+  Handle(hid_t id, Closer closer) : id_(id), closer_(closer) {}
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  Handle(Handle&& o) noexcept : id_(std::exchange(o.id_, -1)), closer_(o.closer_) {}
+  Handle& operator=(Handle&& o) noexcept {
+    if (this != &o) {
+      reset();
+      id_ = std::exchange(o.id_, -1);
+      closer_ = o.closer_;
+    }
+    return *this;
+  }
+  ~Handle() { reset(); }
+  void reset() {
+    if (id_ >= 0 && closer_) closer_(id_);
+    id_ = -1;
+  }
+  hid_t get() const { return id_; }
+  operator hid_t() const { return id_; }
+  bool valid() const { return id_ >= 0; }
+
+ private:
+  hid_t id_ = -1;
+  Closer closer_ = nullptr;
+};
+
+// Wraps a freshly returned id; throws E(what + stack) if it is negative.
+template <class E = FormatError>
+inline Handle own(hid_t id, Handle::Closer closer, const std::string& what) {
+  if (id < 0) throw E(what + (errorStack().empty() ? "" : ": " + errorStack()));
+  return Handle(id, closer);
+}
+
+inline Handle ownFile(hid_t id, const std::string& what) { return own(id, H5Fclose, what); }
+inline Handle ownDataset(hid_t id, const std::string& what) { return own(id, H5Dclose, what); }
+inline Handle ownSpace(hid_t id, const std::string& what) { return own(id, H5Sclose, what); }
+inline Handle ownType(hid_t id, const std::string& what) { return own(id, H5Tclose, what); }
+inline Handle ownPlist(hid_t id, const std::string& what) { return own(id, H5Pclose, what); }
+inline Handle ownGroup(hid_t id, const std::string& what) { return own(id, H5Gclose, what); }
+inline Handle ownAttr(hid_t id, const std::string& what) { return own(id, H5Aclose, what); }
+
+}  // namespace octvol::h5

@@ -1,0 +1,140 @@
+// The fixed-layout records of a .octv file, used in place through mmap.
+//
+// Every record is a plain struct of fixed-width little-endian fields; each field's
+// offset is in its comment and static_asserts pin size and alignment, so a reader
+// can cast mapped bytes without parsing (NanoVDB's GridData is the model). The
+// directory (FileHeader) sits in the HDF5 user block at byte 0; the tables it points
+// to are ordinary contiguous HDF5 datasets, and the bricks are the chunks of the
+// /voxels dataset. SPEC.md states the same layout in prose.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace octvol::format {
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "the .octv tables are little-endian and are used in place");
+
+// Size of the HDF5 user block that holds the FileHeader; the HDF5 superblock follows.
+inline constexpr uint64_t kUserBlockSize = 4096;
+
+enum class VoxelType : uint8_t { kUInt8 = 1, kUInt16 = 2, kInt16 = 3, kFloat32 = 4 };
+
+// Where a table lies in the file: a contiguous HDF5 dataset's raw data.
+struct TableRef {
+  uint64_t offset;  //  0: byte offset from the start of the file (0 when count == 0)
+  uint64_t bytes;   //  8: count * record size
+  uint64_t count;   // 16: number of records
+};
+static_assert(sizeof(TableRef) == 24 && alignof(TableRef) == 8);
+
+// Octree node. The eight children of a node are stored together (paper Figure 1);
+// child c covers the octant whose offset is ((c & 1), (c >> 1 & 1), (c >> 2 & 1))
+// times half the node's size, in x, y, z.
+struct Node {
+  float min;            //  0: smallest non-NaN voxel value in the subtree (in-volume voxels only)
+  float max;            //  4: largest non-NaN voxel value in the subtree
+  uint32_t firstChild;  //  8: index of the first of 8 children, kNoChildren for none
+  uint32_t flags;       // 12: NodeFlags
+};
+static_assert(sizeof(Node) == 16 && alignof(Node) == 4);
+inline constexpr uint32_t kNoChildren = 0xFFFFFFFFu;
+
+enum NodeFlags : uint32_t {
+  kNodeOutside = 1u << 0,      // entirely outside the volume: no voxels, no children
+  kNodeHomogeneous = 1u << 1,  // every in-volume voxel equals min (== max): no children
+  kNodeHasNaN = 1u << 2,       // the subtree holds NaN voxels (float volumes)
+  kNodeAllNaN = 1u << 3,       // every in-volume voxel is NaN (min and max are NaN)
+};
+
+// One brick = one chunk of /voxels, brickSize^3 voxels, x fastest. Bricks are
+// indexed x fastest over the brick grid: i = bx + nbx * (by + nby * bz).
+struct BrickRef {
+  uint64_t offset;    //  0: file offset of the zstd frame (0 for a fill brick)
+  uint32_t bytes;     //  8: compressed size in bytes (0 for a fill brick)
+  uint32_t flags;     // 12: BrickFlags
+  uint64_t checksum;  // 16: XXH3-64 of the compressed bytes
+};
+static_assert(sizeof(BrickRef) == 24 && alignof(BrickRef) == 8);
+
+enum BrickFlags : uint32_t {
+  kBrickFill = 1u << 0,      // every voxel equals the background: no chunk stored
+  kBrickConstant = 1u << 1,  // every voxel equals one value other than the background
+};
+
+// Block sizes are powers of two 2^k, k in [kMinBlockLog2, kMaxBlockLog2].
+inline constexpr int kMinBlockLog2 = 1;
+inline constexpr int kMaxBlockLog2 = 6;
+inline constexpr int kRatioSlots = 8;  // ratio[k] for block size 2^k, k < 8
+
+// One selection (an intensity range), with its r_i and statistics.
+struct SelectionRecord {
+  char name[32];                        //   0: NUL-padded UTF-8
+  double lo;                            //  32: range, inclusive, in stored voxel units
+  double hi;                            //  40
+  float ratio[kRatioSlots];             //  48: r for size 2^k; 0 = never a block
+  uint64_t blockBegin;                  //  80: first record in the blocks table
+  uint64_t blockCount;                  //  88
+  uint64_t blocksPerLog2[kRatioSlots];  //  96: number of blocks of size 2^k
+  uint64_t nonEmptyVoxels;              // 160: voxels that are not empty (the rule in SPEC.md)
+  uint64_t coveredVoxels;               // 168: in-volume voxels inside the blocks
+  uint64_t reserved[2];                 // 176
+};
+static_assert(sizeof(SelectionRecord) == 192 && alignof(SelectionRecord) == 8);
+
+// A block: the octant of size 2^log2Size at origin (x, y, z), in voxels. Blocks of
+// one selection are stored in octree depth-first order (children 0..7), so every
+// octant's blocks are one contiguous run.
+struct BlockRecord {
+  uint32_t x;         //  0
+  uint32_t y;         //  4
+  uint32_t z;         //  8
+  uint8_t log2Size;   // 12
+  uint8_t pad[3];     // 13: zero
+};
+static_assert(sizeof(BlockRecord) == 16 && alignof(BlockRecord) == 4);
+
+// The directory: at byte 0 of the file, in the HDF5 user block.
+struct FileHeader {
+  char magic[8];             //   0: kMagic
+  uint16_t major;            //   8
+  uint16_t minor;            //  10
+  uint32_t headerBytes;      //  12: sizeof(FileHeader)
+  uint64_t fileBytes;        //  16: size of the whole file (catches truncation)
+  uint32_t dims[3];          //  24: voxels in x, y, z
+  uint8_t voxelType;         //  36: VoxelType
+  uint8_t brickLog2;         //  37: brick edge = 2^brickLog2
+  uint8_t leafLog2;          //  38: octree leaf edge = 2^leafLog2
+  uint8_t rootLog2;          //  39: root edge = 2^rootLog2 >= every dim
+  double spacing[3];         //  40: voxel spacing in x, y, z (mm where the input says so)
+  double sclSlope;           //  64: physical = stored * sclSlope + sclInter (NIfTI)
+  double sclInter;           //  72
+  double background;         //  80: the fill value; fill bricks hold only this
+  double valueMin;           //  88: smallest non-NaN voxel value
+  double valueMax;           //  96: largest non-NaN voxel value
+  uint64_t nanVoxels;        // 104: number of NaN voxels (float32 only)
+  uint32_t brickGrid[3];     // 112: bricks in x, y, z
+  uint32_t zstdLevel;        // 124
+  TableRef nodes;            // 128: Node records, root first
+  TableRef bricks;           // 152: BrickRef records
+  TableRef selections;       // 176: SelectionRecord records
+  TableRef blocks;           // 200: BlockRecord records of all selections
+  TableRef provenance;       // 224: UTF-8 JSON bytes (count = bytes)
+  uint64_t reserved[6];      // 248: zero
+  uint64_t checksum;         // 296: XXH3-64 of bytes [0, 296)
+};
+static_assert(sizeof(FileHeader) == 304 && alignof(FileHeader) == 8);
+static_assert(offsetof(FileHeader, checksum) == 296);
+
+inline constexpr size_t voxelBytes(VoxelType t) {
+  switch (t) {
+    case VoxelType::kUInt8: return 1;
+    case VoxelType::kUInt16:
+    case VoxelType::kInt16: return 2;
+    case VoxelType::kFloat32: return 4;
+  }
+  return 0;
+}
+
+}  // namespace octvol::format

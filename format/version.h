@@ -1,0 +1,22 @@
+// The .octv format version: one place for the magic, the major and minor numbers,
+// and a named constant for each change that alters reading. Readers branch on the
+// names below, never on bare numbers.
+#pragma once
+
+#include <cstdint>
+
+namespace octvol::format {
+
+// First 8 bytes of every .octv file (inside the HDF5 user block).
+inline constexpr char kMagic[8] = {'O', 'C', 'T', 'V', 'O', 'L', '\r', '\n'};
+
+// A reader refuses a major version it does not know; minor versions only add
+// fields that an older reader may ignore.
+inline constexpr uint16_t kMajorVersion = 1;
+inline constexpr uint16_t kMinorVersion = 0;
+
+// Changes that alter reading, named so that readers test features, not numbers.
+// 1.0: first release (user-block directory, node/brick/selection tables).
+inline constexpr uint16_t kMinorFirstRelease = 0;
+
+}  // namespace octvol::format

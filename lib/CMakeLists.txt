@@ -1,0 +1,19 @@
+# lib/: the method, one folder per stage. Knows nothing of command lines.
+add_library(octvol_lib STATIC
+  volume/hdf5_source.cpp
+  volume/nifti_source.cpp
+  volume/open_volume.cpp
+  volume/raw_source.cpp
+  octree/leaf_grid.cpp
+  octree/node_table.cpp
+  select/block_ratios.cpp
+  select/range_spec.cpp
+  select/region_selector.cpp
+  build/builder.cpp
+  build/export.cpp
+  build/file_info.cpp)
+target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_lib PRIVATE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(octvol_lib
+  PUBLIC octvol_format glm::glm TBB::tbb
+  PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json)

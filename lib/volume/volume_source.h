@@ -1,0 +1,68 @@
+// A scalar volume that streams in z-slabs: the input side of octbuild.
+//
+// Sources never hold the whole volume: readSlab() fills a caller-owned buffer with
+// whole xy-slices, so memory follows the slab, not the dataset. Voxels come out in
+// the host's (little-endian) byte order, x fastest, then y, then z. Sources report
+// bad input by throwing InputError (the data) or IoError (the operating system).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <glm/vec3.hpp>
+
+#include "format/layout.h"
+
+namespace octvol {
+
+using format::VoxelType;
+
+struct VolumeInfo {
+  glm::u32vec3 dims{0};              // voxels in x, y, z; each >= 1
+  VoxelType type = VoxelType::kUInt8;
+  glm::dvec3 spacing{1.0};           // voxel spacing in x, y, z
+  double sclSlope = 1.0;             // physical = stored * sclSlope + sclInter
+  double sclInter = 0.0;
+  std::string description;           // e.g. "NIfTI-1 ch2.nii.gz" for messages and provenance
+
+  uint64_t voxelCount() const { return uint64_t(dims.x) * dims.y * dims.z; }
+  uint64_t sliceBytes() const { return uint64_t(dims.x) * dims.y * format::voxelBytes(type); }
+};
+
+class VolumeSource {
+ public:
+  virtual ~VolumeSource() = default;
+  virtual const VolumeInfo& info() const = 0;
+  // Fills dst with slices [z0, z0 + nz), nz * info().sliceBytes() bytes. Slabs are
+  // requested in increasing z; a source may rely on that (gzip streams do).
+  virtual void readSlab(uint32_t z0, uint32_t nz, void* dst) = 0;
+};
+
+enum class ByteOrder { kLittle, kBig };
+
+// What a headerless raw file needs said about it.
+struct RawParams {
+  glm::u32vec3 dims{0};
+  VoxelType type = VoxelType::kUInt8;
+  ByteOrder byteOrder = ByteOrder::kLittle;
+  uint64_t headerBytes = 0;           // bytes to skip at the start of the file
+  glm::dvec3 spacing{1.0};
+};
+
+// Checks dims (non-zero, product and byte size without overflow, within the format's
+// 2^31 per axis) and throws InputError naming what is wrong.
+void validateDims(const glm::u32vec3& dims, VoxelType type, const std::string& what);
+
+std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawParams& params);
+// NIfTI-1 single file, .nii or .nii.gz: dims, type, spacing, scaling from the header.
+std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path);
+// A 3D dataset in an HDF5 file, stored (z, y, x) with x fastest.
+std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset);
+
+// Picks the reader from the name: "file.h5:/path" for HDF5, .nii/.nii.gz for NIfTI,
+// anything else as raw (which needs params with dims). `spacing`, when given,
+// overrides what the file says.
+std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
+
+}  // namespace octvol

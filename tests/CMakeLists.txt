@@ -1,0 +1,29 @@
+# One GoogleTest binary mirroring format/ and lib/, discovered by ctest.
+find_package(GTest REQUIRED)
+add_executable(octvol_tests
+  test_util.cpp
+  format/reader_test.cpp
+  format/writer_test.cpp
+  format/zstd_filter_test.cpp
+  format/h5dump_interop_test.cpp
+  format/golden_test.cpp
+  volume/raw_source_test.cpp
+  volume/nifti_source_test.cpp
+  volume/hdf5_source_test.cpp
+  octree/node_table_test.cpp
+  select/block_ratios_test.cpp
+  select/region_selector_test.cpp
+  build/roundtrip_test.cpp
+  build/real_volumes_test.cpp
+  samples/generators_test.cpp
+  tools/cli_test.cpp)
+target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_samples octvol_warnings
+  GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
+target_compile_definitions(octvol_tests PRIVATE
+  OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"
+  OCTVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(octvol_tests octbuild octrender octsample h5zzstd_octvol)
+include(GoogleTest)
+gtest_discover_tests(octvol_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
