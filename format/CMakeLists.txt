@@ -1,9 +1,11 @@
 # format/: the .octv file (spec, writer, reader). Knows nothing of rendering.
 add_library(octvol_format STATIC
+  atomic_output.cpp
   brick_codec.cpp
   hdf5_util.cpp
   mapped_file.cpp
   reader.cpp
+  version.cpp
   voxel_type.cpp
   writer.cpp
   zstd_filter.c)

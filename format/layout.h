@@ -33,8 +33,9 @@ static_assert(sizeof(TableRef) == 24 && alignof(TableRef) == 8);
 // child c covers the octant whose offset is ((c & 1), (c >> 1 & 1), (c >> 2 & 1))
 // times half the node's size, in x, y, z.
 struct Node {
-  float min;            //  0: smallest non-NaN voxel value in the subtree (in-volume voxels only)
-  float max;            //  4: largest non-NaN voxel value in the subtree
+  float min;            //  0: smallest non-NaN in-volume voxel value of the subtree;
+                        //     NaN if all are NaN, +inf for an outside node
+  float max;            //  4: largest such value; NaN if all NaN, -inf outside
   uint32_t firstChild;  //  8: index of the first of 8 children, kNoChildren for none
   uint32_t flags;       // 12: NodeFlags
 };

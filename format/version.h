@@ -20,3 +20,9 @@ inline constexpr uint16_t kMinorVersion = 0;
 inline constexpr uint16_t kMinorFirstRelease = 0;
 
 }  // namespace octvol::format
+
+namespace octvol {
+// The octvol release and git revision this binary was built from (provenance).
+const char* octvolVersion();
+const char* octvolGitRevision();
+}  // namespace octvol

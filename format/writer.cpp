@@ -1,0 +1,347 @@
+#include "format/writer.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "format/atomic_output.h"
+#include "format/error.h"
+#include "format/hdf5_util.h"
+#include "format/version.h"
+#include "format/voxel_type.h"
+#include "format/zstd_filter.h"
+
+namespace octvol::format {
+
+// ---- VolumeLayout -------------------------------------------------------------
+
+glm::u32vec3 VolumeLayout::brickGrid() const {
+  uint32_t b = 1u << brickLog2;
+  return (dims + glm::u32vec3(b - 1)) / b;
+}
+
+uint64_t VolumeLayout::brickCount() const {
+  glm::u32vec3 g = brickGrid();
+  return uint64_t(g.x) * g.y * g.z;
+}
+
+size_t VolumeLayout::brickBytes() const {
+  size_t b = size_t(1) << brickLog2;
+  return b * b * b * voxelBytes(type);
+}
+
+// ---- HDF5 types of the tables ---------------------------------------------------
+
+namespace {
+
+hid_t fileTypeOf(VoxelType t) {
+  switch (t) {
+    case VoxelType::kUInt8: return H5T_STD_U8LE;
+    case VoxelType::kUInt16: return H5T_STD_U16LE;
+    case VoxelType::kInt16: return H5T_STD_I16LE;
+    case VoxelType::kFloat32: return H5T_IEEE_F32LE;
+  }
+  return H5T_STD_U8LE;
+}
+
+h5::Handle arrayType(hid_t base, hsize_t n) {
+  return h5::ownType(H5Tarray_create2(base, 1, &n), "H5Tarray_create2");
+}
+
+h5::Handle compound(size_t size) {
+  return h5::ownType(H5Tcreate(H5T_COMPOUND, size), "H5Tcreate");
+}
+
+void member(const h5::Handle& t, const char* name, size_t offset, hid_t type) {
+  h5::check(H5Tinsert(t, name, offset, type), std::string("H5Tinsert ") + name);
+}
+
+h5::Handle nodeType() {
+  auto t = compound(sizeof(Node));
+  member(t, "min", offsetof(Node, min), H5T_IEEE_F32LE);
+  member(t, "max", offsetof(Node, max), H5T_IEEE_F32LE);
+  member(t, "first_child", offsetof(Node, firstChild), H5T_STD_U32LE);
+  member(t, "flags", offsetof(Node, flags), H5T_STD_U32LE);
+  return t;
+}
+
+h5::Handle brickType() {
+  auto t = compound(sizeof(BrickRef));
+  member(t, "offset", offsetof(BrickRef, offset), H5T_STD_U64LE);
+  member(t, "bytes", offsetof(BrickRef, bytes), H5T_STD_U32LE);
+  member(t, "flags", offsetof(BrickRef, flags), H5T_STD_U32LE);
+  member(t, "checksum", offsetof(BrickRef, checksum), H5T_STD_U64LE);
+  return t;
+}
+
+h5::Handle selectionType() {
+  auto t = compound(sizeof(SelectionRecord));
+  auto name = h5::ownType(H5Tcopy(H5T_C_S1), "H5Tcopy");
+  H5Tset_size(name, sizeof(SelectionRecord::name));
+  H5Tset_strpad(name, H5T_STR_NULLPAD);
+  auto ratios = arrayType(H5T_IEEE_F32LE, kRatioSlots);
+  auto counts = arrayType(H5T_STD_U64LE, kRatioSlots);
+  auto reserved = arrayType(H5T_STD_U64LE, 2);
+  member(t, "name", offsetof(SelectionRecord, name), name);
+  member(t, "lo", offsetof(SelectionRecord, lo), H5T_IEEE_F64LE);
+  member(t, "hi", offsetof(SelectionRecord, hi), H5T_IEEE_F64LE);
+  member(t, "ratio_by_log2_size", offsetof(SelectionRecord, ratio), ratios);
+  member(t, "block_begin", offsetof(SelectionRecord, blockBegin), H5T_STD_U64LE);
+  member(t, "block_count", offsetof(SelectionRecord, blockCount), H5T_STD_U64LE);
+  member(t, "blocks_by_log2_size", offsetof(SelectionRecord, blocksPerLog2), counts);
+  member(t, "non_empty_voxels", offsetof(SelectionRecord, nonEmptyVoxels), H5T_STD_U64LE);
+  member(t, "covered_voxels", offsetof(SelectionRecord, coveredVoxels), H5T_STD_U64LE);
+  member(t, "reserved", offsetof(SelectionRecord, reserved), reserved);
+  return t;
+}
+
+h5::Handle blockType() {
+  auto t = compound(sizeof(BlockRecord));
+  auto pad = arrayType(H5T_STD_U8LE, 3);
+  member(t, "x", offsetof(BlockRecord, x), H5T_STD_U32LE);
+  member(t, "y", offsetof(BlockRecord, y), H5T_STD_U32LE);
+  member(t, "z", offsetof(BlockRecord, z), H5T_STD_U32LE);
+  member(t, "log2_size", offsetof(BlockRecord, log2Size), H5T_STD_U8LE);
+  member(t, "pad", offsetof(BlockRecord, pad), pad);
+  return t;
+}
+
+void writeAttr(hid_t obj, const char* name, hid_t type, hsize_t n, const void* data) {
+  auto space = h5::ownSpace(H5Screate_simple(1, &n, nullptr), "H5Screate_simple");
+  auto attr = h5::ownAttr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT),
+                          std::string("attribute ") + name);
+  h5::check(H5Awrite(attr, type, data), std::string("attribute ") + name);
+}
+
+void writeStringAttr(hid_t obj, const char* name, const std::string& value) {
+  auto type = h5::ownType(H5Tcopy(H5T_C_S1), "H5Tcopy");
+  H5Tset_size(type, value.empty() ? 1 : value.size());
+  H5Tset_strpad(type, H5T_STR_NULLTERM);
+  auto space = h5::ownSpace(H5Screate(H5S_SCALAR), "H5Screate");
+  auto attr = h5::ownAttr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT),
+                          std::string("attribute ") + name);
+  h5::check(H5Awrite(attr, type, value.empty() ? "" : value.c_str()),
+            std::string("attribute ") + name);
+}
+
+}  // namespace
+
+// ---- Writer -----------------------------------------------------------------------
+
+struct Writer::Impl {
+  VolumeLayout layout;
+  AtomicOutput out;
+  h5::Handle file;
+  h5::Handle voxels;
+  std::vector<BrickRef> bricks;
+  std::vector<uint8_t> stored;  // 1 where putBrick() wrote the brick
+  uint64_t storedCount = 0;
+  uint64_t fileBytes = 0;
+  bool finished = false;
+
+  Impl(const std::string& path, const VolumeLayout& l, bool overwrite)
+      : layout(l), out(path, overwrite) {}
+
+  // Writes a 1-D contiguous dataset and returns where its bytes lie in the file.
+  TableRef writeTable(hid_t parent, const char* name, hid_t type, const void* data,
+                      uint64_t count, size_t recordBytes) {
+    hsize_t n = count;
+    auto space = h5::ownSpace(H5Screate_simple(1, &n, nullptr), "H5Screate_simple");
+    auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
+    h5::check(H5Pset_layout(dcpl, H5D_CONTIGUOUS), "H5Pset_layout");
+    h5::check(H5Pset_alloc_time(dcpl, H5D_ALLOC_TIME_EARLY), "H5Pset_alloc_time");
+    auto ds = h5::ownDataset(H5Dcreate2(parent, name, type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                             std::string("cannot create dataset ") + name);
+    TableRef ref{0, count * recordBytes, count};
+    if (count == 0) return ref;
+    h5::check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data),
+              std::string("cannot write dataset ") + name);
+    haddr_t addr = H5Dget_offset(ds);
+    if (addr == HADDR_UNDEF) throw FormatError(std::string("no file offset for ") + name);
+    ref.offset = uint64_t(addr);
+    return ref;
+  }
+};
+
+Writer::Writer(const std::string& path, const VolumeLayout& layout, bool overwrite)
+    : impl_(std::make_unique<Impl>(path, layout, overwrite)) {
+  h5::quietErrors();
+  if (octvol_register_zstd_filter() != 0)
+    throw FormatError("cannot register the zstd HDF5 filter: " + h5::errorStack());
+  Impl& m = *impl_;
+  m.bricks.assign(layout.brickCount(), BrickRef{0, 0, kBrickFill, 0});
+  m.stored.assign(layout.brickCount(), 0);
+
+  auto fcpl = h5::ownPlist(H5Pcreate(H5P_FILE_CREATE), "H5Pcreate");
+  h5::check(H5Pset_userblock(fcpl, kUserBlockSize), "H5Pset_userblock");
+  auto fapl = h5::ownPlist(H5Pcreate(H5P_FILE_ACCESS), "H5Pcreate");
+  // Tables are used in place through mmap: keep every allocation 8-byte aligned.
+  h5::check(H5Pset_alignment(fapl, 1, 8), "H5Pset_alignment");
+  m.file = h5::own<IoError>(H5Fcreate(m.out.tempPath().c_str(), H5F_ACC_TRUNC, fcpl, fapl),
+                            H5Fclose, "cannot create " + m.out.tempPath());
+
+  // /voxels: chunk = brick, zstd filter 32015, fill value = background.
+  hsize_t dims[3] = {layout.dims.z, layout.dims.y, layout.dims.x};
+  hsize_t b = hsize_t(1) << layout.brickLog2;
+  hsize_t chunk[3] = {b, b, b};
+  auto space = h5::ownSpace(H5Screate_simple(3, dims, nullptr), "H5Screate_simple");
+  auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
+  h5::check(H5Pset_chunk(dcpl, 3, chunk), "H5Pset_chunk");
+  unsigned level = unsigned(layout.zstdLevel);
+  h5::check(H5Pset_filter(dcpl, OCTVOL_H5Z_FILTER_ZSTD, H5Z_FLAG_MANDATORY, 1, &level),
+            "H5Pset_filter(zstd)");
+  double fill = layout.background;
+  h5::check(H5Pset_fill_value(dcpl, H5T_NATIVE_DOUBLE, &fill), "H5Pset_fill_value");
+  h5::check(H5Pset_fill_time(dcpl, H5D_FILL_TIME_IFSET), "H5Pset_fill_time");
+  m.voxels = h5::ownDataset(H5Dcreate2(m.file, "voxels", fileTypeOf(layout.type), space,
+                                       H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                            "cannot create /voxels");
+  double spacing[3] = {layout.spacing.x, layout.spacing.y, layout.spacing.z};
+  writeAttr(m.voxels, "spacing_xyz", H5T_IEEE_F64LE, 3, spacing);
+}
+
+Writer::~Writer() = default;
+
+void Writer::putBrick(const glm::u32vec3& brick, const CompressedBrick& frame, bool constant) {
+  Impl& m = *impl_;
+  OCTVOL_CHECK(!m.finished);
+  glm::u32vec3 g = m.layout.brickGrid();
+  OCTVOL_CHECK(brick.x < g.x && brick.y < g.y && brick.z < g.z);
+  uint64_t i = brick.x + uint64_t(g.x) * (brick.y + uint64_t(g.y) * brick.z);
+  OCTVOL_CHECK(!m.stored[i]);
+  uint32_t b = 1u << m.layout.brickLog2;
+  hsize_t offset[3] = {hsize_t(brick.z) * b, hsize_t(brick.y) * b, hsize_t(brick.x) * b};
+  h5::check(H5Dwrite_chunk(m.voxels, H5P_DEFAULT, 0, offset, frame.bytes.size(),
+                           frame.bytes.data()),
+            "cannot write brick to " + m.out.tempPath());
+  m.stored[i] = 1;
+  m.bricks[i] = BrickRef{0, uint32_t(frame.bytes.size()), constant ? kBrickConstant : 0u,
+                         frame.checksum};
+  ++m.storedCount;
+}
+
+void Writer::finish(const Tables& tables) {
+  Impl& m = *impl_;
+  OCTVOL_CHECK(!m.finished);
+  const VolumeLayout& l = m.layout;
+
+  // Where HDF5 put each chunk: recorded once, so readers need no HDF5 per brick.
+  h5::check(H5Dflush(m.voxels), "H5Dflush");
+  glm::u32vec3 g = l.brickGrid();
+  uint32_t b = 1u << l.brickLog2;
+  for (uint32_t z = 0; z < g.z; ++z)
+    for (uint32_t y = 0; y < g.y; ++y)
+      for (uint32_t x = 0; x < g.x; ++x) {
+        uint64_t i = x + uint64_t(g.x) * (y + uint64_t(g.y) * z);
+        if (!m.stored[i]) continue;
+        hsize_t offset[3] = {hsize_t(z) * b, hsize_t(y) * b, hsize_t(x) * b};
+        unsigned mask = 0;
+        haddr_t addr = HADDR_UNDEF;
+        hsize_t size = 0;
+        h5::check(H5Dget_chunk_info_by_coord(m.voxels, offset, &mask, &addr, &size),
+                  "H5Dget_chunk_info_by_coord");
+        if (addr == HADDR_UNDEF || size != m.bricks[i].bytes)
+          throw FormatError("HDF5 reports an unexpected chunk layout for brick " +
+                            std::to_string(i));
+        // HDF5 addresses count from the superblock, which follows the user block.
+        m.bricks[i].offset = uint64_t(addr) + kUserBlockSize;
+      }
+
+  FileHeader h{};
+  std::memcpy(h.magic, kMagic, sizeof(kMagic));
+  h.major = kMajorVersion;
+  h.minor = kMinorVersion;
+  h.headerBytes = sizeof(FileHeader);
+  h.dims[0] = l.dims.x;
+  h.dims[1] = l.dims.y;
+  h.dims[2] = l.dims.z;
+  h.voxelType = uint8_t(l.type);
+  h.brickLog2 = uint8_t(l.brickLog2);
+  h.leafLog2 = uint8_t(l.leafLog2);
+  h.rootLog2 = uint8_t(l.rootLog2);
+  h.spacing[0] = l.spacing.x;
+  h.spacing[1] = l.spacing.y;
+  h.spacing[2] = l.spacing.z;
+  h.sclSlope = l.sclSlope;
+  h.sclInter = l.sclInter;
+  h.background = l.background;
+  h.valueMin = tables.valueMin;
+  h.valueMax = tables.valueMax;
+  h.nanVoxels = tables.nanVoxels;
+  h.brickGrid[0] = g.x;
+  h.brickGrid[1] = g.y;
+  h.brickGrid[2] = g.z;
+  h.zstdLevel = uint32_t(l.zstdLevel);
+
+  auto shiftOffset = [](TableRef r) {
+    if (r.count) r.offset += kUserBlockSize;
+    return r;
+  };
+  {
+    auto octree = h5::ownGroup(H5Gcreate2(m.file, "octree", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                               "cannot create /octree");
+    h.nodes = shiftOffset(m.writeTable(octree, "nodes", nodeType(), tables.nodes.data(),
+                                       tables.nodes.size(), sizeof(Node)));
+    h.bricks = shiftOffset(m.writeTable(octree, "bricks", brickType(), m.bricks.data(),
+                                        m.bricks.size(), sizeof(BrickRef)));
+    auto sel = h5::ownGroup(
+        H5Gcreate2(m.file, "selections", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+        "cannot create /selections");
+    h.selections = shiftOffset(m.writeTable(sel, "table", selectionType(),
+                                            tables.selections.data(), tables.selections.size(),
+                                            sizeof(SelectionRecord)));
+    h.blocks = shiftOffset(m.writeTable(sel, "blocks", blockType(), tables.blocks.data(),
+                                        tables.blocks.size(), sizeof(BlockRecord)));
+    h.provenance = shiftOffset(m.writeTable(m.file, "provenance", H5T_STD_U8LE,
+                                            tables.provenanceJson.data(),
+                                            tables.provenanceJson.size(), 1));
+  }
+
+  // Attributes for people looking with h5dump; readers use the header instead.
+  {
+    std::string version = std::to_string(kMajorVersion) + "." + std::to_string(kMinorVersion);
+    writeStringAttr(m.file, "octvol_format", version);
+    writeStringAttr(m.file, "octvol_tool", "octbuild " OCTVOL_VERSION " (" OCTVOL_GIT_REVISION ")");
+    writeStringAttr(m.file, "voxel_type", voxelTypeName(l.type));
+    uint32_t dims[3] = {l.dims.x, l.dims.y, l.dims.z};
+    writeAttr(m.file, "dims_xyz", H5T_STD_U32LE, 3, dims);
+    writeAttr(m.file, "spacing_xyz", H5T_IEEE_F64LE, 3, h.spacing);
+    double range[2] = {tables.valueMin, tables.valueMax};
+    writeAttr(m.file, "value_range", H5T_IEEE_F64LE, 2, range);
+    writeAttr(m.file, "background", H5T_IEEE_F64LE, 1, &l.background);
+  }
+
+  m.voxels.reset();
+  h5::check<IoError>(H5Fclose(m.file.get()), "cannot close " + m.out.tempPath());
+  // The handle is closed; forget it without closing twice.
+  m.file = h5::Handle();
+
+  struct stat st {};
+  if (::stat(m.out.tempPath().c_str(), &st) != 0)
+    throw IoError("cannot stat " + m.out.tempPath() + ": " + std::strerror(errno));
+  h.fileBytes = uint64_t(st.st_size);
+  h.checksum = checksum64(&h, offsetof(FileHeader, checksum));
+
+  int fd = ::open(m.out.tempPath().c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) throw IoError("cannot reopen " + m.out.tempPath() + ": " + std::strerror(errno));
+  ssize_t n = ::pwrite(fd, &h, sizeof(h), 0);
+  int e = errno;
+  ::close(fd);
+  if (n != ssize_t(sizeof(h)))
+    throw IoError("cannot write the header of " + m.out.tempPath() + ": " + std::strerror(e));
+  m.fileBytes = h.fileBytes;
+  m.finished = true;
+}
+
+void Writer::commit() {
+  OCTVOL_CHECK(impl_->finished);
+  impl_->out.commit();
+}
+
+uint64_t Writer::storedBricks() const { return impl_->storedCount; }
+uint64_t Writer::fileBytes() const { return impl_->fileBytes; }
+
+}  // namespace octvol::format

@@ -1,0 +1,449 @@
+#include "lib/build/builder.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "format/error.h"
+#include "format/version.h"
+#include "format/voxel_type.h"
+#include "format/writer.h"
+#include "lib/octree/leaf_grid.h"
+#include "lib/octree/node_table.h"
+#include "lib/select/region_selector.h"
+
+namespace octvol {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+int ceilLog2(uint64_t v) {
+  int k = 0;
+  while ((uint64_t(1) << k) < v) ++k;
+  return k;
+}
+
+// Interleaves the bits of a region's grid coordinates, x lowest: sorting by this
+// key is the octree's depth-first order with children 0..7.
+uint64_t mortonKey(const glm::u32vec3& c) {
+  uint64_t key = 0;
+  for (int b = 0; b < 21; ++b) {
+    key |= uint64_t(c.x >> b & 1) << (3 * b);
+    key |= uint64_t(c.y >> b & 1) << (3 * b + 1);
+    key |= uint64_t(c.z >> b & 1) << (3 * b + 2);
+  }
+  return key;
+}
+
+template <class T>
+bool representable(double v) {
+  if constexpr (std::is_integral_v<T>)
+    return v >= double(std::numeric_limits<T>::min()) &&
+           v <= double(std::numeric_limits<T>::max()) && std::floor(v) == v;
+  else
+    return std::isfinite(v) && double(float(v)) == v;
+}
+
+// What pass A learns about one brick of the slab.
+struct BrickState {
+  enum Kind : uint8_t { kFill, kConstant, kData } kind = kFill;
+  uint64_t nanVoxels = 0;
+};
+
+// Blocks of one region for one range, with the region's depth-first key.
+struct RegionBlocks {
+  uint64_t key = 0;
+  std::vector<format::BlockRecord> blocks;
+};
+
+struct RangeState {
+  RangeSpec spec;
+  SelectionStats stats;
+  std::vector<RegionBlocks> regions;
+};
+
+template <class T>
+class SlabBuilder {
+ public:
+  SlabBuilder(VolumeSource& source, const std::string& outPath, const BuildOptions& options)
+      : source_(source), options_(options), info_(source.info()) {
+    layout_.dims = info_.dims;
+    layout_.type = info_.type;
+    layout_.spacing = info_.spacing;
+    layout_.sclSlope = info_.sclSlope;
+    layout_.sclInter = info_.sclInter;
+    layout_.background = options.background;
+    layout_.brickLog2 = options.brickLog2;
+    layout_.leafLog2 = 3;
+    layout_.zstdLevel = options.zstdLevel;
+    regionLog2_ = options.ratios.maxLog2();
+    const uint32_t maxDim = std::max({info_.dims.x, info_.dims.y, info_.dims.z});
+    layout_.rootLog2 = std::max({ceilLog2(maxDim), layout_.brickLog2, regionLog2_});
+    brick_ = 1u << layout_.brickLog2;
+    slab_ = std::max(brick_, 1u << regionLog2_);
+    for (const RangeSpec& r : effectiveRanges(options, info_.type)) ranges_.push_back({r, {}, {}});
+    writer_ = std::make_unique<format::Writer>(outPath, layout_, options.overwrite);
+  }
+
+  BuildReport run() {
+    const auto start = Clock::now();
+    const glm::u32vec3 dims = info_.dims;
+    const size_t slice = size_t(dims.x) * dims.y;
+    buffer_.resize((size_t(slab_) + 2) * slice);
+    LeafGrid leaves(dims, layout_.leafLog2);
+    const glm::u32vec3 grid = layout_.brickGrid();
+    const uint32_t layers = slab_ / brick_;
+    const size_t brickVoxels = size_t(brick_) * brick_ * brick_;
+    bricks_.resize(size_t(grid.x) * grid.y * layers * brickVoxels);
+    states_.resize(size_t(grid.x) * grid.y * layers);
+    frames_.resize(states_.size());
+    backgroundBrick_.assign(brickVoxels, T(options_.background));
+
+    for (uint32_t z0 = 0; z0 < dims.z; z0 += slab_) {
+      auto t = Clock::now();
+      const SlabView<T> view = loadSlab(z0);
+      report_.seconds.read += secondsSince(t);
+
+      t = Clock::now();
+      const uint32_t bz0 = z0 / brick_, bz1 = std::min(grid.z, bz0 + layers);
+      summariseBricks(view, bz0, bz1, leaves);
+      report_.seconds.octree += secondsSince(t);
+
+      t = Clock::now();
+      selectRegions(view, z0);
+      report_.seconds.select += secondsSince(t);
+
+      t = Clock::now();
+      compressBricks(bz0, bz1);
+      report_.seconds.compress += secondsSince(t);
+
+      t = Clock::now();
+      writeBricks(bz0, bz1);
+      report_.seconds.write += secondsSince(t);
+
+      if (options_.progress)
+        options_.progress(std::min(1.0, double(uint64_t(z0) + slab_) / double(dims.z)));
+    }
+
+    auto t = Clock::now();
+    format::Tables tables;
+    tables.nodes = buildNodeTable(leaves, layout_.rootLog2);
+    const format::Node& root = tables.nodes[0];
+    tables.valueMin = root.min;
+    tables.valueMax = root.max;
+    tables.nanVoxels = report_.nanVoxels;
+    report_.seconds.octree += secondsSince(t);
+
+    t = Clock::now();
+    collectSelections(tables);
+    report_.seconds.select += secondsSince(t);
+
+    t = Clock::now();
+    tables.provenanceJson = provenance();
+    writer_->finish(tables);
+    writer_->commit();
+    report_.seconds.write += secondsSince(t);
+
+    report_.seconds.total = secondsSince(start);
+    report_.inputBytes = info_.voxelCount() * sizeof(T);
+    report_.fileBytes = writer_->fileBytes();
+    report_.bricks = layout_.brickCount();
+    report_.storedBricks = writer_->storedBricks();
+    report_.nodes = tables.nodes.size();
+    report_.valueMin = tables.valueMin;
+    report_.valueMax = tables.valueMax;
+    return report_;
+  }
+
+ private:
+  // Buffer position p holds slice z0 - 1 + p; slices z0-1 and z0 carry over from the
+  // previous slab (its last two positions), the rest are read.
+  SlabView<T> loadSlab(uint32_t z0) {
+    const glm::u32vec3 dims = info_.dims;
+    const size_t slice = size_t(dims.x) * dims.y;
+    const uint32_t last = std::min<uint32_t>(z0 + slab_, dims.z - 1);  // highest slice held
+    uint32_t readFrom = z0;
+    if (z0 > 0) {
+      std::memmove(buffer_.data(), buffer_.data() + size_t(slab_) * slice, 2 * slice * sizeof(T));
+      readFrom = z0 + 1;
+    }
+    if (readFrom <= last)
+      source_.readSlab(readFrom, last - readFrom + 1,
+                       buffer_.data() + size_t(readFrom - z0 + 1) * slice);
+    SlabView<T> v;
+    v.dims = dims;
+    v.firstZ = z0 == 0 ? 0 : z0 - 1;
+    v.data = buffer_.data() + (z0 == 0 ? slice : 0);
+    v.slices = last - v.firstZ + 1;
+    return v;
+  }
+
+  T* brickData(size_t slot) { return bricks_.data() + slot * size_t(brick_) * brick_ * brick_; }
+
+  size_t slotOf(uint32_t bx, uint32_t by, uint32_t layer) const {
+    const glm::u32vec3 grid = layout_.brickGrid();
+    return bx + size_t(grid.x) * (by + size_t(grid.y) * layer);
+  }
+
+  // Pass A: gather each brick (padding = background), summarise its leaves, and
+  // decide whether it is stored at all.
+  void summariseBricks(const SlabView<T>& view, uint32_t bz0, uint32_t bz1, LeafGrid& leaves) {
+    const glm::u32vec3 grid = layout_.brickGrid();
+    const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
+    const size_t brickVoxels = size_t(brick_) * brick_ * brick_;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i != r.end(); ++i) {
+        const uint32_t bx = uint32_t(i % grid.x), by = uint32_t(i / grid.x % grid.y);
+        const uint32_t layer = uint32_t(i / (size_t(grid.x) * grid.y));
+        const glm::u32vec3 origin = glm::u32vec3(bx, by, bz0 + layer) * brick_;
+        const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), info_.dims - origin);
+        T* dst = brickData(i);
+        if (extent != glm::u32vec3(brick_))
+          std::copy(backgroundBrick_.begin(), backgroundBrick_.end(), dst);
+        for (uint32_t z = 0; z < extent.z; ++z)
+          for (uint32_t y = 0; y < extent.y; ++y)
+            std::memcpy(dst + (size_t(z) * brick_ + y) * brick_,
+                        view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
+        BrickState& s = states_[i];
+        s.nanVoxels = summariseBrick(dst, layout_.brickLog2, origin, extent, leaves);
+        if (std::memcmp(dst, backgroundBrick_.data(), brickVoxels * sizeof(T)) == 0) {
+          s.kind = BrickState::kFill;
+          continue;
+        }
+        // Constant when every leaf of the brick holds the same single value.
+        const uint32_t leaf = 1u << layout_.leafLog2;
+        const LeafRange& first = leaves.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
+        bool constant = s.nanVoxels == 0 && first.min == first.max;
+        for (uint32_t z = 0; constant && z < extent.z; z += leaf)
+          for (uint32_t y = 0; constant && y < extent.y; y += leaf)
+            for (uint32_t x = 0; constant && x < extent.x; x += leaf) {
+              const LeafRange& l = leaves.at((origin.x + x) / leaf, (origin.y + y) / leaf,
+                                             (origin.z + z) / leaf);
+              constant = l.min == first.min && l.max == first.min;
+            }
+        s.kind = constant ? BrickState::kConstant : BrickState::kData;
+      }
+    });
+    uint64_t nans = 0;
+    for (size_t i = 0; i < count; ++i) nans += states_[i].nanVoxels;
+    if (nans > 0 && options_.nan == NanPolicy::kReject)
+      throw InputError(info_.description + " holds NaN voxels (" + std::to_string(nans) +
+                       " in slices from " + std::to_string(bz0 * brick_) +
+                       "); pass --nan empty to store them losslessly and treat them as empty "
+                       "(outside every range, ignored by min/max)");
+    report_.nanVoxels += nans;
+  }
+
+  // Pass B: block selection for every range, region by region.
+  void selectRegions(const SlabView<T>& view, uint32_t z0) {
+    const uint32_t r = 1u << regionLog2_;
+    const glm::u32vec3 dims = info_.dims;
+    const glm::u32vec3 rgrid = (dims + glm::u32vec3(r - 1)) / r;
+    const uint32_t rz0 = z0 / r, rz1 = std::min(rgrid.z, (z0 + slab_) / r);
+    const size_t count = size_t(rgrid.x) * rgrid.y * (rz1 - rz0);
+    if (classifiers_.empty())
+      for (const RangeState& s : ranges_) classifiers_.emplace_back(s.spec.lo, s.spec.hi);
+    // results[i * ranges + j]: region i, range j.
+    std::vector<RegionBlocks> results(count * ranges_.size());
+    std::vector<SelectionStats> stats(count * ranges_.size());
+    tbb::enumerable_thread_specific<RegionSelector> selectors(options_.ratios);
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& br) {
+      RegionSelector& sel = selectors.local();
+      for (size_t i = br.begin(); i != br.end(); ++i) {
+        const glm::u32vec3 cell(uint32_t(i % rgrid.x), uint32_t(i / rgrid.x % rgrid.y),
+                                rz0 + uint32_t(i / (size_t(rgrid.x) * rgrid.y)));
+        const glm::u32vec3 origin = cell * r;
+        // Value range of the region and its one-voxel shell: skips ranges it misses.
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        const int64_t x0 = std::max<int64_t>(0, int64_t(origin.x) - 1);
+        const int64_t x1 = std::min<int64_t>(dims.x, int64_t(origin.x) + r + 1);
+        for (int64_t z = int64_t(origin.z) - 1; z <= int64_t(origin.z) + r; ++z)
+          for (int64_t y = int64_t(origin.y) - 1; y <= int64_t(origin.y) + r; ++y) {
+            const T* row = view.row(y, z);
+            // Written so that NaN compares false and drops out (it is never non-empty).
+            T mn = std::numeric_limits<T>::max(), mx = std::numeric_limits<T>::lowest();
+            for (int64_t x = x0; x < x1; ++x) {
+              mn = row[x] < mn ? row[x] : mn;
+              mx = row[x] > mx ? row[x] : mx;
+            }
+            lo = std::min(lo, double(mn));
+            hi = std::max(hi, double(mx));
+          }
+        for (size_t j = 0; j < ranges_.size(); ++j) {
+          const RangeSpec& spec = ranges_[j].spec;
+          RegionBlocks& out = results[i * ranges_.size() + j];
+          out.key = mortonKey(cell);
+          if (hi < spec.lo || lo > spec.hi) continue;
+          sel.select(view, origin, classifiers_[j], out.blocks, stats[i * ranges_.size() + j]);
+        }
+      }
+    });
+    for (size_t i = 0; i < count; ++i)
+      for (size_t j = 0; j < ranges_.size(); ++j) {
+        RegionBlocks& rb = results[i * ranges_.size() + j];
+        ranges_[j].stats.add(stats[i * ranges_.size() + j]);
+        if (!rb.blocks.empty()) ranges_[j].regions.push_back(std::move(rb));
+      }
+  }
+
+  // Pass C: compress every stored brick of the slab.
+  void compressBricks(uint32_t bz0, uint32_t bz1) {
+    const glm::u32vec3 grid = layout_.brickGrid();
+    const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
+    const size_t bytes = layout_.brickBytes();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t i = r.begin(); i != r.end(); ++i)
+        if (states_[i].kind != BrickState::kFill)
+          format::compressBrick(brickData(i), bytes, layout_.zstdLevel, frames_[i]);
+    });
+  }
+
+  // Pass D: hand the frames to HDF5, in brick order.
+  void writeBricks(uint32_t bz0, uint32_t bz1) {
+    const glm::u32vec3 grid = layout_.brickGrid();
+    for (uint32_t bz = bz0; bz < bz1; ++bz)
+      for (uint32_t by = 0; by < grid.y; ++by)
+        for (uint32_t bx = 0; bx < grid.x; ++bx) {
+          const size_t i = slotOf(bx, by, bz - bz0);
+          if (states_[i].kind == BrickState::kFill) continue;
+          writer_->putBrick({bx, by, bz}, frames_[i], states_[i].kind == BrickState::kConstant);
+        }
+  }
+
+  void collectSelections(format::Tables& tables) {
+    for (RangeState& s : ranges_) {
+      std::sort(s.regions.begin(), s.regions.end(),
+                [](const RegionBlocks& a, const RegionBlocks& b) { return a.key < b.key; });
+      format::SelectionRecord rec{};
+      std::memcpy(rec.name, s.spec.name.data(), std::min(s.spec.name.size(), sizeof(rec.name) - 1));
+      rec.lo = s.spec.lo;
+      rec.hi = s.spec.hi;
+      for (size_t k = 0; k < size_t(format::kRatioSlots); ++k) rec.ratio[k] = options_.ratios.r[k];
+      rec.blockBegin = tables.blocks.size();
+      for (const RegionBlocks& rb : s.regions)
+        tables.blocks.insert(tables.blocks.end(), rb.blocks.begin(), rb.blocks.end());
+      rec.blockCount = tables.blocks.size() - rec.blockBegin;
+      for (size_t k = 0; k < size_t(format::kRatioSlots); ++k)
+        rec.blocksPerLog2[k] = s.stats.blocksPerLog2[k];
+      rec.nonEmptyVoxels = s.stats.nonEmptyVoxels;
+      rec.coveredVoxels = s.stats.coveredVoxels;
+      tables.selections.push_back(rec);
+
+      SelectionSummary sum;
+      sum.name = s.spec.name;
+      sum.lo = s.spec.lo;
+      sum.hi = s.spec.hi;
+      sum.blocksPerLog2 = s.stats.blocksPerLog2;
+      sum.blocks = rec.blockCount;
+      sum.nonEmptyVoxels = rec.nonEmptyVoxels;
+      sum.coveredVoxels = rec.coveredVoxels;
+      report_.selections.push_back(sum);
+      s.regions.clear();
+      s.regions.shrink_to_fit();
+    }
+  }
+
+  std::string provenance() const {
+    char when[32] = "";
+    std::time_t now = std::time(nullptr);
+    std::tm tm{};
+    gmtime_r(&now, &tm);
+    std::strftime(when, sizeof(when), "%Y-%m-%dT%H:%M:%SZ", &tm);
+    nlohmann::json j;
+    j["tool"] = "octbuild";
+    j["version"] = octvolVersion();
+    j["git_revision"] = octvolGitRevision();
+    j["command_line"] = options_.commandLine;
+    j["input"] = info_.description;
+    j["created_utc"] = when;
+    j["ratios"] = options_.ratios.toString();
+    j["zstd_level"] = options_.zstdLevel;
+    j["nan_policy"] = options_.nan == NanPolicy::kEmpty ? "empty" : "reject";
+    return j.dump();
+  }
+
+  VolumeSource& source_;
+  const BuildOptions& options_;
+  const VolumeInfo info_;
+  format::VolumeLayout layout_;
+  int regionLog2_ = 5;
+  uint32_t brick_ = 32, slab_ = 32;
+  std::vector<RangeState> ranges_;
+  std::vector<RangeClassifier<T>> classifiers_;
+  std::unique_ptr<format::Writer> writer_;
+  std::vector<T> buffer_;
+  std::vector<T> bricks_;
+  std::vector<T> backgroundBrick_;
+  std::vector<BrickState> states_;
+  std::vector<format::CompressedBrick> frames_;
+  BuildReport report_;
+};
+
+template <class T>
+BuildReport buildTyped(VolumeSource& source, const std::string& outPath,
+                       const BuildOptions& options) {
+  if (!representable<T>(options.background))
+    throw UsageError("--background " + std::to_string(options.background) +
+                     " is not a value a " + format::voxelTypeName(source.info().type) +
+                     " voxel can hold");
+  SlabBuilder<T> builder(source, outPath, options);
+  return builder.run();
+}
+
+}  // namespace
+
+std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::VoxelType type) {
+  if (!options.ranges.empty()) return options.ranges;
+  RangeSpec all;
+  all.name = "all";
+  const double bg = options.background;
+  switch (type) {
+    case format::VoxelType::kUInt8: all.lo = bg + 1, all.hi = 255; break;
+    case format::VoxelType::kUInt16: all.lo = bg + 1, all.hi = 65535; break;
+    case format::VoxelType::kInt16: all.lo = bg + 1, all.hi = 32767; break;
+    case format::VoxelType::kFloat32:
+      all.lo = std::nextafter(bg, std::numeric_limits<double>::infinity());
+      all.hi = std::numeric_limits<double>::infinity();
+      break;
+  }
+  return {all};
+}
+
+BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
+                              const BuildOptions& options) {
+  const VolumeInfo& info = source.info();
+  validateDims(info.dims, info.type, info.description);
+  options.ratios.validate();
+  if (options.brickLog2 < 3 || options.brickLog2 > 7)
+    throw UsageError("--brick must be 8, 16, 32, 64 or 128");
+  if (options.zstdLevel < 1 || options.zstdLevel > 22)
+    throw UsageError("--level must lie in 1..22 (zstd levels)");
+  std::vector<std::string> names;
+  for (const RangeSpec& r : effectiveRanges(options, info.type)) {
+    if (std::find(names.begin(), names.end(), r.name) != names.end())
+      throw UsageError("--range: the name '" + r.name + "' is used twice");
+    names.push_back(r.name);
+  }
+  switch (info.type) {
+    case format::VoxelType::kUInt8: return buildTyped<uint8_t>(source, outPath, options);
+    case format::VoxelType::kUInt16: return buildTyped<uint16_t>(source, outPath, options);
+    case format::VoxelType::kInt16: return buildTyped<int16_t>(source, outPath, options);
+    case format::VoxelType::kFloat32: return buildTyped<float>(source, outPath, options);
+  }
+  throw InputError("unknown voxel type");
+}
+
+}  // namespace octvol

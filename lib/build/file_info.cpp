@@ -1,0 +1,169 @@
+#include "lib/build/file_info.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "format/voxel_type.h"
+
+namespace octvol {
+
+namespace {
+
+std::string mib(uint64_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.2f MiB", double(bytes) / (1024.0 * 1024.0));
+  return buf;
+}
+
+std::string num(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+struct Counts {
+  uint64_t nodes = 0, leaves = 0, outside = 0, homogeneous = 0;
+  uint64_t stored = 0, constant = 0, fill = 0, compressed = 0;
+};
+
+Counts countTables(const format::OctvFile& f) {
+  Counts c;
+  c.nodes = f.nodes().size();
+  for (const format::Node& n : f.nodes()) {
+    if (n.firstChild == format::kNoChildren) ++c.leaves;
+    if (n.flags & format::kNodeOutside) ++c.outside;
+    if (n.flags & format::kNodeHomogeneous) ++c.homogeneous;
+  }
+  for (const format::BrickRef& b : f.bricks()) {
+    if (b.flags & format::kBrickFill) {
+      ++c.fill;
+      continue;
+    }
+    ++c.stored;
+    c.compressed += b.bytes;
+    if (b.flags & format::kBrickConstant) ++c.constant;
+  }
+  return c;
+}
+
+std::string selectionName(const format::SelectionRecord& s) {
+  return std::string(s.name, strnlen(s.name, sizeof(s.name)));
+}
+
+uint64_t rawBytes(const format::OctvFile& f) {
+  const glm::u32vec3 d = f.dims();
+  return uint64_t(d.x) * d.y * d.z * format::voxelBytes(f.voxelType());
+}
+
+}  // namespace
+
+nlohmann::json describeFileJson(const format::OctvFile& f) {
+  const format::FileHeader& h = f.header();
+  const Counts c = countTables(f);
+  nlohmann::json j;
+  j["path"] = f.path();
+  j["format_version"] = std::to_string(h.major) + "." + std::to_string(h.minor);
+  j["dims"] = {h.dims[0], h.dims[1], h.dims[2]};
+  j["voxel_type"] = format::voxelTypeName(f.voxelType());
+  j["spacing"] = {h.spacing[0], h.spacing[1], h.spacing[2]};
+  j["scaling"] = {{"slope", h.sclSlope}, {"intercept", h.sclInter}};
+  j["value_range"] = {h.valueMin, h.valueMax};
+  j["background"] = h.background;
+  j["nan_voxels"] = h.nanVoxels;
+  j["file_bytes"] = f.fileBytes();
+  j["raw_bytes"] = rawBytes(f);
+  j["octree"] = {{"root_size", 1u << h.rootLog2}, {"leaf_size", 1u << h.leafLog2},
+                 {"nodes", c.nodes}, {"leaf_nodes", c.leaves},
+                 {"homogeneous_nodes", c.homogeneous}, {"outside_nodes", c.outside}};
+  j["bricks"] = {{"size", f.brickSize()}, {"total", f.bricks().size()}, {"stored", c.stored},
+                 {"constant", c.constant}, {"fill", c.fill}, {"compressed_bytes", c.compressed},
+                 {"zstd_level", h.zstdLevel}};
+  nlohmann::json sels = nlohmann::json::array();
+  for (const format::SelectionRecord& s : f.selections()) {
+    nlohmann::json bySize = nlohmann::json::object();
+    nlohmann::json ratios = nlohmann::json::object();
+    for (int k = format::kRatioSlots - 1; k >= 0; --k) {
+      if (s.ratio[k] > 0) ratios[std::to_string(1 << k)] = s.ratio[k];
+      if (s.blocksPerLog2[k] > 0) bySize[std::to_string(1 << k)] = s.blocksPerLog2[k];
+    }
+    const double emptyInBlocks =
+        s.coveredVoxels ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels) : 0;
+    sels.push_back({{"name", selectionName(s)}, {"lo", s.lo}, {"hi", s.hi},
+                    {"blocks", s.blockCount}, {"blocks_by_size", bySize}, {"ratios", ratios},
+                    {"non_empty_voxels", s.nonEmptyVoxels}, {"covered_voxels", s.coveredVoxels},
+                    {"empty_fraction_in_blocks", emptyInBlocks}});
+  }
+  j["selections"] = sels;
+  j["provenance"] = nlohmann::json::parse(f.provenance(), nullptr, false);
+  return j;
+}
+
+std::string describeFile(const format::OctvFile& f) {
+  const format::FileHeader& h = f.header();
+  const Counts c = countTables(f);
+  const uint64_t raw = rawBytes(f);
+  std::ostringstream os;
+  char line[256];
+  os << "file         " << f.path() << "\n";
+  std::snprintf(line, sizeof(line), "size         %s (raw voxels %s; %.1f%%)\n",
+                mib(f.fileBytes()).c_str(), mib(raw).c_str(),
+                100.0 * double(f.fileBytes()) / double(raw));
+  os << line;
+  os << "format       " << h.major << "." << h.minor << "\n";
+  os << "dims         " << h.dims[0] << " x " << h.dims[1] << " x " << h.dims[2] << " "
+     << format::voxelTypeName(f.voxelType()) << "\n";
+  os << "spacing      " << num(h.spacing[0]) << " x " << num(h.spacing[1]) << " x "
+     << num(h.spacing[2]) << "\n";
+  if (h.sclSlope != 1.0 || h.sclInter != 0.0)
+    os << "scaling      physical = stored * " << num(h.sclSlope) << " + " << num(h.sclInter)
+       << "\n";
+  os << "values       " << num(h.valueMin) << " .. " << num(h.valueMax) << " (background "
+     << num(h.background) << ")";
+  if (h.nanVoxels) os << ", " << h.nanVoxels << " NaN voxels (empty)";
+  os << "\n";
+  os << "octree       root " << (1u << h.rootLog2) << "^3, leaves " << (1u << h.leafLog2)
+     << "^3: " << c.nodes << " nodes (" << c.leaves << " leaves, " << c.homogeneous
+     << " homogeneous, " << c.outside << " outside)\n";
+  std::snprintf(line, sizeof(line),
+                "bricks       %u^3: %zu total, %llu stored (%llu constant), %llu fill; %s "
+                "compressed (zstd %u)\n",
+                f.brickSize(), f.bricks().size(), (unsigned long long)c.stored,
+                (unsigned long long)c.constant, (unsigned long long)c.fill,
+                mib(c.compressed).c_str(), h.zstdLevel);
+  os << line;
+  os << "selections   " << f.selections().size() << "\n";
+  if (!f.selections().empty()) {
+    std::snprintf(line, sizeof(line), "  %-16s %-18s %8s %7s %7s %7s %7s %7s %9s %12s\n", "name",
+                  "range", "blocks", "64^3", "32^3", "16^3", "8^3", "4^3", "empty-in", "covered");
+    os << line;
+    for (const format::SelectionRecord& s : f.selections()) {
+      const double emptyIn = s.coveredVoxels
+                                 ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels)
+                                 : 0.0;
+      std::string range = num(s.lo) + ".." + num(s.hi);
+      std::snprintf(line, sizeof(line),
+                    "  %-16s %-18s %8llu %7llu %7llu %7llu %7llu %7llu %8.1f%% %12llu\n",
+                    selectionName(s).c_str(), range.c_str(), (unsigned long long)s.blockCount,
+                    (unsigned long long)s.blocksPerLog2[6], (unsigned long long)s.blocksPerLog2[5],
+                    (unsigned long long)s.blocksPerLog2[4], (unsigned long long)s.blocksPerLog2[3],
+                    (unsigned long long)s.blocksPerLog2[2], 100.0 * emptyIn,
+                    (unsigned long long)s.coveredVoxels);
+      os << line;
+      if (s.blocksPerLog2[1])
+        os << "    (and " << s.blocksPerLog2[1] << " blocks of 2^3)\n";
+    }
+  }
+  auto prov = nlohmann::json::parse(f.provenance(), nullptr, false);
+  if (prov.is_object()) {
+    os << "written by   " << prov.value("tool", "?") << " " << prov.value("version", "?") << " ("
+       << prov.value("git_revision", "?") << ") at " << prov.value("created_utc", "?") << "\n";
+    os << "input        " << prov.value("input", "?") << "\n";
+    os << "command      " << prov.value("command_line", "?") << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace octvol

@@ -1,0 +1,223 @@
+// octbuild INPUT -o OUT: flags to BuildOptions, one call to buildOctreeVolume().
+#include <sys/resource.h>
+
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "common/progress_bar.h"
+#include "format/error.h"
+#include "format/voxel_type.h"
+#include "octbuild/commands.h"
+
+namespace octvol::tools {
+
+namespace {
+
+// "181x217x181" or "181,217,181".
+glm::u32vec3 parseDims(const std::string& text) {
+  std::string s = text;
+  for (char& c : s)
+    if (c == 'x' || c == 'X' || c == ',') c = ' ';
+  std::istringstream is(s);
+  long long v[3];
+  std::string rest;
+  if (!(is >> v[0] >> v[1] >> v[2]) || (is >> rest))
+    throw UsageError("--dims '" + text + "': expected X,Y,Z (e.g. 128,128,84 or 128x128x84)");
+  for (long long d : v)
+    if (d <= 0 || d > (1ll << 31))
+      throw UsageError("--dims '" + text + "': each dimension must lie in 1..2^31");
+  return {uint32_t(v[0]), uint32_t(v[1]), uint32_t(v[2])};
+}
+
+glm::dvec3 parseSpacing(const std::string& text) {
+  std::string s = text;
+  for (char& c : s)
+    if (c == 'x' || c == ',') c = ' ';
+  std::istringstream is(s);
+  double v[3];
+  std::string rest;
+  if (!(is >> v[0] >> v[1] >> v[2]) || (is >> rest))
+    throw UsageError("--spacing '" + text + "': expected X,Y,Z (e.g. 0.7,0.7,1.25)");
+  for (double d : v)
+    if (!(d > 0) || !std::isfinite(d))
+      throw UsageError("--spacing '" + text + "': each spacing must be a positive number");
+  return {v[0], v[1], v[2]};
+}
+
+int log2Exact(int v, const char* flag) {
+  for (int k = 0; k < 31; ++k)
+    if ((1 << k) == v) return k;
+  throw UsageError(std::string(flag) + " " + std::to_string(v) + " is not a power of two");
+}
+
+double peakRssMiB() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return double(ru.ru_maxrss) / 1024.0;
+}
+
+nlohmann::json reportJson(const BuildReport& r, const std::string& input, const std::string& out) {
+  nlohmann::json sels = nlohmann::json::array();
+  for (const SelectionSummary& s : r.selections) {
+    nlohmann::json bySize = nlohmann::json::object();
+    for (int k = format::kRatioSlots - 1; k >= 0; --k)
+      if (s.blocksPerLog2[size_t(k)]) bySize[std::to_string(1 << k)] = s.blocksPerLog2[size_t(k)];
+    sels.push_back({{"name", s.name}, {"lo", s.lo}, {"hi", s.hi}, {"blocks", s.blocks},
+                    {"blocks_by_size", bySize}, {"non_empty_voxels", s.nonEmptyVoxels},
+                    {"covered_voxels", s.coveredVoxels}});
+  }
+  return {{"input", input},
+          {"output", out},
+          {"input_bytes", r.inputBytes},
+          {"file_bytes", r.fileBytes},
+          {"bricks", r.bricks},
+          {"stored_bricks", r.storedBricks},
+          {"nodes", r.nodes},
+          {"nan_voxels", r.nanVoxels},
+          {"threads", tbb::this_task_arena::max_concurrency()},
+          {"seconds",
+           {{"read", r.seconds.read},
+            {"octree", r.seconds.octree},
+            {"select", r.seconds.select},
+            {"compress", r.seconds.compress},
+            {"write", r.seconds.write},
+            {"total", r.seconds.total}}},
+          {"peak_rss_mib", peakRssMiB()},
+          {"selections", sels}};
+}
+
+}  // namespace
+
+ByteOrder parseByteOrder(const std::string& text, const char* flag) {
+  if (text == "little" || text == "le") return ByteOrder::kLittle;
+  if (text == "big" || text == "be") return ByteOrder::kBig;
+  throw UsageError(std::string(flag) + " '" + text + "': expected little or big");
+}
+
+void addBuildOptions(CLI::App& app, BuildArgs& a) {
+  app.add_option("input", a.input,
+                 "input volume: a raw file (needs --dims), .nii or .nii.gz, or FILE.h5:/dataset");
+  app.add_option("-o,--output", a.output, "the .octv file to write");
+  auto* raw = "Raw input";
+  app.add_option("--dims", a.dims, "raw: voxels in x,y,z, e.g. 128,128,84")->group(raw);
+  app.add_option("--type", a.type, "raw: uint8, uint16, int16 or float32")
+      ->capture_default_str()
+      ->group(raw);
+  app.add_option("--endian", a.endian, "raw: byte order, little or big")
+      ->capture_default_str()
+      ->group(raw);
+  app.add_option("--header", a.header, "raw: bytes to skip at the start of the file")
+      ->capture_default_str()
+      ->group(raw);
+  app.add_option("--spacing", a.spacing,
+                 "voxel spacing x,y,z (overrides what a NIfTI/HDF5 file says)")
+      ->group(raw);
+  auto* sel = "Block selection";
+  app.add_option("--range", a.ranges,
+                 "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI]\n"
+                 "(default: one selection 'all' of every value above the background)")
+      ->group(sel);
+  app.add_option("--ratios", a.ratios,
+                 "SIZE:R list: a block of SIZE^3 is taken when its empty fraction is below R\n"
+                 "(default: the paper's 32:0.4,16:0.5,8:0.6,4:1)")
+      ->group(sel);
+  auto* store = "Storage";
+  app.add_option("--brick", a.brick, "brick (HDF5 chunk) edge: 8, 16, 32, 64 or 128")
+      ->capture_default_str()
+      ->group(store);
+  app.add_option("--level", a.level, "zstd compression level, 1..22")
+      ->capture_default_str()
+      ->group(store);
+  app.add_option("--background", a.background,
+                 "fill value: bricks holding only this value are not stored")
+      ->capture_default_str()
+      ->group(store);
+  app.add_option("--nan", a.nan,
+                 "float volumes holding NaN: 'reject' (an error) or 'empty' (stored\n"
+                 "losslessly, empty for every range, ignored by min/max)")
+      ->capture_default_str()
+      ->group(store);
+  app.add_flag("-f,--force", a.force, "replace OUTPUT if it exists");
+  app.add_flag("-q,--quiet", a.quiet, "print nothing but errors");
+  app.add_option("-j,--threads", a.threads, "worker threads (default: every core)");
+  app.add_option("--stats-json", a.statsJson, "write phase times, sizes and blocks as JSON here");
+}
+
+int runBuild(const BuildArgs& a) {
+  BuildOptions opt;
+  for (const std::string& r : a.ranges) opt.ranges.push_back(parseRangeSpec(r));
+  if (!a.ratios.empty()) opt.ratios = BlockRatios::parse(a.ratios);
+  opt.brickLog2 = log2Exact(a.brick, "--brick");
+  opt.zstdLevel = a.level;
+  opt.background = a.background;
+  opt.overwrite = a.force;
+  opt.commandLine = a.commandLine;
+  if (a.nan == "reject") opt.nan = NanPolicy::kReject;
+  else if (a.nan == "empty") opt.nan = NanPolicy::kEmpty;
+  else throw UsageError("--nan '" + a.nan + "': expected reject or empty");
+  if (a.threads < 0) throw UsageError("--threads must be positive");
+
+  RawParams raw;
+  bool haveRaw = false;
+  if (!a.dims.empty()) {
+    raw.dims = parseDims(a.dims);
+    haveRaw = true;
+  }
+  auto type = format::parseVoxelType(a.type);
+  if (!type) throw UsageError("--type '" + a.type + "': expected uint8, uint16, int16 or float32");
+  raw.type = *type;
+  raw.byteOrder = parseByteOrder(a.endian, "--endian");
+  raw.headerBytes = a.header;
+  if (!a.spacing.empty()) raw.spacing = parseSpacing(a.spacing);
+
+  std::unique_ptr<tbb::global_control> threads;
+  if (a.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                    size_t(a.threads));
+  auto source = openVolume(a.input, haveRaw || !a.spacing.empty() ? &raw : nullptr);
+  {
+    ProgressBar bar("octbuild " + a.output, !a.quiet);
+    opt.progress = [&bar](double f) { bar.update(f); };
+    BuildReport r = buildOctreeVolume(*source, a.output, opt);
+    bar.finish();
+    if (!a.statsJson.empty()) {
+      std::ofstream f(a.statsJson);
+      f << reportJson(r, a.input, a.output).dump(2) << "\n";
+      if (!f) throw IoError("cannot write " + a.statsJson);
+    }
+    if (!a.quiet) {
+      const VolumeInfo& info = source->info();
+      std::printf("wrote %s: %.2f MiB, %.1f%% of the %.2f MiB raw voxels (%u x %u x %u %s)\n",
+                  a.output.c_str(), double(r.fileBytes) / 1048576.0,
+                  100.0 * double(r.fileBytes) / double(r.inputBytes),
+                  double(r.inputBytes) / 1048576.0, info.dims.x, info.dims.y, info.dims.z,
+                  format::voxelTypeName(info.type));
+      std::printf("  %.2f s (%.0f MB/s): read %.2f, octree %.2f, select %.2f, compress %.2f, "
+                  "write %.2f; peak RSS %.0f MiB\n",
+                  r.seconds.total, double(r.inputBytes) / 1e6 / r.seconds.total, r.seconds.read,
+                  r.seconds.octree, r.seconds.select, r.seconds.compress, r.seconds.write,
+                  peakRssMiB());
+      for (const SelectionSummary& s : r.selections) {
+        std::printf("  selection %s [%g, %g]: %llu blocks (", s.name.c_str(), s.lo, s.hi,
+                    (unsigned long long)s.blocks);
+        bool first = true;
+        for (int k = format::kRatioSlots - 1; k >= 0; --k)
+          if (s.blocksPerLog2[size_t(k)]) {
+            std::printf("%s%d^3: %llu", first ? "" : ", ", 1 << k,
+                        (unsigned long long)s.blocksPerLog2[size_t(k)]);
+            first = false;
+          }
+        std::printf(")\n");
+      }
+      if (r.nanVoxels) std::printf("  %llu NaN voxels stored as empty\n", (unsigned long long)r.nanVoxels);
+    }
+  }
+  return 0;
+}
+
+}  // namespace octvol::tools

@@ -1,0 +1,47 @@
+// octbuild: convert a raw, NIfTI or HDF5 volume into an octree-volume (.octv) file.
+#include <CLI/CLI.hpp>
+
+#include "common/info_command.h"
+#include "common/tool_main.h"
+#include "octbuild/commands.h"
+
+int main(int argc, char** argv) {
+  using namespace octvol::tools;
+  CLI::App app(
+      "octbuild: convert a volume (raw, NIfTI-1, HDF5) into an octree-volume file (.octv):\n"
+      "min/max octree nodes, lossless zstd bricks, and block selections per intensity range.",
+      "octbuild");
+  app.footer(std::string(R"(Examples:
+  octbuild /usr/share/mricron/templates/ch2.nii.gz -o ch2.octv --range brain=40:255
+  octbuild brainsmall.den --dims 128,128,84 --type uint8 --header 62 -o brain.octv
+  octbuild ct.raw --dims 512x512x300 --type int16 --endian big --spacing 0.7,0.7,1.25 \
+           --range bone=300:3000 --range soft=-200:200 -o ct.octv
+  octbuild scan.h5:/volumes/t1 -o t1.octv --ratios 32:0.4,16:0.5,8:0.6,4:1
+  octbuild info ch2.octv
+  octbuild export ch2.octv -o ch2.raw
+
+)") + kExitCodeHelp);
+  app.require_subcommand(0, 1);
+  BuildArgs build;
+  build.commandLine = joinArgs(argc, argv);
+  addBuildOptions(app, build);
+  InfoArgs info;
+  CLI::App* infoCmd = addInfoCommand(app, info);
+  ExportArgs exp;
+  CLI::App* exportCmd = addExportCommand(app, exp);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : kExitUsage;
+  }
+  return runTool("octbuild", [&] {
+    if (infoCmd->parsed()) return runInfo(info);
+    if (exportCmd->parsed()) return runExport(exp);
+    if (build.input.empty() || build.output.empty()) {
+      std::fputs(app.help().c_str(), stderr);
+      std::fputs("octbuild: error: give an INPUT volume and -o OUTPUT.octv\n", stderr);
+      return int(kExitUsage);
+    }
+    return runBuild(build);
+  });
+}

@@ -1,0 +1,38 @@
+// Atomic replacement of an output file: write beside the target, then rename.
+//
+// The temporary is named ".<target>.tmp-<pid>-<n>" in the target's folder, so the
+// rename never crosses a file system. commit() fsyncs the temporary, renames it
+// over the target and fsyncs the folder; until then the target is untouched. The
+// destructor removes an uncommitted temporary, and removeAllPendingOutputs() (safe
+// in a signal handler) removes every temporary still pending in this process, so
+// an interrupted run leaves neither a partial target nor a stray temporary.
+#pragma once
+
+#include <string>
+
+namespace octvol::format {
+
+class AtomicOutput {
+ public:
+  // Throws IoError if the target exists and !overwrite, or its folder is not writable.
+  AtomicOutput(const std::string& target, bool overwrite);
+  ~AtomicOutput();
+  AtomicOutput(const AtomicOutput&) = delete;
+  AtomicOutput& operator=(const AtomicOutput&) = delete;
+
+  const std::string& tempPath() const { return temp_; }
+  const std::string& target() const { return target_; }
+  // fsync, rename over the target, fsync the folder. Throws IoError.
+  void commit();
+
+ private:
+  std::string target_;
+  std::string temp_;
+  int slot_ = -1;  // index in the process-wide pending table
+  bool committed_ = false;
+};
+
+// Unlinks every pending temporary; async-signal-safe.
+void removeAllPendingOutputs();
+
+}  // namespace octvol::format

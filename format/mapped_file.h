@@ -1,0 +1,31 @@
+// A read-only memory mapping of a whole file.
+//
+// The mapping lives as long as the MappedFile; spans and pointers handed out by
+// users of it (OctvFile's tables) are valid only that long. Mapping keeps the
+// file's bytes even if the path is later replaced by a rename.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace octvol::format {
+
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path);  // throws IoError
+  ~MappedFile();
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+
+  const uint8_t* data() const { return data_; }
+  uint64_t size() const { return size_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  const uint8_t* data_ = nullptr;
+  uint64_t size_ = 0;
+};
+
+}  // namespace octvol::format

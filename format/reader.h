@@ -1,0 +1,76 @@
+// Reads a .octv file through one read-only memory mapping.
+//
+// open() checks the directory (magic, version, checksum, size, that every table
+// lies inside the file and is aligned) and nothing else: the node, brick, selection
+// and block tables are used in place, and a brick is checked and decompressed only
+// when readBrick() asks for it. No HDF5 call is made. The OctvFile owns the mapping;
+// every span and pointer it returns stays valid as long as the OctvFile lives, even
+// if the path is replaced meanwhile. All const members are thread-safe.
+#pragma once
+
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+
+#include <glm/vec3.hpp>
+
+#include "format/layout.h"
+#include "format/mapped_file.h"
+
+namespace octvol::format {
+
+class OctvFile {
+ public:
+  // Throws IoError (cannot open or map) or FormatError (not ours, damaged, truncated,
+  // or of a major version this build does not read).
+  static std::unique_ptr<OctvFile> open(const std::string& path);
+
+  const FileHeader& header() const { return header_; }
+  const std::string& path() const { return map_.path(); }
+  uint64_t fileBytes() const { return map_.size(); }
+
+  glm::u32vec3 dims() const { return {header_.dims[0], header_.dims[1], header_.dims[2]}; }
+  VoxelType voxelType() const { return VoxelType(header_.voxelType); }
+  uint32_t brickSize() const { return 1u << header_.brickLog2; }
+  glm::u32vec3 brickGrid() const;
+  size_t brickBytes() const;  // one decompressed brick
+
+  std::span<const Node> nodes() const { return nodes_; }
+  std::span<const BrickRef> bricks() const { return bricks_; }
+  std::span<const SelectionRecord> selections() const { return selections_; }
+  // The blocks of one selection; throws FormatError if its range is out of the table.
+  std::span<const BlockRecord> blocks(const SelectionRecord& s) const;
+  std::string_view provenance() const { return provenance_; }
+  // nullptr when no selection has that name.
+  const SelectionRecord* findSelection(std::string_view name) const;
+
+  uint64_t brickIndex(const glm::u32vec3& brick) const;
+  // Decompresses brick i into dst (brickBytes() bytes). A fill brick is filled with
+  // the background without touching the file. Throws FormatError naming the brick
+  // when its checksum, size or frame is wrong.
+  void readBrick(uint64_t i, void* dst) const;
+
+  // Index of child c (0..7) of node i, or kNoChildren; throws FormatError when the
+  // stored index points backwards or past the table (so no traversal can loop).
+  uint32_t child(uint32_t i, int c) const;
+
+ private:
+  explicit OctvFile(const std::string& path);
+  void validate();
+  template <class T>
+  std::span<const T> table(const TableRef& ref, const char* name) const;
+
+  MappedFile map_;
+  FileHeader header_{};
+  std::span<const Node> nodes_;
+  std::span<const BrickRef> bricks_;
+  std::span<const SelectionRecord> selections_;
+  std::span<const BlockRecord> blocks_;
+  std::string_view provenance_;
+};
+
+// Voxels inside the volume for brick `brick` (the rest of the brick is padding).
+glm::u32vec3 brickExtent(const OctvFile& f, const glm::u32vec3& brick);
+
+}  // namespace octvol::format

@@ -1,0 +1,6 @@
+#include "format/version.h"
+
+namespace octvol {
+const char* octvolVersion() { return OCTVOL_VERSION; }
+const char* octvolGitRevision() { return OCTVOL_GIT_REVISION; }
+}  // namespace octvol

@@ -1,0 +1,74 @@
+// Writes a .octv file: bricks as they are compressed, then the tables, atomically.
+//
+// Order of use: construct (creates the temporary beside the target and the HDF5
+// datasets), putBrick() for every brick that is not pure background (in any order,
+// from one thread), finish() with the tables, commit(). Until commit() returns, the
+// target path is untouched; a Writer destroyed before commit() removes its
+// temporary. SPEC.md describes what lands where.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "format/brick_codec.h"
+#include "format/layout.h"
+
+namespace octvol::format {
+
+// What the writer needs to lay out the file before the first brick.
+struct VolumeLayout {
+  glm::u32vec3 dims{0};
+  VoxelType type = VoxelType::kUInt8;
+  glm::dvec3 spacing{1.0};
+  double sclSlope = 1.0;
+  double sclInter = 0.0;
+  double background = 0.0;  // the HDF5 fill value
+  int brickLog2 = 5;
+  int leafLog2 = 3;
+  int rootLog2 = 5;
+  int zstdLevel = 3;
+
+  glm::u32vec3 brickGrid() const;
+  uint64_t brickCount() const;
+  size_t brickBytes() const;  // brickSize^3 * voxel size
+};
+
+// Everything known only once every voxel has been seen.
+struct Tables {
+  std::vector<Node> nodes;
+  std::vector<SelectionRecord> selections;
+  std::vector<BlockRecord> blocks;
+  double valueMin = 0.0;
+  double valueMax = 0.0;
+  uint64_t nanVoxels = 0;
+  std::string provenanceJson;  // UTF-8 JSON object: tool, version, revision, command line
+};
+
+class Writer {
+ public:
+  // Throws IoError if `path` exists and !overwrite, FormatError if HDF5 refuses.
+  Writer(const std::string& path, const VolumeLayout& layout, bool overwrite);
+  ~Writer();
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+
+  // Stores one brick's frame; `constant` marks a brick whose voxels are all one
+  // value other than the background. Bricks never put are fill bricks.
+  void putBrick(const glm::u32vec3& brick, const CompressedBrick& frame, bool constant);
+  // Writes the brick index and the tables, closes the HDF5 file, writes the header.
+  void finish(const Tables& tables);
+  // Makes the file appear at the target path (atomic rename).
+  void commit();
+
+  uint64_t storedBricks() const;
+  uint64_t fileBytes() const;  // valid after finish()
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace octvol::format

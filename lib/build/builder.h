@@ -1,0 +1,69 @@
+// octbuild's one library call: stream a volume into a .octv file.
+//
+// The volume is read once, in z-slabs as thick as the larger of a brick and the
+// largest block (32 voxels by default), plus one slice of halo on each side for the
+// selection rule. Per slab, in parallel over bricks or regions: summarise leaves
+// (octree creation), select blocks for every range, compress the bricks that are
+// not pure background; then write the frames in order. Memory is bounded by a few
+// slabs plus 12 bytes per 8^3 leaf, whatever the volume size. The output appears
+// at the target path only when complete (format::Writer writes atomically).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "format/layout.h"
+#include "lib/select/block_ratios.h"
+#include "lib/select/range_spec.h"
+#include "lib/volume/volume_source.h"
+
+namespace octvol {
+
+enum class NanPolicy {
+  kReject,  // a float volume holding NaN is an input error
+  kEmpty,   // store NaN losslessly; it is empty for every range and ignored by min/max
+};
+
+struct BuildOptions {
+  std::vector<RangeSpec> ranges;  // none: one selection "all" of every non-background value
+  BlockRatios ratios = BlockRatios::paperDefault();
+  int brickLog2 = 5;              // bricks (HDF5 chunks) of 32^3 voxels
+  int zstdLevel = 3;
+  double background = 0.0;        // the fill value: bricks of only this are not stored
+  NanPolicy nan = NanPolicy::kReject;
+  bool overwrite = false;
+  std::string commandLine;        // recorded in the file's provenance
+  // Called after each slab with the fraction of the input done, in [0, 1].
+  std::function<void(double)> progress;
+};
+
+struct PhaseSeconds {
+  double read = 0, octree = 0, select = 0, compress = 0, write = 0, total = 0;
+};
+
+struct SelectionSummary {
+  std::string name;
+  double lo = 0, hi = 0;
+  std::array<uint64_t, format::kRatioSlots> blocksPerLog2{};
+  uint64_t blocks = 0, nonEmptyVoxels = 0, coveredVoxels = 0;
+};
+
+struct BuildReport {
+  PhaseSeconds seconds;
+  uint64_t inputBytes = 0;  // voxel bytes (without any header)
+  uint64_t fileBytes = 0;
+  uint64_t bricks = 0, storedBricks = 0, nodes = 0, nanVoxels = 0;
+  double valueMin = 0, valueMax = 0;
+  std::vector<SelectionSummary> selections;
+};
+
+// Throws InputError (bad volume or NaN under kReject), UsageError (options), IoError.
+BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
+                              const BuildOptions& options);
+
+// The ranges actually used for `options` on a volume of `type` ("all" when none given).
+std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::VoxelType type);
+
+}  // namespace octvol

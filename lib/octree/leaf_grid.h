@@ -1,0 +1,52 @@
+// The octree's bottom level: the value range of every leaf cube of the volume.
+//
+// octbuild fills it brick by brick while streaming (leaves never straddle bricks,
+// so bricks can be summarised in parallel); buildNodeTable() then folds it into the
+// node table. It costs 12 bytes per leaf, i.e. 12 / 8^3 bytes per voxel with the
+// default 8^3 leaves: 24 MiB for a 1 GiB volume.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+namespace octvol {
+
+// min > max marks a range with no value (a leaf wholly NaN).
+struct LeafRange {
+  float min = std::numeric_limits<float>::infinity();
+  float max = -std::numeric_limits<float>::infinity();
+  uint8_t nan = 0;  // 0: no NaN, 1: some NaN, 2: every voxel NaN
+
+  bool hasValue() const { return min <= max; }
+  void merge(const LeafRange& o);
+};
+
+class LeafGrid {
+ public:
+  LeafGrid(const glm::u32vec3& volumeDims, int leafLog2);
+
+  const glm::u32vec3& dims() const { return dims_; }  // leaves per axis
+  int leafLog2() const { return leafLog2_; }
+  LeafRange& at(uint32_t x, uint32_t y, uint32_t z) { return leaves_[index(x, y, z)]; }
+  const LeafRange& at(uint32_t x, uint32_t y, uint32_t z) const { return leaves_[index(x, y, z)]; }
+
+ private:
+  size_t index(uint32_t x, uint32_t y, uint32_t z) const {
+    return x + size_t(dims_.x) * (y + size_t(dims_.y) * z);
+  }
+  glm::u32vec3 dims_;
+  int leafLog2_;
+  std::vector<LeafRange> leaves_;
+};
+
+// Summarises the leaves of one brick: `brick` holds 2^brickLog2 cubed voxels, x
+// fastest, starting at voxel `origin`; only the first `extent` voxels per axis are
+// inside the volume. Returns the number of NaN voxels seen.
+template <class T>
+uint64_t summariseBrick(const T* brick, int brickLog2, const glm::u32vec3& origin,
+                        const glm::u32vec3& extent, LeafGrid& grid);
+
+}  // namespace octvol

@@ -1,0 +1,18 @@
+// `info FILE`: the same subcommand in octbuild and octrender.
+#pragma once
+
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace octvol::tools {
+
+struct InfoArgs {
+  std::string file;
+  bool json = false;
+};
+
+CLI::App* addInfoCommand(CLI::App& app, InfoArgs& args);
+int runInfo(const InfoArgs& args);
+
+}  // namespace octvol::tools

@@ -1,0 +1,38 @@
+// octbuild's subcommands: each fills its arguments from flags and makes one library call.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "lib/build/builder.h"
+#include "lib/build/export.h"
+
+namespace octvol::tools {
+
+// The default command: INPUT -o OUT.
+struct BuildArgs {
+  std::string input, output;
+  std::string dims, type = "uint8", endian = "little", spacing, ratios, nan = "reject";
+  std::vector<std::string> ranges;
+  uint64_t header = 0;
+  int brick = 32, level = 3, threads = 0;
+  double background = 0.0;
+  bool force = false, quiet = false;
+  std::string statsJson;
+  std::string commandLine;
+};
+void addBuildOptions(CLI::App& app, BuildArgs& args);
+int runBuild(const BuildArgs& args);
+
+struct ExportArgs {
+  std::string file, output, endian = "little";
+  bool force = false, quiet = false;
+};
+CLI::App* addExportCommand(CLI::App& app, ExportArgs& args);
+int runExport(const ExportArgs& args);
+
+ByteOrder parseByteOrder(const std::string& text, const char* flag);
+
+}  // namespace octvol::tools
