@@ -114,13 +114,11 @@ inline void checkSelection(const std::vector<uint8_t>& mask, const glm::u32vec3&
           covered[idx(x, y, z)] = 1;
         }
   }
-  uint64_t nonEmpty = 0;
+  uint64_t nonEmpty = 0, uncovered = 0;
   for (size_t i = 0; i < mask.size(); ++i) {
     nonEmpty += mask[i];
-    if (mask[i] && !covered[i]) {
+    if (mask[i] && !covered[i] && uncovered++ == 0)
       ADD_FAILURE() << "non-empty voxel " << i << " lies in no block";
-      break;
-    }
   }
   EXPECT_EQ(rec.nonEmptyVoxels, nonEmpty);
   EXPECT_EQ(rec.coveredVoxels, coveredVoxels);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include "format/reader.h"
@@ -154,6 +155,16 @@ TEST(BlockSelection, VoxelsInVolumeClipsAtFaces) {
 namespace octvol {
 namespace {
 
+int failuresOf(const std::function<void()>& f) {
+  testing::TestPartResultArray results;
+  {
+    testing::ScopedFakeTestPartResultReporter reporter(
+        testing::ScopedFakeTestPartResultReporter::INTERCEPT_ONLY_CURRENT_THREAD, &results);
+    f();
+  }
+  return results.size();
+}
+
 // The checker itself must be able to fail: a selection missing one block, or with a
 // block that breaks its r, is caught.
 TEST(BlockSelection, CheckerCatchesBrokenSelections) {
@@ -169,10 +180,11 @@ TEST(BlockSelection, CheckerCatchesBrokenSelections) {
   std::vector<format::BlockRecord> blocks(f->blocks(rec).begin(), f->blocks(rec).end());
   ASSERT_GT(blocks.size(), 2u);
   std::vector<format::BlockRecord> missing(blocks.begin() + 1, blocks.end());
-  EXPECT_NONFATAL_FAILURE(test::checkSelection(mask, d, missing, rec, opt.ratios), "");
+  EXPECT_GT(failuresOf([&] { test::checkSelection(mask, d, missing, rec, opt.ratios); }), 0);
   BlockRatios strict = opt.ratios;
   strict.r[3] = strict.r[4] = strict.r[5] = 0.01f;
-  EXPECT_NONFATAL_FAILURE(test::checkSelection(mask, d, blocks, rec, strict), "");
+  EXPECT_GT(failuresOf([&] { test::checkSelection(mask, d, blocks, rec, strict); }), 0);
+  EXPECT_EQ(failuresOf([&] { test::checkSelection(mask, d, blocks, rec, opt.ratios); }), 0);
 }
 
 }  // namespace
