@@ -23,7 +23,10 @@ std::string errorStack();
 // Throws E(what + ": " + stack) when status < 0.
 template <class E = FormatError>
 inline void check(herr_t status, const std::string& what) {
-  if (status < 0) throw E(what + (errorStack().empty() ? "" : ": " + errorStack()));
+  if (status < 0) {
+    const std::string stack = errorStack();  // reading it clears it
+    throw E(what + (stack.empty() ? "" : ": " + stack));
+  }
 }
 
 // An owned hid_t, closed with the matching H5?close.
@@ -60,7 +63,10 @@ class Handle {
 // Wraps a freshly returned id; throws E(what + stack) if it is negative.
 template <class E = FormatError>
 inline Handle own(hid_t id, Handle::Closer closer, const std::string& what) {
-  if (id < 0) throw E(what + (errorStack().empty() ? "" : ": " + errorStack()));
+  if (id < 0) {
+    const std::string stack = errorStack();  // reading it clears it
+    throw E(what + (stack.empty() ? "" : ": " + stack));
+  }
   return Handle(id, closer);
 }
 

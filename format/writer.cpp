@@ -39,10 +39,14 @@ namespace {
 
 hid_t fileTypeOf(VoxelType t) {
   switch (t) {
-    case VoxelType::kUInt8: return H5T_STD_U8LE;
-    case VoxelType::kUInt16: return H5T_STD_U16LE;
-    case VoxelType::kInt16: return H5T_STD_I16LE;
-    case VoxelType::kFloat32: return H5T_IEEE_F32LE;
+    case VoxelType::kUInt8:
+      return H5T_STD_U8LE;
+    case VoxelType::kUInt16:
+      return H5T_STD_U16LE;
+    case VoxelType::kInt16:
+      return H5T_STD_I16LE;
+    case VoxelType::kFloat32:
+      return H5T_IEEE_F32LE;
   }
   return H5T_STD_U8LE;
 }
@@ -51,9 +55,7 @@ h5::Handle arrayType(hid_t base, hsize_t n) {
   return h5::ownType(H5Tarray_create2(base, 1, &n), "H5Tarray_create2");
 }
 
-h5::Handle compound(size_t size) {
-  return h5::ownType(H5Tcreate(H5T_COMPOUND, size), "H5Tcreate");
-}
+h5::Handle compound(size_t size) { return h5::ownType(H5Tcreate(H5T_COMPOUND, size), "H5Tcreate"); }
 
 void member(const h5::Handle& t, const char* name, size_t offset, hid_t type) {
   h5::check(H5Tinsert(t, name, offset, type), std::string("H5Tinsert ") + name);
@@ -127,6 +129,29 @@ void writeStringAttr(hid_t obj, const char* name, const std::string& value) {
             std::string("attribute ") + name);
 }
 
+// Reads back a few bytes at the recorded offsets: a stored brick must start with
+// the zstd frame magic and every table must end inside the file. Guards against an
+// HDF5 release that counts addresses differently from the one this was built on.
+void verifyLayout(const std::string& path, const FileHeader& h,
+                  const std::vector<BrickRef>& bricks) {
+  for (const TableRef* t : {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance})
+    if (t->count && (t->offset < kUserBlockSize || t->offset + t->bytes > h.fileBytes))
+      throw FormatError("internal: a table of " + path + " lies outside the file");
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw IoError("cannot reopen " + path + ": " + std::strerror(errno));
+  bool ok = true;
+  for (const BrickRef& b : bricks) {
+    if (b.flags & kBrickFill) continue;
+    uint8_t magic[4] = {};
+    ok = ::pread(fd, magic, 4, off_t(b.offset)) == 4 && magic[0] == 0x28 && magic[1] == 0xB5 &&
+         magic[2] == 0x2F && magic[3] == 0xFD;
+    break;
+  }
+  ::close(fd);
+  if (!ok)
+    throw FormatError("internal: HDF5 put the bricks of " + path + " elsewhere than reported");
+}
+
 }  // namespace
 
 // ---- Writer -----------------------------------------------------------------------
@@ -146,8 +171,8 @@ struct Writer::Impl {
       : layout(l), out(path, overwrite) {}
 
   // Writes a 1-D contiguous dataset and returns where its bytes lie in the file.
-  TableRef writeTable(hid_t parent, const char* name, hid_t type, const void* data,
-                      uint64_t count, size_t recordBytes) {
+  TableRef writeTable(hid_t parent, const char* name, hid_t type, const void* data, uint64_t count,
+                      size_t recordBytes) {
     hsize_t n = count;
     auto space = h5::ownSpace(H5Screate_simple(1, &n, nullptr), "H5Screate_simple");
     auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
@@ -187,7 +212,10 @@ Writer::Writer(const std::string& path, const VolumeLayout& layout, bool overwri
   hsize_t dims[3] = {layout.dims.z, layout.dims.y, layout.dims.x};
   hsize_t b = hsize_t(1) << layout.brickLog2;
   hsize_t chunk[3] = {b, b, b};
-  auto space = h5::ownSpace(H5Screate_simple(3, dims, nullptr), "H5Screate_simple");
+  // HDF5 wants chunks no larger than the maximum extent: allow growth to whole bricks.
+  const glm::u32vec3 grid = layout.brickGrid();
+  hsize_t maxDims[3] = {grid.z * b, grid.y * b, grid.x * b};
+  auto space = h5::ownSpace(H5Screate_simple(3, dims, maxDims), "H5Screate_simple");
   auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
   h5::check(H5Pset_chunk(dcpl, 3, chunk), "H5Pset_chunk");
   unsigned level = unsigned(layout.zstdLevel);
@@ -196,9 +224,9 @@ Writer::Writer(const std::string& path, const VolumeLayout& layout, bool overwri
   double fill = layout.background;
   h5::check(H5Pset_fill_value(dcpl, H5T_NATIVE_DOUBLE, &fill), "H5Pset_fill_value");
   h5::check(H5Pset_fill_time(dcpl, H5D_FILL_TIME_IFSET), "H5Pset_fill_time");
-  m.voxels = h5::ownDataset(H5Dcreate2(m.file, "voxels", fileTypeOf(layout.type), space,
-                                       H5P_DEFAULT, dcpl, H5P_DEFAULT),
-                            "cannot create /voxels");
+  m.voxels = h5::ownDataset(
+      H5Dcreate2(m.file, "voxels", fileTypeOf(layout.type), space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+      "cannot create /voxels");
   double spacing[3] = {layout.spacing.x, layout.spacing.y, layout.spacing.z};
   writeAttr(m.voxels, "spacing_xyz", H5T_IEEE_F64LE, 3, spacing);
 }
@@ -214,12 +242,12 @@ void Writer::putBrick(const glm::u32vec3& brick, const CompressedBrick& frame, b
   OCTVOL_CHECK(!m.stored[i]);
   uint32_t b = 1u << m.layout.brickLog2;
   hsize_t offset[3] = {hsize_t(brick.z) * b, hsize_t(brick.y) * b, hsize_t(brick.x) * b};
-  h5::check(H5Dwrite_chunk(m.voxels, H5P_DEFAULT, 0, offset, frame.bytes.size(),
-                           frame.bytes.data()),
-            "cannot write brick to " + m.out.tempPath());
+  h5::check(
+      H5Dwrite_chunk(m.voxels, H5P_DEFAULT, 0, offset, frame.bytes.size(), frame.bytes.data()),
+      "cannot write brick to " + m.out.tempPath());
   m.stored[i] = 1;
-  m.bricks[i] = BrickRef{0, uint32_t(frame.bytes.size()), constant ? kBrickConstant : 0u,
-                         frame.checksum};
+  m.bricks[i] =
+      BrickRef{0, uint32_t(frame.bytes.size()), constant ? kBrickConstant : 0u, frame.checksum};
   ++m.storedCount;
 }
 
@@ -276,28 +304,23 @@ void Writer::finish(const Tables& tables) {
   h.brickGrid[2] = g.z;
   h.zstdLevel = uint32_t(l.zstdLevel);
 
-  auto shiftOffset = [](TableRef r) {
-    if (r.count) r.offset += kUserBlockSize;
-    return r;
-  };
+  // H5Dget_offset counts from the start of the file (user block included), unlike
+  // chunk addresses; verifyLayout() below checks both.
   {
     auto octree = h5::ownGroup(H5Gcreate2(m.file, "octree", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                                "cannot create /octree");
-    h.nodes = shiftOffset(m.writeTable(octree, "nodes", nodeType(), tables.nodes.data(),
-                                       tables.nodes.size(), sizeof(Node)));
-    h.bricks = shiftOffset(m.writeTable(octree, "bricks", brickType(), m.bricks.data(),
-                                        m.bricks.size(), sizeof(BrickRef)));
-    auto sel = h5::ownGroup(
-        H5Gcreate2(m.file, "selections", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
-        "cannot create /selections");
-    h.selections = shiftOffset(m.writeTable(sel, "table", selectionType(),
-                                            tables.selections.data(), tables.selections.size(),
-                                            sizeof(SelectionRecord)));
-    h.blocks = shiftOffset(m.writeTable(sel, "blocks", blockType(), tables.blocks.data(),
-                                        tables.blocks.size(), sizeof(BlockRecord)));
-    h.provenance = shiftOffset(m.writeTable(m.file, "provenance", H5T_STD_U8LE,
-                                            tables.provenanceJson.data(),
-                                            tables.provenanceJson.size(), 1));
+    h.nodes = m.writeTable(octree, "nodes", nodeType(), tables.nodes.data(), tables.nodes.size(),
+                           sizeof(Node));
+    h.bricks = m.writeTable(octree, "bricks", brickType(), m.bricks.data(), m.bricks.size(),
+                            sizeof(BrickRef));
+    auto sel = h5::ownGroup(H5Gcreate2(m.file, "selections", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                            "cannot create /selections");
+    h.selections = m.writeTable(sel, "table", selectionType(), tables.selections.data(),
+                                tables.selections.size(), sizeof(SelectionRecord));
+    h.blocks = m.writeTable(sel, "blocks", blockType(), tables.blocks.data(), tables.blocks.size(),
+                            sizeof(BlockRecord));
+    h.provenance = m.writeTable(m.file, "provenance", H5T_STD_U8LE, tables.provenanceJson.data(),
+                                tables.provenanceJson.size(), 1);
   }
 
   // Attributes for people looking with h5dump; readers use the header instead.
@@ -333,6 +356,7 @@ void Writer::finish(const Tables& tables) {
   if (n != ssize_t(sizeof(h)))
     throw IoError("cannot write the header of " + m.out.tempPath() + ": " + std::strerror(e));
   m.fileBytes = h.fileBytes;
+  verifyLayout(m.out.tempPath(), h, m.bricks);
   m.finished = true;
 }
 

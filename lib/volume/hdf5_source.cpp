@@ -1,0 +1,249 @@
+// A 3D dataset in an HDF5 file, read one hyperslab per slab.
+//
+// HDF5 does the byte-order conversion: each slab is read with the native memory type
+// of the voxel type, whatever the file type's order. Everything that can be wrong with
+// the dataset (rank, type, missing filter plugin) is found at open, not mid-build.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+
+#include "format/error.h"
+#include "format/hdf5_util.h"
+#include "lib/volume/volume_source.h"
+
+namespace octvol {
+
+namespace {
+
+constexpr hsize_t kMaxAxis = hsize_t(1) << 31;
+
+std::string shapeText(const hsize_t* dims, int rank) {
+  std::string out = "(";
+  for (int i = 0; i < rank; ++i) out += (i ? ", " : "") + std::to_string(dims[i]);
+  return out + ")";
+}
+
+// The file type as a short name for messages: int32, float64, string, ...
+std::string typeName(hid_t type) {
+  const H5T_class_t cls = H5Tget_class(type);
+  const std::string bits = std::to_string(H5Tget_size(type) * 8);
+  switch (cls) {
+    case H5T_INTEGER:
+      return (H5Tget_sign(type) == H5T_SGN_NONE ? "uint" : "int") + bits;
+    case H5T_FLOAT:
+      return "float" + bits;
+    case H5T_STRING:
+      return "string";
+    case H5T_BITFIELD:
+      return "bitfield";
+    case H5T_OPAQUE:
+      return "opaque";
+    case H5T_COMPOUND:
+      return "compound";
+    case H5T_REFERENCE:
+      return "reference";
+    case H5T_ENUM:
+      return "enum";
+    case H5T_VLEN:
+      return "variable-length";
+    case H5T_ARRAY:
+      return "array";
+    default:
+      return "unknown";
+  }
+}
+
+// Our voxel type for the file type, by class, size and sign; nothing else fits.
+bool voxelTypeOf(hid_t type, VoxelType& out) {
+  const H5T_class_t cls = H5Tget_class(type);
+  const size_t size = H5Tget_size(type);
+  if (cls == H5T_INTEGER) {
+    const bool isSigned = H5Tget_sign(type) != H5T_SGN_NONE;
+    if (size == 1 && !isSigned) return out = VoxelType::kUInt8, true;
+    if (size == 2 && !isSigned) return out = VoxelType::kUInt16, true;
+    if (size == 2 && isSigned) return out = VoxelType::kInt16, true;
+  } else if (cls == H5T_FLOAT && size == 4) {
+    return out = VoxelType::kFloat32, true;
+  }
+  return false;
+}
+
+hid_t memTypeOf(VoxelType t) {
+  switch (t) {
+    case VoxelType::kUInt8:
+      return H5T_NATIVE_UINT8;
+    case VoxelType::kUInt16:
+      return H5T_NATIVE_UINT16;
+    case VoxelType::kInt16:
+      return H5T_NATIVE_INT16;
+    case VoxelType::kFloat32:
+      return H5T_NATIVE_FLOAT;
+  }
+  return H5T_NATIVE_UINT8;
+}
+
+// Reads a 3-number attribute of the dataset into v; false if there is none.
+bool readTriple(hid_t dataset, const char* name, const std::string& where, double v[3]) {
+  const htri_t exists = H5Aexists(dataset, name);
+  if (exists <= 0) {
+    h5::errorStack();  // a failed lookup is "not there", not an error
+    return false;
+  }
+  const std::string what = where + ": attribute " + name;
+  h5::Handle attr =
+      h5::own<InputError>(H5Aopen(dataset, name, H5P_DEFAULT), H5Aclose, "cannot open " + what);
+  h5::Handle space = h5::ownSpace(H5Aget_space(attr), "cannot read " + what);
+  h5::Handle type = h5::ownType(H5Aget_type(attr), "cannot read " + what);
+  const H5T_class_t cls = H5Tget_class(type);
+  if ((cls != H5T_INTEGER && cls != H5T_FLOAT) || H5Sget_simple_extent_npoints(space) != 3)
+    throw InputError(what + " should hold 3 numbers but is " + typeName(type) + " with " +
+                     std::to_string(H5Sget_simple_extent_npoints(space)) +
+                     " elements; fix it or pass --spacing");
+  h5::check<InputError>(H5Aread(attr, H5T_NATIVE_DOUBLE, v), "cannot read " + what);
+  return true;
+}
+
+double positiveOr1(double v) {
+  v = std::fabs(v);
+  return std::isfinite(v) && v > 0 ? v : 1.0;
+}
+
+class Hdf5Source final : public VolumeSource {
+ public:
+  Hdf5Source(const std::string& path, const std::string& datasetPath)
+      : where_(path + ":" + datasetPath) {
+    h5::quietErrors();
+    // HDF5 says little about why a file cannot be opened; the OS says it exactly.
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+      throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
+    ::close(fd);
+    if (H5Fis_hdf5(path.c_str()) <= 0) {
+      h5::errorStack();
+      throw InputError(path + " is not an HDF5 file");
+    }
+    file_ = h5::own<InputError>(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
+                                "cannot open HDF5 file " + path);
+    dataset_ = h5::own<InputError>(
+        H5Dopen2(file_, datasetPath.c_str(), H5P_DEFAULT), H5Dclose,
+        path + " has no dataset " + datasetPath + " (h5ls -r " + path + " lists what it holds)");
+    fileSpace_ = h5::ownSpace(H5Dget_space(dataset_), "cannot read the shape of " + where_);
+
+    readShape();
+    readType();
+    checkFilters();
+    readSpacing();
+    info_.description =
+        "HDF5 " + std::filesystem::path(path).filename().string() + ":" + datasetPath;
+  }
+
+  const VolumeInfo& info() const override { return info_; }
+
+  void readSlab(uint32_t z0, uint32_t nz, void* dst) override {
+    OCTVOL_CHECK(uint64_t(z0) + nz <= info_.dims.z);
+    hsize_t start[4] = {0, 0, 0, 0};
+    hsize_t count[4] = {1, 1, 1, 1};
+    start[zAxis_] = z0;
+    count[zAxis_] = nz;
+    count[zAxis_ + 1] = info_.dims.y;
+    count[zAxis_ + 2] = info_.dims.x;
+    const std::string what = "cannot read slices " + std::to_string(z0) + ".." +
+                             std::to_string(z0 + nz - 1) + " of " + where_;
+    h5::check<InputError>(
+        H5Sselect_hyperslab(fileSpace_, H5S_SELECT_SET, start, nullptr, count, nullptr), what);
+    const hsize_t n = hsize_t(nz) * info_.dims.y * info_.dims.x;
+    h5::Handle memSpace = h5::ownSpace(H5Screate_simple(1, &n, nullptr), what);
+    h5::check<InputError>(
+        H5Dread(dataset_, memTypeOf(info_.type), memSpace, fileSpace_, H5P_DEFAULT, dst), what);
+  }
+
+ private:
+  // Rank 3 is (z, y, x); rank 4 may carry one extra axis of size 1 in front or behind.
+  void readShape() {
+    if (H5Sget_simple_extent_type(fileSpace_) != H5S_SIMPLE)
+      throw InputError(where_ + " is a scalar or empty dataset; a volume needs rank 3 (z, y, x)");
+    const int rank = H5Sget_simple_extent_ndims(fileSpace_);
+    hsize_t dims[H5S_MAX_RANK] = {};
+    if (rank < 0 || rank > H5S_MAX_RANK || H5Sget_simple_extent_dims(fileSpace_, dims, nullptr) < 0)
+      throw InputError("cannot read the shape of " + where_ + ": " + h5::errorStack());
+    if (rank == 4 && dims[0] == 1) {
+      zAxis_ = 1;
+    } else if (rank == 4 && dims[3] == 1) {
+      zAxis_ = 0;
+    } else if (rank != 3) {
+      throw InputError(where_ + " has rank " + std::to_string(rank) + " with shape " +
+                       shapeText(dims, rank) +
+                       "; a volume needs rank 3, stored (z, y, x) with x fastest");
+    }
+    for (int i = 0; i < 3; ++i) {
+      if (dims[zAxis_ + i] > kMaxAxis)
+        throw InputError(where_ + " has shape " + shapeText(dims, rank) +
+                         ", beyond the format's limit of 2^31 per axis");
+    }
+    info_.dims = glm::u32vec3(uint32_t(dims[zAxis_ + 2]), uint32_t(dims[zAxis_ + 1]),
+                              uint32_t(dims[zAxis_]));
+  }
+
+  void readType() {
+    h5::Handle type =
+        h5::own<InputError>(H5Dget_type(dataset_), H5Tclose, "cannot read the type of " + where_);
+    if (!voxelTypeOf(type, info_.type))
+      throw InputError(where_ + " holds " + typeName(type) +
+                       " voxels, which are not supported; the supported types are uint8, "
+                       "uint16, int16 and float32; convert the dataset to one of them");
+    validateDims(info_.dims, info_.type, where_);
+  }
+
+  // A compressed dataset whose filter is missing would fail on the first slab; say
+  // so now, with the fix.
+  void checkFilters() {
+    h5::Handle dcpl = h5::own<InputError>(H5Dget_create_plist(dataset_), H5Pclose,
+                                          "cannot read the storage of " + where_);
+    const int filters = H5Pget_nfilters(dcpl);
+    for (int i = 0; i < filters; ++i) {
+      unsigned flags = 0, config = 0;
+      size_t values = 0;
+      char name[64] = {};
+      const H5Z_filter_t id =
+          H5Pget_filter2(dcpl, unsigned(i), &flags, &values, nullptr, sizeof name, name, &config);
+      if (id < 0 || (flags & H5Z_FLAG_OPTIONAL)) continue;
+      if (H5Zfilter_avail(id) <= 0) {
+        h5::errorStack();
+        throw InputError(where_ + " is stored with HDF5 filter " + std::to_string(id) +
+                         (name[0] ? std::string(" (") + name + ")" : std::string()) +
+                         ", which this HDF5 library lacks; set HDF5_PLUGIN_PATH to a folder "
+                         "holding its plugin");
+      }
+    }
+  }
+
+  // "spacing" is (x, y, z) like VolumeInfo; "element_size_um" (ilastik, Fiji) is
+  // (z, y, x) like the dataset's axes.
+  void readSpacing() {
+    double v[3];
+    if (readTriple(dataset_, "spacing", where_, v)) {
+      info_.spacing = glm::dvec3(positiveOr1(v[0]), positiveOr1(v[1]), positiveOr1(v[2]));
+    } else if (readTriple(dataset_, "element_size_um", where_, v)) {
+      info_.spacing = glm::dvec3(positiveOr1(v[2]), positiveOr1(v[1]), positiveOr1(v[0]));
+    }
+  }
+
+  std::string where_;  // "file.h5:/dataset", for messages
+  h5::Handle file_;
+  h5::Handle dataset_;
+  h5::Handle fileSpace_;
+  int zAxis_ = 0;  // index of the z axis among the dataset's dims
+  VolumeInfo info_;
+};
+
+}  // namespace
+
+std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset) {
+  return std::make_unique<Hdf5Source>(path, dataset);
+}
+
+}  // namespace octvol

@@ -1,0 +1,140 @@
+// Headerless raw volumes, and the contiguous pread() reader that NIfTI .nii shares.
+//
+// The file is never mapped or read whole: each slab is one pread() at its offset, so
+// a volume larger than memory streams in slab-sized pieces.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+#include "format/error.h"
+#include "format/voxel_type.h"
+#include "lib/volume/volume_source.h"
+
+namespace octvol {
+
+namespace {
+
+std::string dimsText(const glm::u32vec3& d) {
+  return std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
+}
+
+class RawSource final : public VolumeSource {
+ public:
+  RawSource(const std::string& path, const VolumeInfo& info, ByteOrder order, uint64_t offset)
+      : path_(path), info_(info), order_(order), offset_(offset) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0)
+      throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
+  }
+  ~RawSource() override { ::close(fd_); }
+  RawSource(const RawSource&) = delete;
+  RawSource& operator=(const RawSource&) = delete;
+
+  const VolumeInfo& info() const override { return info_; }
+
+  void readSlab(uint32_t z0, uint32_t nz, void* dst) override {
+    OCTVOL_CHECK(uint64_t(z0) + nz <= info_.dims.z);
+    const uint64_t bytes = uint64_t(nz) * info_.sliceBytes();
+    const uint64_t start = offset_ + uint64_t(z0) * info_.sliceBytes();
+    auto* out = static_cast<unsigned char*>(dst);
+    // pread may return less than asked (large requests, signals); loop until done.
+    for (uint64_t done = 0; done < bytes;) {
+      const size_t want = size_t(std::min<uint64_t>(bytes - done, uint64_t(1) << 30));
+      const ssize_t got = ::pread(fd_, out + done, want, off_t(start + done));
+      if (got < 0) {
+        if (errno == EINTR) continue;
+        throw IoError("cannot read " + path_ + " at byte " + std::to_string(start + done) + ": " +
+                      std::strerror(errno));
+      }
+      if (got == 0)
+        throw InputError(path_ + " ended at byte " + std::to_string(start + done) +
+                         " while reading slices " + std::to_string(z0) + ".." +
+                         std::to_string(z0 + nz - 1) +
+                         "; was the file truncated while being read?");
+      done += uint64_t(got);
+    }
+    volume_detail::toHostOrder(dst, uint64_t(nz) * info_.dims.x * info_.dims.y, info_.type, order_);
+  }
+
+ private:
+  std::string path_;
+  VolumeInfo info_;
+  ByteOrder order_;
+  uint64_t offset_;
+  int fd_ = -1;
+};
+
+}  // namespace
+
+namespace volume_detail {
+
+std::unique_ptr<VolumeSource> openContiguousVolume(const std::string& path, const VolumeInfo& info,
+                                                   ByteOrder order, uint64_t offset) {
+  return std::make_unique<RawSource>(path, info, order, offset);
+}
+
+void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order) {
+  if (order == ByteOrder::kLittle) return;  // the host is little-endian (format/layout.h)
+  auto* bytes = static_cast<unsigned char*>(data);
+  switch (format::voxelBytes(type)) {
+    case 2:
+      for (uint64_t i = 0; i < count; ++i) {
+        uint16_t v;
+        std::memcpy(&v, bytes + 2 * i, 2);
+        v = __builtin_bswap16(v);
+        std::memcpy(bytes + 2 * i, &v, 2);
+      }
+      break;
+    case 4:
+      for (uint64_t i = 0; i < count; ++i) {
+        uint32_t v;
+        std::memcpy(&v, bytes + 4 * i, 4);
+        v = __builtin_bswap32(v);
+        std::memcpy(bytes + 4 * i, &v, 4);
+      }
+      break;
+    default:
+      break;  // single bytes have no order
+  }
+}
+
+}  // namespace volume_detail
+
+std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawParams& params) {
+  validateDims(params.dims, params.type, path);
+
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0)
+    throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
+  if (!S_ISREG(st.st_mode))
+    throw InputError(path + " is not a regular file; a raw volume must be a file");
+
+  // The size must match exactly: a wrong --dims or --type almost never gives the
+  // right size by chance, so this catches most mistakes before anything is built.
+  VolumeInfo info;
+  info.dims = params.dims;
+  info.type = params.type;
+  const uint64_t dataBytes = info.voxelCount() * format::voxelBytes(info.type);
+  uint64_t expected = 0;
+  const bool overflow = __builtin_add_overflow(dataBytes, params.headerBytes, &expected);
+  const auto actual = uint64_t(st.st_size);
+  if (overflow || expected != actual) {
+    throw InputError(path + ": expected " +
+                     (overflow ? std::string("more than 2^64") : std::to_string(expected)) +
+                     " bytes (" + std::to_string(params.headerBytes) + "-byte header + " +
+                     dimsText(params.dims) + " " + format::voxelTypeName(params.type) + " = " +
+                     std::to_string(dataBytes) + " bytes of voxels), but the file has " +
+                     std::to_string(actual) + " bytes; check --dims, --type and --header");
+  }
+
+  info.spacing = params.spacing;
+  info.description = "raw " + std::filesystem::path(path).filename().string();
+  return volume_detail::openContiguousVolume(path, info, params.byteOrder, params.headerBytes);
+}
+
+}  // namespace octvol

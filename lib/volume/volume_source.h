@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include <glm/common.hpp>
 #include <glm/vec3.hpp>
 
 #include "format/layout.h"
@@ -64,5 +65,19 @@ std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std:
 // anything else as raw (which needs params with dims). `spacing`, when given,
 // overrides what the file says.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
+
+// Pieces the readers in lib/volume/ share; not for other callers.
+namespace volume_detail {
+
+// Voxels stored contiguously from byte `offset` of the file at `path`, described by
+// `info` as given (the caller has checked dims and the file's size). The source owns
+// its file descriptor; raw and NIfTI .nii files both read through it.
+std::unique_ptr<VolumeSource> openContiguousVolume(const std::string& path, const VolumeInfo& info,
+                                                   ByteOrder order, uint64_t offset);
+
+// Puts `count` voxels of `type`, stored in `order`, into host order in place.
+void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order);
+
+}  // namespace volume_detail
 
 }  // namespace octvol

@@ -2,7 +2,6 @@
 #include <sys/resource.h>
 
 #include <tbb/global_control.h>
-#include <tbb/info.h>
 
 #include <cstdio>
 #include <fstream>
@@ -79,7 +78,7 @@ nlohmann::json reportJson(const BuildReport& r, const std::string& input, const 
           {"stored_bricks", r.storedBricks},
           {"nodes", r.nodes},
           {"nan_voxels", r.nanVoxels},
-          {"threads", tbb::this_task_arena::max_concurrency()},
+          {"threads", tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)},
           {"seconds",
            {{"read", r.seconds.read},
             {"octree", r.seconds.octree},
