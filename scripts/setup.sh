@@ -18,7 +18,7 @@ packages=(
   libgtest-dev                    # the test suite
   mricron-data                    # real input: ch2.nii.gz MRI head
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
-  time                            # /usr/bin/time -v for peak RSS in bench/
+  python3                         # bench/ scripts
 )
 
 missing=()

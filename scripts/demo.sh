@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The main job on the embedded sample: set up, build, convert samples/demo.nii.gz
+# (64x64x48, a knot and two vessels) into an .octv file, and describe it.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$root/scripts/setup.sh"
+out="$root/build/demo"
+mkdir -p "$out"
+"$root/build/bin/octbuild" "$root/samples/demo.nii.gz" -o "$out/demo.octv" --force \
+  --range tube=40:255 --range all=1:255
+"$root/build/bin/octrender" info "$out/demo.octv"
+echo "demo: wrote $out/demo.octv"
