@@ -198,33 +198,23 @@ class SlabBuilder {
     return bx + size_t(grid.x) * (by + size_t(grid.y) * layer);
   }
 
-  // Pass A: gather each brick (padding = background), summarise its leaves, and
-  // decide whether it is stored at all.
+  // Pass A: summarise each brick's leaves straight from the slab, decide whether it
+  // is stored at all, and gather only the bricks that are (padding = background).
   void summariseBricks(const SlabView<T>& view, uint32_t bz0, uint32_t bz1, LeafGrid& leaves) {
     const glm::u32vec3 grid = layout_.brickGrid();
     const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
-    const size_t brickVoxels = size_t(brick_) * brick_ * brick_;
+    const uint32_t leaf = 1u << layout_.leafLog2;
+    const T background = T(options_.background);
     tbb::parallel_for(tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t i = r.begin(); i != r.end(); ++i) {
         const uint32_t bx = uint32_t(i % grid.x), by = uint32_t(i / grid.x % grid.y);
         const uint32_t layer = uint32_t(i / (size_t(grid.x) * grid.y));
         const glm::u32vec3 origin = glm::u32vec3(bx, by, bz0 + layer) * brick_;
         const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), info_.dims - origin);
-        T* dst = brickData(i);
-        if (extent != glm::u32vec3(brick_))
-          std::copy(backgroundBrick_.begin(), backgroundBrick_.end(), dst);
-        for (uint32_t z = 0; z < extent.z; ++z)
-          for (uint32_t y = 0; y < extent.y; ++y)
-            std::memcpy(dst + (size_t(z) * brick_ + y) * brick_,
-                        view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
         BrickState& s = states_[i];
-        s.nanVoxels = summariseBrick(dst, layout_.brickLog2, origin, extent, leaves);
-        if (std::memcmp(dst, backgroundBrick_.data(), brickVoxels * sizeof(T)) == 0) {
-          s.kind = BrickState::kFill;
-          continue;
-        }
-        // Constant when every leaf of the brick holds the same single value.
-        const uint32_t leaf = 1u << layout_.leafLog2;
+        s.nanVoxels = summariseOctant(view, origin, extent, leaves);
+        // Constant when every leaf holds the same single value; fill when that value
+        // is, bit for bit, the background.
         const LeafRange& first = leaves.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
         bool constant = s.nanVoxels == 0 && first.min == first.max;
         for (uint32_t z = 0; constant && z < extent.z; z += leaf)
@@ -234,7 +224,21 @@ class SlabBuilder {
                                              (origin.z + z) / leaf);
               constant = l.min == first.min && l.max == first.min;
             }
-        s.kind = constant ? BrickState::kConstant : BrickState::kData;
+        bool fill = constant && first.min == float(background);
+        if (fill && std::is_floating_point_v<T>)  // -0.0 equals 0.0 but is not the same bits
+          for (uint32_t z = 0; fill && z < extent.z; ++z)
+            for (uint32_t y = 0; fill && y < extent.y; ++y)
+              fill = std::memcmp(view.row(origin.y + y, origin.z + z) + origin.x,
+                                 backgroundBrick_.data(), extent.x * sizeof(T)) == 0;
+        s.kind = fill ? BrickState::kFill : constant ? BrickState::kConstant : BrickState::kData;
+        if (fill) continue;
+        T* dst = brickData(i);
+        if (extent != glm::u32vec3(brick_))
+          std::copy(backgroundBrick_.begin(), backgroundBrick_.end(), dst);
+        for (uint32_t z = 0; z < extent.z; ++z)
+          for (uint32_t y = 0; y < extent.y; ++y)
+            std::memcpy(dst + (size_t(z) * brick_ + y) * brick_,
+                        view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
       }
     });
     uint64_t nans = 0;

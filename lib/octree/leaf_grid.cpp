@@ -1,7 +1,9 @@
 #include "lib/octree/leaf_grid.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 
 namespace octvol {
 
@@ -18,56 +20,63 @@ LeafGrid::LeafGrid(const glm::u32vec3& volumeDims, int leafLog2) : leafLog2_(lea
   leaves_.resize(size_t(dims_.x) * dims_.y * dims_.z);
 }
 
-namespace {
 template <class T>
-inline bool isNaN(T v) {
-  if constexpr (std::is_floating_point_v<T>) return std::isnan(v);
-  else return false;
-}
-}  // namespace
-
-template <class T>
-uint64_t summariseBrick(const T* brick, int brickLog2, const glm::u32vec3& origin,
-                        const glm::u32vec3& extent, LeafGrid& grid) {
-  const uint32_t b = 1u << brickLog2;
+uint64_t summariseOctant(const SlabView<T>& view, const glm::u32vec3& origin,
+                         const glm::u32vec3& extent, LeafGrid& grid) {
   const uint32_t s = 1u << grid.leafLog2();
-  uint64_t nanCount = 0;
-  for (uint32_t lz = 0; lz < extent.z; lz += s)
-    for (uint32_t ly = 0; ly < extent.y; ly += s)
-      for (uint32_t lx = 0; lx < extent.x; lx += s) {
-        LeafRange r;
-        uint64_t nans = 0, voxels = 0;
-        const uint32_t ez = std::min(lz + s, extent.z), ey = std::min(ly + s, extent.y),
-                       ex = std::min(lx + s, extent.x);
-        for (uint32_t z = lz; z < ez; ++z)
-          for (uint32_t y = ly; y < ey; ++y) {
-            const T* row = brick + (size_t(z) * b + y) * b;
-            for (uint32_t x = lx; x < ex; ++x) {
-              T v = row[x];
-              if (isNaN(v)) {
-                ++nans;
-                continue;
-              }
-              float f = float(v);
-              r.min = std::min(r.min, f);
-              r.max = std::max(r.max, f);
+  const glm::u32vec3 leaves = (extent + glm::u32vec3(s - 1)) / s;
+  // Running min/max per leaf of the octant, in the voxel type: comparisons written
+  // so that NaN (float) drops out, and counted apart.
+  constexpr size_t kMaxLeaves = 64;
+  std::array<T, kMaxLeaves> mn, mx;
+  std::array<uint32_t, kMaxLeaves> nans, counts;
+  uint64_t nanTotal = 0;
+  for (uint32_t lz = 0; lz < leaves.z; ++lz)
+    for (uint32_t ly = 0; ly < leaves.y; ++ly) {
+      mn.fill(std::numeric_limits<T>::max());
+      mx.fill(std::numeric_limits<T>::lowest());
+      nans.fill(0);
+      counts.fill(0);
+      const uint32_t z1 = std::min((lz + 1) * s, extent.z), y1 = std::min((ly + 1) * s, extent.y);
+      for (uint32_t z = lz * s; z < z1; ++z)
+        for (uint32_t y = ly * s; y < y1; ++y) {
+          const T* row = view.row(origin.y + y, origin.z + z) + origin.x;
+          for (uint32_t lx = 0; lx < leaves.x; ++lx) {
+            const uint32_t x0 = lx * s, x1 = std::min(x0 + s, extent.x);
+            T a = mn[lx], b = mx[lx];
+            for (uint32_t x = x0; x < x1; ++x) {
+              const T v = row[x];
+              a = v < a ? v : a;
+              b = v > b ? v : b;
             }
-            voxels += ex - lx;
+            mn[lx] = a;
+            mx[lx] = b;
+            counts[lx] += x1 - x0;
+            if constexpr (std::is_floating_point_v<T>)
+              for (uint32_t x = x0; x < x1; ++x) nans[lx] += std::isnan(row[x]) ? 1 : 0;
           }
-        r.nan = nans == 0 ? 0 : (nans == voxels ? 2 : 1);
-        nanCount += nans;
-        grid.at((origin.x + lx) / s, (origin.y + ly) / s, (origin.z + lz) / s) = r;
+        }
+      for (uint32_t lx = 0; lx < leaves.x; ++lx) {
+        LeafRange r;
+        if (nans[lx] < counts[lx]) {
+          r.min = float(mn[lx]);
+          r.max = float(mx[lx]);
+        }
+        r.nan = nans[lx] == 0 ? 0 : (nans[lx] == counts[lx] ? 2 : 1);
+        nanTotal += nans[lx];
+        grid.at(origin.x / s + lx, origin.y / s + ly, origin.z / s + lz) = r;
       }
-  return nanCount;
+    }
+  return nanTotal;
 }
 
-template uint64_t summariseBrick<uint8_t>(const uint8_t*, int, const glm::u32vec3&,
-                                          const glm::u32vec3&, LeafGrid&);
-template uint64_t summariseBrick<uint16_t>(const uint16_t*, int, const glm::u32vec3&,
+template uint64_t summariseOctant<uint8_t>(const SlabView<uint8_t>&, const glm::u32vec3&,
                                            const glm::u32vec3&, LeafGrid&);
-template uint64_t summariseBrick<int16_t>(const int16_t*, int, const glm::u32vec3&,
-                                          const glm::u32vec3&, LeafGrid&);
-template uint64_t summariseBrick<float>(const float*, int, const glm::u32vec3&,
-                                        const glm::u32vec3&, LeafGrid&);
+template uint64_t summariseOctant<uint16_t>(const SlabView<uint16_t>&, const glm::u32vec3&,
+                                            const glm::u32vec3&, LeafGrid&);
+template uint64_t summariseOctant<int16_t>(const SlabView<int16_t>&, const glm::u32vec3&,
+                                           const glm::u32vec3&, LeafGrid&);
+template uint64_t summariseOctant<float>(const SlabView<float>&, const glm::u32vec3&,
+                                         const glm::u32vec3&, LeafGrid&);
 
 }  // namespace octvol

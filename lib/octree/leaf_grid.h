@@ -1,7 +1,7 @@
 // The octree's bottom level: the value range of every leaf cube of the volume.
 //
-// octbuild fills it brick by brick while streaming (leaves never straddle bricks,
-// so bricks can be summarised in parallel); buildNodeTable() then folds it into the
+// octbuild fills it brick by brick while streaming, reading the slab in place
+// (leaves never straddle bricks, so bricks can be summarised in parallel); buildNodeTable() then folds it into the
 // node table. It costs 12 bytes per leaf, i.e. 12 / 8^3 bytes per voxel with the
 // default 8^3 leaves: 24 MiB for a 1 GiB volume.
 #pragma once
@@ -11,6 +11,8 @@
 #include <vector>
 
 #include <glm/vec3.hpp>
+
+#include "lib/volume/slab_view.h"
 
 namespace octvol {
 
@@ -42,11 +44,11 @@ class LeafGrid {
   std::vector<LeafRange> leaves_;
 };
 
-// Summarises the leaves of one brick: `brick` holds 2^brickLog2 cubed voxels, x
-// fastest, starting at voxel `origin`; only the first `extent` voxels per axis are
-// inside the volume. Returns the number of NaN voxels seen.
+// Summarises the leaves of the octant [origin, origin + extent) straight from the
+// slab (origin a multiple of the leaf size, extent at most 64 leaves per axis and
+// clipped to the volume). Returns the number of NaN voxels seen.
 template <class T>
-uint64_t summariseBrick(const T* brick, int brickLog2, const glm::u32vec3& origin,
-                        const glm::u32vec3& extent, LeafGrid& grid);
+uint64_t summariseOctant(const SlabView<T>& view, const glm::u32vec3& origin,
+                         const glm::u32vec3& extent, LeafGrid& grid);
 
 }  // namespace octvol

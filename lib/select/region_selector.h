@@ -31,6 +31,7 @@
 
 #include "format/layout.h"
 #include "lib/select/block_ratios.h"
+#include "lib/volume/slab_view.h"
 
 namespace octvol {
 
@@ -41,22 +42,6 @@ struct SelectionStats {
 
   void add(const SelectionStats& o);
   uint64_t blockCount() const;
-};
-
-// Voxels of consecutive slices held in memory, read with indices clamped to the
-// volume (edge replication). The held slices must include every clamped z asked.
-template <class T>
-struct SlabView {
-  const T* data = nullptr;  // slice firstZ first, x fastest
-  glm::u32vec3 dims{0};     // of the whole volume
-  uint32_t firstZ = 0;
-  uint32_t slices = 0;
-
-  const T* row(int64_t y, int64_t z) const {
-    y = std::clamp<int64_t>(y, 0, int64_t(dims.y) - 1);
-    z = std::clamp<int64_t>(z, 0, int64_t(dims.z) - 1) - firstZ;
-    return data + (size_t(z) * dims.y + size_t(y)) * dims.x;
-  }
 };
 
 // Maps a voxel value to its class for one range: 1 below, 2 inside, 4 above, 0 NaN.

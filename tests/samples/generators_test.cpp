@@ -2,6 +2,8 @@
 // Marschner-Lobb against its formula; the tube volumes against a brute-force
 // evaluation of every segment at every voxel; sparsity and background; octsample's
 // files read back byte for byte.
+#include "samples/generators.h"
+
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 #include <zlib.h>
@@ -10,13 +12,11 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <glm/geometric.hpp>
 #include <numbers>
 #include <vector>
 
-#include <glm/geometric.hpp>
-
 #include "format/error.h"
-#include "samples/generators.h"
 #include "tests/test_util.h"
 
 namespace octvol::samples {
@@ -106,8 +106,8 @@ void expectMatchesBruteForce(const SampleSpec& spec, uint32_t z0, uint32_t nz) {
 // ---- Names and specs ----------------------------------------------------------------
 
 TEST(Generators, NamesRoundTrip) {
-  for (SampleKind k : {SampleKind::kKnot, SampleKind::kVessels, SampleKind::kMarschnerLobb,
-                       SampleKind::kDemo}) {
+  for (SampleKind k :
+       {SampleKind::kKnot, SampleKind::kVessels, SampleKind::kMarschnerLobb, SampleKind::kDemo}) {
     EXPECT_EQ(parseSampleKind(sampleKindName(k)), k);
   }
   EXPECT_EQ(parseSampleKind("ml"), SampleKind::kMarschnerLobb);
@@ -134,8 +134,8 @@ TEST(Generators, RejectsBadDims) {
 // ---- Determinism ----------------------------------------------------------------------
 
 TEST(Generators, SameSpecSameBytes) {
-  for (SampleKind k : {SampleKind::kKnot, SampleKind::kVessels, SampleKind::kMarschnerLobb,
-                       SampleKind::kDemo}) {
+  for (SampleKind k :
+       {SampleKind::kKnot, SampleKind::kVessels, SampleKind::kMarschnerLobb, SampleKind::kDemo}) {
     const SampleSpec spec = specOf(k, {37, 29, 53});
     EXPECT_EQ(generate(spec, 53), generate(spec, 53)) << sampleKindName(k);
   }
@@ -146,8 +146,8 @@ TEST(Generators, SameSpecSameBytes) {
 }
 
 TEST(Generators, SlabSplitDoesNotMatter) {
-  for (SampleKind k : {SampleKind::kKnot, SampleKind::kVessels, SampleKind::kMarschnerLobb,
-                       SampleKind::kDemo}) {
+  for (SampleKind k :
+       {SampleKind::kKnot, SampleKind::kVessels, SampleKind::kMarschnerLobb, SampleKind::kDemo}) {
     for (bool f : {false, true}) {
       const SampleSpec spec = specOf(k, {33, 27, 70}, f);
       const std::vector<uint8_t> whole = generate(spec, 70);
@@ -245,8 +245,8 @@ TEST(Generators, VesselsAreSparseWithZeroBackground) {
   // Every slice is crossed by some vessel: the trunk runs the whole depth.
   for (uint32_t z = 0; z < spec.dims.z; ++z) {
     const auto slice = v.begin() + ptrdiff_t(z * spec.sliceBytes());
-    ASSERT_TRUE(std::any_of(slice, slice + ptrdiff_t(spec.sliceBytes()),
-                            [](uint8_t b) { return b != 0; }))
+    ASSERT_TRUE(
+        std::any_of(slice, slice + ptrdiff_t(spec.sliceBytes()), [](uint8_t b) { return b != 0; }))
         << "slice " << z;
   }
 }
@@ -278,7 +278,8 @@ TEST(Generators, DemoHasKnotAndFainterVessels) {
   uint8_t vesselPeak = 0;
   for (uint32_t z = 0; z < 48; ++z) {
     for (uint32_t y = 0; y < 12; ++y) {
-      for (uint32_t x = 0; x < 12; ++x) vesselPeak = std::max(vesselPeak, at(v, spec.dims, x, y, z));
+      for (uint32_t x = 0; x < 12; ++x)
+        vesselPeak = std::max(vesselPeak, at(v, spec.dims, x, y, z));
     }
   }
   EXPECT_GT(vesselPeak, 100);
@@ -336,15 +337,36 @@ TEST(Generators, OctsampleWritesRawAndNifti) {
 TEST(Generators, OctsampleFailsCleanly) {
   test::TempDir dir;
   const std::string out = dir.file("x.raw");
-  for (const std::string& args : {"bogus -o " + out, "knot --dims 0,4,4 -o " + out,
-                                 "knot --dims 4,4 -o " + out, "knot --dims 4,a,4 -o " + out,
-                                 "knot -o " + dir.file("x.bin"), "knot -o " + dir.file("missing") + "/x.raw"}) {
+  for (const std::string& args :
+       {"bogus -o " + out, "knot --dims 0,4,4 -o " + out, "knot --dims 4,4 -o " + out,
+        "knot --dims 4,a,4 -o " + out, "knot -o " + dir.file("x.bin"),
+        "knot -o " + dir.file("missing") + "/x.raw"}) {
     const test::RunResult r = test::run(test::tool("octsample") + " " + args);
     EXPECT_EQ(r.exitCode, 1) << args << ": " << r.out;
     EXPECT_NE(r.out.find("octsample: "), std::string::npos) << args << ": " << r.out;
   }
   // Nothing left behind, not even a temporary file.
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
+}
+
+}  // namespace
+}  // namespace octvol::samples
+
+// The committed demo input is what the generator makes: regenerate it with
+// `octsample demo -o samples/demo.nii.gz` if the demo's definition changes.
+#include "lib/volume/volume_source.h"
+
+namespace octvol::samples {
+namespace {
+
+TEST(Generators, CommittedDemoMatchesTheGenerator) {
+  auto src = openNiftiVolume(std::string(OCTVOL_SOURCE_DIR) + "/samples/demo.nii.gz");
+  const SampleSpec spec = defaultSpec(SampleKind::kDemo);
+  ASSERT_EQ(src->info().dims, spec.dims);
+  std::vector<uint8_t> got(spec.totalBytes()), want(spec.totalBytes());
+  src->readSlab(0, spec.dims.z, got.data());
+  SampleGenerator(spec).fillSlab(0, spec.dims.z, want.data());
+  EXPECT_TRUE(got == want) << "samples/demo.nii.gz is stale";
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // nothing behind, --force, info (text and JSON), NIfTI input, and files that are not
 // ours, truncated, or of a future major version.
 #include <gtest/gtest.h>
+#define XXH_INLINE_ALL  // header-only: no link dependency for one checksum
 #include <xxhash.h>
 
 #include <algorithm>
@@ -342,7 +343,7 @@ TEST(OctbuildCli, ConvertsAHandWrittenNifti) {
 
 // ---- Files that are not ours, damaged, or from the future ----
 
-TEST(OctrenderCli, InfoRejectsAFileThatIsNotOurs) {
+TEST(OctbuildCli, OctrenderInfoRejectsAFileThatIsNotOurs) {
   test::TempDir dir;
   test::writeFile(dir.file("noise.octv"), test::randomBytes(20000, 71));
   test::RunResult r = octrender("info " + quoted(dir.file("noise.octv")));
@@ -354,7 +355,7 @@ TEST(OctrenderCli, InfoRejectsAFileThatIsNotOurs) {
   EXPECT_NE(r.out.find("missing.octv"), std::string::npos) << r.out;
 }
 
-TEST(OctrenderCli, InfoRejectsTruncatedCopies) {
+TEST(OctbuildCli, OctrenderInfoRejectsTruncatedCopies) {
   test::TempDir dir;
   const std::vector<uint8_t> good = test::readFile(buildSmallFile(dir));
   ASSERT_GT(good.size(), 4096u);
@@ -365,7 +366,9 @@ TEST(OctrenderCli, InfoRejectsTruncatedCopies) {
     test::RunResult r = octrender("info " + quoted(dir.file("cut.octv")));
     EXPECT_EQ(r.exitCode, 3) << r.out;
     EXPECT_NE(r.out.find("cut.octv"), std::string::npos) << r.out;
-    if (n >= 304) EXPECT_NE(r.out.find("truncated"), std::string::npos) << r.out;
+    if (n >= 304) {
+      EXPECT_NE(r.out.find("truncated"), std::string::npos) << r.out;
+    }
   }
   // Trailing bytes are damage too.
   std::vector<uint8_t> longer = good;
@@ -374,7 +377,7 @@ TEST(OctrenderCli, InfoRejectsTruncatedCopies) {
   EXPECT_EQ(octrender("info " + quoted(dir.file("long.octv"))).exitCode, 3);
 }
 
-TEST(OctrenderCli, InfoRefusesAFutureMajorVersionByName) {
+TEST(OctbuildCli, OctrenderInfoRefusesAFutureMajorVersionByName) {
   test::TempDir dir;
   std::vector<uint8_t> bytes = test::readFile(buildSmallFile(dir));
   ASSERT_GE(bytes.size(), 304u);
