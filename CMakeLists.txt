@@ -28,11 +28,11 @@ find_package(glm CONFIG REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 
-execute_process(COMMAND git -C ${CMAKE_SOURCE_DIR} rev-parse --short=12 HEAD
-  OUTPUT_VARIABLE OCTVOL_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT OCTVOL_GIT_REVISION)
-  set(OCTVOL_GIT_REVISION "unknown")
-endif()
+# The git revision each file's provenance records, refreshed on every build.
+add_custom_target(octvol_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+          -DOUT=${CMAKE_BINARY_DIR}/generated/git_revision.h -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/git_revision.h)
 
 # HDF5 plugins built here land in one folder, so tests and users can point
 # HDF5_PLUGIN_PATH at it.

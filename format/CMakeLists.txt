@@ -11,8 +11,9 @@ add_library(octvol_format STATIC
   zstd_filter.c)
 target_include_directories(octvol_format PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(octvol_format PRIVATE ${HDF5_INCLUDE_DIRS})
-target_compile_definitions(octvol_format PRIVATE
-  OCTVOL_VERSION="${PROJECT_VERSION}" OCTVOL_GIT_REVISION="${OCTVOL_GIT_REVISION}")
+target_compile_definitions(octvol_format PRIVATE OCTVOL_VERSION="${PROJECT_VERSION}")
+target_include_directories(octvol_format PRIVATE ${CMAKE_BINARY_DIR}/generated)
+add_dependencies(octvol_format octvol_git_revision)
 target_link_libraries(octvol_format
   PUBLIC glm::glm
   PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} PkgConfig::ZSTD PkgConfig::XXHASH

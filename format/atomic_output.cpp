@@ -68,9 +68,10 @@ AtomicOutput::AtomicOutput(const std::string& target, bool overwrite) : target_(
     throw IoError("cannot write " + target + ": folder " + dir.string() + " does not exist");
   if (::access(dir.c_str(), W_OK) != 0)
     throw IoError("cannot write " + target + ": folder " + dir.string() + " is not writable");
-  temp_ = (dir / ("." + t.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                  std::to_string(gCounter++)))
-              .string();
+  std::string name = ".";
+  name += t.filename().string();
+  name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(gCounter++);
+  temp_ = (dir / name).string();
   slot_ = claimSlot(temp_);
 }
 

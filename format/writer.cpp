@@ -327,7 +327,8 @@ void Writer::finish(const Tables& tables) {
   {
     std::string version = std::to_string(kMajorVersion) + "." + std::to_string(kMinorVersion);
     writeStringAttr(m.file, "octvol_format", version);
-    writeStringAttr(m.file, "octvol_tool", "octbuild " OCTVOL_VERSION " (" OCTVOL_GIT_REVISION ")");
+    writeStringAttr(m.file, "octvol_tool",
+                    std::string("octbuild ") + octvolVersion() + " (" + octvolGitRevision() + ")");
     writeStringAttr(m.file, "voxel_type", voxelTypeName(l.type));
     uint32_t dims[3] = {l.dims.x, l.dims.y, l.dims.z};
     writeAttr(m.file, "dims_xyz", H5T_STD_U32LE, 3, dims);
