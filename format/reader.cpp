@@ -59,9 +59,11 @@ std::span<const T> OctvFile::table(const TableRef& ref, const char* name) const 
 
 void OctvFile::validate() {
   const std::string& p = path();
-  if (map_.size() < sizeof(FileHeader) ||
-      std::memcmp(map_.data(), kMagic, sizeof(kMagic)) != 0)
+  if (map_.size() < sizeof(kMagic) || std::memcmp(map_.data(), kMagic, sizeof(kMagic)) != 0)
     throw FormatError(p + " is not an octvol file (no OCTVOL signature at byte 0)");
+  if (map_.size() < sizeof(FileHeader))
+    throw FormatError(p + " is truncated: " + std::to_string(map_.size()) +
+                      " bytes, shorter than its header");
   std::memcpy(&header_, map_.data(), sizeof(FileHeader));
   const FileHeader& h = header_;
   if (h.major != kMajorVersion)

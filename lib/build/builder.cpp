@@ -411,17 +411,26 @@ BuildReport buildTyped(VolumeSource& source, const std::string& outPath,
 
 std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::VoxelType type) {
   if (!options.ranges.empty()) return options.ranges;
+  // Every value above the background; below it when the background is the largest
+  // value the type holds.
   RangeSpec all;
   all.name = "all";
   const double bg = options.background;
+  double lowest = -std::numeric_limits<double>::infinity();
+  double highest = std::numeric_limits<double>::infinity();
   switch (type) {
-    case format::VoxelType::kUInt8: all.lo = bg + 1, all.hi = 255; break;
-    case format::VoxelType::kUInt16: all.lo = bg + 1, all.hi = 65535; break;
-    case format::VoxelType::kInt16: all.lo = bg + 1, all.hi = 32767; break;
-    case format::VoxelType::kFloat32:
-      all.lo = std::nextafter(bg, std::numeric_limits<double>::infinity());
-      all.hi = std::numeric_limits<double>::infinity();
-      break;
+    case format::VoxelType::kUInt8: lowest = 0, highest = 255; break;
+    case format::VoxelType::kUInt16: lowest = 0, highest = 65535; break;
+    case format::VoxelType::kInt16: lowest = -32768, highest = 32767; break;
+    case format::VoxelType::kFloat32: break;
+  }
+  const bool integral = type != format::VoxelType::kFloat32;
+  if (bg < highest) {
+    all.lo = integral ? bg + 1 : std::nextafter(bg, highest);
+    all.hi = highest;
+  } else {
+    all.lo = lowest;
+    all.hi = integral ? bg - 1 : std::nextafter(bg, lowest);
   }
   return {all};
 }

@@ -27,7 +27,7 @@ enum class NanPolicy {
 };
 
 struct BuildOptions {
-  std::vector<RangeSpec> ranges;  // none: one selection "all" of every non-background value
+  std::vector<RangeSpec> ranges;  // none: one selection "all", see effectiveRanges()
   BlockRatios ratios = BlockRatios::paperDefault();
   int brickLog2 = 5;              // bricks (HDF5 chunks) of 32^3 voxels
   int zstdLevel = 3;
@@ -63,7 +63,9 @@ struct BuildReport {
 BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
                               const BuildOptions& options);
 
-// The ranges actually used for `options` on a volume of `type` ("all" when none given).
+// The ranges used for `options` on a volume of `type`: options.ranges, or when none
+// is given one selection "all" of every value above the background (below it, when
+// the background is the largest value the type holds).
 std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::VoxelType type);
 
 }  // namespace octvol

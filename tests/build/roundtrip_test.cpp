@@ -155,3 +155,29 @@ TEST(RoundTrip, ThroughTheRawReaderWithHeader) {
 
 }  // namespace
 }  // namespace octvol
+
+namespace octvol {
+namespace {
+
+TEST(DefaultRange, AboveTheBackgroundOrBelowItAtTheTypesTop) {
+  BuildOptions opt;
+  auto r = effectiveRanges(opt, VoxelType::kUInt8);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].lo, 1);
+  EXPECT_EQ(r[0].hi, 255);
+  opt.background = 255;
+  r = effectiveRanges(opt, VoxelType::kUInt8);
+  EXPECT_EQ(r[0].lo, 0);
+  EXPECT_EQ(r[0].hi, 254);
+  opt.background = -1024;
+  r = effectiveRanges(opt, VoxelType::kInt16);
+  EXPECT_EQ(r[0].lo, -1023);
+  EXPECT_EQ(r[0].hi, 32767);
+  opt.background = 0.5;
+  r = effectiveRanges(opt, VoxelType::kFloat32);
+  EXPECT_GT(r[0].lo, 0.5);
+  EXPECT_TRUE(std::isinf(r[0].hi));
+}
+
+}  // namespace
+}  // namespace octvol

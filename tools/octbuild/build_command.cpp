@@ -119,7 +119,8 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
   auto* sel = "Block selection";
   app.add_option("--range", a.ranges,
                  "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI]\n"
-                 "(default: one selection 'all' of every value above the background)")
+                 "(default: one selection 'all' of every value above the background,\n"
+                 "or below it when the background is the type's largest value)")
       ->group(sel);
   app.add_option("--ratios", a.ratios,
                  "SIZE:R list: a block of SIZE^3 is taken when its empty fraction is below R\n"
