@@ -321,7 +321,8 @@ std::vector<uint8_t> tinyNifti(int nx, int ny, int nz, const std::vector<uint8_t
   putF(108, 352.0f);  // vox_offset
   putF(112, 1.0f);    // scl_slope
   std::memcpy(&f[344], "n+1\0", 4);
-  f.insert(f.end(), voxels.begin(), voxels.end());
+  f.resize(352 + voxels.size());
+  std::copy(voxels.begin(), voxels.end(), f.begin() + 352);
   return f;
 }
 
@@ -397,6 +398,26 @@ TEST(OctbuildCli, OctrenderInfoRefusesAFutureMajorVersionByName) {
   EXPECT_EQ(r.exitCode, 3) << r.out;
   EXPECT_NE(r.out.find("99"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("version"), std::string::npos) << r.out;
+}
+
+// An interrupted build (SIGINT, SIGTERM) leaves neither the target nor a temporary.
+TEST(OctbuildCli, InterruptedBuildLeavesNothing) {
+  test::TempDir dir;
+  const std::string in = dir.file("in.raw");
+  test::writeFile(in, test::randomBytes(size_t(160) * 160 * 160 * 2, 77));
+  for (const char* sig : {"INT", "TERM"}) {
+    SCOPED_TRACE(sig);
+    const fs::path target = dir.path() / "out" / "slow.octv";
+    fs::create_directories(target.parent_path());
+    // Level 19 on random data is slow enough to be interrupted mid-way.
+    test::RunResult r = test::run("timeout -s " + std::string(sig) + " 0.5 " +
+                                  quoted(test::tool("octbuild")) + " " + quoted(in) +
+                                  " --dims 160,160,160 --type uint16 --level 19 -q -o " +
+                                  quoted(target.string()));
+    ASSERT_EQ(r.exitCode, 124) << "the build was not interrupted (too fast?): " << r.out;
+    expectNothingLeft(target);
+    fs::remove_all(target.parent_path());
+  }
 }
 
 }  // namespace
