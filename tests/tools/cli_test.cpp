@@ -401,22 +401,31 @@ TEST(OctbuildCli, OctrenderInfoRefusesAFutureMajorVersionByName) {
 }
 
 // An interrupted build (SIGINT, SIGTERM) leaves neither the target nor a temporary.
+// The signal is sent once the temporary exists, so it lands mid-build.
 TEST(OctbuildCli, InterruptedBuildLeavesNothing) {
   test::TempDir dir;
   const std::string in = dir.file("in.raw");
-  test::writeFile(in, test::randomBytes(size_t(160) * 160 * 160 * 2, 77));
+  const uint32_t n = 192;
+  std::vector<uint8_t> noise = test::randomBytes(size_t(n) * n * n, 77);
+  std::vector<uint16_t> v(size_t(n) * n * n);
+  for (size_t i = 0; i < v.size(); ++i)  // structured and noisy: slow at zstd level 19
+    v[i] = uint16_t((i % n) * 3 + (i / n % n) * 5 + (i / (size_t(n) * n)) * 7 + noise[i] % 8);
+  test::writeFile(in, v.data(), v.size() * 2);
   for (const char* sig : {"INT", "TERM"}) {
     SCOPED_TRACE(sig);
-    const fs::path target = dir.path() / "out" / "slow.octv";
-    fs::create_directories(target.parent_path());
-    // Level 19 on random data is slow enough to be interrupted mid-way.
-    test::RunResult r = test::run("timeout -s " + std::string(sig) + " 0.5 " +
-                                  quoted(test::tool("octbuild")) + " " + quoted(in) +
-                                  " --dims 160,160,160 --type uint16 --level 19 -q -o " +
-                                  quoted(target.string()));
-    ASSERT_EQ(r.exitCode, 124) << "the build was not interrupted (too fast?): " << r.out;
-    expectNothingLeft(target);
-    fs::remove_all(target.parent_path());
+    const fs::path out = dir.path() / "out";
+    fs::create_directories(out);
+    const std::string cmd =
+        quoted(test::tool("octbuild")) + " " + quoted(in) + " --dims 192,192,192 --type uint16" +
+        " --level 19 -q -o " + quoted((out / "slow.octv").string()) + " & pid=$!; " +
+        "while [ -z \"$(ls -A " + quoted(out.string()) + ")\" ]; do sleep 0.005; done; " +
+        "kill -" + sig + " $pid; wait $pid; echo \"exit=$?\"";
+    test::RunResult r = test::run(cmd);
+    EXPECT_NE(r.out.find("exit=" + std::to_string(128 + (sig[0] == 'I' ? 2 : 15))),
+              std::string::npos)
+        << "octbuild was not stopped by the signal: " << r.out;
+    expectNothingLeft(out / "slow.octv");
+    fs::remove_all(out);
   }
 }
 
