@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <future>
 #include <limits>
 #include <nlohmann/json.hpp>
 
@@ -102,7 +103,7 @@ class SlabBuilder {
     const auto start = Clock::now();
     const glm::u32vec3 dims = info_.dims;
     const size_t slice = size_t(dims.x) * dims.y;
-    buffer_.resize((size_t(slab_) + 2) * slice);
+    for (std::vector<T>& b : buffers_) b.resize((size_t(slab_) + 2) * slice);
     LeafGrid leaves(dims, layout_.leafLog2);
     const glm::u32vec3 grid = layout_.brickGrid();
     const uint32_t layers = slab_ / brick_;
@@ -169,25 +170,36 @@ class SlabBuilder {
   }
 
  private:
-  // Buffer position p holds slice z0 - 1 + p; slices z0-1 and z0 carry over from the
-  // previous slab (its last two positions), the rest are read.
+  // Buffer position p holds slice z0 - 1 + p. Slices z0-1 and z0 carry over from
+  // the previous slab's buffer (its last two positions); the rest are fresh, read
+  // ahead by a second thread into the other buffer while this slab is processed.
+  // The read phase counts only the time spent waiting for input.
+  void readFresh(uint32_t z0, std::vector<T>& buffer) {
+    const size_t slice = size_t(info_.dims.x) * info_.dims.y;
+    const uint32_t last = std::min<uint32_t>(z0 + slab_, info_.dims.z - 1);
+    const uint32_t from = z0 == 0 ? 0 : z0 + 1;
+    if (from <= last)
+      source_.readSlab(from, last - from + 1, buffer.data() + size_t(from - z0 + 1) * slice);
+  }
+
   SlabView<T> loadSlab(uint32_t z0) {
     const glm::u32vec3 dims = info_.dims;
     const size_t slice = size_t(dims.x) * dims.y;
-    const uint32_t last = std::min<uint32_t>(z0 + slab_, dims.z - 1);  // highest slice held
-    uint32_t readFrom = z0;
-    if (z0 > 0) {
-      std::memmove(buffer_.data(), buffer_.data() + size_t(slab_) * slice, 2 * slice * sizeof(T));
-      readFrom = z0 + 1;
-    }
-    if (readFrom <= last)
-      source_.readSlab(readFrom, last - readFrom + 1,
-                       buffer_.data() + size_t(readFrom - z0 + 1) * slice);
+    std::vector<T>& buffer = buffers_[current_];
+    if (readAhead_.valid()) readAhead_.get();  // rethrows what the reader threw
+    else readFresh(z0, buffer);
+    if (z0 > 0)
+      std::memcpy(buffer.data(), buffers_[1 - current_].data() + size_t(slab_) * slice,
+                  2 * slice * sizeof(T));
+    if (uint32_t next = z0 + slab_; next < dims.z)
+      readAhead_ = std::async(std::launch::async,
+                              [this, next, &ahead = buffers_[1 - current_]] { readFresh(next, ahead); });
+    current_ = 1 - current_;
     SlabView<T> v;
     v.dims = dims;
     v.firstZ = z0 == 0 ? 0 : z0 - 1;
-    v.data = buffer_.data() + (z0 == 0 ? slice : 0);
-    v.slices = last - v.firstZ + 1;
+    v.data = buffer.data() + (z0 == 0 ? slice : 0);
+    v.slices = std::min<uint32_t>(z0 + slab_, dims.z - 1) - v.firstZ + 1;
     return v;
   }
 
@@ -388,7 +400,9 @@ class SlabBuilder {
   std::vector<RangeState> ranges_;
   std::vector<RangeClassifier<T>> classifiers_;
   std::unique_ptr<format::Writer> writer_;
-  std::vector<T> buffer_;
+  std::array<std::vector<T>, 2> buffers_;  // this slab's and the one read ahead
+  int current_ = 0;
+  std::future<void> readAhead_;
   std::vector<T> bricks_;
   std::vector<T> backgroundBrick_;
   std::vector<BrickState> states_;

@@ -4,8 +4,9 @@
 // largest block (32 voxels by default), plus one slice of halo on each side for the
 // selection rule. Per slab, in parallel over bricks or regions: summarise leaves
 // (octree creation), select blocks for every range, compress the bricks that are
-// not pure background; then write the frames in order. Memory is bounded by a few
-// slabs plus 12 bytes per 8^3 leaf, whatever the volume size. The output appears
+// not pure background; then write the frames in order. The next slab is read
+// meanwhile on a second thread. Memory is bounded by a few slabs plus 12 bytes per
+// 8^3 leaf, whatever the volume size. The output appears
 // at the target path only when complete (format::Writer writes atomically).
 #pragma once
 
