@@ -181,3 +181,36 @@ TEST(DefaultRange, AboveTheBackgroundOrBelowItAtTheTypesTop) {
 
 }  // namespace
 }  // namespace octvol
+
+#include <hdf5.h>
+
+namespace octvol {
+namespace {
+
+TEST(RoundTrip, ThroughTheHdf5Reader) {
+  const glm::u32vec3 d(23, 17, 40);
+  std::vector<uint8_t> bytes = mixedBytes(d, 2, 21);
+  test::TempDir dir;
+  const std::string h5 = dir.file("in.h5");
+  {
+    hid_t f = H5Fcreate(h5.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    hid_t g = H5Gcreate2(f, "scan", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    hsize_t dims[3] = {d.z, d.y, d.x};
+    hid_t space = H5Screate_simple(3, dims, nullptr);
+    hid_t ds = H5Dcreate2(g, "t1", H5T_STD_I16BE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    ASSERT_GE(H5Dwrite(ds, H5T_NATIVE_INT16, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data()), 0);
+    H5Dclose(ds);
+    H5Sclose(space);
+    H5Gclose(g);
+    H5Fclose(f);
+  }
+  auto src = openVolume(h5 + ":/scan/t1", nullptr);
+  EXPECT_EQ(src->info().type, VoxelType::kInt16);
+  buildOctreeVolume(*src, dir.file("h.octv"), {});
+  auto f = format::OctvFile::open(dir.file("h.octv"));
+  exportRaw(*f, dir.file("back.raw"), {});
+  EXPECT_TRUE(test::readFile(dir.file("back.raw")) == bytes);
+}
+
+}  // namespace
+}  // namespace octvol
