@@ -27,6 +27,9 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
+# Debian's OpenImageIO CMake config names tools from another package; its .pc file
+# is enough for the library.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 
 # The git revision each file's provenance records, refreshed on every build.
 add_custom_target(octvol_git_revision

@@ -11,9 +11,23 @@ add_library(octvol_lib STATIC
   select/region_selector.cpp
   build/builder.cpp
   build/export.cpp
-  build/file_info.cpp)
+  build/file_info.cpp
+  shade/gradient.cpp
+  shade/lighting.cpp
+  shade/transfer_function.cpp
+  view/camera.cpp
+  rc/block_cache.cpp
+  rc/block_order.cpp
+  rc/rc_template.cpp
+  rc/renderer.cpp
+  rc/sample_grid.cpp)
 target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(octvol_lib PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_lib
-  PUBLIC octvol_format glm::glm TBB::tbb
+  PUBLIC octvol_format octvol_image glm::glm TBB::tbb
   PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json)
+
+# lib/image/: image buffers, output through OpenImageIO (only here), error metrics.
+add_library(octvol_image STATIC image/image.cpp image/metrics.cpp)
+target_include_directories(octvol_image PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings PkgConfig::OIIO)

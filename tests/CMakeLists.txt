@@ -16,7 +16,13 @@ add_executable(octvol_tests
   build/roundtrip_test.cpp
   build/real_volumes_test.cpp
   samples/generators_test.cpp
-  tools/cli_test.cpp)
+  tools/cli_test.cpp
+  image/image_test.cpp
+  image/metrics_test.cpp
+  shade/transfer_function_test.cpp
+  shade/gradient_test.cpp
+  shade/lighting_test.cpp
+  rc/renderer_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_samples octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)

@@ -1,0 +1,48 @@
+// An RGBA image of floats, premultiplied alpha, row 0 at the top.
+//
+// What renderers composite into and what writeImage() saves. Pixels are stored
+// row-major, 4 floats each (r, g, b, a), values nominally in [0, 1].
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace octvol {
+
+class Image {
+ public:
+  Image() = default;
+  Image(uint32_t width, uint32_t height);  // all zero (transparent black)
+
+  uint32_t width() const { return width_; }
+  uint32_t height() const { return height_; }
+  float* pixel(uint32_t x, uint32_t y) { return &data_[(size_t(y) * width_ + x) * 4]; }
+  const float* pixel(uint32_t x, uint32_t y) const { return &data_[(size_t(y) * width_ + x) * 4]; }
+  std::vector<float>& data() { return data_; }
+  const std::vector<float>& data() const { return data_; }
+
+ private:
+  uint32_t width_ = 0, height_ = 0;
+  std::vector<float> data_;
+};
+
+struct WriteOptions {
+  bool overwrite = true;
+  // Composited over this background for formats without alpha use (PNG/TIFF keep
+  // alpha too; this is only used when `flatten` is set).
+  bool flatten = false;
+  float background[3] = {0, 0, 0};
+};
+
+// Writes by extension: .png and .tif/.tiff as 8-bit RGBA (un-premultiplied, rounded,
+// clamped), .exr as 32-bit float RGBA (premultiplied, as OpenEXR expects). Atomic:
+// a temporary beside the path, renamed when complete. Throws UsageError for an
+// unknown extension, IoError when it cannot be written.
+void writeImage(const Image& image, const std::string& path, const WriteOptions& options = {});
+
+// Reads an image (any format OpenImageIO knows) into RGBA floats, premultiplied.
+// For tests and the evaluation. Throws IoError.
+Image readImage(const std::string& path);
+
+}  // namespace octvol

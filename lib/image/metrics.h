@@ -1,0 +1,20 @@
+// Error metrics between two images of the same size, over the RGBA channels (or RGB).
+#pragma once
+
+#include "lib/image/image.h"
+
+namespace octvol {
+
+struct ImageDifference {
+  double rmse = 0;          // root mean square error over all channels used
+  double psnr = 0;          // 20 log10(1 / rmse), in dB; +inf when identical
+  double ssim = 1;          // mean SSIM of the luminance (Wang et al. 2004, 8x8... see .cpp)
+  double maxAbs = 0;        // largest per-channel absolute difference
+  double fractionOver = 0;  // share of pixels with some channel differing by > threshold
+};
+
+// Throws UsageError if sizes differ. `threshold` is used for fractionOver.
+ImageDifference compareImages(const Image& a, const Image& b, double threshold = 1.0 / 255.0,
+                              bool includeAlpha = true);
+
+}  // namespace octvol
