@@ -29,20 +29,23 @@ class Image {
 
 struct WriteOptions {
   bool overwrite = true;
-  // Composited over this background for formats without alpha use (PNG/TIFF keep
-  // alpha too; this is only used when `flatten` is set).
+  // With `flatten`, the image is composited over `background` and written opaque as
+  // RGB (no alpha channel), in every format; otherwise RGBA as described below.
   bool flatten = false;
   float background[3] = {0, 0, 0};
 };
 
-// Writes by extension: .png and .tif/.tiff as 8-bit RGBA (un-premultiplied, rounded,
-// clamped), .exr as 32-bit float RGBA (premultiplied, as OpenEXR expects). Atomic:
-// a temporary beside the path, renamed when complete. Throws UsageError for an
-// unknown extension, IoError when it cannot be written.
+// Writes by extension, matched case-insensitively: .png and .tif/.tiff as 8-bit RGBA
+// (un-premultiplied, clamped, rounded to nearest; colour 0 where alpha is 0), .exr as
+// 32-bit float RGBA (premultiplied, as OpenEXR expects). Atomic: a temporary beside
+// the path, renamed when complete; on failure neither it nor a new target is left.
+// Throws UsageError for an unknown extension or an empty image, IoError when it
+// cannot be written (target exists and !overwrite, folder missing, OpenImageIO fails).
 void writeImage(const Image& image, const std::string& path, const WriteOptions& options = {});
 
-// Reads an image (any format OpenImageIO knows) into RGBA floats, premultiplied.
-// For tests and the evaluation. Throws IoError.
+// Reads an image (any format OpenImageIO knows) into RGBA floats, premultiplied:
+// straight alpha (PNG, most TIFF) is multiplied in, a missing alpha reads as 1, grey
+// is copied to R, G and B. For tests and the evaluation. Throws IoError.
 Image readImage(const std::string& path);
 
 }  // namespace octvol

@@ -8,12 +8,14 @@ namespace octvol {
 struct ImageDifference {
   double rmse = 0;          // root mean square error over all channels used
   double psnr = 0;          // 20 log10(1 / rmse), in dB; +inf when identical
-  double ssim = 1;          // mean SSIM of the luminance (Wang et al. 2004, 8x8... see .cpp)
+  double ssim = 1;          // mean SSIM of luminance, Wang et al. 2004, 8x8 uniform windows
   double maxAbs = 0;        // largest per-channel absolute difference
   double fractionOver = 0;  // share of pixels with some channel differing by > threshold
 };
 
-// Throws UsageError if sizes differ. `threshold` is used for fractionOver.
+// Throws UsageError if sizes differ. `threshold` is used for fractionOver. includeAlpha
+// picks RGBA or RGB for rmse, psnr, maxAbs and fractionOver; SSIM always uses the
+// luminance 0.299 R + 0.587 G + 0.114 B of the premultiplied colour (see metrics.cpp).
 ImageDifference compareImages(const Image& a, const Image& b, double threshold = 1.0 / 255.0,
                               bool includeAlpha = true);
 

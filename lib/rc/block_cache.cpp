@@ -1,0 +1,165 @@
+#include "lib/rc/block_cache.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+
+#include <glm/common.hpp>
+
+#include "format/error.h"
+
+namespace octvol {
+
+namespace {
+
+// Decompressed bricks, converted to float, for the bricks a set of regions needs.
+class BrickPool {
+ public:
+  BrickPool(const format::OctvFile& file, const std::vector<uint8_t>& needed, ExtractStats& stats)
+      : file_(file), bricks_(needed.size()) {
+    const size_t n = size_t(file.brickSize()) * file.brickSize() * file.brickSize();
+    std::vector<uint32_t> list;
+    for (uint32_t i = 0; i < needed.size(); ++i)
+      if (needed[i]) list.push_back(i);
+    tbb::parallel_for(size_t(0), list.size(), [&](size_t k) {
+      const uint32_t i = list[k];
+      std::vector<uint8_t> raw(file.brickBytes());
+      file.readBrick(i, raw.data());
+      auto out = std::make_unique<float[]>(n);
+      convert(raw.data(), out.get(), n);
+      bricks_[i] = std::move(out);
+    });
+    stats.bricksDecompressed += list.size();
+    for (uint32_t i : list)
+      if (!(file.bricks()[i].flags & format::kBrickFill)) stats.bytesDecompressed += file.brickBytes();
+  }
+
+  // Value of voxel v, which must lie inside the volume and in a needed brick.
+  float at(const glm::ivec3& v) const {
+    const uint32_t b = file_.brickSize();
+    const glm::u32vec3 u(v);
+    const float* brick = bricks_[file_.brickIndex(u / b)].get();
+    const glm::u32vec3 l = u % b;
+    return brick[(size_t(l.z) * b + l.y) * b + l.x];
+  }
+
+ private:
+  void convert(const uint8_t* raw, float* out, size_t n) const {
+    switch (file_.voxelType()) {
+      case format::VoxelType::kUInt8:
+        for (size_t i = 0; i < n; ++i) out[i] = float(raw[i]);
+        break;
+      case format::VoxelType::kUInt16:
+        for (size_t i = 0; i < n; ++i) out[i] = float(reinterpret_cast<const uint16_t*>(raw)[i]);
+        break;
+      case format::VoxelType::kInt16:
+        for (size_t i = 0; i < n; ++i) out[i] = float(reinterpret_cast<const int16_t*>(raw)[i]);
+        break;
+      case format::VoxelType::kFloat32:
+        std::copy_n(reinterpret_cast<const float*>(raw), n, out);
+        break;
+    }
+  }
+
+  const format::OctvFile& file_;
+  std::vector<std::unique_ptr<float[]>> bricks_;
+};
+
+glm::ivec3 clampToVolume(const glm::ivec3& v, const glm::ivec3& dims) {
+  return glm::clamp(v, glm::ivec3(0), dims - 1);
+}
+
+// Marks the bricks that voxels [lo, hi) (clamped to the volume) fall in.
+void markBricks(const format::OctvFile& file, glm::ivec3 lo, glm::ivec3 hi,
+                std::vector<uint8_t>& needed) {
+  const glm::ivec3 dims(file.dims());
+  lo = clampToVolume(lo, dims);
+  hi = clampToVolume(hi - 1, dims);
+  const int b = int(file.brickSize());
+  for (int z = lo.z / b; z <= hi.z / b; ++z)
+    for (int y = lo.y / b; y <= hi.y / b; ++y)
+      for (int x = lo.x / b; x <= hi.x / b; ++x)
+        needed[file.brickIndex(glm::u32vec3(x, y, z))] = 1;
+}
+
+// Fills `out` (origin, dims set) with the values and gradients of clamp(v) for each
+// of its voxels v, reading a region one voxel wider on every side.
+void fillArrays(const BrickPool& pool, const glm::ivec3& volumeDims, GradientOperator op,
+                VoxelArrays& out) {
+  const glm::ivec3 wideOrigin = out.origin - 1, wideDims = out.dims + 2;
+  std::vector<float> wide(size_t(wideDims.x) * wideDims.y * wideDims.z);
+  for (int z = 0; z < wideDims.z; ++z)
+    for (int y = 0; y < wideDims.y; ++y)
+      for (int x = 0; x < wideDims.x; ++x)
+        wide[(size_t(z) * wideDims.y + y) * wideDims.x + x] =
+            pool.at(clampToVolume(wideOrigin + glm::ivec3(x, y, z), volumeDims));
+  const FloatGridView view{wide.data(), wideDims};
+  const size_t n = size_t(out.dims.x) * out.dims.y * out.dims.z;
+  out.values.resize(n);
+  out.gradients.resize(n);
+  for (int z = 0; z < out.dims.z; ++z)
+    for (int y = 0; y < out.dims.y; ++y)
+      for (int x = 0; x < out.dims.x; ++x) {
+        const glm::ivec3 v = clampToVolume(out.origin + glm::ivec3(x, y, z), volumeDims);
+        const glm::ivec3 w = v - wideOrigin;  // clamp(v) and its neighbours lie in `wide`
+        const size_t i = (size_t(z) * out.dims.y + y) * out.dims.x + x;
+        out.values[i] = view.at(w.x, w.y, w.z);
+        out.gradients[i] = gradientAt(view, w.x, w.y, w.z, op);
+      }
+}
+
+}  // namespace
+
+BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRecord> blocks,
+                   GradientOperator op)
+    : records_(blocks.begin(), blocks.end()), blocks_(blocks.size()) {
+  const auto start = std::chrono::steady_clock::now();
+  const glm::ivec3 dims(file.dims());
+  std::vector<uint8_t> needed(file.bricks().size(), 0);
+  for (const format::BlockRecord& b : records_) {
+    const glm::ivec3 o(b.x, b.y, b.z);
+    const int s = 1 << b.log2Size;
+    markBricks(file, o - 2, o + s + 2, needed);
+  }
+  BrickPool pool(file, needed, stats_);
+  tbb::parallel_for(size_t(0), records_.size(), [&](size_t i) {
+    const format::BlockRecord& b = records_[i];
+    VoxelArrays& a = blocks_[i];
+    a.origin = glm::ivec3(b.x, b.y, b.z) - 1;
+    a.dims = glm::ivec3((1 << b.log2Size) + 2);
+    fillArrays(pool, dims, op, a);
+  });
+  stats_.blocks = records_.size();
+  for (const VoxelArrays& a : blocks_)
+    stats_.bytesHeld += a.values.size() * (sizeof(float) + sizeof(glm::vec3));
+  stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+VoxelArrays loadWholeVolume(const format::OctvFile& file, GradientOperator op, ExtractStats& stats) {
+  const auto start = std::chrono::steady_clock::now();
+  const glm::ivec3 dims(file.dims());
+  std::vector<uint8_t> needed(file.bricks().size(), 1);
+  BrickPool pool(file, needed, stats);
+  VoxelArrays v;
+  v.origin = glm::ivec3(0);
+  v.dims = dims;
+  // Slab by slab in parallel: each z-slab is filled like a block (reading a wider region).
+  const size_t slice = size_t(dims.x) * dims.y;
+  v.values.resize(slice * dims.z);
+  v.gradients.resize(slice * dims.z);
+  tbb::parallel_for(0, dims.z, [&](int z) {
+    VoxelArrays s;
+    s.origin = glm::ivec3(0, 0, z);
+    s.dims = glm::ivec3(dims.x, dims.y, 1);
+    fillArrays(pool, dims, op, s);
+    std::copy(s.values.begin(), s.values.end(), v.values.begin() + long(slice * z));
+    std::copy(s.gradients.begin(), s.gradients.end(), v.gradients.begin() + long(slice * z));
+  });
+  stats.bytesHeld += v.values.size() * (sizeof(float) + sizeof(glm::vec3));
+  stats.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return v;
+}
+
+}  // namespace octvol

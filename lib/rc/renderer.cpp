@@ -1,0 +1,266 @@
+#include "lib/rc/renderer.h"
+
+#include <tbb/combinable.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+
+#include <glm/common.hpp>
+#include <glm/vector_relational.hpp>
+
+#include "format/error.h"
+#include "lib/rc/rc_template.h"
+#include "lib/rc/sample_grid.h"
+
+namespace octvol {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr int kTile = 32;
+
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// One block as this frame projects it.
+struct BlockJob {
+  uint32_t block;    // index into the BlockSet
+  ClipBox box;       // its box, clipped
+  PixelRect rect;    // pixels it may cover, clipped to the image
+  glm::ivec3 shift;  // template displacement (kTemplate)
+  const RcTemplate* tmpl = nullptr;
+};
+
+struct PixelSpan {
+  uint16_t x, y;  // within the tile
+  KInterval k;
+};
+
+struct ThreadSums {
+  double projection = 0, sampling = 0;
+  uint64_t projected = 0, skipped = 0, samples = 0;
+};
+
+}  // namespace
+
+const char* rcMethodName(RcMethod m) {
+  switch (m) {
+    case RcMethod::kTemplate: return "rc";
+    case RcMethod::kBrute: return "rc-brute";
+    case RcMethod::kReference: return "reference";
+  }
+  return "?";
+}
+
+struct Renderer::Impl {
+  const glm::u32vec3 dims;
+  const int rootLog2;
+  const glm::dvec3 spacing;
+  RenderSetup setup;
+  ClipBox clip;
+  std::unique_ptr<BlockSet> blocks;  // kTemplate, kBrute
+  VoxelArrays volume;                // kReference
+
+  Impl(const format::OctvFile& f, RenderSetup s)
+      : dims(f.dims()),
+        rootLog2(f.header().rootLog2),
+        spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
+        setup(std::move(s)) {
+    glm::ivec3 lo(0), hi(dims);
+    if (setup.subvolumeLo) lo = glm::max(lo, *setup.subvolumeLo);
+    if (setup.subvolumeHi) hi = glm::min(hi, *setup.subvolumeHi);
+    if (glm::any(glm::greaterThanEqual(lo, hi)))
+      throw UsageError("--subvolume does not meet the volume (dims " + std::to_string(dims.x) + "x" +
+                       std::to_string(dims.y) + "x" + std::to_string(dims.z) + ")");
+    clip.lo = glm::vec3(lo) - 0.5f;
+    clip.hi = glm::vec3(hi) - 0.5f;
+  }
+
+  // Composites the tile at (tx, ty) into the image.
+  void renderTile(const FrameContext& ctx, const FrameOptions& frame,
+                  const std::vector<BlockJob>& jobs, const std::vector<uint32_t>& list, int tx,
+                  int ty, Image& image, ThreadSums& sums) const {
+    const ViewGrid& g = *ctx.grid;
+    const int x0 = tx * kTile, y0 = ty * kTile;
+    const int w = std::min(kTile, int(g.width) - x0), h = std::min(kTile, int(g.height) - y0);
+    PixelAccum acc[kTile * kTile];
+    int live = w * h;  // pixels not yet opaque
+    const bool stopEarly = frame.earlyTermination && !frame.mip;
+    auto opaque = [&](const PixelAccum& p) { return stopEarly && p.a >= ctx.opaque; };
+
+    if (setup.method == RcMethod::kReference) {
+      const VolumeFetch fetch{&volume};
+      auto t = Clock::now();
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          KInterval k = intersectRay(g, x0 + x, y0 + y, clip);
+          trim(g, x0 + x, y0 + y, clip, k);
+          if (!k.empty()) sums.samples += march(ctx, fetch, x0 + x, y0 + y, k.k0, k.k1, acc[y * kTile + x]);
+        }
+      sums.sampling += since(t);
+    } else {
+      std::vector<PixelSpan> spans;
+      spans.reserve(size_t(w) * h);
+      for (size_t n = 0; n < list.size(); ++n) {
+        if (stopEarly && live == 0) {
+          sums.skipped += list.size() - n;
+          break;
+        }
+        const BlockJob& job = jobs[list[n]];
+        ++sums.projected;
+        // Block projection: which samples of each covered pixel lie in the block.
+        auto t = Clock::now();
+        spans.clear();
+        const int ia = std::max(job.rect.lo.x, x0), ib = std::min(job.rect.hi.x, x0 + w - 1);
+        const int ja = std::max(job.rect.lo.y, y0), jb = std::min(job.rect.hi.y, y0 + h - 1);
+        for (int j = ja; j <= jb; ++j)
+          for (int i = ia; i <= ib; ++i) {
+            if (opaque(acc[(j - y0) * kTile + (i - x0)])) continue;
+            KInterval k;
+            if (job.tmpl) {
+              const PixelRect& r = job.tmpl->rect();
+              const int ti = i - job.shift.x, tj = j - job.shift.y;
+              if (ti < r.lo.x || ti > r.hi.x || tj < r.lo.y || tj > r.hi.y) continue;
+              k = job.tmpl->at(ti, tj);
+              k.k0 += job.shift.z;
+              k.k1 += job.shift.z;
+            } else {
+              k = intersectRay(g, i, j, job.box);
+            }
+            trim(g, i, j, job.box, k);
+            if (!k.empty()) spans.push_back({uint16_t(i - x0), uint16_t(j - y0), k});
+          }
+        sums.projection += since(t);
+        // Resampling, shading, compositing.
+        t = Clock::now();
+        const BlockFetch fetch{&blocks->data(job.block)};
+        for (const PixelSpan& s : spans) {
+          PixelAccum& p = acc[s.y * kTile + s.x];
+          sums.samples += march(ctx, fetch, x0 + s.x, y0 + s.y, s.k.k0, s.k.k1, p);
+          if (opaque(p)) --live;
+        }
+        sums.sampling += since(t);
+      }
+    }
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const PixelAccum& p = acc[y * kTile + x];
+        float* out = image.pixel(uint32_t(x0 + x), uint32_t(y0 + y));
+        if (frame.mip) {
+          const std::array<float, 4> c =
+              p.r > 0 ? setup.transferFunction.at(p.a) : std::array<float, 4>{0, 0, 0, 0};
+          out[0] = c[0] * c[3], out[1] = c[1] * c[3], out[2] = c[2] * c[3], out[3] = c[3];
+        } else {
+          out[0] = p.r, out[1] = p.g, out[2] = p.b, out[3] = p.a;
+        }
+      }
+  }
+};
+
+Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
+    : impl_(std::make_unique<Impl>(file, std::move(setup))) {
+  Impl& m = *impl_;
+  const auto start = Clock::now();
+  const TransferFunction& tf = m.setup.transferFunction;
+  if (m.setup.method == RcMethod::kReference) {
+    setupStats_.selectionNote = "reference: the whole volume, no octree";
+    setupStats_.openSeconds = since(start);
+    m.volume = loadWholeVolume(file, m.setup.gradient, setupStats_.extract);
+    return;
+  }
+  ChosenSelection chosen = chooseSelection(file, m.setup.selection, tf.supportLo(), tf.supportHi());
+  setupStats_.selectionNote = chosen.note;
+  // Only blocks meeting the subvolume (Section 5), still in depth-first order.
+  std::vector<format::BlockRecord> kept;
+  for (const format::BlockRecord& b : chosen.blocks) {
+    const ClipBox box = blockBox(b, m.clip);
+    if (box.lo.x < box.hi.x && box.lo.y < box.hi.y && box.lo.z < box.hi.z) kept.push_back(b);
+  }
+  setupStats_.blocks = kept.size();
+  setupStats_.openSeconds = since(start);
+  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient);
+  setupStats_.extract = m.blocks->stats();
+}
+
+Renderer::~Renderer() = default;
+
+Image Renderer::render(const FrameOptions& frame, FrameStats* stats) const {
+  const Impl& m = *impl_;
+  const auto start = Clock::now();
+  FrameStats local;
+  FrameStats& st = stats ? *stats : local;
+  st = FrameStats{};
+  const ViewGrid grid = makeViewGrid(frame.camera, m.dims, m.spacing);
+  const Classifier classify(m.setup.transferFunction, frame.camera.step);
+  FrameContext ctx;
+  ctx.grid = &grid;
+  ctx.classify = &classify;
+  ctx.lighting = &frame.lighting;
+  ctx.shading = frame.shading;
+  ctx.mip = frame.mip;
+  ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;
+  if (frame.shading) frame.lighting.validate();
+
+  const int tilesX = int(grid.width + kTile - 1) / kTile, tilesY = int(grid.height + kTile - 1) / kTile;
+  std::vector<BlockJob> jobs;
+  std::vector<std::vector<uint32_t>> tileLists(size_t(tilesX) * tilesY);
+  std::vector<std::unique_ptr<RcTemplate>> templates(8);
+  if (m.setup.method != RcMethod::kReference) {
+    const BlockSet& set = *m.blocks;
+    std::vector<format::BlockRecord> records(set.size());
+    for (size_t i = 0; i < set.size(); ++i) records[i] = set.record(i);
+    const std::vector<uint32_t> order = frontToBack(records, m.rootLog2, glm::dvec3(grid.ez));
+    if (m.setup.method == RcMethod::kTemplate) {
+      auto t = Clock::now();
+      for (const auto& r : records)
+        if (!templates[r.log2Size]) templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
+      st.templateSeconds = since(t);
+    }
+    // Each block's footprint, then the tiles it reaches, in front-to-back order.
+    auto t = Clock::now();
+    jobs.reserve(order.size());
+    for (uint32_t idx : order) {
+      const format::BlockRecord& r = records[idx];
+      BlockJob job;
+      job.block = idx;
+      job.box = blockBox(r, m.clip);
+      if (m.setup.method == RcMethod::kTemplate) {
+        job.tmpl = templates[r.log2Size].get();
+        job.shift = placeBlock(grid, r);
+        job.rect.lo = glm::max(job.tmpl->rect().lo + glm::ivec2(job.shift), glm::ivec2(0));
+        job.rect.hi = glm::min(job.tmpl->rect().hi + glm::ivec2(job.shift),
+                               glm::ivec2(int(grid.width) - 1, int(grid.height) - 1));
+      } else {
+        job.rect = boxFootprint(grid, job.box);
+      }
+      if (job.rect.empty()) continue;
+      const uint32_t n = uint32_t(jobs.size());
+      jobs.push_back(job);
+      for (int ty = job.rect.lo.y / kTile; ty <= job.rect.hi.y / kTile; ++ty)
+        for (int tx = job.rect.lo.x / kTile; tx <= job.rect.hi.x / kTile; ++tx)
+          tileLists[size_t(ty) * tilesX + tx].push_back(n);
+    }
+    st.projectionSeconds += since(t);
+  }
+
+  Image image(grid.width, grid.height);
+  tbb::combinable<ThreadSums> sums;
+  tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
+    m.renderTile(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX, image,
+                 sums.local());
+  });
+  sums.combine_each([&](const ThreadSums& s) {
+    st.projectionSeconds += s.projection;
+    st.samplingSeconds += s.sampling;
+    st.blocksProjected += s.projected;
+    st.blocksSkipped += s.skipped;
+    st.samples += s.samples;
+  });
+  st.threads = tbb::this_task_arena::max_concurrency();
+  st.wallSeconds = since(start);
+  return image;
+}
+
+}  // namespace octvol

@@ -1,13 +1,30 @@
 // Gradient operators on a float grid with clamp-to-edge access.
 //
-// The grid is any x-fastest float array of dims (nx, ny, nz); `at(x,y,z)` clamps.
-// Zucker-Hummel's 3D edge operator (3x3x3, weights 1/sqrt(d) for the 26 neighbours
-// at distance d, normalised) and central differences. Both return the gradient in
-// value per voxel along x, y, z (not normalised).
+// The grid is any x-fastest float array of dims (nx, ny, nz); `at(x,y,z)` clamps
+// each index to [0, dims-1], so the volume continues its edge values outward.
+//
+// Two operators, both giving the gradient in value per voxel along x, y, z (not
+// normalised):
+// - kCentralDifference: ((f(x+1) - f(x-1)) / 2, ...), 6 neighbours.
+// - kZuckerHummel: the paper's 3D edge operator. For the x component, each of the
+//   9 pairs f(x+1, y+dy, z+dz) - f(x-1, y+dy, z+dz) (dy, dz in {-1, 0, 1}) is
+//   weighted by dx/|d|, the x part of the unit vector to that neighbour: 1 for the
+//   face pair, 1/sqrt(2) for the 4 edge pairs, 1/sqrt(3) for the 4 corner pairs.
+//   The sum is divided by 2 * (1 + 4/sqrt(2) + 4/sqrt(3)) so that a linear ramp
+//   f = a*x + b*y + c*z gives exactly (a, b, c). y and z likewise. Averaging over
+//   the 3x3 cross-section smooths noise that central differences pass through.
+//
+// At the edge the clamp makes the difference one-sided but still halved: at x = 0
+// of the ramp f = a*x, central differences give (f(1) - f(0)) / 2 = a/2, and so
+// does Zucker-Hummel. Shading uses only the gradient's direction, which the clamp
+// keeps right for a ramp along one axis.
+//
+// FloatGridView does not own `data`; the array must outlive the view.
 #pragma once
 
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
-
 #include <glm/vec3.hpp>
 
 namespace octvol {
@@ -21,5 +38,14 @@ struct FloatGridView {
 };
 
 glm::vec3 gradientAt(const FloatGridView& grid, int x, int y, int z, GradientOperator op);
+
+// Inline: the gradient operators call it 6 to 54 times per sample.
+inline float FloatGridView::at(int x, int y, int z) const {
+  x = std::clamp(x, 0, dims.x - 1);
+  y = std::clamp(y, 0, dims.y - 1);
+  z = std::clamp(z, 0, dims.z - 1);
+  const size_t nx = static_cast<size_t>(dims.x), ny = static_cast<size_t>(dims.y);
+  return data[static_cast<size_t>(x) + nx * (static_cast<size_t>(y) + ny * static_cast<size_t>(z))];
+}
 
 }  // namespace octvol

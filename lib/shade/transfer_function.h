@@ -1,12 +1,19 @@
 // Transfer functions: voxel value -> colour and opacity.
 //
 // A transfer function is a list of control points (value, r, g, b, alpha) with
-// values ascending, interpolated piecewise linearly or piecewise quadratically
-// (see the file format in the .cpp's header comment and README). Opacity is per
-// unit length (one voxel); renderers correct it for their step. Outside the first
-// and last control point the function is zero (transparent black), so its support
-// is exactly [first value with alpha > 0 ... last], which is what picks a block
-// selection.
+// values strictly ascending, interpolated piecewise linearly or piecewise
+// quadratically. "Quadratic" is our reading of the paper's "piecewise quadratic"
+// transfer function: between neighbouring points the blend weight is the C1
+// quadratic ease t' = 2t^2 (t < 1/2), 1 - 2(1-t)^2 (t >= 1/2), so the function is
+// C1 with zero slope at every control point and never overshoots its neighbours.
+// The text format and the presets are described in lib/shade/TRANSFER_FUNCTIONS.md.
+//
+// Opacity is per unit length (one voxel); renderers correct it for their step.
+// Outside the first and last control point the function is zero (transparent
+// black), so its support is the closed span of the segments with alpha > 0 at
+// either end, which is what picks a block selection.
+//
+// A TransferFunction is a small value type: copy it freely; it owns its points.
 #pragma once
 
 #include <array>
@@ -25,6 +32,8 @@ enum class TfInterpolation { kLinear, kQuadratic };
 class TransferFunction {
  public:
   TransferFunction() = default;
+  // Throws UsageError unless there are at least 2 points, values are finite and
+  // strictly ascending, and colours and alphas lie in [0, 1].
   TransferFunction(std::vector<TfPoint> points, TfInterpolation interpolation);
 
   // Parses the documented text format; throws UsageError naming the file and line.
@@ -37,13 +46,15 @@ class TransferFunction {
 
   // rgba at `value`: colour not premultiplied, alpha per unit length in [0, 1].
   std::array<float, 4> at(double value) const;
-  // The smallest interval outside which alpha is 0: [lo, hi]. Empty (lo > hi) if alpha is 0 everywhere.
+  // The smallest interval outside which alpha is 0: [lo, hi]. Empty (lo > hi) if alpha is 0
+  // everywhere.
   double supportLo() const { return supportLo_; }
   double supportHi() const { return supportHi_; }
 
   // A lookup table of n entries over [lo, hi] (inclusive ends), rgba per entry, for
-  // fast classification; at(v) for v in the range equals the table's linear interpolation
-  // up to the table resolution.
+  // fast classification: entry i is at(lo + i * (hi - lo) / (n - 1)), so at(v) for v
+  // in the range equals the table's linear interpolation up to the table
+  // resolution. n = 1 gives at(lo); n < 1 or hi < lo throws UsageError.
   std::vector<std::array<float, 4>> table(double lo, double hi, int n) const;
 
   const std::vector<TfPoint>& points() const { return points_; }

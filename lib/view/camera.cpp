@@ -1,0 +1,85 @@
+#include "lib/view/camera.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <glm/geometric.hpp>
+#include <glm/trigonometric.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
+
+#include "format/error.h"
+
+namespace octvol {
+
+ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm::dvec3& spacing) {
+  constexpr uint32_t kMaxSide = 16384;
+  if (cam.width == 0 || cam.height == 0 || cam.width > kMaxSide || cam.height > kMaxSide)
+    throw UsageError("image size " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
+                     " is out of range: each side must lie in 1.." + std::to_string(kMaxSide));
+  if (!(cam.zoom > 0) || !std::isfinite(cam.zoom)) throw UsageError("--zoom must be positive");
+  if (!(cam.step > 0) || !std::isfinite(cam.step)) throw UsageError("--step must be positive");
+
+  // Camera frame in world axes: forward (eye to scene), right, up.
+  glm::dvec3 forward;
+  if (cam.direction) {
+    if (glm::length(*cam.direction) == 0) throw UsageError("--direction must not be zero");
+    forward = glm::normalize(*cam.direction);
+  } else {
+    const double az = glm::radians(cam.azimuthDeg), el = glm::radians(cam.elevationDeg);
+    forward = -glm::dvec3(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el));
+  }
+  glm::dvec3 up = cam.up;
+  glm::dvec3 right = glm::cross(forward, up);
+  if (glm::length(right) < 1e-9) {
+    if (cam.direction) throw UsageError("--direction is parallel to --up; give another --up");
+    up = glm::dvec3(0, 1, 0);  // looking straight down or up: any horizontal up will do
+    right = glm::cross(forward, up);
+  }
+  right = glm::normalize(right);
+  up = glm::cross(right, forward);
+  const double roll = glm::radians(cam.rollDeg);
+  const glm::dvec3 r2 = std::cos(roll) * right + std::sin(roll) * up;
+  const glm::dvec3 u2 = -std::sin(roll) * right + std::cos(roll) * up;
+
+  const glm::dvec3 extent = (glm::dvec3(dims) - 1.0) * spacing;  // voxel centre to centre
+  const glm::dvec3 boxSize = glm::dvec3(dims) * spacing;          // voxel boxes
+  const glm::dvec3 centre = 0.5 * extent;
+  const double diameter = glm::length(boxSize);
+  const double pixel = diameter / double(std::min(cam.width, cam.height)) / cam.zoom;
+  const double minSpacing = std::min({spacing.x, spacing.y, spacing.z});
+  const double stepWorld = cam.step * minSpacing;
+
+  // World point of pixel (i, j) at depth k: centre + x r2 + y u2 + z forward.
+  const double x0 = (0.5 - 0.5 * cam.width) * pixel + cam.pan.x * pixel;
+  const double y0 = (0.5 * cam.height - 0.5) * pixel + cam.pan.y * pixel;
+  auto toVolume = [&](const glm::dvec3& world) { return world / spacing; };
+  ViewGrid g;
+  g.width = cam.width;
+  g.height = cam.height;
+  const glm::dvec3 baseD = toVolume(centre + x0 * r2 + y0 * u2);
+  const glm::dvec3 exD = toVolume(pixel * r2), eyD = toVolume(-pixel * u2);
+  const glm::dvec3 ezD = toVolume(stepWorld * forward);
+  g.base = glm::vec3(baseD);
+  g.baseD = baseD;
+  g.ex = glm::vec3(exD);
+  g.ey = glm::vec3(eyD);
+  g.ez = glm::vec3(ezD);
+  // Placement works from the float vectors the samples use, so it agrees with them.
+  g.gridFromVolume = glm::inverse(glm::dmat3(glm::dvec3(g.ex), glm::dvec3(g.ey), glm::dvec3(g.ez)));
+  g.stepWorld = float(stepWorld);
+  // View space for shading: x right, y up, z forward. A gradient in value per voxel
+  // becomes value per world unit by dividing by the spacing.
+  const glm::dmat3 viewFromWorld = glm::transpose(glm::dmat3(r2, u2, forward));
+  g.viewFromVolumeGradient = glm::mat3(viewFromWorld * glm::dmat3(glm::dvec3(1 / spacing.x, 0, 0),
+                                                                  glm::dvec3(0, 1 / spacing.y, 0),
+                                                                  glm::dvec3(0, 0, 1 / spacing.z)));
+  g.towardsViewer = glm::vec3(0, 0, -1);
+  const int reach = int(std::ceil(0.5 * diameter / stepWorld)) + 2;
+  g.kNear = -reach;
+  g.kFar = reach;
+  return g;
+}
+
+}  // namespace octvol

@@ -1,0 +1,269 @@
+// The three raycasting paths take the same samples: rc and rc-brute give
+// bit-identical images, rc and the full-volume reference agree within 1/255, on
+// random views and on the views where templates are known to be fragile.
+#include "lib/rc/renderer.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "format/brick_codec.h"
+#include "format/error.h"
+#include "format/reader.h"
+#include "lib/build/builder.h"
+#include "lib/rc/block_order.h"
+#include "lib/rc/rc_template.h"
+#include "tests/memory_source.h"
+#include "tests/test_util.h"
+
+namespace octvol {
+namespace {
+
+// A few soft blobs and a thin tube: surfaces at many orientations, empty space.
+std::vector<uint8_t> scene(const glm::u32vec3& d, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
+  for (int n = 0; n < 4; ++n) {
+    const glm::dvec3 c(u(rng) * d.x, u(rng) * d.y, u(rng) * d.z);
+    const double r = 3 + u(rng) * 0.3 * std::min({d.x, d.y, d.z});
+    for (uint32_t z = 0; z < d.z; ++z)
+      for (uint32_t y = 0; y < d.y; ++y)
+        for (uint32_t x = 0; x < d.x; ++x) {
+          const double t = 1 - std::hypot(x - c.x, y - c.y, z - c.z) / r;
+          uint8_t& o = v[x + size_t(d.x) * (y + size_t(d.y) * z)];
+          if (t > 0) o = std::max(o, uint8_t(255 * std::min(1.0, 1.5 * t)));
+        }
+  }
+  for (uint32_t z = 0; z < d.z; ++z) v[d.x / 2 + size_t(d.x) * (d.y / 3 + size_t(d.y) * z)] = 200;
+  return v;
+}
+
+class RendererTest : public testing::Test {
+ protected:
+  void build(const glm::u32vec3& d, uint64_t seed, const glm::dvec3& spacing = glm::dvec3(1)) {
+    dims_ = d;
+    voxels_ = scene(d, seed);
+    test::MemorySource src(voxels_, d, VoxelType::kUInt8);
+    BuildOptions opt;
+    opt.ranges = {parseRangeSpec("vis=40:255")};
+    path_ = dir_.file("scene.octv");
+    opt.overwrite = true;
+    buildOctreeVolume(src, path_, opt);
+    if (spacing != glm::dvec3(1)) patchSpacing(spacing);
+    file_ = format::OctvFile::open(path_);
+  }
+  // The header's spacing, rewritten with its checksum (a test-only shortcut).
+  void patchSpacing(const glm::dvec3& s) {
+    std::vector<uint8_t> b = test::readFile(path_);
+    format::FileHeader h;
+    std::memcpy(&h, b.data(), sizeof h);
+    h.spacing[0] = s.x, h.spacing[1] = s.y, h.spacing[2] = s.z;
+    h.checksum = format::checksum64(&h, offsetof(format::FileHeader, checksum));
+    std::memcpy(b.data(), &h, sizeof h);
+    test::writeFile(path_, b);
+  }
+  RenderSetup setup(RcMethod m) const {
+    RenderSetup s;
+    s.method = m;
+    s.transferFunction = TransferFunction::preset("surface", 0, 255);
+    return s;
+  }
+
+  test::TempDir dir_;
+  glm::u32vec3 dims_{0};
+  std::vector<uint8_t> voxels_;
+  std::string path_;
+  std::unique_ptr<format::OctvFile> file_;
+};
+
+bool identical(const Image& a, const Image& b) {
+  return a.width() == b.width() && a.height() == b.height() &&
+         std::memcmp(a.data().data(), b.data().data(), a.data().size() * sizeof(float)) == 0;
+}
+
+float maxDifference(const Image& a, const Image& b) {
+  float m = 0;
+  for (size_t i = 0; i < a.data().size(); ++i) m = std::max(m, std::abs(a.data()[i] - b.data()[i]));
+  return m;
+}
+
+float coverage(const Image& a) {
+  size_t n = 0;
+  for (size_t i = 3; i < a.data().size(); i += 4) n += a.data()[i] > 0.01f;
+  return float(n) / float(a.width() * a.height());
+}
+
+// The views templates find hard, plus random ones.
+std::vector<CameraSpec> hardViews(uint32_t size) {
+  std::vector<CameraSpec> views;
+  auto dir = [&](double x, double y, double z, double zoom = 1) {
+    CameraSpec c;
+    c.width = c.height = size;
+    c.direction = glm::dvec3(x, y, z);
+    c.up = std::abs(z) > 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(0, 0, 1);
+    c.zoom = zoom;
+    views.push_back(c);
+  };
+  dir(1, 0, 0), dir(0, -1, 0), dir(0, 0, 1), dir(-1, 0, 0);  // axis-aligned: zero components
+  dir(1, 1, 0), dir(1, -1, 1), dir(0, 1, 1);                 // 45-degree diagonals
+  dir(1, 1e-7, 0), dir(1e-6, -1, 1e-6), dir(1, 0, -1e-5);    // a hair off an axis
+  dir(0.3, 0.5, 0.8, 8.0), dir(-0.6, 0.2, 0.4, 0.125);       // zoom x8 and x1/8
+  std::mt19937_64 rng(42);
+  std::normal_distribution<double> n(0, 1);
+  for (int i = 0; i < 12; ++i) dir(n(rng), n(rng), n(rng), 0.7 + (i % 4) * 0.5);
+  return views;
+}
+
+TEST_F(RendererTest, TemplatesAndBruteForceAreBitIdentical) {
+  build({45, 38, 52}, 1);
+  Renderer rc(*file_, setup(RcMethod::kTemplate)), brute(*file_, setup(RcMethod::kBrute));
+  int drawn = 0;
+  for (const CameraSpec& c : hardViews(96)) {
+    FrameOptions f;
+    f.camera = c;
+    const Image a = rc.render(f), b = brute.render(f);
+    EXPECT_TRUE(identical(a, b)) << "direction " << c.direction->x << "," << c.direction->y << ","
+                                 << c.direction->z << " zoom " << c.zoom << ": max diff "
+                                 << maxDifference(a, b);
+    drawn += coverage(a) > 0.01f;
+  }
+  EXPECT_GT(drawn, 15) << "most views should show something";
+}
+
+TEST_F(RendererTest, TemplatesMatchTheReferenceWithin1Over255) {
+  build({40, 44, 36}, 2);
+  Renderer rc(*file_, setup(RcMethod::kTemplate)), ref(*file_, setup(RcMethod::kReference));
+  for (const CameraSpec& c : hardViews(80)) {
+    FrameOptions f;
+    f.camera = c;
+    EXPECT_LE(maxDifference(rc.render(f), ref.render(f)), 1.0f / 255.0f)
+        << "direction " << c.direction->x << "," << c.direction->y << "," << c.direction->z;
+  }
+}
+
+TEST_F(RendererTest, NonCubicAnisotropicAndHalfSteps) {
+  build({70, 12, 33}, 3, glm::dvec3(0.8, 1.0, 2.5));
+  Renderer rc(*file_, setup(RcMethod::kTemplate)), brute(*file_, setup(RcMethod::kBrute)),
+      ref(*file_, setup(RcMethod::kReference));
+  for (CameraSpec c : hardViews(72)) {
+    c.step = 0.5;
+    FrameOptions f;
+    f.camera = c;
+    const Image a = rc.render(f);
+    EXPECT_TRUE(identical(a, brute.render(f)));
+    EXPECT_LE(maxDifference(a, ref.render(f)), 1.0f / 255.0f);
+  }
+}
+
+TEST_F(RendererTest, SameImageOnAnyThreadCount) {
+  build({48, 48, 48}, 4);
+  Renderer rc(*file_, setup(RcMethod::kTemplate));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 160;
+  f.camera.azimuthDeg = 37;
+  Image one, two;
+  {
+    tbb::global_control g(tbb::global_control::max_allowed_parallelism, 1);
+    one = rc.render(f);
+  }
+  {
+    tbb::global_control g(tbb::global_control::max_allowed_parallelism, 2);
+    two = rc.render(f);
+  }
+  EXPECT_TRUE(identical(one, two));
+  EXPECT_TRUE(identical(rc.render(f), two)) << "not repeatable";
+}
+
+TEST_F(RendererTest, EarlyTerminationSkipsWorkNotPixels) {
+  build({48, 48, 48}, 5);
+  Renderer rc(*file_, setup(RcMethod::kTemplate));
+  FrameOptions on, off;
+  on.camera.width = on.camera.height = off.camera.width = off.camera.height = 128;
+  off.earlyTermination = false;
+  FrameStats a, b;
+  const Image ia = rc.render(on, &a), ib = rc.render(off, &b);
+  EXPECT_LT(a.samples, b.samples);
+  EXPECT_LE(maxDifference(ia, ib), 0.011f);  // rays stop at opacity 0.99
+}
+
+TEST_F(RendererTest, SubvolumeProjectsOnlyItsBlocks) {
+  build({48, 48, 48}, 6);
+  RenderSetup s = setup(RcMethod::kTemplate);
+  s.subvolumeLo = glm::ivec3(0, 0, 0);
+  s.subvolumeHi = glm::ivec3(24, 48, 48);
+  Renderer half(*file_, s), whole(*file_, setup(RcMethod::kTemplate));
+  EXPECT_LT(half.setupStats().blocks, whole.setupStats().blocks);
+  s.method = RcMethod::kReference;
+  Renderer ref(*file_, s);
+  FrameOptions f;
+  f.camera.width = f.camera.height = 96;
+  EXPECT_LE(maxDifference(half.render(f), ref.render(f)), 1.0f / 255.0f);
+}
+
+TEST_F(RendererTest, UnknownSelectionIsAnError) {
+  build({20, 20, 20}, 7);
+  RenderSetup s = setup(RcMethod::kTemplate);
+  s.selection = "nope";
+  try {
+    Renderer r(*file_, s);
+    FAIL() << "accepted a missing selection";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("vis"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(RendererTest, DerivedSelectionWhenNoneCovers) {
+  build({40, 40, 40}, 8);
+  RenderSetup s = setup(RcMethod::kTemplate);
+  s.transferFunction = TransferFunction::preset("ramp", 0, 255);  // support from 0: none covers
+  Renderer r(*file_, s);
+  EXPECT_NE(r.setupStats().selectionNote.find("derived"), std::string::npos);
+  s.method = RcMethod::kReference;
+  Renderer ref(*file_, s);
+  FrameOptions f;
+  f.camera.width = f.camera.height = 64;
+  f.shading = false;
+  EXPECT_LE(maxDifference(r.render(f), ref.render(f)), 1.0f / 255.0f);
+}
+
+TEST(BlockOrder, FrontToBackIsAVisibilityOrder) {
+  // Every block appears once, and no block comes after one it lies in front of
+  // (for a parallel view, block A is in front of B when A's box is entirely on the
+  // viewer's side along every axis where they are separated).
+  std::vector<format::BlockRecord> blocks;
+  for (uint32_t z = 0; z < 4; ++z)
+    for (uint32_t y = 0; y < 4; ++y)
+      for (uint32_t x = 0; x < 4; ++x) blocks.push_back({x * 4, y * 4, z * 4, 2, {}});
+  auto key = [](const format::BlockRecord& b) {
+    uint64_t k = 0;
+    for (int i = 0; i < 10; ++i)
+      k |= uint64_t(b.x >> i & 1) << (3 * i) | uint64_t(b.y >> i & 1) << (3 * i + 1) |
+           uint64_t(b.z >> i & 1) << (3 * i + 2);
+    return k;
+  };
+  std::sort(blocks.begin(), blocks.end(), [&](auto& a, auto& b) { return key(a) < key(b); });
+  for (const glm::dvec3 d : {glm::dvec3(1, 2, 3), glm::dvec3(-1, 0.5, -2), glm::dvec3(0, 0, -1)}) {
+    const auto order = frontToBack(blocks, 4, d);
+    ASSERT_EQ(order.size(), blocks.size());
+    for (size_t i = 0; i < order.size(); ++i)
+      for (size_t j = i + 1; j < order.size(); ++j) {
+        const auto& a = blocks[order[i]];
+        const auto& b = blocks[order[j]];
+        // b must not lie wholly in front of a along the view direction in one axis
+        // while level in the others.
+        const glm::dvec3 delta = glm::dvec3(b.x, b.y, b.z) - glm::dvec3(a.x, a.y, a.z);
+        const double along = delta.x * d.x + delta.y * d.y + delta.z * d.z;
+        const bool sameLine = (delta.x == 0) + (delta.y == 0) + (delta.z == 0) == 2;
+        if (sameLine) {
+          EXPECT_GE(along, 0) << "block " << j << " drawn after one behind it";
+        }
+      }
+  }
+}
+
+}  // namespace
+}  // namespace octvol

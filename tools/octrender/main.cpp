@@ -1,22 +1,30 @@
-// octrender: render a .octv file. This release has the `info` command; rendering
-// (raycasting and texture mapping) lands with the renderer.
+// octrender: render a .octv file (raycasting), or describe it.
 #include <CLI/CLI.hpp>
 
 #include "common/info_command.h"
 #include "common/tool_main.h"
+#include "octrender/render_command.h"
 
 int main(int argc, char** argv) {
   using namespace octvol::tools;
   CLI::App app("octrender: render octree-volume (.octv) files written by octbuild.", "octrender");
-  app.footer(std::string("Examples:\n  octrender info ch2.octv\n  octrender info ch2.octv --json\n\n") +
-             kExitCodeHelp);
+  app.footer(std::string(R"(Examples:
+  octrender render ch2.octv -o ch2.png --preset surface --size 512x512 --stats
+  octrender render ch2.octv -o ch2.exr --preset translucent --azimuth 90 --elevation 10
+  octrender render ch2.octv -o turn.png --frames 36 --orbit 360 --method rc
+  octrender render ct.octv -o bone.png --tf bone.tf --selection bone --subvolume 0,0,0:256,256,100
+  octrender info ch2.octv --json
+
+)") + kExitCodeHelp);
   app.require_subcommand(1);
   InfoArgs info;
-  addInfoCommand(app, info);
+  CLI::App* infoCmd = addInfoCommand(app, info);
+  RenderArgs render;
+  addRenderCommand(app, render);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : kExitUsage;
   }
-  return runTool("octrender", [&] { return runInfo(info); });
+  return runTool("octrender", [&] { return infoCmd->parsed() ? runInfo(info) : runRender(render); });
 }

@@ -1,0 +1,64 @@
+// Voxel data for rendering: each block's subvolume with its apron, and the whole
+// volume for the reference path, both with per-voxel gradients.
+//
+// Design: a sample at p blends the 8 voxels around it, and its gradient blends the
+// gradients of those voxels. A block of edge s at origin o holds samples with
+// p in [o - 0.5, o + s - 0.5), so it needs voxels o-1 .. o+s (edge s + 2), and their
+// gradients need one voxel more (edge s + 4 read, s + 2 kept). Every stored voxel v
+// holds the value and gradient of clamp(v) (clamp-to-edge), computed by the same
+// operator on the same neighbours as the reference volume computes them, so a block
+// and the reference return bit-identical corner data for the same sample.
+//
+// Ownership: a BlockSet owns its arrays; the file must outlive its construction only.
+// Bricks are decompressed once per extraction (only those the blocks touch) and
+// dropped afterwards; the blocks are kept for every frame of a run.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "format/layout.h"
+#include "format/reader.h"
+#include "lib/shade/gradient.h"
+
+namespace octvol {
+
+// Corner data of one grid (a block's, or the whole volume's).
+struct VoxelArrays {
+  glm::ivec3 origin{0};   // volume index of element (0,0,0)
+  glm::ivec3 dims{0};
+  std::vector<float> values;
+  std::vector<glm::vec3> gradients;
+};
+
+struct ExtractStats {
+  double seconds = 0;            // decompression and extraction, wall
+  uint64_t bricksDecompressed = 0;
+  uint64_t bytesDecompressed = 0;
+  uint64_t blocks = 0;
+  uint64_t bytesHeld = 0;        // values and gradients kept
+};
+
+class BlockSet {
+ public:
+  // Extracts every block in `blocks` (in their order) from `file`.
+  BlockSet(const format::OctvFile& file, std::span<const format::BlockRecord> blocks,
+           GradientOperator op);
+  size_t size() const { return blocks_.size(); }
+  const format::BlockRecord& record(size_t i) const { return records_[i]; }
+  const VoxelArrays& data(size_t i) const { return blocks_[i]; }
+  const ExtractStats& stats() const { return stats_; }
+
+ private:
+  std::vector<format::BlockRecord> records_;
+  std::vector<VoxelArrays> blocks_;
+  ExtractStats stats_;
+};
+
+// The whole volume as floats with gradients, for the reference raycaster.
+VoxelArrays loadWholeVolume(const format::OctvFile& file, GradientOperator op, ExtractStats& stats);
+
+}  // namespace octvol

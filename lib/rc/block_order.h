@@ -1,0 +1,41 @@
+// Which blocks a frame projects, and in what order (paper Section 3.2).
+//
+// Blocks of a selection are stored in octree depth-first order, so the blocks
+// inside any octant are one contiguous run. Sorting for a view is then a
+// view-dependent traversal of those runs: split a run into its 8 child runs and
+// visit the children in the order the signs of the viewing direction give
+// (Figure 2: 0,1,2,4,3,5,6,7 for a direction with all components positive, with
+// each index XOR-ed by the mask of negative components). No comparison sort.
+#pragma once
+
+#include <span>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "format/layout.h"
+#include "format/reader.h"
+
+namespace octvol {
+
+// Indices into `blocks` in front-to-back order for rays along `direction` (volume
+// coordinates). `rootLog2` is the octree's root size; blocks must be in
+// depth-first order (as stored).
+std::vector<uint32_t> frontToBack(std::span<const format::BlockRecord> blocks, int rootLog2,
+                                  const glm::dvec3& direction);
+
+// The selection a frame renders from: the stored one named, or the stored one whose
+// range covers [lo, hi] with the fewest covered voxels, or (none covering) blocks of
+// leaf size derived from the min/max nodes. `note` says which and why.
+struct ChosenSelection {
+  std::vector<format::BlockRecord> blocks;  // depth-first order
+  std::string name;
+  bool derived = false;
+  std::string note;
+};
+// Throws UsageError when `name` is given and no selection has it (listing those that exist).
+ChosenSelection chooseSelection(const format::OctvFile& file, const std::string& name, double lo,
+                                double hi);
+
+}  // namespace octvol

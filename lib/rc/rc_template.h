@@ -1,0 +1,80 @@
+// Which samples of the view grid fall in a block: by template (paper Section 3.3) or
+// by ray/box intersection (the brute-force twin).
+//
+// A block of edge s has the same shape in view space wherever it sits, so one
+// template per size lists, for each pixel of a rectangle, the interval of sample
+// indices k inside the block. Blocks differ by a displacement in grid units whose
+// fractional part (within +-0.5 pixel and +-0.5 step) shifts which samples they
+// hold; the template is therefore built on the *extended* sample block, grown per
+// axis by half the grid's cell extent (0.5 (|ex| + |ey| + |ez|) in volume units, a
+// little more for float rounding), which holds the block at every such shift. Pasting
+// translates the template by the integer displacement and trims each interval with
+// the exact in-box test, so both paths end with exactly the samples whose positions
+// lie in the block's half-open box: none is taken twice at a shared face, none lost.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "format/layout.h"
+#include "lib/view/camera.h"
+
+namespace octvol {
+
+struct KInterval {
+  int32_t k0 = 0, k1 = -1;  // inclusive; empty when k0 > k1
+  bool empty() const { return k0 > k1; }
+};
+
+// A half-open box [lo, hi) in volume coordinates.
+struct ClipBox {
+  glm::vec3 lo{0}, hi{0};
+  bool contains(const glm::vec3& p) const {
+    return p.x >= lo.x && p.y >= lo.y && p.z >= lo.z && p.x < hi.x && p.y < hi.y && p.z < hi.z;
+  }
+};
+
+// The box of a block, [o - 0.5, o + s - 0.5), intersected with `clip`.
+ClipBox blockBox(const format::BlockRecord& b, const ClipBox& clip);
+
+// Shrinks [k0, k1] from both ends to the samples of pixel (i, j) inside `box`. The
+// samples inside a box form one run along a ray, so this gives exactly that run
+// when [k0, k1] contains it.
+inline void trim(const ViewGrid& g, int32_t i, int32_t j, const ClipBox& box, KInterval& s) {
+  while (s.k0 <= s.k1 && !box.contains(g.volumeFromGrid(i, j, s.k0))) ++s.k0;
+  while (s.k1 >= s.k0 && !box.contains(g.volumeFromGrid(i, j, s.k1))) --s.k1;
+}
+
+struct PixelRect {
+  glm::ivec2 lo{0}, hi{-1};  // inclusive
+  bool empty() const { return lo.x > hi.x || lo.y > hi.y; }
+};
+
+class RcTemplate {
+ public:
+  RcTemplate(const ViewGrid& grid, int log2Size);
+  int log2Size() const { return log2_; }
+  // Pixel rectangle relative to the block's integer displacement.
+  const PixelRect& rect() const { return rect_; }
+  const KInterval& at(int ti, int tj) const {
+    return spans_[size_t(tj - rect_.lo.y) * size_t(rect_.hi.x - rect_.lo.x + 1) + size_t(ti - rect_.lo.x)];
+  }
+
+ private:
+  int log2_;
+  PixelRect rect_;
+  std::vector<KInterval> spans_;
+};
+
+// The integer grid displacement (pixel i, pixel j, sample k) of a block's box corner.
+glm::ivec3 placeBlock(const ViewGrid& grid, const format::BlockRecord& b);
+
+// Brute force: the pixels `box` may cover (clipped to the image), and for one pixel
+// a k interval containing every sample of it inside `box` (trim it afterwards).
+PixelRect boxFootprint(const ViewGrid& grid, const ClipBox& box);
+KInterval intersectRay(const ViewGrid& grid, int32_t i, int32_t j, const ClipBox& box);
+
+}  // namespace octvol

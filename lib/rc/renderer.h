@@ -1,0 +1,92 @@
+// octrender's raycaster: one frame = blocks sorted for the view, templates (or
+// intersections) giving each block's samples, and one shared sample loop.
+//
+// Three paths take exactly the same samples (see sample_grid.h):
+//   kTemplate   paste one template per block size, trim at the block's faces;
+//   kBrute      intersect every block's box with every ray it may cover;
+//   kReference  march every ray through the whole volume, no octree.
+// The frame is cut into 32x32-pixel tiles rendered in parallel; each tile walks the
+// blocks that reach it front to back, and every pixel composites its samples in the
+// same order whatever the thread count, so the image is the same on any number of
+// threads. A ray stops once opaque, and a tile stops walking blocks once all its
+// pixels are opaque (the block-level early termination the paper lacked).
+//
+// A Renderer owns the extracted blocks (or, for the reference, the whole volume),
+// made once and reused by every frame; the OctvFile must outlive the constructor only.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "format/reader.h"
+#include "lib/image/image.h"
+#include "lib/rc/block_cache.h"
+#include "lib/rc/block_order.h"
+#include "lib/shade/gradient.h"
+#include "lib/shade/lighting.h"
+#include "lib/shade/transfer_function.h"
+#include "lib/view/camera.h"
+
+namespace octvol {
+
+enum class RcMethod { kTemplate, kBrute, kReference };
+
+const char* rcMethodName(RcMethod m);
+
+// What stays fixed across the frames of one run.
+struct RenderSetup {
+  RcMethod method = RcMethod::kTemplate;
+  TransferFunction transferFunction;
+  std::string selection;  // empty: pick by the transfer function's support
+  GradientOperator gradient = GradientOperator::kZuckerHummel;
+  // Only blocks meeting this box (voxel indices, inclusive lo, exclusive hi) are
+  // projected, and samples outside it are not taken. Default: the whole volume.
+  std::optional<glm::ivec3> subvolumeLo, subvolumeHi;
+};
+
+// What may change per frame.
+struct FrameOptions {
+  CameraSpec camera;
+  Lighting lighting = Lighting::paperDefault();
+  bool shading = true;
+  bool mip = false;              // maximum intensity projection instead of compositing
+  bool earlyTermination = true;  // per ray and per tile
+};
+
+// The paper's Table 1 split, and what else a frame did. Phase times are summed over
+// threads (CPU seconds); wall is the frame's elapsed time.
+struct FrameStats {
+  double wallSeconds = 0;
+  double templateSeconds = 0;    // building templates (kTemplate)
+  double projectionSeconds = 0;  // pasting or intersecting: each block's per-pixel intervals
+  double samplingSeconds = 0;    // resampling, shading, compositing
+  uint64_t blocksProjected = 0;  // block-tile pairs walked
+  uint64_t blocksSkipped = 0;    // block-tile pairs skipped because the tile was opaque
+  uint64_t samples = 0;
+  int threads = 0;
+};
+
+struct SetupStats {
+  double openSeconds = 0;      // choosing the selection
+  ExtractStats extract;        // decompression and extraction (or whole-volume load)
+  std::string selectionNote;   // which selection, and why
+  uint64_t blocks = 0;
+};
+
+class Renderer {
+ public:
+  // Chooses the selection and extracts what the method needs. Throws UsageError.
+  Renderer(const format::OctvFile& file, RenderSetup setup);
+  ~Renderer();
+  Image render(const FrameOptions& frame, FrameStats* stats = nullptr) const;
+  const SetupStats& setupStats() const { return setupStats_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  SetupStats setupStats_;
+};
+
+}  // namespace octvol

@@ -1,0 +1,57 @@
+// The camera (parallel projection) and the one sample grid of a view.
+//
+// Every rendering path takes its samples from a ViewGrid: sample (i, j, k) is the
+// k-th point, one step apart, along the ray through the centre of pixel (i, j), and
+// its position in volume coordinates (voxel centres at integers) is
+//   volumeFromGrid(i, j, k) = base + i * ex + j * ey + k * ez,
+// evaluated by one function in float. Because all paths evaluate the same
+// expression for the same integers, they sample bit-identical positions; that is
+// what makes templated, brute-force and reference images comparable bit for bit.
+// k is anchored at the view plane through the volume centre, so the grid depends on
+// the view only, not on any block.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+
+#include <glm/mat3x3.hpp>
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+namespace octvol {
+
+struct CameraSpec {
+  // Orientation: the eye sits at direction (sin az cos el, cos az cos el, sin el)
+  // from the volume centre in world axes (x right, y front, z up for RAS data);
+  // az = el = 0 looks along -y with +z up. Roll turns the image about the view axis.
+  double azimuthDeg = 30.0, elevationDeg = 20.0, rollDeg = 0.0;
+  // Or explicitly: the viewing direction (eye to scene) and an up vector, world axes.
+  std::optional<glm::dvec3> direction;
+  glm::dvec3 up{0, 0, 1};
+  double zoom = 1.0;         // 1: the volume's bounding sphere fits the smaller image side
+  glm::dvec2 pan{0.0, 0.0};  // in pixels, x right, y up
+  uint32_t width = 512, height = 512;
+  double step = 1.0;         // sample spacing along rays, in units of the smallest voxel spacing
+};
+
+struct ViewGrid {
+  uint32_t width = 0, height = 0;
+  glm::vec3 base{0}, ex{0}, ey{0}, ez{0};  // volume coordinates, see volumeFromGrid()
+  glm::dmat3 gridFromVolume{1.0};          // inverse of [ex ey ez] (double, for placement)
+  glm::dvec3 baseD{0};                     // base in double
+  glm::vec3 towardsViewer{0, 0, -1};       // unit, view space: from a sample to the eye
+  glm::mat3 viewFromVolumeGradient{1.0};   // a gradient per voxel into view space, per world unit
+  float stepWorld = 1.0f;                  // world length of one step
+  int kNear = 0, kFar = 0;                 // k range spanning the volume's bounding sphere
+
+  glm::vec3 volumeFromGrid(int32_t i, int32_t j, int32_t k) const {
+    return base + float(i) * ex + float(j) * ey + float(k) * ez;
+  }
+};
+
+// Throws UsageError for an image size of 0 or beyond 16384, a zoom or step that is
+// not positive, or a direction parallel to `up`.
+ViewGrid makeViewGrid(const CameraSpec& camera, const glm::u32vec3& dims,
+                      const glm::dvec3& spacing);
+
+}  // namespace octvol

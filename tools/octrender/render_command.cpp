@@ -1,0 +1,221 @@
+// octrender render: one call to build a Renderer, one render() per frame.
+#include "octrender/render_command.h"
+
+#include <sys/resource.h>
+
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "format/error.h"
+#include "format/reader.h"
+#include "lib/image/image.h"
+#include "lib/rc/renderer.h"
+
+namespace octvol::tools {
+
+namespace {
+
+std::vector<double> parseNumbers(const std::string& text, size_t n, const std::string& flag) {
+  std::string s = text;
+  for (char& c : s)
+    if (c == ',' || c == 'x' || c == ':') c = ' ';
+  std::istringstream is(s);
+  std::vector<double> v;
+  double d;
+  while (is >> d) v.push_back(d);
+  std::string rest;
+  is.clear();
+  if (v.size() != n || (is >> rest))
+    throw UsageError(flag + " '" + text + "': expected " + std::to_string(n) + " numbers");
+  for (double x : v)
+    if (!std::isfinite(x)) throw UsageError(flag + " '" + text + "': numbers must be finite");
+  return v;
+}
+
+// "out.png" -> "out_0003.png" for frame 3 of several.
+std::string framePath(const std::string& output, int frame, int frames) {
+  if (frames == 1) return output;
+  std::filesystem::path p(output);
+  char num[16];
+  std::snprintf(num, sizeof(num), "_%04d", frame);
+  return (p.parent_path() / (p.stem().string() + num + p.extension().string())).string();
+}
+
+double peakRssMiB() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return double(ru.ru_maxrss) / 1024.0;
+}
+
+}  // namespace
+
+CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
+  CLI::App* cmd = app.add_subcommand(
+      "render", "Render a .octv file by raycasting (parallel projection) to PNG, TIFF or EXR.");
+  cmd->add_option("file", a.file, "the .octv file")->required();
+  cmd->add_option("-o,--output", a.output, "image to write: .png, .tif or .exr (float RGBA)")->required();
+  cmd->add_option("--method", a.method,
+                  "rc (templates), rc-brute (ray/block intersection per block) or\n"
+                  "reference (whole-volume raycaster, no octree)")
+      ->capture_default_str();
+  cmd->add_option("--tf", a.tf, "transfer function file (see lib/shade/TRANSFER_FUNCTIONS.md)");
+  cmd->add_option("--preset", a.preset,
+                  "built-in transfer function over the file's value range: surface, bone,\n"
+                  "translucent, ramp (default: surface)");
+  cmd->add_option("--selection", a.selection,
+                  "stored selection to render (default: one covering the transfer function)");
+  cmd->add_option("--size", a.size, "image size WxH")->capture_default_str();
+  cmd->add_option("--azimuth", a.azimuth, "degrees about the up axis")->capture_default_str();
+  cmd->add_option("--elevation", a.elevation, "degrees above the horizon")->capture_default_str();
+  cmd->add_option("--roll", a.roll, "degrees about the view axis")->capture_default_str();
+  cmd->add_option("--direction", a.direction, "viewing direction x,y,z (instead of azimuth/elevation)");
+  cmd->add_option("--up", a.up, "up vector x,y,z (default 0,0,1)");
+  cmd->add_option("--zoom", a.zoom, "1: the volume's bounding sphere fits the image")->capture_default_str();
+  cmd->add_option("--pan", a.pan, "shift the image by x,y pixels");
+  cmd->add_option("--step", a.step, "sample spacing along rays, in voxels")->capture_default_str();
+  cmd->add_option("--subvolume", a.subvolume,
+                  "render only voxels x0,y0,z0:x1,y1,z1 (lo inclusive, hi exclusive)");
+  cmd->add_option("--gradient", a.gradient, "zh (Zucker-Hummel) or central")->capture_default_str();
+  cmd->add_option("--depth-cue", a.depthCue, "darken with depth, 0..1")->capture_default_str();
+  cmd->add_flag("--no-shading", a.noShading, "classify only, no lighting");
+  cmd->add_flag("--mip", a.mip, "maximum intensity projection");
+  cmd->add_flag("--no-early-termination", a.noEarlyTermination, "march every ray to its end");
+  cmd->add_option("--frames", a.frames, "render a turntable of N frames (OUT_0000.png, ...)")
+      ->capture_default_str();
+  cmd->add_option("--orbit", a.orbit, "degrees of azimuth the turntable covers")->capture_default_str();
+  cmd->add_flag("--stats", a.stats, "print the time split (paper Table 1) and counts");
+  cmd->add_option("--stats-json", a.statsJson, "write the same as JSON here");
+  cmd->add_option("-j,--threads", a.threads, "worker threads (default: every core)");
+  cmd->add_flag("-q,--quiet", a.quiet, "print nothing but errors");
+  return cmd;
+}
+
+int runRender(const RenderArgs& a) {
+  if (a.frames < 1 || a.frames > 100000) throw UsageError("--frames must lie in 1..100000");
+  if (a.threads < 0) throw UsageError("--threads must be positive");
+  std::unique_ptr<tbb::global_control> threads;
+  if (a.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                    size_t(a.threads));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto file = format::OctvFile::open(a.file);
+  const double openSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  RenderSetup setup;
+  if (a.method == "rc") setup.method = RcMethod::kTemplate;
+  else if (a.method == "rc-brute") setup.method = RcMethod::kBrute;
+  else if (a.method == "reference") setup.method = RcMethod::kReference;
+  else throw UsageError("--method '" + a.method + "': expected rc, rc-brute or reference");
+  if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
+  const format::FileHeader& h = file->header();
+  setup.transferFunction = !a.tf.empty() ? TransferFunction::load(a.tf)
+                                         : TransferFunction::preset(a.preset.empty() ? "surface" : a.preset,
+                                                                    h.valueMin, h.valueMax);
+  setup.selection = a.selection;
+  if (a.gradient == "zh") setup.gradient = GradientOperator::kZuckerHummel;
+  else if (a.gradient == "central") setup.gradient = GradientOperator::kCentralDifference;
+  else throw UsageError("--gradient '" + a.gradient + "': expected zh or central");
+  if (!a.subvolume.empty()) {
+    const auto v = parseNumbers(a.subvolume, 6, "--subvolume");
+    setup.subvolumeLo = glm::ivec3(int(v[0]), int(v[1]), int(v[2]));
+    setup.subvolumeHi = glm::ivec3(int(v[3]), int(v[4]), int(v[5]));
+  }
+
+  FrameOptions frame;
+  const auto size = parseNumbers(a.size, 2, "--size");
+  if (size[0] < 1 || size[1] < 1 || size[0] > 16384 || size[1] > 16384)
+    throw UsageError("--size '" + a.size + "': each side must lie in 1..16384");
+  frame.camera.width = uint32_t(size[0]);
+  frame.camera.height = uint32_t(size[1]);
+  frame.camera.azimuthDeg = a.azimuth;
+  frame.camera.elevationDeg = a.elevation;
+  frame.camera.rollDeg = a.roll;
+  if (!a.direction.empty()) {
+    const auto d = parseNumbers(a.direction, 3, "--direction");
+    frame.camera.direction = glm::dvec3(d[0], d[1], d[2]);
+  }
+  if (!a.up.empty()) {
+    const auto u = parseNumbers(a.up, 3, "--up");
+    frame.camera.up = glm::dvec3(u[0], u[1], u[2]);
+  }
+  if (!a.pan.empty()) {
+    const auto p = parseNumbers(a.pan, 2, "--pan");
+    frame.camera.pan = glm::dvec2(p[0], p[1]);
+  }
+  frame.camera.zoom = a.zoom;
+  frame.camera.step = a.step;
+  frame.shading = !a.noShading;
+  frame.mip = a.mip;
+  frame.earlyTermination = !a.noEarlyTermination;
+  frame.lighting.depthCue = float(a.depthCue);
+  // Check the output's extension and folder before the (possibly long) setup.
+  {
+    const std::string ext = std::filesystem::path(a.output).extension().string();
+    std::string e;
+    for (char c : ext) e += char(std::tolower(static_cast<unsigned char>(c)));
+    if (e != ".png" && e != ".tif" && e != ".tiff" && e != ".exr")
+      throw UsageError("-o " + a.output + ": the extension must be .png, .tif, .tiff or .exr");
+  }
+
+  Renderer renderer(*file, setup);
+  const SetupStats& ss = renderer.setupStats();
+  if (!a.quiet && (a.stats || ss.selectionNote.find("derived") != std::string::npos))
+    std::fprintf(stderr, "octrender: %s\n", ss.selectionNote.c_str());
+
+  nlohmann::json frames = nlohmann::json::array();
+  for (int f = 0; f < a.frames; ++f) {
+    FrameOptions fr = frame;
+    fr.camera.azimuthDeg = a.azimuth + a.orbit * f / a.frames;
+    FrameStats st;
+    Image img = renderer.render(fr, &st);
+    writeImage(img, framePath(a.output, f, a.frames));
+    frames.push_back({{"wall_ms", 1e3 * st.wallSeconds},
+                      {"template_ms", 1e3 * st.templateSeconds},
+                      {"projection_cpu_ms", 1e3 * st.projectionSeconds},
+                      {"sampling_cpu_ms", 1e3 * st.samplingSeconds},
+                      {"blocks_projected", st.blocksProjected},
+                      {"blocks_skipped_opaque", st.blocksSkipped},
+                      {"samples", st.samples},
+                      {"threads", st.threads}});
+    if (a.stats && !a.quiet)
+      std::printf(
+          "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
+          "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples\n",
+          f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
+          1e3 * st.samplingSeconds, st.threads, (unsigned long long)st.blocksProjected,
+          (unsigned long long)st.blocksSkipped, (unsigned long long)st.samples);
+  }
+  if (a.stats && !a.quiet)
+    std::printf("setup: open %.2f ms, selection %.2f ms, extract %.2f ms (%llu bricks, %.1f MiB "
+                "decompressed; %llu blocks, %.1f MiB held); peak RSS %.0f MiB\n",
+                1e3 * openSeconds, 1e3 * ss.openSeconds, 1e3 * ss.extract.seconds,
+                (unsigned long long)ss.extract.bricksDecompressed,
+                double(ss.extract.bytesDecompressed) / 1048576.0, (unsigned long long)ss.blocks,
+                double(ss.extract.bytesHeld) / 1048576.0, peakRssMiB());
+  if (!a.statsJson.empty()) {
+    nlohmann::json j = {{"file", a.file},
+                        {"method", a.method},
+                        {"selection", ss.selectionNote},
+                        {"open_ms", 1e3 * openSeconds},
+                        {"extract_ms", 1e3 * ss.extract.seconds},
+                        {"bricks_decompressed", ss.extract.bricksDecompressed},
+                        {"bytes_decompressed", ss.extract.bytesDecompressed},
+                        {"blocks", ss.blocks},
+                        {"bytes_held", ss.extract.bytesHeld},
+                        {"peak_rss_mib", peakRssMiB()},
+                        {"frames", frames}};
+    std::ofstream out(a.statsJson);
+    out << j.dump(2) << "\n";
+    if (!out) throw IoError("cannot write " + a.statsJson);
+  }
+  return 0;
+}
+
+}  // namespace octvol::tools

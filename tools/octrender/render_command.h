@@ -1,0 +1,22 @@
+// octrender render FILE -o IMAGE: flags to RenderSetup/FrameOptions, frames out.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+namespace octvol::tools {
+
+struct RenderArgs {
+  std::string file, output, method = "rc", tf, preset, selection, size = "512x512";
+  std::string direction, up, pan, subvolume, gradient = "zh", statsJson;
+  double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
+  int frames = 1, threads = 0;
+  bool noShading = false, mip = false, noEarlyTermination = false, stats = false, quiet = false;
+};
+
+CLI::App* addRenderCommand(CLI::App& app, RenderArgs& args);
+int runRender(const RenderArgs& args);
+
+}  // namespace octvol::tools
