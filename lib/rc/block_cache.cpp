@@ -38,11 +38,11 @@ class BrickPool {
 
   // Value of voxel v, which must lie inside the volume and in a needed brick.
   float at(const glm::ivec3& v) const {
-    const uint32_t b = file_.brickSize();
-    const glm::u32vec3 u(v);
-    const float* brick = bricks_[file_.brickIndex(u / b)].get();
-    const glm::u32vec3 l = u % b;
-    return brick[(size_t(l.z) * b + l.y) * b + l.x];
+    const int log2 = file_.header().brickLog2;
+    const glm::u32vec3 u(v), mask((1u << log2) - 1);
+    const float* brick = bricks_[file_.brickIndex(u >> uint32_t(log2))].get();
+    const glm::u32vec3 l = u & mask;
+    return brick[((size_t(l.z) << log2 | l.y) << log2) | l.x];
   }
 
  private:
@@ -97,16 +97,14 @@ void fillArrays(const BrickPool& pool, const glm::ivec3& volumeDims, GradientOpe
             pool.at(clampToVolume(wideOrigin + glm::ivec3(x, y, z), volumeDims));
   const FloatGridView view{wide.data(), wideDims};
   const size_t n = size_t(out.dims.x) * out.dims.y * out.dims.z;
-  out.values.resize(n);
-  out.gradients.resize(n);
+  out.voxels.resize(n);
   for (int z = 0; z < out.dims.z; ++z)
     for (int y = 0; y < out.dims.y; ++y)
       for (int x = 0; x < out.dims.x; ++x) {
         const glm::ivec3 v = clampToVolume(out.origin + glm::ivec3(x, y, z), volumeDims);
         const glm::ivec3 w = v - wideOrigin;  // clamp(v) and its neighbours lie in `wide`
         const size_t i = (size_t(z) * out.dims.y + y) * out.dims.x + x;
-        out.values[i] = view.at(w.x, w.y, w.z);
-        out.gradients[i] = gradientAt(view, w.x, w.y, w.z, op);
+        out.voxels[i] = {view.at(w.x, w.y, w.z), gradientAt(view, w.x, w.y, w.z, op)};
       }
 }
 
@@ -133,7 +131,7 @@ BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRe
   });
   stats_.blocks = records_.size();
   for (const VoxelArrays& a : blocks_)
-    stats_.bytesHeld += a.values.size() * (sizeof(float) + sizeof(glm::vec3));
+    stats_.bytesHeld += a.voxels.size() * sizeof(VoxelSample);
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
@@ -147,17 +145,15 @@ VoxelArrays loadWholeVolume(const format::OctvFile& file, GradientOperator op, E
   v.dims = dims;
   // Slab by slab in parallel: each z-slab is filled like a block (reading a wider region).
   const size_t slice = size_t(dims.x) * dims.y;
-  v.values.resize(slice * dims.z);
-  v.gradients.resize(slice * dims.z);
+  v.voxels.resize(slice * dims.z);
   tbb::parallel_for(0, dims.z, [&](int z) {
     VoxelArrays s;
     s.origin = glm::ivec3(0, 0, z);
     s.dims = glm::ivec3(dims.x, dims.y, 1);
     fillArrays(pool, dims, op, s);
-    std::copy(s.values.begin(), s.values.end(), v.values.begin() + long(slice * z));
-    std::copy(s.gradients.begin(), s.gradients.end(), v.gradients.begin() + long(slice * z));
+    std::copy(s.voxels.begin(), s.voxels.end(), v.voxels.begin() + long(slice * z));
   });
-  stats.bytesHeld += v.values.size() * (sizeof(float) + sizeof(glm::vec3));
+  stats.bytesHeld += v.voxels.size() * sizeof(VoxelSample);
   stats.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return v;
 }

@@ -26,12 +26,19 @@
 
 namespace octvol {
 
+// One voxel as the sample loop reads it: value and gradient side by side, so a
+// corner costs one cache access.
+struct VoxelSample {
+  float value;
+  glm::vec3 gradient;
+};
+static_assert(sizeof(VoxelSample) == 16);
+
 // Corner data of one grid (a block's, or the whole volume's).
 struct VoxelArrays {
   glm::ivec3 origin{0};   // volume index of element (0,0,0)
   glm::ivec3 dims{0};
-  std::vector<float> values;
-  std::vector<glm::vec3> gradients;
+  std::vector<VoxelSample> voxels;  // x fastest
 };
 
 struct ExtractStats {

@@ -197,11 +197,11 @@ Image Renderer::render(const FrameOptions& frame, FrameStats* stats) const {
   FrameContext ctx;
   ctx.grid = &grid;
   ctx.classify = &classify;
-  ctx.lighting = &frame.lighting;
-  ctx.shading = frame.shading;
+  if (frame.shading) frame.lighting.validate();
+  const FrameShading shading(frame.lighting, grid.towardsViewer);
+  ctx.shading = frame.shading ? &shading : nullptr;
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;
-  if (frame.shading) frame.lighting.validate();
 
   const int tilesX = int(grid.width + kTile - 1) / kTile, tilesY = int(grid.height + kTile - 1) / kTile;
   std::vector<BlockJob> jobs;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <glm/geometric.hpp>
+
 namespace octvol {
 
 Classifier::Classifier(const TransferFunction& tf, double step, int entries) {
@@ -16,6 +18,21 @@ Classifier::Classifier(const TransferFunction& tf, double step, int entries) {
   lo_ = float(lo);
   scale_ = float(double(entries - 1) / span);
   last_ = float(entries - 1);
+}
+
+FrameShading::FrameShading(const Lighting& l, const glm::vec3& towardsViewer)
+    : ambient_(l.ambient), diffuse_(l.diffuse), specular_(l.specular), depthCue_(l.depthCue) {
+  count_ = int(std::min(l.lights.size(), Lighting::kMaxLights));
+  for (int i = 0; i < count_; ++i) {
+    light_[i] = l.lights[size_t(i)].direction;
+    intensity_[i] = l.lights[size_t(i)].intensity;
+    const glm::vec3 h = light_[i] + towardsViewer;
+    hasHalf_[i] = glm::dot(h, h) > 1e-12f;
+    half_[i] = hasHalf_[i] ? glm::normalize(h) : glm::vec3(0);
+  }
+  powerTable_.resize(kPowerEntries + 1);
+  for (int i = 0; i <= kPowerEntries; ++i)
+    powerTable_[size_t(i)] = float(std::pow(double(i) / kPowerEntries, double(l.shininess)));
 }
 
 }  // namespace octvol

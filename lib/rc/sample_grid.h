@@ -44,52 +44,103 @@ class Classifier {
   std::vector<std::array<float, 4>> table_;
 };
 
-// Corner data from a block's arrays (indices are always inside).
+// The 8 corners of the cell holding p, as indices into a grid's arrays, and p's
+// offsets inside the cell. Both fetches give the same weights for the same p.
+struct Cell {
+  size_t index[8];
+  glm::vec3 t;
+};
+
+// Corners from a block's arrays (always inside: the apron holds clamped voxels).
 struct BlockFetch {
   const VoxelArrays* a;
-  size_t index(const glm::ivec3& c) const {
-    const glm::ivec3 l = c - a->origin;
-    return (size_t(l.z) * size_t(a->dims.y) + size_t(l.y)) * size_t(a->dims.x) + size_t(l.x);
+  Cell cell(const glm::vec3& p) const {
+    const glm::vec3 fl = glm::floor(p);
+    const glm::ivec3 l = glm::ivec3(fl) - a->origin;
+    const size_t sx = 1, sy = size_t(a->dims.x), sz = sy * size_t(a->dims.y);
+    const size_t b = size_t(l.z) * sz + size_t(l.y) * sy + size_t(l.x);
+    return {{b, b + sx, b + sy, b + sy + sx, b + sz, b + sz + sx, b + sz + sy, b + sz + sy + sx},
+            p - fl};
   }
 };
 
-// Corner data from the whole volume (indices clamped to it).
+// Corners from the whole volume (indices clamped to it).
 struct VolumeFetch {
   const VoxelArrays* a;
-  size_t index(glm::ivec3 c) const {
-    c = glm::clamp(c, glm::ivec3(0), a->dims - 1);
-    return (size_t(c.z) * size_t(a->dims.y) + size_t(c.y)) * size_t(a->dims.x) + size_t(c.x);
+  Cell cell(const glm::vec3& p) const {
+    const glm::vec3 fl = glm::floor(p);
+    const glm::ivec3 c(fl);
+    const glm::ivec3 hi = a->dims - 1;
+    const glm::ivec3 c0 = glm::clamp(c, glm::ivec3(0), hi), c1 = glm::clamp(c + 1, glm::ivec3(0), hi);
+    const size_t sy = size_t(a->dims.x), sz = sy * size_t(a->dims.y);
+    const size_t x[2] = {size_t(c0.x), size_t(c1.x)}, y[2] = {size_t(c0.y) * sy, size_t(c1.y) * sy},
+                 z[2] = {size_t(c0.z) * sz, size_t(c1.z) * sz};
+    Cell out;
+    for (int n = 0; n < 8; ++n) out.index[n] = z[n >> 2 & 1] + y[n >> 1 & 1] + x[n & 1];
+    out.t = p - fl;
+    return out;
   }
 };
 
-// Trilinear value and gradient at p; x first, then y, then z.
-template <class Fetch>
-inline void interpolate(const Fetch& f, const glm::vec3& p, float& value, glm::vec3& gradient) {
-  const glm::vec3 fl = glm::floor(p);
-  const glm::ivec3 c(fl);
-  const glm::vec3 t = p - fl;
-  float v[8];
-  glm::vec3 g[8];
-  for (int n = 0; n < 8; ++n) {
-    const size_t i = f.index(c + glm::ivec3(n & 1, n >> 1 & 1, n >> 2 & 1));
-    v[n] = f.a->values[i];
-    g[n] = f.a->gradients[i];
-  }
-  auto lerp = [](auto a, auto b, float w) { return a + w * (b - a); };
-  const float v0 = lerp(lerp(v[0], v[1], t.x), lerp(v[2], v[3], t.x), t.y);
-  const float v1 = lerp(lerp(v[4], v[5], t.x), lerp(v[6], v[7], t.x), t.y);
-  value = lerp(v0, v1, t.z);
-  const glm::vec3 g0 = lerp(lerp(g[0], g[1], t.x), lerp(g[2], g[3], t.x), t.y);
-  const glm::vec3 g1 = lerp(lerp(g[4], g[5], t.x), lerp(g[6], g[7], t.x), t.y);
-  gradient = lerp(g0, g1, t.z);
+// Trilinear blend of the corners' values, then (only when asked) of their
+// gradients, with the same weights; x first, then y, then z.
+inline float trilinearValue(const VoxelSample* d, const Cell& c) {
+  auto lerp = [](float a, float b, float w) { return a + w * (b - a); };
+  const float v0 = lerp(lerp(d[c.index[0]].value, d[c.index[1]].value, c.t.x),
+                        lerp(d[c.index[2]].value, d[c.index[3]].value, c.t.x), c.t.y);
+  const float v1 = lerp(lerp(d[c.index[4]].value, d[c.index[5]].value, c.t.x),
+                        lerp(d[c.index[6]].value, d[c.index[7]].value, c.t.x), c.t.y);
+  return lerp(v0, v1, c.t.z);
 }
+
+inline glm::vec3 trilinearGradient(const VoxelSample* d, const Cell& c) {
+  auto lerp = [](const glm::vec3& a, const glm::vec3& b, float w) { return a + w * (b - a); };
+  const glm::vec3 g0 = lerp(lerp(d[c.index[0]].gradient, d[c.index[1]].gradient, c.t.x),
+                            lerp(d[c.index[2]].gradient, d[c.index[3]].gradient, c.t.x), c.t.y);
+  const glm::vec3 g1 = lerp(lerp(d[c.index[4]].gradient, d[c.index[5]].gradient, c.t.x),
+                            lerp(d[c.index[6]].gradient, d[c.index[7]].gradient, c.t.x), c.t.y);
+  return lerp(g0, g1, c.t.z);
+}
+
+// Per-frame constants of the Phong model of lib/shade/lighting.h, with the
+// half vectors normalised once and x^shininess read from a table: the same formula
+// as shade(), evaluated faster, and the same for every path.
+class FrameShading {
+ public:
+  FrameShading(const Lighting& lighting, const glm::vec3& towardsViewer);
+  glm::vec3 apply(const glm::vec3& rgb, const glm::vec3& gradient, float depth) const {
+    const float cue = 1.0f - depthCue_ * depth;
+    const float len2 = glm::dot(gradient, gradient);
+    if (len2 < 1e-12f) return rgb * ((ambient_ + diffuse_) * cue);
+    const glm::vec3 n = gradient * (1.0f / std::sqrt(len2));
+    float d = 0, sp = 0;
+    for (int i = 0; i < count_; ++i) {
+      d += intensity_[i] * std::abs(glm::dot(n, light_[i]));
+      if (hasHalf_[i]) sp += intensity_[i] * power(std::abs(glm::dot(n, half_[i])));
+    }
+    return (rgb * (ambient_ + diffuse_ * d) + glm::vec3(specular_ * sp)) * cue;
+  }
+
+ private:
+  static constexpr int kPowerEntries = 2048;
+  float power(float x) const {
+    const float f = std::min(x, 1.0f) * float(kPowerEntries);
+    const int i = std::min(int(f), kPowerEntries - 1);
+    return powerTable_[size_t(i)] + (f - float(i)) * (powerTable_[size_t(i) + 1] - powerTable_[size_t(i)]);
+  }
+  int count_ = 0;
+  glm::vec3 light_[4], half_[4];
+  float intensity_[4] = {};
+  bool hasHalf_[4] = {};
+  float ambient_ = 0, diffuse_ = 0, specular_ = 0, depthCue_ = 0;
+  std::vector<float> powerTable_;
+};
 
 // Everything fixed for one frame that the sample loop reads.
 struct FrameContext {
   const ViewGrid* grid = nullptr;
   const Classifier* classify = nullptr;
-  const Lighting* lighting = nullptr;
-  bool shading = true;
+  const FrameShading* shading = nullptr;  // null: classify only
   bool mip = false;
   float opaque = 0.99f;  // a ray stops once its opacity reaches this (1 disables)
 };
@@ -109,9 +160,7 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
   uint32_t taken = 0;
   if (ctx.mip) {
     for (int32_t k = k0; k <= k1; ++k) {
-      float value;
-      glm::vec3 grad;
-      interpolate(f, g.volumeFromGrid(i, j, k), value, grad);
+      const float value = trilinearValue(f.a->voxels.data(), f.cell(g.volumeFromGrid(i, j, k)));
       if (px.r == 0 || value > px.a) px.a = value;
       px.r = 1;
       ++taken;
@@ -121,16 +170,14 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
   const float depthScale = 1.0f / float(g.kFar - g.kNear);
   for (int32_t k = k0; k <= k1; ++k) {
     if (px.a >= ctx.opaque) break;
-    float value;
-    glm::vec3 grad;
-    interpolate(f, g.volumeFromGrid(i, j, k), value, grad);
+    const Cell cell = f.cell(g.volumeFromGrid(i, j, k));
     ++taken;
-    const std::array<float, 4> c = (*ctx.classify)(value);
-    if (c[3] <= 0.0f) continue;
+    const std::array<float, 4> c = (*ctx.classify)(trilinearValue(f.a->voxels.data(), cell));
+    if (c[3] <= 0.0f) continue;  // transparent: no gradient needed
     glm::vec3 rgb(c[0], c[1], c[2]);
     if (ctx.shading)
-      rgb = shade(*ctx.lighting, rgb, g.viewFromVolumeGradient * grad, g.towardsViewer,
-                  float(k - g.kNear) * depthScale);
+      rgb = ctx.shading->apply(rgb, g.viewFromVolumeGradient * trilinearGradient(f.a->voxels.data(), cell),
+                               float(k - g.kNear) * depthScale);
     const float w = (1.0f - px.a) * c[3];
     px.r += w * rgb.r;
     px.g += w * rgb.g;
