@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <random>
 
 #include "format/brick_codec.h"
@@ -262,6 +263,47 @@ TEST(BlockOrder, FrontToBackIsAVisibilityOrder) {
           EXPECT_GE(along, 0) << "block " << j << " drawn after one behind it";
         }
       }
+  }
+}
+
+}  // namespace
+}  // namespace octvol
+
+namespace octvol {
+namespace {
+
+// The same guarantees on a real scan: VolPack's brainsmall (128x128x84 uint8).
+TEST(RendererRealVolume, BrainsmallPathsAgree) {
+  const std::string den = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den";
+  if (!std::filesystem::exists(den)) GTEST_SKIP() << den << " is not installed";
+  test::TempDir dir;
+  RawParams raw;
+  raw.dims = {128, 128, 84};
+  raw.headerBytes = 62;
+  auto src = openVolume(den, &raw);
+  BuildOptions opt;
+  opt.ranges = {parseRangeSpec("head=60:255")};
+  buildOctreeVolume(*src, dir.file("b.octv"), opt);
+  auto file = format::OctvFile::open(dir.file("b.octv"));
+  for (const char* preset : {"surface", "translucent"}) {
+    SCOPED_TRACE(preset);
+    RenderSetup s;
+    s.transferFunction = TransferFunction::preset(preset, 0, 255);
+    s.method = RcMethod::kTemplate;
+    Renderer rc(*file, s);
+    s.method = RcMethod::kBrute;
+    Renderer brute(*file, s);
+    s.method = RcMethod::kReference;
+    Renderer ref(*file, s);
+    for (double az : {0.0, 45.0, 90.0, 200.0}) {
+      FrameOptions f;
+      f.camera.width = f.camera.height = 96;
+      f.camera.azimuthDeg = az;
+      const Image a = rc.render(f);
+      EXPECT_TRUE(identical(a, brute.render(f))) << "azimuth " << az;
+      EXPECT_LE(maxDifference(a, ref.render(f)), 1.0f / 255.0f) << "azimuth " << az;
+      EXPECT_GT(coverage(a), 0.05f);
+    }
   }
 }
 
