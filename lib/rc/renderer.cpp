@@ -1,6 +1,7 @@
 #include "lib/rc/renderer.h"
 
 #include <tbb/combinable.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -62,6 +63,8 @@ struct Renderer::Impl {
   ClipBox clip;
   std::unique_ptr<BlockSet> blocks;  // kTemplate, kBrute
   VoxelArrays volume;                // kReference
+  // Scratch reused by every frame, one per thread.
+  mutable tbb::enumerable_thread_specific<std::vector<PixelSpan>> spanScratch;
 
   Impl(const format::OctvFile& f, RenderSetup s)
       : dims(f.dims()),
@@ -81,7 +84,7 @@ struct Renderer::Impl {
   // Composites the tile at (tx, ty) into the image.
   void renderTile(const FrameContext& ctx, const FrameOptions& frame,
                   const std::vector<BlockJob>& jobs, const std::vector<uint32_t>& list, int tx,
-                  int ty, Image& image, ThreadSums& sums) const {
+                  int ty, Image& image, ThreadSums& sums, std::vector<PixelSpan>& spans) const {
     const ViewGrid& g = *ctx.grid;
     const int x0 = tx * kTile, y0 = ty * kTile;
     const int w = std::min(kTile, int(g.width) - x0), h = std::min(kTile, int(g.height) - y0);
@@ -101,8 +104,6 @@ struct Renderer::Impl {
         }
       sums.sampling += since(t);
     } else {
-      std::vector<PixelSpan> spans;
-      spans.reserve(size_t(w) * h);
       for (size_t n = 0; n < list.size(); ++n) {
         if (stopEarly && live == 0) {
           sums.skipped += list.size() - n;
@@ -187,6 +188,12 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
 Renderer::~Renderer() = default;
 
 Image Renderer::render(const FrameOptions& frame, FrameStats* stats) const {
+  Image image;
+  render(frame, image, stats);
+  return image;
+}
+
+void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats) const {
   const Impl& m = *impl_;
   const auto start = Clock::now();
   FrameStats local;
@@ -245,11 +252,12 @@ Image Renderer::render(const FrameOptions& frame, FrameStats* stats) const {
     st.projectionSeconds += since(t);
   }
 
-  Image image(grid.width, grid.height);
+  if (image.width() != grid.width || image.height() != grid.height)
+    image = Image(grid.width, grid.height);  // every pixel is written below
   tbb::combinable<ThreadSums> sums;
   tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
     m.renderTile(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX, image,
-                 sums.local());
+                 sums.local(), m.spanScratch.local());
   });
   sums.combine_each([&](const ThreadSums& s) {
     st.projectionSeconds += s.projection;
@@ -260,7 +268,6 @@ Image Renderer::render(const FrameOptions& frame, FrameStats* stats) const {
   });
   st.threads = tbb::this_task_arena::max_concurrency();
   st.wallSeconds = since(start);
-  return image;
 }
 
 }  // namespace octvol

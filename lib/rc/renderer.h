@@ -81,6 +81,9 @@ class Renderer {
   Renderer(const format::OctvFile& file, RenderSetup setup);
   ~Renderer();
   Image render(const FrameOptions& frame, FrameStats* stats = nullptr) const;
+  // Renders into `image`, reusing its memory when the size matches (a turntable
+  // then allocates nothing per frame). Not to be called concurrently on one Renderer.
+  void render(const FrameOptions& frame, Image& image, FrameStats* stats = nullptr) const;
   const SetupStats& setupStats() const { return setupStats_; }
 
  private:

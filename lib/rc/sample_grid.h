@@ -26,7 +26,7 @@ namespace octvol {
 // support, alpha corrected for the step (1 - (1 - a)^step).
 class Classifier {
  public:
-  Classifier(const TransferFunction& tf, double step, int entries = 4096);
+  Classifier(const TransferFunction& tf, double step, int entries = 1024);
   // rgb not premultiplied, alpha for one step; alpha 0 outside the support.
   std::array<float, 4> operator()(float v) const {
     const float x = (v - lo_) * scale_;

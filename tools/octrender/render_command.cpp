@@ -170,11 +170,12 @@ int runRender(const RenderArgs& a) {
     std::fprintf(stderr, "octrender: %s\n", ss.selectionNote.c_str());
 
   nlohmann::json frames = nlohmann::json::array();
+  Image img;
   for (int f = 0; f < a.frames; ++f) {
     FrameOptions fr = frame;
     fr.camera.azimuthDeg = a.azimuth + a.orbit * f / a.frames;
     FrameStats st;
-    Image img = renderer.render(fr, &st);
+    renderer.render(fr, img, &st);
     writeImage(img, framePath(a.output, f, a.frames));
     frames.push_back({{"wall_ms", 1e3 * st.wallSeconds},
                       {"template_ms", 1e3 * st.templateSeconds},
