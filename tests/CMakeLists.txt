@@ -17,6 +17,7 @@ add_executable(octvol_tests
   build/real_volumes_test.cpp
   samples/generators_test.cpp
   tools/cli_test.cpp
+  tools/render_cli_test.cpp
   image/image_test.cpp
   image/metrics_test.cpp
   shade/transfer_function_test.cpp

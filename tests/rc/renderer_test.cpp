@@ -231,6 +231,38 @@ TEST_F(RendererTest, DerivedSelectionWhenNoneCovers) {
   EXPECT_LE(maxDifference(r.render(f), ref.render(f)), 1.0f / 255.0f);
 }
 
+TEST_F(RendererTest, MaximumIntensityProjectionAgrees) {
+  build({40, 40, 40}, 9);
+  RenderSetup s = setup(RcMethod::kTemplate);
+  s.transferFunction = TransferFunction::preset("ramp", 40, 255);  // the stored range
+  Renderer rc(*file_, s);
+  s.method = RcMethod::kBrute;
+  Renderer brute(*file_, s);
+  s.method = RcMethod::kReference;
+  Renderer ref(*file_, s);
+  for (CameraSpec c : hardViews(64)) {
+    FrameOptions f;
+    f.camera = c;
+    f.mip = true;
+    const Image a = rc.render(f);
+    EXPECT_TRUE(identical(a, brute.render(f)));
+    EXPECT_LE(maxDifference(a, ref.render(f)), 1.0f / 255.0f);
+  }
+}
+
+TEST_F(RendererTest, ReusedImageGivesTheSameFrame) {
+  build({30, 30, 30}, 10);
+  Renderer rc(*file_, setup(RcMethod::kTemplate));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 70;
+  Image reused;
+  rc.render(f, reused);
+  f.camera.azimuthDeg = 100;
+  const Image fresh = rc.render(f);
+  rc.render(f, reused);
+  EXPECT_TRUE(identical(fresh, reused));
+}
+
 TEST(BlockOrder, FrontToBackIsAVisibilityOrder) {
   // Every block appears once, and no block comes after one it lies in front of
   // (for a parallel view, block A is in front of B when A's box is entirely on the

@@ -1,0 +1,329 @@
+// octrender render end to end, through the built binaries, on a small two-blob volume
+// built by octbuild: PNG/EXR/TIFF output and sizes, turntables, --stats and
+// --stats-json, the three methods (rc and rc-brute byte-identical), thread counts,
+// transfer-function files, and what each bad argument says and that it leaves no
+// image or temporary behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "lib/image/image.h"
+#include "lib/image/metrics.h"
+#include "tests/test_util.h"
+
+namespace octvol {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string shq(const std::string& s) { return "'" + s + "'"; }
+
+// Runs each command like test::run, two at a time (the tools start in about 0.4 s of CPU,
+// so independent runs go side by side to keep the file quick).
+std::vector<test::RunResult> runConcurrently(const std::vector<std::string>& cmds) {
+  constexpr size_t kAtOnce = 2;
+  std::vector<test::RunResult> results(cmds.size());
+  for (size_t first = 0; first < cmds.size(); first += kAtOnce) {
+    const size_t end = std::min(cmds.size(), first + kAtOnce);
+    std::vector<FILE*> pipes;
+    for (size_t i = first; i < end; ++i) pipes.push_back(popen((cmds[i] + " 2>&1").c_str(), "r"));
+    for (size_t i = first; i < end; ++i) {
+      FILE* p = pipes[i - first];
+      if (!p) continue;
+      std::array<char, 4096> buf;
+      size_t n;
+      while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) results[i].out.append(buf.data(), n);
+      const int status = pclose(p);
+      if (WIFEXITED(status)) results[i].exitCode = WEXITSTATUS(status);
+      else if (WIFSIGNALED(status)) results[i].exitCode = 128 + WTERMSIG(status);
+    }
+  }
+  return results;
+}
+
+// Names of everything in `dir`, hidden entries included.
+std::set<std::string> entries(const fs::path& dir) {
+  std::set<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out.insert(e.path().filename().string());
+  return out;
+}
+
+uint32_t bigEndian32(const std::vector<uint8_t>& b, size_t at) {
+  return uint32_t(b[at]) << 24 | uint32_t(b[at + 1]) << 16 | uint32_t(b[at + 2]) << 8 |
+         uint32_t(b[at + 3]);
+}
+
+// Checks the PNG signature and that IHDR comes first; returns {width, height}.
+std::pair<uint32_t, uint32_t> pngSize(const std::string& path) {
+  const std::vector<uint8_t> b = test::readFile(path);
+  static const uint8_t kSig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+  EXPECT_GE(b.size(), 33u) << path;
+  if (b.size() < 33) return {0, 0};
+  EXPECT_TRUE(std::equal(kSig, kSig + 8, b.begin())) << path << " has no PNG signature";
+  EXPECT_EQ(std::string(b.begin() + 12, b.begin() + 16), "IHDR") << path;
+  return {bigEndian32(b, 16), bigEndian32(b, 20)};
+}
+
+// Share of pixels with some opacity: the blobs are in view, the corners are not.
+double coveredFraction(const Image& img) {
+  size_t covered = 0;
+  for (uint32_t y = 0; y < img.height(); ++y)
+    for (uint32_t x = 0; x < img.width(); ++x) covered += img.pixel(x, y)[3] > 0.0f;
+  return double(covered) / (double(img.width()) * img.height());
+}
+
+// A 40x36x32 uint8 volume: a bright ball (200), a dimmer one (120), and noise below 40
+// around them; converted once with a single selection 'vis' for [40, 255].
+constexpr uint32_t kNx = 40, kNy = 36, kNz = 32;
+
+class OctrenderCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = std::make_unique<test::TempDir>();
+    std::vector<uint8_t> v = test::randomBytes(size_t(kNx) * kNy * kNz, 101);
+    for (uint32_t z = 0; z < kNz; ++z)
+      for (uint32_t y = 0; y < kNy; ++y)
+        for (uint32_t x = 0; x < kNx; ++x) {
+          uint8_t& c = v[(size_t(z) * kNy + y) * kNx + x];
+          c %= 30;
+          auto d2 = [&](int cx, int cy, int cz) {
+            return (int(x) - cx) * (int(x) - cx) + (int(y) - cy) * (int(y) - cy) +
+                   (int(z) - cz) * (int(z) - cz);
+          };
+          if (d2(13, 12, 12) < 64) c = 200;
+          if (d2(28, 24, 20) < 49) c = 120;
+        }
+    test::writeFile(dir_->file("in.raw"), v);
+    volume_ = dir_->file("v.octv");
+    build_ = test::run(shq(test::tool("octbuild")) + " " + shq(dir_->file("in.raw")) +
+                       " --dims 40,36,32 --range vis=40:255 -q -o " + shq(volume_));
+  }
+  static void TearDownTestSuite() { dir_.reset(); }
+
+  void SetUp() override {
+    ASSERT_EQ(build_.exitCode, 0) << build_.out;
+    out_ = tmp_.path() / "out";
+    fs::create_directory(out_);
+  }
+
+  // Renders the suite's volume to out/NAME with `args`; returns the run.
+  test::RunResult render(const std::string& name, const std::string& args) const {
+    return test::run(renderCommand(name, args));
+  }
+  std::string renderCommand(const std::string& name, const std::string& args) const {
+    return shq(test::tool("octrender")) + " render " + shq(volume_) + " -o " + shq(at(name)) +
+           " " + args;
+  }
+  std::string at(const std::string& name) const { return (out_ / name).string(); }
+
+  static std::unique_ptr<test::TempDir> dir_;
+  static std::string volume_;
+  static test::RunResult build_;
+  test::TempDir tmp_;
+  fs::path out_;
+};
+
+std::unique_ptr<test::TempDir> OctrenderCli::dir_;
+std::string OctrenderCli::volume_;
+test::RunResult OctrenderCli::build_;
+
+// ---- Outputs ----
+
+TEST_F(OctrenderCli, RendersAPngOfTheDefaultSize) {
+  test::RunResult r = render("out.png", "");
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_EQ(pngSize(at("out.png")), std::make_pair(512u, 512u));
+  EXPECT_GT(fs::file_size(at("out.png")), 2000u);
+  const Image img = readImage(at("out.png"));
+  const double covered = coveredFraction(img);
+  EXPECT_GT(covered, 0.02) << "nothing rendered";
+  EXPECT_LT(covered, 0.9) << "background covered";
+  EXPECT_EQ(entries(out_), (std::set<std::string>{"out.png"}));
+}
+
+TEST_F(OctrenderCli, WritesExrAndTiff) {
+  const std::vector<std::string> names = {"o.exr", "o.tif"};
+  std::vector<std::string> cmds;
+  for (const std::string& n : names) cmds.push_back(renderCommand(n, "--size 40x30"));
+  const std::vector<test::RunResult> runs = runConcurrently(cmds);
+  for (size_t i = 0; i < names.size(); ++i) {
+    const std::string& name = names[i];
+    SCOPED_TRACE(name);
+    ASSERT_EQ(runs[i].exitCode, 0) << runs[i].out;
+    const std::vector<uint8_t> b = test::readFile(at(name));
+    ASSERT_GE(b.size(), 8u);
+    if (name == "o.exr") {
+      // 0x762f3101, stored little-endian.
+      EXPECT_EQ(std::vector<uint8_t>(b.begin(), b.begin() + 4),
+                (std::vector<uint8_t>{0x76, 0x2f, 0x31, 0x01}));
+    } else {
+      const std::string magic(b.begin(), b.begin() + 4);
+      EXPECT_TRUE(magic == std::string("II*\0", 4) || magic == std::string("MM\0*", 4))
+          << "not a TIFF";
+    }
+    const Image img = readImage(at(name));
+    EXPECT_EQ(img.width(), 40u);
+    EXPECT_EQ(img.height(), 30u);
+    EXPECT_GT(coveredFraction(img), 0.02);
+  }
+  EXPECT_EQ(entries(out_), (std::set<std::string>{"o.exr", "o.tif"}));
+}
+
+TEST_F(OctrenderCli, TurntableWritesOneNumberedFilePerFrameOfTheGivenSize) {
+  test::RunResult r = render("turn.png", "--frames 3 --orbit 90 --size 64x48");
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_EQ(entries(out_),
+            (std::set<std::string>{"turn_0000.png", "turn_0001.png", "turn_0002.png"}));
+  for (const char* f : {"turn_0000.png", "turn_0001.png", "turn_0002.png"})
+    EXPECT_EQ(pngSize(at(f)), std::make_pair(64u, 48u)) << f;
+  // The frames are different views.
+  EXPECT_NE(test::readFile(at("turn_0000.png")), test::readFile(at("turn_0001.png")));
+}
+
+// ---- Statistics ----
+
+TEST_F(OctrenderCli, StatsPrintTheTimeSplitAndWriteJson) {
+  const std::string json = tmp_.file("s.json");
+  test::RunResult r = render("s.png", "--size 48x48 --stats --stats-json " + shq(json));
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  for (const char* word : {"template", "projection", "sampling"})
+    EXPECT_NE(r.out.find(word), std::string::npos) << word << " in: " << r.out;
+
+  nlohmann::json j = nlohmann::json::parse(test::readFile(json), nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << "not JSON";
+  ASSERT_TRUE(j["frames"].is_array());
+  ASSERT_EQ(j["frames"].size(), 1u);
+  const nlohmann::json& f = j["frames"][0];
+  ASSERT_TRUE(f["wall_ms"].is_number()) << f.dump();
+  EXPECT_GT(f["wall_ms"].get<double>(), 0.0);
+  ASSERT_TRUE(f["samples"].is_number()) << f.dump();
+  EXPECT_GT(f["samples"].get<double>(), 0.0);
+  EXPECT_EQ(j["method"], "rc");
+  EXPECT_EQ(entries(out_), (std::set<std::string>{"s.png"}));
+}
+
+// ---- Methods and threads ----
+
+TEST_F(OctrenderCli, AllMethodsRenderAndRcMatchesRcBruteByteForByte) {
+  const std::string view = "--size 80x60 --azimuth 75 --elevation -30 -q";
+  const std::vector<std::string> methods = {"rc", "rc-brute", "reference"};
+  std::vector<std::string> cmds;
+  for (const std::string& m : methods) cmds.push_back(renderCommand(m + ".png", view + " --method " + m));
+  const std::vector<test::RunResult> runs = runConcurrently(cmds);
+  for (size_t i = 0; i < methods.size(); ++i) {
+    SCOPED_TRACE(methods[i]);
+    ASSERT_EQ(runs[i].exitCode, 0) << runs[i].out;
+    EXPECT_EQ(pngSize(at(methods[i] + ".png")), std::make_pair(80u, 60u));
+  }
+  EXPECT_EQ(test::readFile(at("rc.png")), test::readFile(at("rc-brute.png")));
+  // The whole-volume raycaster sees the same scene.
+  const Image rc = readImage(at("rc.png"));
+  const Image ref = readImage(at("reference.png"));
+  EXPECT_GT(coveredFraction(rc), 0.02);
+  EXPECT_GT(coveredFraction(ref), 0.02);
+  EXPECT_GT(compareImages(rc, ref).psnr, 25.0);
+}
+
+TEST_F(OctrenderCli, ThreadCountDoesNotChangeTheImage) {
+  const std::string view = "--size 96x80 --azimuth 200 --elevation 40 -q";
+  const std::vector<test::RunResult> runs = runConcurrently(
+      {renderCommand("t1.png", view + " --threads 1"), renderCommand("t2.png", view + " --threads 2")});
+  ASSERT_EQ(runs[0].exitCode, 0) << runs[0].out;
+  ASSERT_EQ(runs[1].exitCode, 0) << runs[1].out;
+  EXPECT_EQ(test::readFile(at("t1.png")), test::readFile(at("t2.png")));
+}
+
+// ---- Transfer-function files ----
+
+TEST_F(OctrenderCli, AValidTransferFunctionFileRenders) {
+  const std::string tf = tmp_.file("good.tf");
+  const std::string text =
+      "# Two shells: the dim ball faintly, the bright one nearly opaque.\r\n"
+      "octvol-tf 1\n"
+      "\n"
+      "interpolation quadratic   # C1 ease\n"
+      "#  value red green blue alpha\n"
+      "   100   0.2 0.4  0.9  0.0\n"
+      "   120\t0.2 0.4  0.9  0.3\n"
+      "   150   0.9 0.9  0.8  0.0\n"
+      "   190   0.9 0.9  0.8  0.9\n"
+      "   255   1   1    1    0.9\n";
+  test::writeFile(tf, text.data(), text.size());
+  test::RunResult r = render("tf.png", "--size 64x64 --tf " + shq(tf));
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_EQ(pngSize(at("tf.png")), std::make_pair(64u, 64u));
+  EXPECT_GT(coveredFraction(readImage(at("tf.png"))), 0.02);
+}
+
+// ---- Bad arguments: a code, a message that names the problem, nothing left ----
+
+struct BadCase {
+  const char* what;
+  std::string volume;  // the input file
+  std::string output;  // relative to out/
+  std::string args;
+  int exitCode;
+  std::vector<std::string> keywords;
+};
+
+TEST_F(OctrenderCli, BadArgumentsFailCleanlyWithAMessage) {
+  const std::string badTf = tmp_.file("bad.tf");
+  const std::string badText =
+      "octvol-tf 1\n"
+      "interpolation linear\n"
+      "40 0.5 0.5 0.5 lots\n"  // line 3: alpha is not a number
+      "255 1 1 1 1\n";
+  test::writeFile(badTf, badText.data(), badText.size());
+  const std::string noise = tmp_.file("noise.octv");
+  test::writeFile(noise, test::randomBytes(20000, 103));
+  const std::string v = volume_;
+  const std::string tiny = " --size 16x16";
+
+  const std::vector<BadCase> cases = {
+      {"unknown selection", v, "selection.png", tiny + " --selection nope", 1, {"nope", "vis"}},
+      {"TF that does not parse", v, "badtf.png", tiny + " --tf " + shq(badTf), 1,
+       {"bad.tf:3", "lots"}},
+      {"missing TF file", v, "missingtf.png", tiny + " --tf " + shq(tmp_.file("missing.tf")), 4,
+       {"missing.tf"}},
+      {"zero width", v, "zero.png", " --size 0x10", 1, {"--size", "0x10"}},
+      {"too large", v, "huge.png", " --size 20000x20000", 1, {"--size", "20000x20000"}},
+      {"unknown method", v, "method.png", tiny + " --method fast", 1, {"--method", "fast"}},
+      {"unknown extension", v, "x.jpg", tiny, 1, {"x.jpg", "extension"}},
+      {"missing output folder", v, "nodir/a.png", tiny, 4, {"nodir"}},
+      {"not an .octv file", noise, "noise.png", tiny, 3, {"noise.octv", "not an octvol file"}},
+      {"--tf and --preset", v, "both.png", tiny + " --tf " + shq(badTf) + " --preset bone", 1,
+       {"--tf", "--preset"}},
+      {"subvolume outside", v, "subvolume.png", tiny + " --subvolume 100,100,100:200,200,200", 1,
+       {"--subvolume", "40x36x32"}},
+  };
+  std::vector<std::string> cmds;
+  for (const BadCase& c : cases)
+    cmds.push_back(shq(test::tool("octrender")) + " render " + shq(c.volume) + " -o " +
+                   shq((out_ / c.output).string()) + c.args);
+  const std::vector<test::RunResult> runs = runConcurrently(cmds);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const BadCase& c = cases[i];
+    const test::RunResult& r = runs[i];
+    SCOPED_TRACE(c.what);
+    EXPECT_EQ(r.exitCode, c.exitCode) << r.out;
+    EXPECT_NE(r.out.find("error"), std::string::npos) << r.out;
+    for (const std::string& k : c.keywords)
+      EXPECT_NE(r.out.find(k), std::string::npos) << k << " in: " << r.out;
+    EXPECT_FALSE(fs::exists(out_ / c.output)) << c.output << " was created";
+  }
+  // Nothing at all in the output folder: no image, no '.'-temporary, no new folder.
+  for (const std::string& e : entries(out_)) ADD_FAILURE() << "left in out/: " << e;
+}
+
+}  // namespace
+}  // namespace octvol
