@@ -1,6 +1,10 @@
 #include "lib/rc/block_cache.h"
 
+#include <sys/mman.h>
 #include <tbb/parallel_for.h>
+
+#include <cstdlib>
+#include <new>
 
 #include <algorithm>
 #include <chrono>
@@ -89,26 +93,44 @@ void markBricks(const format::OctvFile& file, glm::ivec3 lo, glm::ivec3 hi,
 void fillArrays(const BrickPool& pool, const glm::ivec3& volumeDims, GradientOperator op,
                 VoxelArrays& out) {
   const glm::ivec3 wideOrigin = out.origin - 1, wideDims = out.dims + 2;
-  std::vector<float> wide(size_t(wideDims.x) * wideDims.y * wideDims.z);
-  for (int z = 0; z < wideDims.z; ++z)
-    for (int y = 0; y < wideDims.y; ++y)
-      for (int x = 0; x < wideDims.x; ++x)
-        wide[(size_t(z) * wideDims.y + y) * wideDims.x + x] =
-            pool.at(clampToVolume(wideOrigin + glm::ivec3(x, y, z), volumeDims));
-  const FloatGridView view{wide.data(), wideDims};
-  const size_t n = size_t(out.dims.x) * out.dims.y * out.dims.z;
-  out.voxels.resize(n);
+  thread_local std::vector<float> wide;
+  wide.resize(size_t(wideDims.x) * wideDims.y * wideDims.z);
+  thread_local std::vector<int> xs;
+  xs.resize(size_t(wideDims.x));
+  for (int x = 0; x < wideDims.x; ++x) xs[size_t(x)] = std::clamp(wideOrigin.x + x, 0, volumeDims.x - 1);
+  for (int z = 0; z < wideDims.z; ++z) {
+    const int cz = std::clamp(wideOrigin.z + z, 0, volumeDims.z - 1);
+    for (int y = 0; y < wideDims.y; ++y) {
+      const int cy = std::clamp(wideOrigin.y + y, 0, volumeDims.y - 1);
+      float* row = &wide[(size_t(z) * wideDims.y + y) * wideDims.x];
+      for (int x = 0; x < wideDims.x; ++x) row[x] = pool.at({xs[size_t(x)], cy, cz});
+    }
+  }
+  const ptrdiff_t sy = wideDims.x, sz = ptrdiff_t(wideDims.x) * wideDims.y;
   for (int z = 0; z < out.dims.z; ++z)
     for (int y = 0; y < out.dims.y; ++y)
       for (int x = 0; x < out.dims.x; ++x) {
-        const glm::ivec3 v = clampToVolume(out.origin + glm::ivec3(x, y, z), volumeDims);
-        const glm::ivec3 w = v - wideOrigin;  // clamp(v) and its neighbours lie in `wide`
-        const size_t i = (size_t(z) * out.dims.y + y) * out.dims.x + x;
-        out.voxels[i] = {view.at(w.x, w.y, w.z), gradientAt(view, w.x, w.y, w.z, op)};
+        // clamp(v) and its neighbours lie in `wide`.
+        const glm::ivec3 w =
+            clampToVolume(out.origin + glm::ivec3(x, y, z), volumeDims) - wideOrigin;
+        const float* c = &wide[size_t(w.z * sz + w.y * sy + w.x)];
+        out.voxels[(size_t(z) * out.dims.y + y) * out.dims.x + x] = {*c, gradientAtInterior(c, sy, sz, op)};
       }
 }
 
 }  // namespace
+
+VoxelStorage::VoxelStorage(size_t count) {
+  constexpr size_t kHuge = size_t(2) << 20;
+  bytes_ = (count * sizeof(VoxelSample) + kHuge - 1) / kHuge * kHuge;
+  if (bytes_ == 0) return;
+  void* p = std::aligned_alloc(kHuge, bytes_);
+  if (!p) throw std::bad_alloc();
+  madvise(p, bytes_, MADV_HUGEPAGE);  // advice only: fine if refused
+  data_.reset(static_cast<VoxelSample*>(p));
+}
+
+void VoxelStorage::Free::operator()(VoxelSample* p) const { std::free(p); }
 
 BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRecord> blocks,
                    GradientOperator op)
@@ -122,40 +144,48 @@ BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRe
     markBricks(file, o - 2, o + s + 2, needed);
   }
   BrickPool pool(file, needed, stats_);
-  tbb::parallel_for(size_t(0), records_.size(), [&](size_t i) {
+  size_t total = 0;
+  for (size_t i = 0; i < records_.size(); ++i) {
     const format::BlockRecord& b = records_[i];
     VoxelArrays& a = blocks_[i];
     a.origin = glm::ivec3(b.x, b.y, b.z) - 1;
     a.dims = glm::ivec3((1 << b.log2Size) + 2);
-    fillArrays(pool, dims, op, a);
-  });
+    total += a.count();
+  }
+  storage_ = VoxelStorage(total);
+  size_t at = 0;
+  for (VoxelArrays& a : blocks_) {
+    a.voxels = storage_.data() + at;
+    at += a.count();
+  }
+  tbb::parallel_for(size_t(0), records_.size(), [&](size_t i) { fillArrays(pool, dims, op, blocks_[i]); });
   stats_.blocks = records_.size();
-  for (const VoxelArrays& a : blocks_)
-    stats_.bytesHeld += a.voxels.size() * sizeof(VoxelSample);
+  stats_.bytesHeld = total * sizeof(VoxelSample);
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-VoxelArrays loadWholeVolume(const format::OctvFile& file, GradientOperator op, ExtractStats& stats) {
+WholeVolume loadWholeVolume(const format::OctvFile& file, GradientOperator op, ExtractStats& stats) {
   const auto start = std::chrono::steady_clock::now();
   const glm::ivec3 dims(file.dims());
   std::vector<uint8_t> needed(file.bricks().size(), 1);
   BrickPool pool(file, needed, stats);
-  VoxelArrays v;
-  v.origin = glm::ivec3(0);
-  v.dims = dims;
-  // Slab by slab in parallel: each z-slab is filled like a block (reading a wider region).
+  WholeVolume w;
   const size_t slice = size_t(dims.x) * dims.y;
-  v.voxels.resize(slice * dims.z);
+  w.storage = VoxelStorage(slice * size_t(dims.z));
+  w.arrays.origin = glm::ivec3(0);
+  w.arrays.dims = dims;
+  w.arrays.voxels = w.storage.data();
+  // Slice by slice in parallel, each filled like a one-voxel-thick block.
   tbb::parallel_for(0, dims.z, [&](int z) {
     VoxelArrays s;
     s.origin = glm::ivec3(0, 0, z);
     s.dims = glm::ivec3(dims.x, dims.y, 1);
+    s.voxels = w.arrays.voxels + slice * size_t(z);
     fillArrays(pool, dims, op, s);
-    std::copy(s.voxels.begin(), s.voxels.end(), v.voxels.begin() + long(slice * z));
   });
-  stats.bytesHeld += v.voxels.size() * sizeof(VoxelSample);
+  stats.bytesHeld += w.arrays.count() * sizeof(VoxelSample);
   stats.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return v;
+  return w;
 }
 
 }  // namespace octvol

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -34,11 +35,30 @@ struct VoxelSample {
 };
 static_assert(sizeof(VoxelSample) == 16);
 
-// Corner data of one grid (a block's, or the whole volume's).
+// Corner data of one grid (a block's, or the whole volume's): a view into storage
+// its owner (BlockSet, WholeVolume) holds.
 struct VoxelArrays {
   glm::ivec3 origin{0};   // volume index of element (0,0,0)
   glm::ivec3 dims{0};
-  std::vector<VoxelSample> voxels;  // x fastest
+  VoxelSample* voxels = nullptr;  // dims.x * dims.y * dims.z, x fastest
+  size_t count() const { return size_t(dims.x) * size_t(dims.y) * size_t(dims.z); }
+};
+
+// One allocation for many grids, asked to be backed by huge pages: tens of
+// thousands of small blocks would otherwise cost a page fault per 4 KiB.
+class VoxelStorage {
+ public:
+  VoxelStorage() = default;
+  explicit VoxelStorage(size_t count);
+  VoxelSample* data() { return data_.get(); }
+  size_t bytes() const { return bytes_; }
+
+ private:
+  struct Free {
+    void operator()(VoxelSample* p) const;
+  };
+  std::unique_ptr<VoxelSample, Free> data_;
+  size_t bytes_ = 0;
 };
 
 struct ExtractStats {
@@ -62,10 +82,15 @@ class BlockSet {
  private:
   std::vector<format::BlockRecord> records_;
   std::vector<VoxelArrays> blocks_;
+  VoxelStorage storage_;
   ExtractStats stats_;
 };
 
 // The whole volume as floats with gradients, for the reference raycaster.
-VoxelArrays loadWholeVolume(const format::OctvFile& file, GradientOperator op, ExtractStats& stats);
+struct WholeVolume {
+  VoxelStorage storage;
+  VoxelArrays arrays;
+};
+WholeVolume loadWholeVolume(const format::OctvFile& file, GradientOperator op, ExtractStats& stats);
 
 }  // namespace octvol

@@ -62,7 +62,7 @@ struct Renderer::Impl {
   RenderSetup setup;
   ClipBox clip;
   std::unique_ptr<BlockSet> blocks;  // kTemplate, kBrute
-  VoxelArrays volume;                // kReference
+  WholeVolume volume;                // kReference
   // Scratch reused by every frame, one per thread.
   mutable tbb::enumerable_thread_specific<std::vector<PixelSpan>> spanScratch;
 
@@ -94,7 +94,7 @@ struct Renderer::Impl {
     auto opaque = [&](const PixelAccum& p) { return stopEarly && p.a >= ctx.opaque; };
 
     if (setup.method == RcMethod::kReference) {
-      const VolumeFetch fetch{&volume};
+      const VolumeFetch fetch{&volume.arrays};
       auto t = Clock::now();
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {

@@ -160,7 +160,7 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
   uint32_t taken = 0;
   if (ctx.mip) {
     for (int32_t k = k0; k <= k1; ++k) {
-      const float value = trilinearValue(f.a->voxels.data(), f.cell(g.volumeFromGrid(i, j, k)));
+      const float value = trilinearValue(f.a->voxels, f.cell(g.volumeFromGrid(i, j, k)));
       if (px.r == 0 || value > px.a) px.a = value;
       px.r = 1;
       ++taken;
@@ -172,11 +172,11 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
     if (px.a >= ctx.opaque) break;
     const Cell cell = f.cell(g.volumeFromGrid(i, j, k));
     ++taken;
-    const std::array<float, 4> c = (*ctx.classify)(trilinearValue(f.a->voxels.data(), cell));
+    const std::array<float, 4> c = (*ctx.classify)(trilinearValue(f.a->voxels, cell));
     if (c[3] <= 0.0f) continue;  // transparent: no gradient needed
     glm::vec3 rgb(c[0], c[1], c[2]);
     if (ctx.shading)
-      rgb = ctx.shading->apply(rgb, g.viewFromVolumeGradient * trilinearGradient(f.a->voxels.data(), cell),
+      rgb = ctx.shading->apply(rgb, g.viewFromVolumeGradient * trilinearGradient(f.a->voxels, cell),
                                float(k - g.kNear) * depthScale);
     const float w = (1.0f - px.a) * c[3];
     px.r += w * rgb.r;

@@ -21,20 +21,14 @@ float pairWeight(int du, int dv) {
   return offAxis == 0 ? 1.0f : offAxis == 1 ? kInvSqrt2 : kInvSqrt3;
 }
 
-glm::vec3 centralDifference(const FloatGridView& g, int x, int y, int z) {
-  return 0.5f * glm::vec3(g.at(x + 1, y, z) - g.at(x - 1, y, z),
-                          g.at(x, y + 1, z) - g.at(x, y - 1, z),
-                          g.at(x, y, z + 1) - g.at(x, y, z - 1));
+// Both operators work on the 3x3x3 neighbourhood n[k][j][i] at offset (i-1, j-1, k-1),
+// however it was fetched, so the clamped and the unclamped entry points agree bit
+// for bit.
+glm::vec3 centralDifference(const float (&n)[3][3][3]) {
+  return 0.5f * glm::vec3(n[1][1][2] - n[1][1][0], n[1][2][1] - n[1][0][1], n[2][1][1] - n[0][1][1]);
 }
 
-glm::vec3 zuckerHummel(const FloatGridView& g, int x, int y, int z) {
-  // Fetch the 3x3x3 neighbourhood once; n[k][j][i] is offset (i-1, j-1, k-1).
-  float n[3][3][3];
-  for (int k = 0; k < 3; ++k) {
-    for (int j = 0; j < 3; ++j) {
-      for (int i = 0; i < 3; ++i) n[k][j][i] = g.at(x + i - 1, y + j - 1, z + k - 1);
-    }
-  }
+glm::vec3 zuckerHummel(const float (&n)[3][3][3]) {
   glm::vec3 sum(0.0f);
   for (int a = 0; a < 3; ++a) {
     for (int b = 0; b < 3; ++b) {
@@ -48,17 +42,30 @@ glm::vec3 zuckerHummel(const FloatGridView& g, int x, int y, int z) {
   return sum * kZhNorm;
 }
 
+glm::vec3 apply(const float (&n)[3][3][3], GradientOperator op) {
+  return op == GradientOperator::kCentralDifference ? centralDifference(n) : zuckerHummel(n);
+}
+
 }  // namespace
 
 glm::vec3 gradientAt(const FloatGridView& grid, int x, int y, int z, GradientOperator op) {
   OCTVOL_DCHECK(grid.data != nullptr && grid.dims.x > 0 && grid.dims.y > 0 && grid.dims.z > 0);
-  switch (op) {
-    case GradientOperator::kCentralDifference:
-      return centralDifference(grid, x, y, z);
-    case GradientOperator::kZuckerHummel:
-      return zuckerHummel(grid, x, y, z);
-  }
-  return glm::vec3(0.0f);
+  float n[3][3][3];
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) n[k][j][i] = grid.at(x + i - 1, y + j - 1, z + k - 1);
+  return apply(n, op);
+}
+
+glm::vec3 gradientAtInterior(const float* centre, ptrdiff_t strideY, ptrdiff_t strideZ,
+                             GradientOperator op) {
+  float n[3][3][3];
+  for (int k = 0; k < 3; ++k)
+    for (int j = 0; j < 3; ++j) {
+      const float* row = centre + (k - 1) * strideZ + (j - 1) * strideY;
+      for (int i = 0; i < 3; ++i) n[k][j][i] = row[i - 1];
+    }
+  return apply(n, op);
 }
 
 }  // namespace octvol

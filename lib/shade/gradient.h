@@ -39,6 +39,11 @@ struct FloatGridView {
 
 glm::vec3 gradientAt(const FloatGridView& grid, int x, int y, int z, GradientOperator op);
 
+// The same operator where all 26 neighbours of `centre` exist in an x-fastest array
+// with the given strides (no clamping; equal to gradientAt() on such voxels).
+glm::vec3 gradientAtInterior(const float* centre, ptrdiff_t strideY, ptrdiff_t strideZ,
+                             GradientOperator op);
+
 // Inline: the gradient operators call it 6 to 54 times per sample.
 inline float FloatGridView::at(int x, int y, int z) const {
   x = std::clamp(x, 0, dims.x - 1);
