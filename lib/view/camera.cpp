@@ -33,6 +33,7 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   glm::dvec3 up = cam.up;
   glm::dvec3 right = glm::cross(forward, up);
   if (glm::length(right) < 1e-9) {
+    if (glm::length(up) == 0) throw UsageError("--up must not be the zero vector");
     if (cam.direction) throw UsageError("--direction is parallel to --up; give another --up");
     up = glm::dvec3(0, 1, 0);  // looking straight down or up: any horizontal up will do
     right = glm::cross(forward, up);

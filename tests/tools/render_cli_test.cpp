@@ -1,6 +1,6 @@
 // octrender render end to end, through the built binaries, on a small two-blob volume
 // built by octbuild: PNG/EXR/TIFF output and sizes, turntables, --stats and
-// --stats-json, the three methods (rc and rc-brute byte-identical), thread counts,
+// --stats-json, the three methods (rc, rc-brute and rc on one thread byte-identical),
 // transfer-function files, and what each bad argument says and that it leaves no
 // image or temporary behind.
 #include <gtest/gtest.h>
@@ -8,8 +8,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -214,33 +214,30 @@ TEST_F(OctrenderCli, StatsPrintTheTimeSplitAndWriteJson) {
 
 // ---- Methods and threads ----
 
-TEST_F(OctrenderCli, AllMethodsRenderAndRcMatchesRcBruteByteForByte) {
+// One batch: the three methods on 2 threads, and rc again on 1 thread.
+TEST_F(OctrenderCli, MethodsAgreeAndRcMatchesRcBruteAndOneThreadByteForByte) {
   const std::string view = "--size 80x60 --azimuth 75 --elevation -30 -q";
-  const std::vector<std::string> methods = {"rc", "rc-brute", "reference"};
-  std::vector<std::string> cmds;
-  for (const std::string& m : methods) cmds.push_back(renderCommand(m + ".png", view + " --method " + m));
-  const std::vector<test::RunResult> runs = runConcurrently(cmds);
-  for (size_t i = 0; i < methods.size(); ++i) {
-    SCOPED_TRACE(methods[i]);
+  const std::vector<std::string> names = {"rc", "rc-brute", "reference", "rc-1thread"};
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("rc.png", view + " --method rc --threads 2"),
+      renderCommand("rc-brute.png", view + " --method rc-brute --threads 2"),
+      renderCommand("reference.png", view + " --method reference --threads 2"),
+      renderCommand("rc-1thread.png", view + " --method rc --threads 1"),
+  });
+  for (size_t i = 0; i < names.size(); ++i) {
+    SCOPED_TRACE(names[i]);
     ASSERT_EQ(runs[i].exitCode, 0) << runs[i].out;
-    EXPECT_EQ(pngSize(at(methods[i] + ".png")), std::make_pair(80u, 60u));
+    EXPECT_EQ(pngSize(at(names[i] + ".png")), std::make_pair(80u, 60u));
   }
-  EXPECT_EQ(test::readFile(at("rc.png")), test::readFile(at("rc-brute.png")));
+  const std::vector<uint8_t> rcBytes = test::readFile(at("rc.png"));
+  EXPECT_EQ(rcBytes, test::readFile(at("rc-brute.png"))) << "rc and rc-brute differ";
+  EXPECT_EQ(rcBytes, test::readFile(at("rc-1thread.png"))) << "--threads 1 and 2 differ";
   // The whole-volume raycaster sees the same scene.
   const Image rc = readImage(at("rc.png"));
   const Image ref = readImage(at("reference.png"));
   EXPECT_GT(coveredFraction(rc), 0.02);
   EXPECT_GT(coveredFraction(ref), 0.02);
   EXPECT_GT(compareImages(rc, ref).psnr, 25.0);
-}
-
-TEST_F(OctrenderCli, ThreadCountDoesNotChangeTheImage) {
-  const std::string view = "--size 96x80 --azimuth 200 --elevation 40 -q";
-  const std::vector<test::RunResult> runs = runConcurrently(
-      {renderCommand("t1.png", view + " --threads 1"), renderCommand("t2.png", view + " --threads 2")});
-  ASSERT_EQ(runs[0].exitCode, 0) << runs[0].out;
-  ASSERT_EQ(runs[1].exitCode, 0) << runs[1].out;
-  EXPECT_EQ(test::readFile(at("t1.png")), test::readFile(at("t2.png")));
 }
 
 // ---- Transfer-function files ----

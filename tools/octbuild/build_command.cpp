@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "common/progress_bar.h"
+#include "common/text_output.h"
 #include "format/error.h"
 #include "format/voxel_type.h"
 #include "octbuild/commands.h"
@@ -160,7 +161,8 @@ int runBuild(const BuildArgs& a) {
   if (a.nan == "reject") opt.nan = NanPolicy::kReject;
   else if (a.nan == "empty") opt.nan = NanPolicy::kEmpty;
   else throw UsageError("--nan '" + a.nan + "': expected reject or empty");
-  if (a.threads < 0) throw UsageError("--threads must be positive");
+  if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
+  if (!a.statsJson.empty()) checkWritable(a.statsJson, "--stats-json");
 
   RawParams raw;
   bool haveRaw = false;
@@ -185,11 +187,8 @@ int runBuild(const BuildArgs& a) {
     opt.progress = [&bar](double f) { bar.update(f); };
     BuildReport r = buildOctreeVolume(*source, a.output, opt);
     bar.finish();
-    if (!a.statsJson.empty()) {
-      std::ofstream f(a.statsJson);
-      f << reportJson(r, a.input, a.output).dump(2) << "\n";
-      if (!f) throw IoError("cannot write " + a.statsJson);
-    }
+    if (!a.statsJson.empty())
+      writeTextAtomically(a.statsJson, reportJson(r, a.input, a.output).dump(2) + "\n");
     if (!a.quiet) {
       const VolumeInfo& info = source->info();
       std::printf("wrote %s: %.2f MiB, %.1f%% of the %.2f MiB raw voxels (%u x %u x %u %s)\n",

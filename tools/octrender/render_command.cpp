@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "common/text_output.h"
 #include "format/error.h"
 #include "format/reader.h"
 #include "lib/image/image.h"
@@ -98,7 +99,9 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
 
 int runRender(const RenderArgs& a) {
   if (a.frames < 1 || a.frames > 100000) throw UsageError("--frames must lie in 1..100000");
-  if (a.threads < 0) throw UsageError("--threads must be positive");
+  if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
+  // Paths written at the end are checked now, so that a bad one costs no rendering.
+  if (!a.statsJson.empty()) checkWritable(a.statsJson, "--stats-json");
   std::unique_ptr<tbb::global_control> threads;
   if (a.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
@@ -130,6 +133,8 @@ int runRender(const RenderArgs& a) {
 
   FrameOptions frame;
   const auto size = parseNumbers(a.size, 2, "--size");
+  if (size[0] != std::floor(size[0]) || size[1] != std::floor(size[1]))
+    throw UsageError("--size '" + a.size + "': width and height must be whole numbers");
   if (size[0] < 1 || size[1] < 1 || size[0] > 16384 || size[1] > 16384)
     throw UsageError("--size '" + a.size + "': each side must lie in 1..16384");
   frame.camera.width = uint32_t(size[0]);
@@ -144,6 +149,7 @@ int runRender(const RenderArgs& a) {
   if (!a.up.empty()) {
     const auto u = parseNumbers(a.up, 3, "--up");
     frame.camera.up = glm::dvec3(u[0], u[1], u[2]);
+    if (u[0] == 0 && u[1] == 0 && u[2] == 0) throw UsageError("--up must not be the zero vector");
   }
   if (!a.pan.empty()) {
     const auto p = parseNumbers(a.pan, 2, "--pan");
@@ -212,9 +218,7 @@ int runRender(const RenderArgs& a) {
                         {"bytes_held", ss.extract.bytesHeld},
                         {"peak_rss_mib", peakRssMiB()},
                         {"frames", frames}};
-    std::ofstream out(a.statsJson);
-    out << j.dump(2) << "\n";
-    if (!out) throw IoError("cannot write " + a.statsJson);
+    writeTextAtomically(a.statsJson, j.dump(2) + "\n");
   }
   return 0;
 }

@@ -1,0 +1,15 @@
+// Small text outputs of the tools (--stats-json): checked before the work starts,
+// written atomically after it.
+#pragma once
+
+#include <string>
+
+namespace octvol::tools {
+
+// Throws IoError naming `flag` if `path`'s folder does not exist or is not writable,
+// or `path` is a folder.
+void checkWritable(const std::string& path, const std::string& flag);
+// Writes `text` to `path` through a temporary beside it, replacing any old file.
+void writeTextAtomically(const std::string& path, const std::string& text);
+
+}  // namespace octvol::tools
