@@ -6,6 +6,7 @@
 
 #include <glm/common.hpp>
 #include <glm/matrix.hpp>
+#include <glm/vector_relational.hpp>
 
 namespace octvol {
 
@@ -62,16 +63,21 @@ RcTemplate::RcTemplate(const ViewGrid& g, int log2Size) : log2_(log2Size) {
   const glm::dvec3 e = 0.5 * (glm::abs(ex) + glm::abs(ey) + glm::abs(ez)) + kSlack;
   // The sample block's box corner sits at the grid origin `base`.
   const glm::dvec3 lo = g.baseD - e, hi = g.baseD + s + e;
+  // Shrunk by the same margin: what every offset of the block still contains.
+  const glm::dvec3 innerLo = g.baseD + e, innerHi = g.baseD + s - e;
+  const bool hasInner = glm::all(glm::lessThan(innerLo, innerHi));
   rect_ = projectBox(g, g.baseD, lo, hi);
   const int w = rect_.hi.x - rect_.lo.x + 1, h = rect_.hi.y - rect_.lo.y + 1;
-  spans_.resize(size_t(w) * h);
+  entries_.resize(size_t(w) * h);
   for (int tj = rect_.lo.y; tj <= rect_.hi.y; ++tj)
     for (int ti = rect_.lo.x; ti <= rect_.hi.x; ++ti) {
       double t0, t1;
-      KInterval& k = spans_[size_t(tj - rect_.lo.y) * w + size_t(ti - rect_.lo.x)];
-      if (slab(g.baseD + double(ti) * ex + double(tj) * ey, ez, lo, hi, t0, t1)) {
-        k.k0 = int32_t(std::floor(t0));
-        k.k1 = int32_t(std::ceil(t1));
+      Entry& entry = entries_[size_t(tj - rect_.lo.y) * w + size_t(ti - rect_.lo.x)];
+      const glm::dvec3 origin = g.baseD + double(ti) * ex + double(tj) * ey;
+      if (slab(origin, ez, lo, hi, t0, t1)) {
+        entry.span.k0 = int32_t(std::floor(t0));
+        entry.span.k1 = int32_t(std::ceil(t1));
+        entry.certain = hasInner && slab(origin, ez, innerLo, innerHi, t0, t1);
       }
     }
 }

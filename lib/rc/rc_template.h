@@ -11,6 +11,13 @@
 // translates the template by the integer displacement and trims each interval with
 // the exact in-box test, so both paths end with exactly the samples whose positions
 // lie in the block's half-open box: none is taken twice at a shared face, none lost.
+//
+// Pixels near the template's rim are hit by some offsets and missed by others; a
+// block that misses such a pixel would have its whole pasted interval scanned by the
+// trim. The template therefore marks the pixels hit at every offset (those whose ray
+// meets the block shrunk by the same margin) as certain; elsewhere pasting falls back
+// to one ray/box intersection. For small blocks at low zoom most of the footprint is
+// rim, which is why templates gain little there on current CPUs.
 #pragma once
 
 #include <cstdint>
@@ -44,8 +51,9 @@ ClipBox blockBox(const format::BlockRecord& b, const ClipBox& clip);
 // samples inside a box form one run along a ray, so this gives exactly that run
 // when [k0, k1] contains it.
 inline void trim(const ViewGrid& g, int32_t i, int32_t j, const ClipBox& box, KInterval& s) {
-  while (s.k0 <= s.k1 && !box.contains(g.volumeFromGrid(i, j, s.k0))) ++s.k0;
-  while (s.k1 >= s.k0 && !box.contains(g.volumeFromGrid(i, j, s.k1))) --s.k1;
+  const glm::vec3 origin = g.rayOrigin(i, j);
+  while (s.k0 <= s.k1 && !box.contains(origin + float(s.k0) * g.ez)) ++s.k0;
+  while (s.k1 >= s.k0 && !box.contains(origin + float(s.k1) * g.ez)) --s.k1;
 }
 
 struct PixelRect {
@@ -55,18 +63,22 @@ struct PixelRect {
 
 class RcTemplate {
  public:
+  struct Entry {
+    KInterval span;        // samples of the extended block along this pixel's ray
+    bool certain = false;  // the block is hit here whatever its offset
+  };
   RcTemplate(const ViewGrid& grid, int log2Size);
   int log2Size() const { return log2_; }
   // Pixel rectangle relative to the block's integer displacement.
   const PixelRect& rect() const { return rect_; }
-  const KInterval& at(int ti, int tj) const {
-    return spans_[size_t(tj - rect_.lo.y) * size_t(rect_.hi.x - rect_.lo.x + 1) + size_t(ti - rect_.lo.x)];
+  const Entry& at(int ti, int tj) const {
+    return entries_[size_t(tj - rect_.lo.y) * size_t(rect_.hi.x - rect_.lo.x + 1) + size_t(ti - rect_.lo.x)];
   }
 
  private:
   int log2_;
   PixelRect rect_;
-  std::vector<KInterval> spans_;
+  std::vector<Entry> entries_;
 };
 
 // The integer grid displacement (pixel i, pixel j, sample k) of a block's box corner.

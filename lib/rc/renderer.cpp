@@ -3,6 +3,7 @@
 #include <tbb/combinable.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -124,9 +125,13 @@ struct Renderer::Impl {
               const PixelRect& r = job.tmpl->rect();
               const int ti = i - job.shift.x, tj = j - job.shift.y;
               if (ti < r.lo.x || ti > r.hi.x || tj < r.lo.y || tj > r.hi.y) continue;
-              k = job.tmpl->at(ti, tj);
-              k.k0 += job.shift.z;
-              k.k1 += job.shift.z;
+              const RcTemplate::Entry& e = job.tmpl->at(ti, tj);
+              if (e.span.empty()) continue;
+              if (e.certain) {  // hit at every offset: paste, trim the ends
+                k = {e.span.k0 + job.shift.z, e.span.k1 + job.shift.z};
+              } else {  // the rim: the block may or may not be hit here
+                k = intersectRay(g, i, j, job.box);
+              }
             } else {
               k = intersectRay(g, i, j, job.box);
             }
@@ -225,13 +230,14 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
         if (!templates[r.log2Size]) templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
       st.templateSeconds = since(t);
     }
-    // Each block's footprint, then the tiles it reaches, in front-to-back order.
+    // Each block's footprint (in parallel), then the tiles it reaches, in
+    // front-to-back order.
     auto t = Clock::now();
-    jobs.reserve(order.size());
-    for (uint32_t idx : order) {
-      const format::BlockRecord& r = records[idx];
-      BlockJob job;
-      job.block = idx;
+    jobs.resize(order.size());
+    tbb::parallel_for(size_t(0), order.size(), [&](size_t n) {
+      const format::BlockRecord& r = records[order[n]];
+      BlockJob& job = jobs[n];
+      job.block = order[n];
       job.box = blockBox(r, m.clip);
       if (m.setup.method == RcMethod::kTemplate) {
         job.tmpl = templates[r.log2Size].get();
@@ -242,9 +248,10 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
       } else {
         job.rect = boxFootprint(grid, job.box);
       }
+    });
+    for (uint32_t n = 0; n < jobs.size(); ++n) {
+      const BlockJob& job = jobs[n];
       if (job.rect.empty()) continue;
-      const uint32_t n = uint32_t(jobs.size());
-      jobs.push_back(job);
       for (int ty = job.rect.lo.y / kTile; ty <= job.rect.hi.y / kTile; ++ty)
         for (int tx = job.rect.lo.x / kTile; tx <= job.rect.hi.x / kTile; ++tx)
           tileLists[size_t(ty) * tilesX + tx].push_back(n);
@@ -266,7 +273,9 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     st.blocksSkipped += s.skipped;
     st.samples += s.samples;
   });
-  st.threads = tbb::this_task_arena::max_concurrency();
+  st.threads = int(std::min<size_t>(
+      size_t(tbb::this_task_arena::max_concurrency()),
+      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
   st.wallSeconds = since(start);
 }
 

@@ -157,10 +157,11 @@ template <class Fetch>
 inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_t j, int32_t k0,
                       int32_t k1, PixelAccum& px) {
   const ViewGrid& g = *ctx.grid;
+  const glm::vec3 origin = g.rayOrigin(i, j);
   uint32_t taken = 0;
   if (ctx.mip) {
     for (int32_t k = k0; k <= k1; ++k) {
-      const float value = trilinearValue(f.a->voxels, f.cell(g.volumeFromGrid(i, j, k)));
+      const float value = trilinearValue(f.a->voxels, f.cell(origin + float(k) * g.ez));
       if (px.r == 0 || value > px.a) px.a = value;
       px.r = 1;
       ++taken;
@@ -170,7 +171,7 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
   const float depthScale = 1.0f / float(g.kFar - g.kNear);
   for (int32_t k = k0; k <= k1; ++k) {
     if (px.a >= ctx.opaque) break;
-    const Cell cell = f.cell(g.volumeFromGrid(i, j, k));
+    const Cell cell = f.cell(origin + float(k) * g.ez);
     ++taken;
     const std::array<float, 4> c = (*ctx.classify)(trilinearValue(f.a->voxels, cell));
     if (c[3] <= 0.0f) continue;  // transparent: no gradient needed

@@ -44,8 +44,11 @@ struct ViewGrid {
   float stepWorld = 1.0f;                  // world length of one step
   int kNear = 0, kFar = 0;                 // k range spanning the volume's bounding sphere
 
+  // Evaluated as (base + i ex + j ey) + k ez, left to right: rayOrigin() is the
+  // bracket, so a loop over k may hoist it and still get the same bits.
+  glm::vec3 rayOrigin(int32_t i, int32_t j) const { return base + float(i) * ex + float(j) * ey; }
   glm::vec3 volumeFromGrid(int32_t i, int32_t j, int32_t k) const {
-    return base + float(i) * ex + float(j) * ey + float(k) * ez;
+    return rayOrigin(i, j) + float(k) * ez;
   }
 };
 
