@@ -229,8 +229,17 @@ def prepare(dataset, bindir, work, log):
     if dataset == "ch2":
         if not os.path.exists(CH2):
             return None
-        run([octbuild, CH2, "-o", out, "--range", "brain=30:255", "--range", "all=1:255",
-             "--force", "-q"])
+        # A selection per preset's support (the paper stores one per intensity range;
+        # octrender picks the tightest that covers the transfer function), plus a
+        # broad one.
+        run([octbuild, CH2, "-o", out, "--range", "brain=30:255", "--force", "-q"])
+        lo, hi = info(octrender, out)["value_range"]
+        ranges = []
+        for preset in ("surface", "translucent"):
+            start = math.floor(lo + SUPPORT_FROM[preset] * (hi - lo))
+            ranges += ["--range", f"{preset}={start}:{hi:g}"]
+        run([octbuild, CH2, "-o", out, "--range", "brain=30:255"] + ranges + ["--force", "-q"])
+        log(f"(ch2 selections: {' '.join(ranges[1::2])})")
     else:
         raw = os.path.join(work, f"{dataset}.raw")
         text = run([octsample, dataset, "-o", raw], capture_output=True, text=True).stdout

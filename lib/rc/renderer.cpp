@@ -210,7 +210,8 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   ctx.grid = &grid;
   ctx.classify = &classify;
   if (frame.shading) frame.lighting.validate();
-  const FrameShading shading(frame.lighting, grid.towardsViewer);
+  const FrameShading shading(frame.lighting, grid.towardsViewer, grid.viewFromVolumeGradient,
+                             glm::vec3(1.0 / m.spacing));
   ctx.shading = frame.shading ? &shading : nullptr;
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;

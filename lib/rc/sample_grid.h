@@ -107,16 +107,21 @@ inline glm::vec3 trilinearGradient(const VoxelSample* d, const Cell& c) {
 // as shade(), evaluated faster, and the same for every path.
 class FrameShading {
  public:
-  FrameShading(const Lighting& lighting, const glm::vec3& towardsViewer);
+  // `viewFromGradient` takes a volume-space gradient to view space; it is a
+  // rotation times diag(1 / spacing), so lights are moved into gradient space once
+  // and a sample needs only the gradient's length in world units.
+  FrameShading(const Lighting& lighting, const glm::vec3& towardsViewer,
+               const glm::mat3& viewFromGradient, const glm::vec3& inverseSpacing);
   glm::vec3 apply(const glm::vec3& rgb, const glm::vec3& gradient, float depth) const {
     const float cue = 1.0f - depthCue_ * depth;
-    const float len2 = glm::dot(gradient, gradient);
+    const glm::vec3 world = gradient * inverseSpacing_;
+    const float len2 = glm::dot(world, world);
     if (len2 < 1e-12f) return rgb * ((ambient_ + diffuse_) * cue);
-    const glm::vec3 n = gradient * (1.0f / std::sqrt(len2));
+    const float inv = 1.0f / std::sqrt(len2);
     float d = 0, sp = 0;
     for (int i = 0; i < count_; ++i) {
-      d += intensity_[i] * std::abs(glm::dot(n, light_[i]));
-      if (hasHalf_[i]) sp += intensity_[i] * power(std::abs(glm::dot(n, half_[i])));
+      d += intensity_[i] * std::abs(glm::dot(gradient, light_[i]) * inv);
+      if (hasHalf_[i]) sp += intensity_[i] * power(std::abs(glm::dot(gradient, half_[i]) * inv));
     }
     return (rgb * (ambient_ + diffuse_ * d) + glm::vec3(specular_ * sp)) * cue;
   }
@@ -129,9 +134,10 @@ class FrameShading {
     return powerTable_[size_t(i)] + (f - float(i)) * (powerTable_[size_t(i) + 1] - powerTable_[size_t(i)]);
   }
   int count_ = 0;
-  glm::vec3 light_[4], half_[4];
+  glm::vec3 light_[4], half_[4];  // in gradient space: M^T L, M^T H
   float intensity_[4] = {};
   bool hasHalf_[4] = {};
+  glm::vec3 inverseSpacing_{1.0f};
   float ambient_ = 0, diffuse_ = 0, specular_ = 0, depthCue_ = 0;
   std::vector<float> powerTable_;
 };
@@ -177,7 +183,7 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
     if (c[3] <= 0.0f) continue;  // transparent: no gradient needed
     glm::vec3 rgb(c[0], c[1], c[2]);
     if (ctx.shading)
-      rgb = ctx.shading->apply(rgb, g.viewFromVolumeGradient * trilinearGradient(f.a->voxels, cell),
+      rgb = ctx.shading->apply(rgb, trilinearGradient(f.a->voxels, cell),
                                float(k - g.kNear) * depthScale);
     const float w = (1.0f - px.a) * c[3];
     px.r += w * rgb.r;
