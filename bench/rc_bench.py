@@ -471,9 +471,8 @@ def part2(args, root, bindir, work, log):
         results.append(volpack_case("brainsmall", BRAINSMALL, BRAINSMALL_DIMS, BRAINSMALL_HEADER,
                                     octv, args, bindir, work, exe))
     if os.path.exists(CH2):
-        ch2 = os.path.join(work, "ch2.octv")
-        run([octbuild, CH2, "-o", ch2, "--range", "brain=30:255", "--range", "all=1:255",
-             "--force", "-q"])
+        ch2 = os.path.join(work, "ch2_volpack.octv")  # leaves the orbit's ch2.octv alone
+        run([octbuild, CH2, "-o", ch2, "--range", "brain=30:255", "--force", "-q"])
         raw = os.path.join(work, "ch2.raw")
         run([octbuild, "export", ch2, "-o", raw, "--force", "-q"])
         dims = tuple(int(d) for d in info(octrender, ch2)["dims"])
