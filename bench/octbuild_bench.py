@@ -12,44 +12,17 @@ Usage: bench/octbuild_bench.py [--build build] [--runs 5] [--work DIR] [--skip-b
 Targets (issue 2): >= 150 MB/s of uint8 input; ch2's file <= 50% of raw; the 4 GiB
 input converted with peak RSS < 1 GiB. Not a test: it reports, it asserts nothing.
 """
+from benchlib import build_type, git_rev, machine, run
 import argparse
 import json
 import os
-import platform
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
 
 CH2 = "/usr/share/mricron/templates/ch2.nii.gz"
 BRAINSMALL = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
-
-
-def run(cmd, **kw):
-    return subprocess.run(cmd, check=True, **kw)
-
-
-def machine():
-    cpu = "unknown cpu"
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
-    return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, {mem:.0f} GiB"
-
-
-def git_rev(root):
-    try:
-        return subprocess.run(["git", "-C", root, "rev-parse", "--short=12", "HEAD"],
-                              capture_output=True, text=True, check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def build_once(octbuild, args, out, stats, threads, level):
@@ -105,15 +78,7 @@ def main():
     octbuild, octsample = os.path.join(bindir, "octbuild"), os.path.join(bindir, "octsample")
     work = args.work or tempfile.mkdtemp(prefix="octbuild-bench-")
     os.makedirs(work, exist_ok=True)
-    build_type = "unknown"
-    try:
-        with open(os.path.join(args.build, "CMakeCache.txt")) as f:
-            for line in f:
-                if line.startswith("CMAKE_BUILD_TYPE:"):
-                    build_type = line.split("=", 1)[1].strip()
-    except OSError:
-        pass
-    print(f"# octbuild benchmark\nmachine: {machine()}\nbuild: {build_type}, commit {git_rev(root)}, "
+    print(f"# octbuild benchmark\nmachine: {machine()}\nbuild: {build_type(args.build)}, commit {git_rev(root)}, "
           f"zstd level {args.level}\nwork: {work}")
 
     inputs = []

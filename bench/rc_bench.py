@@ -26,16 +26,15 @@ Targets (printed next to the figures, not asserted): ch2 surface at 512x512 <= 2
 per frame; rc >= 5x faster than the reference on the vessels; the projection phase
 >= 3x faster with templates than without. Not a test: it reports, it asserts nothing.
 """
+from benchlib import build_type, git_rev, machine, run
 import argparse
 import csv
 import json
 import math
 import os
-import platform
 import shutil
 import statistics
 import struct
-import subprocess
 import sys
 import tempfile
 import time
@@ -55,50 +54,6 @@ CASES = {
 # The presets' alpha support starts at this fraction of the value range
 # (lib/shade/transfer_function.cpp); the synthetic volumes store a selection for it.
 SUPPORT_FROM = {"surface": 0.30, "translucent": 0.15}
-
-
-def run(cmd, **kw):
-    return subprocess.run(cmd, check=True, **kw)
-
-
-def machine():
-    cpu = "unknown cpu"
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    mem = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
-    try:
-        load = " ".join(open("/proc/loadavg").read().split()[:3])
-    except OSError:
-        load = "?"
-    return f"{platform.node()}: {cpu}, {os.cpu_count()} cores, {mem:.0f} GiB; load average {load}"
-
-
-def git_rev(root):
-    try:
-        rev = subprocess.run(["git", "-C", root, "rev-parse", "--short=12", "HEAD"],
-                             capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", root, "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, check=True).stdout.strip()
-        return rev + ("-dirty" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def build_type(build):
-    try:
-        with open(os.path.join(build, "CMakeCache.txt")) as f:
-            for line in f:
-                if line.startswith("CMAKE_BUILD_TYPE:"):
-                    return line.split("=", 1)[1].strip() or "(empty)"
-    except OSError:
-        pass
-    return "unknown"
 
 
 # --- PNG and PGM without third-party modules ----------------------------------------

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "format/error.h"
+#include "format/morton.h"
 #include "format/version.h"
 #include "format/voxel_type.h"
 #include "format/writer.h"
@@ -35,18 +36,6 @@ int ceilLog2(uint64_t v) {
   int k = 0;
   while ((uint64_t(1) << k) < v) ++k;
   return k;
-}
-
-// Interleaves the bits of a region's grid coordinates, x lowest: sorting by this
-// key is the octree's depth-first order with children 0..7.
-uint64_t mortonKey(const glm::u32vec3& c) {
-  uint64_t key = 0;
-  for (int b = 0; b < 21; ++b) {
-    key |= uint64_t(c.x >> b & 1) << (3 * b);
-    key |= uint64_t(c.y >> b & 1) << (3 * b + 1);
-    key |= uint64_t(c.z >> b & 1) << (3 * b + 2);
-  }
-  return key;
 }
 
 template <class T>
@@ -301,7 +290,7 @@ class SlabBuilder {
         for (size_t j = 0; j < ranges_.size(); ++j) {
           const RangeSpec& spec = ranges_[j].spec;
           RegionBlocks& out = results[i * ranges_.size() + j];
-          out.key = mortonKey(cell);
+          out.key = format::mortonKey(cell.x, cell.y, cell.z);  // depth-first order of regions
           if (hi < spec.lo || lo > spec.hi) continue;
           sel.select(view, origin, classifiers_[j], out.blocks, stats[i * ranges_.size() + j]);
         }

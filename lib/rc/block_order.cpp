@@ -9,6 +9,7 @@
 #include <glm/common.hpp>
 
 #include "format/error.h"
+#include "format/morton.h"
 
 namespace octvol {
 
@@ -109,13 +110,7 @@ std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, d
         }
       }
   // Depth-first order = ascending Morton key of the corners.
-  auto key = [](const format::BlockRecord& b) {
-    uint64_t k = 0;
-    for (int i = 0; i < 21; ++i)
-      k |= uint64_t(b.x >> i & 1) << (3 * i) | uint64_t(b.y >> i & 1) << (3 * i + 1) |
-           uint64_t(b.z >> i & 1) << (3 * i + 2);
-    return k;
-  };
+  auto key = [](const format::BlockRecord& b) { return format::mortonKey(b.x, b.y, b.z); };
   std::sort(out.begin(), out.end(), [&](const auto& a, const auto& b) { return key(a) < key(b); });
   return out;
 }
