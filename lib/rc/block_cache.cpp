@@ -7,6 +7,7 @@
 #include <new>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <memory>
 
@@ -133,7 +134,7 @@ VoxelStorage::VoxelStorage(size_t count) {
 void VoxelStorage::Free::operator()(VoxelSample* p) const { std::free(p); }
 
 BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRecord> blocks,
-                   GradientOperator op)
+                   GradientOperator op, double supportLo, double supportHi)
     : records_(blocks.begin(), blocks.end()), blocks_(blocks.size()) {
   const auto start = std::chrono::steady_clock::now();
   const glm::ivec3 dims(file.dims());
@@ -158,9 +159,34 @@ BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRe
     a.voxels = storage_.data() + at;
     at += a.count();
   }
-  tbb::parallel_for(size_t(0), records_.size(), [&](size_t i) { fillArrays(pool, dims, op, blocks_[i]); });
+  transparent_.assign(total, 0);
+  at = 0;
+  for (VoxelArrays& a : blocks_) {
+    a.transparentCell = transparent_.data() + at;
+    at += a.count();
+  }
+  // A margin keeps float rounding of the interpolation from reaching the support.
+  const float margin = float(1e-3 * (1.0 + std::abs(supportLo) + std::abs(supportHi)));
+  const float lo = float(supportLo) - margin, hi = float(supportHi) + margin;
+  tbb::parallel_for(size_t(0), records_.size(), [&](size_t i) {
+    VoxelArrays& a = blocks_[i];
+    fillArrays(pool, dims, op, a);
+    const size_t sy = size_t(a.dims.x), sz = sy * size_t(a.dims.y);
+    for (int z = 0; z + 1 < a.dims.z; ++z)
+      for (int y = 0; y + 1 < a.dims.y; ++y)
+        for (int x = 0; x + 1 < a.dims.x; ++x) {
+          const size_t b = size_t(z) * sz + size_t(y) * sy + size_t(x);
+          float mn = a.voxels[b].value, mx = mn;
+          for (size_t off : {size_t(1), sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1}) {
+            mn = std::min(mn, a.voxels[b + off].value);
+            mx = std::max(mx, a.voxels[b + off].value);
+          }
+          // NaN corners compare false and leave the cell marked visible.
+          a.transparentCell[b] = uint8_t(mx < lo || mn > hi);
+        }
+  });
   stats_.blocks = records_.size();
-  stats_.bytesHeld = total * sizeof(VoxelSample);
+  stats_.bytesHeld = total * (sizeof(VoxelSample) + 1);
   stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 

@@ -41,6 +41,10 @@ struct VoxelArrays {
   glm::ivec3 origin{0};   // volume index of element (0,0,0)
   glm::ivec3 dims{0};
   VoxelSample* voxels = nullptr;  // dims.x * dims.y * dims.z, x fastest
+  // Per voxel v (same indexing), 1 when the cell with v as its low corner cannot
+  // give a visible sample: all 8 corners lie outside the transfer function's
+  // support, so every value interpolated in it does. Null: no such knowledge.
+  uint8_t* transparentCell = nullptr;
   size_t count() const { return size_t(dims.x) * size_t(dims.y) * size_t(dims.z); }
 };
 
@@ -71,9 +75,10 @@ struct ExtractStats {
 
 class BlockSet {
  public:
-  // Extracts every block in `blocks` (in their order) from `file`.
+  // Extracts every block in `blocks` (in their order) from `file`, and marks the
+  // cells that are transparent for values outside [supportLo, supportHi].
   BlockSet(const format::OctvFile& file, std::span<const format::BlockRecord> blocks,
-           GradientOperator op);
+           GradientOperator op, double supportLo, double supportHi);
   size_t size() const { return blocks_.size(); }
   const format::BlockRecord& record(size_t i) const { return records_[i]; }
   const VoxelArrays& data(size_t i) const { return blocks_[i]; }
@@ -83,6 +88,7 @@ class BlockSet {
   std::vector<format::BlockRecord> records_;
   std::vector<VoxelArrays> blocks_;
   VoxelStorage storage_;
+  std::vector<uint8_t> transparent_;
   ExtractStats stats_;
 };
 

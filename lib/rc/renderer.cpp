@@ -186,7 +186,7 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   }
   setupStats_.blocks = kept.size();
   setupStats_.openSeconds = since(start);
-  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient);
+  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi());
   setupStats_.extract = m.blocks->stats();
 }
 

@@ -179,6 +179,9 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
     if (px.a >= ctx.opaque) break;
     const Cell cell = f.cell(origin + float(k) * g.ez);
     ++taken;
+    // A cell known to be transparent gives alpha 0 whatever the weights: skipping
+    // it changes no pixel (the reference, which has no such flags, takes it).
+    if (f.a->transparentCell && f.a->transparentCell[cell.index[0]]) continue;
     const std::array<float, 4> c = (*ctx.classify)(trilinearValue(f.a->voxels, cell));
     if (c[3] <= 0.0f) continue;  // transparent: no gradient needed
     glm::vec3 rgb(c[0], c[1], c[2]);
