@@ -113,6 +113,9 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
   OIIO::ImageSpec spec(int(image.width()), int(image.height()), channels,
                        format.eightBit ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT);
   spec.attribute("Software", softwareTag());
+  // zlib level 3 instead of 6: a 24-frame 512x512 ch2 turntable took 1.70 s
+  // instead of 2.09 s for files 6% larger; turntables write many frames.
+  spec.attribute("png:compressionLevel", 3);
   if (format.eightBit && channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
 
   std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(format.oiioName);
