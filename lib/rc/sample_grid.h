@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <type_traits>
 #include <cmath>
 #include <vector>
 
@@ -44,61 +45,65 @@ class Classifier {
   std::vector<std::array<float, 4>> table_;
 };
 
-// The 8 corners of the cell holding p, as indices into a grid's arrays, and p's
-// offsets inside the cell. Both fetches give the same weights for the same p.
-struct Cell {
-  size_t index[8];
+// The cell holding p in a block's arrays: its low corner's index and the strides to
+// the other 7 (the apron holds clamped voxels, so all 8 are inside), and p's offsets
+// inside the cell. Both fetches give the same weights and corner data for the same p.
+struct BlockCell {
+  size_t base, sy, sz;
   glm::vec3 t;
+  size_t corner(int n) const { return base + size_t(n & 1) + (n & 2 ? sy : 0) + (n & 4 ? sz : 0); }
+  size_t low() const { return base; }
 };
 
-// Corners from a block's arrays (always inside: the apron holds clamped voxels).
 struct BlockFetch {
   const VoxelArrays* a;
-  Cell cell(const glm::vec3& p) const {
+  BlockCell cell(const glm::vec3& p) const {
     const glm::vec3 fl = glm::floor(p);
     const glm::ivec3 l = glm::ivec3(fl) - a->origin;
-    const size_t sx = 1, sy = size_t(a->dims.x), sz = sy * size_t(a->dims.y);
-    const size_t b = size_t(l.z) * sz + size_t(l.y) * sy + size_t(l.x);
-    return {{b, b + sx, b + sy, b + sy + sx, b + sz, b + sz + sx, b + sz + sy, b + sz + sy + sx},
-            p - fl};
+    const size_t sy = size_t(a->dims.x), sz = sy * size_t(a->dims.y);
+    return {size_t(l.z) * sz + size_t(l.y) * sy + size_t(l.x), sy, sz, p - fl};
   }
 };
 
-// Corners from the whole volume (indices clamped to it).
+// The same for the whole volume, with each corner clamped to it.
+struct VolumeCell {
+  size_t x[2], y[2], z[2];
+  glm::vec3 t;
+  size_t corner(int n) const { return z[n >> 2 & 1] + y[n >> 1 & 1] + x[n & 1]; }
+};
+
 struct VolumeFetch {
   const VoxelArrays* a;
-  Cell cell(const glm::vec3& p) const {
+  VolumeCell cell(const glm::vec3& p) const {
     const glm::vec3 fl = glm::floor(p);
     const glm::ivec3 c(fl);
     const glm::ivec3 hi = a->dims - 1;
     const glm::ivec3 c0 = glm::clamp(c, glm::ivec3(0), hi), c1 = glm::clamp(c + 1, glm::ivec3(0), hi);
     const size_t sy = size_t(a->dims.x), sz = sy * size_t(a->dims.y);
-    const size_t x[2] = {size_t(c0.x), size_t(c1.x)}, y[2] = {size_t(c0.y) * sy, size_t(c1.y) * sy},
-                 z[2] = {size_t(c0.z) * sz, size_t(c1.z) * sz};
-    Cell out;
-    for (int n = 0; n < 8; ++n) out.index[n] = z[n >> 2 & 1] + y[n >> 1 & 1] + x[n & 1];
-    out.t = p - fl;
-    return out;
+    return {{size_t(c0.x), size_t(c1.x)},
+            {size_t(c0.y) * sy, size_t(c1.y) * sy},
+            {size_t(c0.z) * sz, size_t(c1.z) * sz},
+            p - fl};
   }
 };
 
 // Trilinear blend of the corners' values, then (only when asked) of their
 // gradients, with the same weights; x first, then y, then z.
+template <class Cell>
 inline float trilinearValue(const VoxelSample* d, const Cell& c) {
   auto lerp = [](float a, float b, float w) { return a + w * (b - a); };
-  const float v0 = lerp(lerp(d[c.index[0]].value, d[c.index[1]].value, c.t.x),
-                        lerp(d[c.index[2]].value, d[c.index[3]].value, c.t.x), c.t.y);
-  const float v1 = lerp(lerp(d[c.index[4]].value, d[c.index[5]].value, c.t.x),
-                        lerp(d[c.index[6]].value, d[c.index[7]].value, c.t.x), c.t.y);
+  auto v = [&](int n) { return d[c.corner(n)].value; };
+  const float v0 = lerp(lerp(v(0), v(1), c.t.x), lerp(v(2), v(3), c.t.x), c.t.y);
+  const float v1 = lerp(lerp(v(4), v(5), c.t.x), lerp(v(6), v(7), c.t.x), c.t.y);
   return lerp(v0, v1, c.t.z);
 }
 
+template <class Cell>
 inline glm::vec3 trilinearGradient(const VoxelSample* d, const Cell& c) {
   auto lerp = [](const glm::vec3& a, const glm::vec3& b, float w) { return a + w * (b - a); };
-  const glm::vec3 g0 = lerp(lerp(d[c.index[0]].gradient, d[c.index[1]].gradient, c.t.x),
-                            lerp(d[c.index[2]].gradient, d[c.index[3]].gradient, c.t.x), c.t.y);
-  const glm::vec3 g1 = lerp(lerp(d[c.index[4]].gradient, d[c.index[5]].gradient, c.t.x),
-                            lerp(d[c.index[6]].gradient, d[c.index[7]].gradient, c.t.x), c.t.y);
+  auto g = [&](int n) { return d[c.corner(n)].gradient; };
+  const glm::vec3 g0 = lerp(lerp(g(0), g(1), c.t.x), lerp(g(2), g(3), c.t.x), c.t.y);
+  const glm::vec3 g1 = lerp(lerp(g(4), g(5), c.t.x), lerp(g(6), g(7), c.t.x), c.t.y);
   return lerp(g0, g1, c.t.z);
 }
 
@@ -177,11 +182,12 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
   const float depthScale = 1.0f / float(g.kFar - g.kNear);
   for (int32_t k = k0; k <= k1; ++k) {
     if (px.a >= ctx.opaque) break;
-    const Cell cell = f.cell(origin + float(k) * g.ez);
+    const auto cell = f.cell(origin + float(k) * g.ez);
     ++taken;
     // A cell known to be transparent gives alpha 0 whatever the weights: skipping
     // it changes no pixel (the reference, which has no such flags, takes it).
-    if (f.a->transparentCell && f.a->transparentCell[cell.index[0]]) continue;
+    if constexpr (std::is_same_v<Fetch, BlockFetch>)
+      if (f.a->transparentCell[cell.low()]) continue;
     const std::array<float, 4> c = (*ctx.classify)(trilinearValue(f.a->voxels, cell));
     if (c[3] <= 0.0f) continue;  // transparent: no gradient needed
     glm::vec3 rgb(c[0], c[1], c[2]);
