@@ -28,21 +28,35 @@ namespace octvol {
 class Classifier {
  public:
   Classifier(const TransferFunction& tf, double step, int entries = 1024);
-  // rgb not premultiplied, alpha for one step; alpha 0 outside the support.
-  std::array<float, 4> operator()(float v) const {
+
+  // Where v falls in the table; false outside the support (alpha 0 there).
+  struct Lookup {
+    int i;
+    float t;
+  };
+  bool locate(float v, Lookup& at) const {
     const float x = (v - lo_) * scale_;
-    if (!(x >= 0.0f) || x > last_) return {0, 0, 0, 0};
-    const int i = std::min(int(x), int(last_) - 1);
-    const float t = x - float(i);
-    const std::array<float, 4>& a = table_[size_t(i)];
-    const std::array<float, 4>& b = table_[size_t(i) + 1];
-    return {a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2]),
-            a[3] + t * (b[3] - a[3])};
+    if (!(x >= 0.0f) || x > last_) return false;
+    at.i = std::min(int(x), int(last_) - 1);
+    at.t = x - float(at.i);
+    return true;
+  }
+  // Alpha for one step, from a table of its own (4 bytes an entry), so that
+  // transparent samples never touch the colours.
+  float alpha(const Lookup& at) const {
+    const float a = alpha_[size_t(at.i)], b = alpha_[size_t(at.i) + 1];
+    return a + at.t * (b - a);
+  }
+  glm::vec3 colour(const Lookup& at) const {
+    const glm::vec3& a = rgb_[size_t(at.i)];
+    const glm::vec3& b = rgb_[size_t(at.i) + 1];
+    return a + at.t * (b - a);
   }
 
  private:
   float lo_ = 0, scale_ = 0, last_ = 0;
-  std::vector<std::array<float, 4>> table_;
+  std::vector<float> alpha_;
+  std::vector<glm::vec3> rgb_;
 };
 
 // The cell holding p in a block's arrays: its low corner's index and the strides to
@@ -188,13 +202,15 @@ inline uint32_t march(const FrameContext& ctx, const Fetch& f, int32_t i, int32_
     // it changes no pixel (the reference, which has no such flags, takes it).
     if constexpr (std::is_same_v<Fetch, BlockFetch>)
       if (f.a->transparentCell[cell.low()]) continue;
-    const std::array<float, 4> c = (*ctx.classify)(trilinearValue(f.a->voxels, cell));
-    if (c[3] <= 0.0f) continue;  // transparent: no gradient needed
-    glm::vec3 rgb(c[0], c[1], c[2]);
+    Classifier::Lookup at;
+    if (!ctx.classify->locate(trilinearValue(f.a->voxels, cell), at)) continue;
+    const float alpha = ctx.classify->alpha(at);
+    if (alpha <= 0.0f) continue;  // transparent: no colour, no gradient needed
+    glm::vec3 rgb = ctx.classify->colour(at);
     if (ctx.shading)
       rgb = ctx.shading->apply(rgb, trilinearGradient(f.a->voxels, cell),
                                float(k - g.kNear) * depthScale);
-    const float w = (1.0f - px.a) * c[3];
+    const float w = (1.0f - px.a) * alpha;
     px.r += w * rgb.r;
     px.g += w * rgb.g;
     px.b += w * rgb.b;
