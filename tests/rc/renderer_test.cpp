@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <random>
 
 #include "format/brick_codec.h"
@@ -43,6 +44,10 @@ std::vector<uint8_t> scene(const glm::u32vec3& d, uint64_t seed) {
   return v;
 }
 
+bool identical(const Image& a, const Image& b);
+float maxDifference(const Image& a, const Image& b);
+std::vector<CameraSpec> hardViews(uint32_t size);
+
 class RendererTest : public testing::Test {
  protected:
   void build(const glm::u32vec3& d, uint64_t seed, const glm::dvec3& spacing = glm::dvec3(1)) {
@@ -66,6 +71,25 @@ class RendererTest : public testing::Test {
     h.checksum = format::checksum64(&h, offsetof(format::FileHeader, checksum));
     std::memcpy(b.data(), &h, sizeof h);
     test::writeFile(path_, b);
+  }
+  // Renders every hard view with rc, rc-brute and the reference from `s` (method
+  // ignored), with `tweak` applied to each frame: rc must equal rc-brute bit for
+  // bit and stay within 1/255 of the reference.
+  void expectPathsAgree(RenderSetup s, uint32_t size, const std::function<void(FrameOptions&)>& tweak) {
+    s.method = RcMethod::kTemplate;
+    Renderer rc(*file_, s);
+    s.method = RcMethod::kBrute;
+    Renderer brute(*file_, s);
+    s.method = RcMethod::kReference;
+    Renderer ref(*file_, s);
+    for (const CameraSpec& c : hardViews(size)) {
+      FrameOptions f;
+      f.camera = c;
+      tweak(f);
+      const Image a = rc.render(f);
+      EXPECT_TRUE(identical(a, brute.render(f)));
+      EXPECT_LE(maxDifference(a, ref.render(f)), 1.0f / 255.0f);
+    }
   }
   RenderSetup setup(RcMethod m) const {
     RenderSetup s;
@@ -148,16 +172,7 @@ TEST_F(RendererTest, TemplatesMatchTheReferenceWithin1Over255) {
 
 TEST_F(RendererTest, NonCubicAnisotropicAndHalfSteps) {
   build({70, 12, 33}, 3, glm::dvec3(0.8, 1.0, 2.5));
-  Renderer rc(*file_, setup(RcMethod::kTemplate)), brute(*file_, setup(RcMethod::kBrute)),
-      ref(*file_, setup(RcMethod::kReference));
-  for (CameraSpec c : hardViews(72)) {
-    c.step = 0.5;
-    FrameOptions f;
-    f.camera = c;
-    const Image a = rc.render(f);
-    EXPECT_TRUE(identical(a, brute.render(f)));
-    EXPECT_LE(maxDifference(a, ref.render(f)), 1.0f / 255.0f);
-  }
+  expectPathsAgree(setup(RcMethod::kTemplate), 72, [](FrameOptions& f) { f.camera.step = 0.5; });
 }
 
 TEST_F(RendererTest, SameImageOnAnyThreadCount) {
@@ -235,19 +250,7 @@ TEST_F(RendererTest, MaximumIntensityProjectionAgrees) {
   build({40, 40, 40}, 9);
   RenderSetup s = setup(RcMethod::kTemplate);
   s.transferFunction = TransferFunction::preset("ramp", 40, 255);  // the stored range
-  Renderer rc(*file_, s);
-  s.method = RcMethod::kBrute;
-  Renderer brute(*file_, s);
-  s.method = RcMethod::kReference;
-  Renderer ref(*file_, s);
-  for (CameraSpec c : hardViews(64)) {
-    FrameOptions f;
-    f.camera = c;
-    f.mip = true;
-    const Image a = rc.render(f);
-    EXPECT_TRUE(identical(a, brute.render(f)));
-    EXPECT_LE(maxDifference(a, ref.render(f)), 1.0f / 255.0f);
-  }
+  expectPathsAgree(s, 64, [](FrameOptions& f) { f.mip = true; });
 }
 
 TEST_F(RendererTest, ReusedImageGivesTheSameFrame) {
