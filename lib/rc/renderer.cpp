@@ -117,27 +117,27 @@ struct Renderer::Impl {
         spans.clear();
         const int ia = std::max(job.rect.lo.x, x0), ib = std::min(job.rect.hi.x, x0 + w - 1);
         const int ja = std::max(job.rect.lo.y, y0), jb = std::min(job.rect.hi.y, y0 + h - 1);
-        for (int j = ja; j <= jb; ++j)
-          for (int i = ia; i <= ib; ++i) {
-            if (opaque(acc[(j - y0) * kTile + (i - x0)])) continue;
-            KInterval k;
-            if (job.tmpl) {
-              const PixelRect& r = job.tmpl->rect();
-              const int ti = i - job.shift.x, tj = j - job.shift.y;
-              if (ti < r.lo.x || ti > r.hi.x || tj < r.lo.y || tj > r.hi.y) continue;
-              const RcTemplate::Entry& e = job.tmpl->at(ti, tj);
-              if (e.span.empty()) continue;
-              if (e.certain) {  // hit at every offset: paste, trim the ends
-                k = {e.span.k0 + job.shift.z, e.span.k1 + job.shift.z};
-              } else {  // the rim: the block may or may not be hit here
-                k = intersectRay(g, i, j, job.box);
-              }
-            } else {
-              k = intersectRay(g, i, j, job.box);
+        auto keep = [&](int i, int j, KInterval k) {
+          trim(g, i, j, job.box, k);
+          if (!k.empty()) spans.push_back({uint16_t(i - x0), uint16_t(j - y0), k});
+        };
+        for (int j = ja; j <= jb; ++j) {
+          const PixelAccum* row = &acc[(j - y0) * kTile - x0];
+          if (job.tmpl) {
+            // job.rect lies inside the template's rectangle shifted by job.shift.
+            const RcTemplate::Entry* e = &job.tmpl->at(ia - job.shift.x, j - job.shift.y);
+            for (int i = ia; i <= ib; ++i, ++e) {
+              if (e->span.empty() || opaque(row[i])) continue;
+              if (e->certain)  // hit at every offset: paste, trim the ends
+                keep(i, j, {e->span.k0 + job.shift.z, e->span.k1 + job.shift.z});
+              else  // the rim: the block may or may not be hit here
+                keep(i, j, intersectRay(g, i, j, job.box));
             }
-            trim(g, i, j, job.box, k);
-            if (!k.empty()) spans.push_back({uint16_t(i - x0), uint16_t(j - y0), k});
+          } else {
+            for (int i = ia; i <= ib; ++i)
+              if (!opaque(row[i])) keep(i, j, intersectRay(g, i, j, job.box));
           }
+        }
         sums.projection += since(t);
         // Resampling, shading, compositing.
         t = Clock::now();
