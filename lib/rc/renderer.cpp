@@ -5,6 +5,9 @@
 #include <tbb/parallel_for.h>
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
+#if defined(__x86_64__) || defined(__i386__)
+#include <x86intrin.h>
+#endif
 
 #include <algorithm>
 #include <chrono>
@@ -26,6 +29,17 @@ constexpr int kTile = 32;
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+// Phase accounting inside tiles reads a tick counter thousands of times a frame:
+// the x86 time-stamp counter costs a fraction of a clock call. Ticks become seconds
+// by the frame's own ratio of wall time to ticks.
+inline uint64_t ticks() {
+#if defined(__x86_64__) || defined(__i386__)
+  return __rdtsc();
+#else
+  return uint64_t(Clock::now().time_since_epoch().count());
+#endif
+}
+
 // One block as this frame projects it.
 struct BlockJob {
   uint32_t block;    // index into the BlockSet
@@ -41,7 +55,7 @@ struct PixelSpan {
 };
 
 struct ThreadSums {
-  double projection = 0, sampling = 0;
+  uint64_t projection = 0, sampling = 0;  // ticks()
   uint64_t projected = 0, skipped = 0, samples = 0;
 };
 
@@ -96,14 +110,14 @@ struct Renderer::Impl {
 
     if (setup.method == RcMethod::kReference) {
       const VolumeFetch fetch{&volume.arrays};
-      auto t = Clock::now();
+      uint64_t t = ticks();
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x) {
           KInterval k = intersectRay(g, x0 + x, y0 + y, clip);
           trim(g, x0 + x, y0 + y, clip, k);
           if (!k.empty()) sums.samples += march(ctx, fetch, x0 + x, y0 + y, k.k0, k.k1, acc[y * kTile + x]);
         }
-      sums.sampling += since(t);
+      sums.sampling += ticks() - t;
     } else {
       for (size_t n = 0; n < list.size(); ++n) {
         if (stopEarly && live == 0) {
@@ -113,7 +127,7 @@ struct Renderer::Impl {
         const BlockJob& job = jobs[list[n]];
         ++sums.projected;
         // Block projection: which samples of each covered pixel lie in the block.
-        auto t = Clock::now();
+        uint64_t t = ticks();
         spans.clear();
         const int ia = std::max(job.rect.lo.x, x0), ib = std::min(job.rect.hi.x, x0 + w - 1);
         const int ja = std::max(job.rect.lo.y, y0), jb = std::min(job.rect.hi.y, y0 + h - 1);
@@ -138,16 +152,16 @@ struct Renderer::Impl {
               if (!opaque(row[i])) keep(i, j, intersectRay(g, i, j, job.box));
           }
         }
-        sums.projection += since(t);
+        sums.projection += ticks() - t;
         // Resampling, shading, compositing.
-        t = Clock::now();
+        t = ticks();
         const BlockFetch fetch{&blocks->data(job.block)};
         for (const PixelSpan& s : spans) {
           PixelAccum& p = acc[s.y * kTile + s.x];
           sums.samples += march(ctx, fetch, x0 + s.x, y0 + s.y, s.k.k0, s.k.k1, p);
           if (opaque(p)) --live;
         }
-        sums.sampling += since(t);
+        sums.sampling += ticks() - t;
       }
     }
     for (int y = 0; y < h; ++y)
@@ -263,13 +277,17 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   if (image.width() != grid.width || image.height() != grid.height)
     image = Image(grid.width, grid.height);  // every pixel is written below
   tbb::combinable<ThreadSums> sums;
+  const auto tilesStart = Clock::now();
+  const uint64_t ticksStart = ticks();
   tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
     m.renderTile(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX, image,
                  sums.local(), m.spanScratch.local());
   });
+  const uint64_t tileTicks = ticks() - ticksStart;
+  const double secondsPerTick = tileTicks ? since(tilesStart) / double(tileTicks) : 0.0;
   sums.combine_each([&](const ThreadSums& s) {
-    st.projectionSeconds += s.projection;
-    st.samplingSeconds += s.sampling;
+    st.projectionSeconds += double(s.projection) * secondsPerTick;
+    st.samplingSeconds += double(s.sampling) * secondsPerTick;
     st.blocksProjected += s.projected;
     st.blocksSkipped += s.skipped;
     st.samples += s.samples;
