@@ -28,11 +28,6 @@ void writeAll(int fd, const uint8_t* p, size_t n, const std::string& path) {
   }
 }
 
-void swapBytes(uint8_t* p, size_t bytes, size_t width) {
-  for (size_t i = 0; i + width <= bytes; i += width)
-    for (size_t a = 0, b = width - 1; a < b; ++a, --b) std::swap(p[i + a], p[i + b]);
-}
-
 }  // namespace
 
 void exportRaw(const format::OctvFile& file, const std::string& outPath,
@@ -70,7 +65,8 @@ void exportRaw(const format::OctvFile& file, const std::string& outPath,
                       nx * vb);
         }
     const size_t bytes = size_t(slices) * dims.y * rowBytes;
-    if (options.byteOrder == ByteOrder::kBig && vb > 1) swapBytes(rows.data(), bytes, vb);
+    // Swapping is its own inverse: the readers' host-order conversion gives the output order.
+    volume_detail::toHostOrder(rows.data(), bytes / vb, file.voxelType(), options.byteOrder);
     writeAll(fd, rows.data(), bytes, out.tempPath());
     if (options.progress) options.progress(double(bz + 1) / grid.z);
   }
