@@ -30,6 +30,8 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # Debian's OpenImageIO CMake config names tools from another package; its .pc file
 # is enough for the library.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# Mesa's offscreen OpenGL, for texture mapping (lib/tm/ only).
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 
 # The git revision each file's provenance records, refreshed on every build.
 add_custom_target(octvol_git_revision

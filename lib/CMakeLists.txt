@@ -31,3 +31,11 @@ target_link_libraries(octvol_lib
 add_library(octvol_image STATIC image/image.cpp image/metrics.cpp)
 target_include_directories(octvol_image PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings PkgConfig::OIIO)
+
+# lib/tm/: texture mapping through OSMesa; the only target that sees GL.
+add_library(octvol_tm STATIC
+  tm/gl_backend.cpp
+  tm/tm_renderer.cpp
+  tm/zplane_template.cpp)
+target_include_directories(octvol_tm PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(octvol_tm PUBLIC octvol_lib PRIVATE octvol_warnings PkgConfig::OSMESA)

@@ -16,7 +16,9 @@
 #include "format/error.h"
 #include "format/reader.h"
 #include "lib/image/image.h"
+#include "lib/image/metrics.h"
 #include "lib/rc/renderer.h"
+#include "lib/tm/tm_renderer.h"
 
 namespace octvol::tools {
 
@@ -58,12 +60,16 @@ double peakRssMiB() {
 
 CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   CLI::App* cmd = app.add_subcommand(
-      "render", "Render a .octv file by raycasting (parallel projection) to PNG, TIFF or EXR.");
+      "render",
+      "Render a .octv file (parallel projection) by raycasting or 3D texture mapping to PNG,\n"
+      "TIFF or EXR.");
   cmd->add_option("file", a.file, "the .octv file")->required();
   cmd->add_option("-o,--output", a.output, "image to write: .png, .tif or .exr (float RGBA)")->required();
   cmd->add_option("--method", a.method,
-                  "rc (templates), rc-brute (ray/block intersection per block) or\n"
-                  "reference (whole-volume raycaster, no octree)")
+                  "rc (raycasting with templates), rc-brute (ray/block intersection per\n"
+                  "block), reference (whole-volume raycaster, no octree), tm (3D texture\n"
+                  "mapping with Z-plane templates, through OSMesa) or tm-brute (plane/block\n"
+                  "intersection per plane)")
       ->capture_default_str();
   cmd->add_option("--tf", a.tf, "transfer function file (see lib/shade/TRANSFER_FUNCTIONS.md)");
   cmd->add_option("--preset", a.preset,
@@ -90,7 +96,17 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_option("--frames", a.frames, "render a turntable of N frames (OUT_0000.png, ...)")
       ->capture_default_str();
   cmd->add_option("--orbit", a.orbit, "degrees of azimuth the turntable covers")->capture_default_str();
-  cmd->add_flag("--stats", a.stats, "print the time split (paper Table 1) and counts");
+  cmd->add_option("--texture-memory", a.textureMemoryMB,
+                  "tm: texture memory budget in MB, least recently used blocks evicted\n"
+                  "(default 0: unlimited)")
+      ->capture_default_str();
+  cmd->add_option("--texture-format", a.textureFormat, "tm: rgba16 or rgba8 (the paper's) textures")
+      ->capture_default_str();
+  cmd->add_flag("--stats", a.stats,
+                "print the time split (paper Table 1 for rc, Table 2 for tm) and counts;\n"
+                "for tm also the error against the reference raycaster");
+  cmd->add_flag("--compare-reference", a.compareReference,
+                "print each frame's RMSE, PSNR and SSIM against the reference raycaster");
   cmd->add_option("--stats-json", a.statsJson, "write the same as JSON here");
   cmd->add_option("-j,--threads", a.threads, "worker threads (default: every core)");
   cmd->add_flag("-q,--quiet", a.quiet, "print nothing but errors");
@@ -112,10 +128,18 @@ int runRender(const RenderArgs& a) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   RenderSetup setup;
-  if (a.method == "rc") setup.method = RcMethod::kTemplate;
+  const bool tm = a.method == "tm" || a.method == "tm-brute";
+  if (a.method == "rc" || tm) setup.method = RcMethod::kTemplate;
   else if (a.method == "rc-brute") setup.method = RcMethod::kBrute;
   else if (a.method == "reference") setup.method = RcMethod::kReference;
-  else throw UsageError("--method '" + a.method + "': expected rc, rc-brute or reference");
+  else throw UsageError("--method '" + a.method + "': expected rc, rc-brute, reference, tm or tm-brute");
+  if (!tm && (a.textureMemoryMB != 0 || a.textureFormat != "rgba16"))
+    throw UsageError("--texture-memory and --texture-format apply to --method tm or tm-brute only");
+  if (!(a.textureMemoryMB >= 0) || a.textureMemoryMB > 1e9)
+    throw UsageError("--texture-memory must be 0 (unlimited) or a positive number of MB");
+  if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8")
+    throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba16 or rgba8");
+  if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
   if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
   const format::FileHeader& h = file->header();
   setup.transferFunction = !a.tf.empty() ? TransferFunction::load(a.tf)
@@ -170,42 +194,106 @@ int runRender(const RenderArgs& a) {
       throw UsageError("-o " + a.output + ": the extension must be .png, .tif, .tiff or .exr");
   }
 
-  Renderer renderer(*file, setup);
-  const SetupStats& ss = renderer.setupStats();
+  // One of two renderers; the frame loop below is the same for both.
+  std::unique_ptr<Renderer> rc;
+  std::unique_ptr<TmRenderer> tmr;
+  if (tm) {
+    TmSetup ts;
+    ts.method = a.method == "tm" ? TmMethod::kTemplate : TmMethod::kBrute;
+    ts.transferFunction = setup.transferFunction;
+    ts.selection = setup.selection;
+    ts.gradient = setup.gradient;
+    ts.subvolumeLo = setup.subvolumeLo;
+    ts.subvolumeHi = setup.subvolumeHi;
+    ts.textureMemory = uint64_t(a.textureMemoryMB * 1048576.0);
+    ts.textureFormat = a.textureFormat == "rgba8" ? TextureFormat::kRgba8 : TextureFormat::kRgba16;
+    ts.threads = a.threads;
+    tmr = std::make_unique<TmRenderer>(*file, ts);
+  } else {
+    rc = std::make_unique<Renderer>(*file, setup);
+  }
+  const SetupStats& ss = tm ? tmr->setupStats() : rc->setupStats();
   if (!a.quiet && (a.stats || ss.selectionNote.find("derived") != std::string::npos))
     std::fprintf(stderr, "octrender: %s\n", ss.selectionNote.c_str());
+  // The accuracy yardstick: the whole-volume raycaster with the same settings.
+  std::unique_ptr<Renderer> reference;
+  if (a.compareReference || (tm && a.stats)) {
+    RenderSetup rs = setup;
+    rs.method = RcMethod::kReference;
+    reference = std::make_unique<Renderer>(*file, rs);
+  }
+  const bool print = a.stats && !a.quiet;
 
   nlohmann::json frames = nlohmann::json::array();
-  Image img;
+  Image img, truth;
   for (int f = 0; f < a.frames; ++f) {
     FrameOptions fr = frame;
     fr.camera.azimuthDeg = a.azimuth + a.orbit * f / a.frames;
-    FrameStats st;
-    renderer.render(fr, img, &st);
+    nlohmann::json j;
+    if (tm) {
+      TmFrameStats st;
+      tmr->render(fr, img, &st);
+      j = {{"wall_ms", 1e3 * st.wallSeconds},         {"template_ms", 1e3 * st.templateSeconds},
+           {"pasting_ms", 1e3 * st.pastingSeconds},   {"bind_blend_ms", 1e3 * st.bindBlendSeconds},
+           {"upload_ms", 1e3 * st.uploadSeconds},     {"classify_ms", 1e3 * st.classifySeconds},
+           {"readback_ms", 1e3 * st.readbackSeconds}, {"blocks_drawn", st.blocksDrawn},
+           {"polygons", st.polygons},                 {"vertices", st.vertices},
+           {"binds", st.binds},                       {"uploads", st.uploads},
+           {"evictions", st.evictions},               {"resident_bytes", st.residentBytes}};
+      if (print)
+        std::printf(
+            "frame %d: %.2f ms wall; template %.3f ms, pasting %.2f ms, binding and blending %.2f "
+            "ms, upload %.2f ms, classification %.2f ms, readback %.2f ms; %llu blocks, %llu "
+            "polygons; %llu binds, %llu uploads, %llu evictions, %.1f MiB resident\n",
+            f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.pastingSeconds,
+            1e3 * st.bindBlendSeconds, 1e3 * st.uploadSeconds, 1e3 * st.classifySeconds,
+            1e3 * st.readbackSeconds, (unsigned long long)st.blocksDrawn,
+            (unsigned long long)st.polygons, (unsigned long long)st.binds,
+            (unsigned long long)st.uploads, (unsigned long long)st.evictions,
+            double(st.residentBytes) / 1048576.0);
+    } else {
+      FrameStats st;
+      rc->render(fr, img, &st);
+      j = {{"wall_ms", 1e3 * st.wallSeconds},
+           {"template_ms", 1e3 * st.templateSeconds},
+           {"projection_cpu_ms", 1e3 * st.projectionSeconds},
+           {"sampling_cpu_ms", 1e3 * st.samplingSeconds},
+           {"blocks_projected", st.blocksProjected},
+           {"blocks_skipped_opaque", st.blocksSkipped},
+           {"samples", st.samples},
+           {"threads", st.threads}};
+      if (print)
+        std::printf(
+            "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
+            "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples\n",
+            f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
+            1e3 * st.samplingSeconds, st.threads, (unsigned long long)st.blocksProjected,
+            (unsigned long long)st.blocksSkipped, (unsigned long long)st.samples);
+    }
     writeImage(img, framePath(a.output, f, a.frames));
-    frames.push_back({{"wall_ms", 1e3 * st.wallSeconds},
-                      {"template_ms", 1e3 * st.templateSeconds},
-                      {"projection_cpu_ms", 1e3 * st.projectionSeconds},
-                      {"sampling_cpu_ms", 1e3 * st.samplingSeconds},
-                      {"blocks_projected", st.blocksProjected},
-                      {"blocks_skipped_opaque", st.blocksSkipped},
-                      {"samples", st.samples},
-                      {"threads", st.threads}});
-    if (a.stats && !a.quiet)
-      std::printf(
-          "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
-          "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples\n",
-          f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
-          1e3 * st.samplingSeconds, st.threads, (unsigned long long)st.blocksProjected,
-          (unsigned long long)st.blocksSkipped, (unsigned long long)st.samples);
+    if (reference) {
+      reference->render(fr, truth);
+      const ImageDifference d = compareImages(img, truth);
+      j["reference_rmse"] = d.rmse;
+      j["reference_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
+      j["reference_ssim"] = d.ssim;
+      j["reference_max_abs"] = d.maxAbs;
+      if (!a.quiet && (a.stats || a.compareReference))
+        std::printf("frame %d against the reference raycaster: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, "
+                    "largest difference %.4f\n",
+                    f, d.rmse, d.psnr, d.ssim, d.maxAbs);
+    }
+    frames.push_back(j);
   }
-  if (a.stats && !a.quiet)
+  if (print)
     std::printf("setup: open %.2f ms, selection %.2f ms, extract %.2f ms (%llu bricks, %.1f MiB "
-                "decompressed; %llu blocks, %.1f MiB held); peak RSS %.0f MiB\n",
+                "decompressed; %llu blocks, %.1f MiB held%s); peak RSS %.0f MiB\n",
                 1e3 * openSeconds, 1e3 * ss.openSeconds, 1e3 * ss.extract.seconds,
                 (unsigned long long)ss.extract.bricksDecompressed,
                 double(ss.extract.bytesDecompressed) / 1048576.0, (unsigned long long)ss.blocks,
-                double(ss.extract.bytesHeld) / 1048576.0, peakRssMiB());
+                double(ss.extract.bytesHeld) / 1048576.0,
+                tm ? (", " + std::to_string(tmr->textureBytes() >> 20) + " MiB of textures").c_str() : "",
+                peakRssMiB());
   if (!a.statsJson.empty()) {
     nlohmann::json j = {{"file", a.file},
                         {"method", a.method},
@@ -218,6 +306,7 @@ int runRender(const RenderArgs& a) {
                         {"bytes_held", ss.extract.bytesHeld},
                         {"peak_rss_mib", peakRssMiB()},
                         {"frames", frames}};
+    if (tm) j["texture_bytes"] = tmr->textureBytes();
     writeTextAtomically(a.statsJson, j.dump(2) + "\n");
   }
   return 0;

@@ -10,10 +10,12 @@ namespace octvol::tools {
 
 struct RenderArgs {
   std::string file, output, method = "rc", tf, preset, selection, size = "512x512";
-  std::string direction, up, pan, subvolume, gradient = "zh", statsJson;
+  std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba16";
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
+  double textureMemoryMB = 0;
   int frames = 1, threads = 0;
   bool noShading = false, mip = false, noEarlyTermination = false, stats = false, quiet = false;
+  bool compareReference = false;
 };
 
 CLI::App* addRenderCommand(CLI::App& app, RenderArgs& args);

@@ -1,0 +1,381 @@
+#include "lib/tm/gl_backend.h"
+
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/osmesa.h>
+#include <GL/gl.h>
+#include <GL/glext.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <list>
+#include <stdexcept>
+#include <string>
+#include <unordered_map>
+
+#include <glm/geometric.hpp>
+#include <glm/gtc/type_ptr.hpp>
+#include <glm/matrix.hpp>
+
+namespace octvol {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+const char* kVertexShader = R"(#version 330 core
+layout(location = 0) in vec3 gridPos;
+layout(location = 1) in vec3 texCoord;
+uniform vec2 viewport;
+out vec3 vTex;
+flat out float vPlane;
+void main() {
+  vTex = texCoord;
+  vPlane = gridPos.z;
+  // Grid (i, j) is the centre of pixel (i, j): window coordinate i + 0.5.
+  gl_Position = vec4((gridPos.xy + 0.5) * 2.0 / viewport - 1.0, 0.0, 1.0);
+}
+)";
+
+// Keeps the samples of the block's half-open box (the raycaster's test, on the same
+// grid expression), classifies by texture and, when asked, shades as
+// lib/shade/lighting.h does, on premultiplied colour.
+const char* kFragmentShader = R"(#version 330 core
+in vec3 vTex;
+flat in float vPlane;
+uniform sampler3D colourTex;
+uniform sampler3D gradientTex;
+uniform vec3 base, ex, ey, ez;
+uniform vec3 boxLo, boxHi;
+uniform bool ownership;
+uniform bool shading;
+uniform int lightCount;
+uniform vec3 lightDir[4];
+uniform vec3 halfDir[4];
+uniform float lightIntensity[4];
+uniform float hasHalf[4];
+uniform float ambient, diffuse, specular, shininess, depthCue;
+uniform float kNear, kFar;
+uniform mat3 viewFromGradient;
+uniform float flatLimit;
+out vec4 fragColour;
+void main() {
+  if (ownership) {
+    vec2 ij = floor(gl_FragCoord.xy);
+    vec3 p = (base + ij.x * ex + ij.y * ey) + vPlane * ez;
+    if (any(lessThan(p, boxLo)) || any(greaterThanEqual(p, boxHi))) discard;
+  }
+  vec4 c = texture(colourTex, vTex);
+  if (c.a <= 0.0) discard;
+  if (shading) {
+    vec3 g = viewFromGradient * texture(gradientTex, vTex).xyz;
+    float len2 = dot(g, g);
+    float cue = 1.0 - depthCue * (vPlane - kNear) / (kFar - kNear);
+    vec3 rgb;
+    if (len2 < flatLimit) {
+      rgb = c.rgb * (ambient + diffuse);
+    } else {
+      vec3 n = g * inversesqrt(len2);
+      float d = 0.0, sp = 0.0;
+      for (int i = 0; i < lightCount; ++i) {
+        d += lightIntensity[i] * abs(dot(n, lightDir[i]));
+        if (hasHalf[i] > 0.0) sp += lightIntensity[i] * pow(abs(dot(n, halfDir[i])), shininess);
+      }
+      rgb = c.rgb * (ambient + diffuse * d) + c.a * specular * sp;
+    }
+    c.rgb = rgb * cue;
+  }
+  fragColour = c;
+}
+)";
+
+GLuint compile(GLenum kind, const char* source) {
+  const GLuint s = glCreateShader(kind);
+  glShaderSource(s, 1, &source, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {};
+    glGetShaderInfoLog(s, sizeof(log), nullptr, log);
+    throw std::runtime_error(std::string("OpenGL shader does not compile: ") + log);
+  }
+  return s;
+}
+
+struct Resident {
+  uint32_t id;
+  GLuint colour = 0, gradient = 0;
+  uint32_t generation = 0;
+  uint64_t bytes = 0;
+};
+
+}  // namespace
+
+struct GlBackend::Impl {
+  TextureFormat format;
+  uint64_t budget;
+  OSMesaContext context = nullptr;
+  std::vector<uint8_t> dummy = std::vector<uint8_t>(4);
+  GLuint program = 0, vao = 0, vbo = 0, ibo = 0, fbo = 0, colourBuffer = 0;
+  uint32_t width = 0, height = 0;
+  bool shading = false;
+  std::unordered_map<std::string, GLint> uniforms;
+  // Most recently used at the front.
+  std::list<Resident> lru;
+  std::unordered_map<uint32_t, std::list<Resident>::iterator> resident;
+  uint64_t residentBytes = 0;
+  GlCounters counters;
+
+  GLint uniform(const char* name) {
+    auto it = uniforms.find(name);
+    if (it != uniforms.end()) return it->second;
+    const GLint at = glGetUniformLocation(program, name);
+    uniforms.emplace(name, at);
+    return at;
+  }
+
+  void evict(std::list<Resident>::iterator it) {
+    const GLuint names[2] = {it->colour, it->gradient};
+    glDeleteTextures(it->gradient ? 2 : 1, names);
+    residentBytes -= it->bytes;
+    resident.erase(it->id);
+    lru.erase(it);
+    ++counters.evictions;
+  }
+
+  GLuint makeTexture(const glm::ivec3& dims, GLint internal, GLenum type, const void* data) {
+    GLuint t = 0;
+    glGenTextures(1, &t);
+    glBindTexture(GL_TEXTURE_3D, t);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage3D(GL_TEXTURE_3D, 0, internal, dims.x, dims.y, dims.z, 0, GL_RGBA, type, data);
+    return t;
+  }
+
+  void upload(Resident& r, const TextureSource& src, bool needGradient) {
+    const auto t = Clock::now();
+    const size_t texels = size_t(src.dims.x) * size_t(src.dims.y) * size_t(src.dims.z);
+    const bool wide = format == TextureFormat::kRgba16;
+    if (r.colour == 0 || r.generation != src.generation) {
+      if (r.colour) {
+        glDeleteTextures(1, &r.colour);
+        r.bytes -= texels * colourTexelBytes(format);
+      }
+      r.colour = makeTexture(src.dims, wide ? GL_RGBA16 : GL_RGBA8,
+                             wide ? GL_UNSIGNED_SHORT : GL_UNSIGNED_BYTE, src.colour);
+      r.generation = src.generation;
+      r.bytes += texels * colourTexelBytes(format);
+      ++counters.uploads;
+    }
+    if (needGradient && r.gradient == 0) {
+      r.gradient = makeTexture(src.dims, GL_RGBA16F, GL_HALF_FLOAT, src.gradient);
+      r.bytes += texels * kGradientTexelBytes;
+      ++counters.uploads;
+    }
+    counters.uploadSeconds += std::chrono::duration<double>(Clock::now() - t).count();
+  }
+};
+
+GlBackend::GlBackend(TextureFormat format, uint64_t budgetBytes, int threads)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.format = format;
+  m.budget = budgetBytes;
+  // llvmpipe reads its thread count when its first context is made.
+  if (threads > 0) setenv("LP_NUM_THREADS", std::to_string(threads).c_str(), 1);
+  const int attributes[] = {OSMESA_FORMAT,
+                            OSMESA_RGBA,
+                            OSMESA_DEPTH_BITS,
+                            0,
+                            OSMESA_STENCIL_BITS,
+                            0,
+                            OSMESA_PROFILE,
+                            OSMESA_CORE_PROFILE,
+                            OSMESA_CONTEXT_MAJOR_VERSION,
+                            3,
+                            OSMESA_CONTEXT_MINOR_VERSION,
+                            3,
+                            0};
+  m.context = OSMesaCreateContextAttribs(attributes, nullptr);
+  if (!m.context)
+    throw std::runtime_error(
+        "OSMesa could not create an OpenGL 3.3 core context (is libosmesa6 with llvmpipe installed?)");
+  if (!OSMesaMakeCurrent(m.context, m.dummy.data(), GL_UNSIGNED_BYTE, 1, 1)) {
+    OSMesaDestroyContext(m.context);
+    throw std::runtime_error("OSMesa could not make its context current");
+  }
+  const GLuint vs = compile(GL_VERTEX_SHADER, kVertexShader);
+  const GLuint fs = compile(GL_FRAGMENT_SHADER, kFragmentShader);
+  m.program = glCreateProgram();
+  glAttachShader(m.program, vs);
+  glAttachShader(m.program, fs);
+  glLinkProgram(m.program);
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  GLint ok = 0;
+  glGetProgramiv(m.program, GL_LINK_STATUS, &ok);
+  if (!ok) throw std::runtime_error("OpenGL slicing program does not link");
+  glUseProgram(m.program);
+  glUniform1i(m.uniform("colourTex"), 0);
+  glUniform1i(m.uniform("gradientTex"), 1);
+
+  glGenVertexArrays(1, &m.vao);
+  glBindVertexArray(m.vao);
+  glGenBuffers(1, &m.vbo);
+  glGenBuffers(1, &m.ibo);
+  glBindBuffer(GL_ARRAY_BUFFER, m.vbo);
+  glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, m.ibo);
+  glEnableVertexAttribArray(0);
+  glEnableVertexAttribArray(1);
+  glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+  glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
+                        reinterpret_cast<const void*>(3 * sizeof(float)));
+  glEnable(GL_PRIMITIVE_RESTART);
+  glPrimitiveRestartIndex(0xffffffffu);
+  glDisable(GL_DEPTH_TEST);
+  glDisable(GL_CULL_FACE);
+  glEnable(GL_BLEND);
+  glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);  // premultiplied "over", back to front
+  glGenFramebuffers(1, &m.fbo);
+  glBindFramebuffer(GL_FRAMEBUFFER, m.fbo);
+  if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OpenGL setup failed");
+}
+
+GlBackend::~GlBackend() {
+  Impl& m = *impl_;
+  if (!m.context) return;
+  while (!m.lru.empty()) m.evict(std::prev(m.lru.end()));
+  glDeleteBuffers(1, &m.vbo);
+  glDeleteBuffers(1, &m.ibo);
+  glDeleteVertexArrays(1, &m.vao);
+  glDeleteRenderbuffers(1, &m.colourBuffer);
+  glDeleteFramebuffers(1, &m.fbo);
+  glDeleteProgram(m.program);
+  OSMesaDestroyContext(m.context);
+}
+
+void GlBackend::beginFrame(const SliceUniforms& u) {
+  Impl& m = *impl_;
+  if (u.width != m.width || u.height != m.height) {
+    if (m.colourBuffer) glDeleteRenderbuffers(1, &m.colourBuffer);
+    glGenRenderbuffers(1, &m.colourBuffer);
+    glBindRenderbuffer(GL_RENDERBUFFER, m.colourBuffer);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA32F, GLsizei(u.width), GLsizei(u.height));
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, m.colourBuffer);
+    if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw std::runtime_error("OpenGL float framebuffer of " + std::to_string(u.width) + "x" +
+                               std::to_string(u.height) + " is not supported");
+    m.width = u.width;
+    m.height = u.height;
+  }
+  glViewport(0, 0, GLsizei(u.width), GLsizei(u.height));
+  glClearColor(0, 0, 0, 0);
+  glClear(GL_COLOR_BUFFER_BIT);
+  glUniform2f(m.uniform("viewport"), float(u.width), float(u.height));
+  glUniform3fv(m.uniform("base"), 1, glm::value_ptr(u.base));
+  glUniform3fv(m.uniform("ex"), 1, glm::value_ptr(u.ex));
+  glUniform3fv(m.uniform("ey"), 1, glm::value_ptr(u.ey));
+  glUniform3fv(m.uniform("ez"), 1, glm::value_ptr(u.ez));
+  glUniform1i(m.uniform("ownership"), u.ownership ? 1 : 0);
+  glUniform1i(m.uniform("shading"), u.shading ? 1 : 0);
+  m.shading = u.shading;
+  if (u.shading) {
+    const Lighting& l = u.lighting;
+    const int count = int(std::min(l.lights.size(), Lighting::kMaxLights));
+    glm::vec3 dir[4]{}, half[4]{};
+    float intensity[4] = {}, hasHalf[4] = {};
+    for (int i = 0; i < count; ++i) {
+      dir[i] = l.lights[size_t(i)].direction;
+      intensity[i] = l.lights[size_t(i)].intensity;
+      const glm::vec3 h = dir[i] + u.towardsViewer;
+      hasHalf[i] = glm::dot(h, h) > 1e-12f ? 1.0f : 0.0f;
+      half[i] = hasHalf[i] > 0 ? glm::normalize(h) : glm::vec3(0);
+    }
+    glUniform1i(m.uniform("lightCount"), count);
+    glUniform3fv(m.uniform("lightDir"), 4, glm::value_ptr(dir[0]));
+    glUniform3fv(m.uniform("halfDir"), 4, glm::value_ptr(half[0]));
+    glUniform1fv(m.uniform("lightIntensity"), 4, intensity);
+    glUniform1fv(m.uniform("hasHalf"), 4, hasHalf);
+    glUniform1f(m.uniform("ambient"), l.ambient);
+    glUniform1f(m.uniform("diffuse"), l.diffuse);
+    glUniform1f(m.uniform("specular"), l.specular);
+    glUniform1f(m.uniform("shininess"), l.shininess);
+    glUniform1f(m.uniform("depthCue"), l.depthCue);
+    glUniform1f(m.uniform("kNear"), u.kNear);
+    glUniform1f(m.uniform("kFar"), u.kFar);
+    glUniformMatrix3fv(m.uniform("viewFromGradient"), 1, GL_FALSE, glm::value_ptr(u.viewFromGradient));
+    glUniform1f(m.uniform("flatLimit"), u.flatLimit);
+  }
+}
+
+void GlBackend::setGeometry(const std::vector<float>& vertices, const std::vector<uint32_t>& indices) {
+  glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(vertices.size() * sizeof(float)), vertices.data(),
+               GL_STREAM_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)), indices.data(),
+               GL_STREAM_DRAW);
+}
+
+void GlBackend::drawBlock(uint32_t id, const TextureSource& src, const glm::vec3& boxLo,
+                          const glm::vec3& boxHi, uint32_t first, uint32_t count) {
+  Impl& m = *impl_;
+  auto found = m.resident.find(id);
+  const bool needGradient = m.shading;
+  Resident* r;
+  if (found == m.resident.end() || found->second->generation != src.generation ||
+      (needGradient && found->second->gradient == 0)) {
+    // Make room, then upload what is missing.
+    const size_t texels = size_t(src.dims.x) * size_t(src.dims.y) * size_t(src.dims.z);
+    const uint64_t need = texels * (colourTexelBytes(m.format) + (needGradient ? kGradientTexelBytes : 0));
+    if (found != m.resident.end()) {
+      m.lru.splice(m.lru.begin(), m.lru, found->second);
+    } else {
+      m.lru.push_front(Resident{id});
+      m.resident[id] = m.lru.begin();
+    }
+    r = &m.lru.front();
+    const uint64_t have = r->bytes;
+    while (m.budget && m.residentBytes - have + need > m.budget && m.lru.size() > 1)
+      m.evict(std::prev(m.lru.end()));
+    m.residentBytes -= have;
+    m.upload(*r, src, needGradient);
+    m.residentBytes += r->bytes;
+  } else {
+    m.lru.splice(m.lru.begin(), m.lru, found->second);
+    r = &m.lru.front();
+  }
+  glActiveTexture(GL_TEXTURE0);
+  glBindTexture(GL_TEXTURE_3D, r->colour);
+  ++m.counters.binds;
+  if (needGradient) {
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_3D, r->gradient);
+    ++m.counters.binds;
+  }
+  glUniform3fv(m.uniform("boxLo"), 1, glm::value_ptr(boxLo));
+  glUniform3fv(m.uniform("boxHi"), 1, glm::value_ptr(boxHi));
+  glDrawElements(GL_TRIANGLE_FAN, GLsizei(count), GL_UNSIGNED_INT,
+                 reinterpret_cast<const void*>(size_t(first) * sizeof(uint32_t)));
+}
+
+void GlBackend::finish() { glFinish(); }
+
+void GlBackend::read(Image& image) {
+  Impl& m = *impl_;
+  if (image.width() != m.width || image.height() != m.height) image = Image(m.width, m.height);
+  glPixelStorei(GL_PACK_ALIGNMENT, 4);
+  // Window row j is grid row j, the image's row j counted from the top.
+  glReadPixels(0, 0, GLsizei(m.width), GLsizei(m.height), GL_RGBA, GL_FLOAT, image.data().data());
+  if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OpenGL failed while rendering the frame");
+}
+
+const GlCounters& GlBackend::counters() const { return impl_->counters; }
+void GlBackend::resetCounters() { impl_->counters = GlCounters{}; }
+uint64_t GlBackend::residentBytes() const { return impl_->residentBytes; }
+
+}  // namespace octvol

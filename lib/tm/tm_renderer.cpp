@@ -1,0 +1,297 @@
+#include "lib/tm/tm_renderer.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <glm/common.hpp>
+#include <glm/gtc/packing.hpp>
+#include <glm/vector_relational.hpp>
+
+#include "format/error.h"
+#include "lib/rc/block_order.h"
+#include "lib/rc/rc_template.h"
+#include "lib/rc/sample_grid.h"
+#include "lib/tm/gl_backend.h"
+#include "lib/tm/zplane_template.h"
+
+namespace octvol {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// One block as this frame draws it.
+struct DrawJob {
+  uint32_t block;
+  uint32_t firstIndex = 0, indexCount = 0;
+  ClipBox box;
+};
+
+}  // namespace
+
+const char* tmMethodName(TmMethod m) { return m == TmMethod::kTemplate ? "tm" : "tm-brute"; }
+
+struct TmRenderer::Impl {
+  const glm::u32vec3 dims;
+  const int rootLog2;
+  const glm::dvec3 spacing;
+  TmSetup setup;
+  ClipBox clip;
+  std::unique_ptr<BlockSet> blocks;
+  // Host copies of the textures, one per block, made when first needed.
+  std::vector<std::vector<uint8_t>> colour;      // RGBA, 8 or 16 bits per channel
+  std::vector<std::vector<uint16_t>> gradient;   // RGBA half floats
+  double classifiedStep = -1;
+  uint32_t generation = 0;
+  float gradientScale = 1;
+  std::unique_ptr<GlBackend> gl;
+  // Scratch reused by every frame.
+  TmPolygons polygons;
+  std::vector<float> vertices;
+  std::vector<uint32_t> indices;
+  std::vector<DrawJob> jobs;
+
+  Impl(const format::OctvFile& f, TmSetup s)
+      : dims(f.dims()),
+        rootLog2(f.header().rootLog2),
+        spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
+        setup(std::move(s)) {
+    glm::ivec3 lo(0), hi(dims);
+    if (setup.subvolumeLo) lo = glm::max(lo, *setup.subvolumeLo);
+    if (setup.subvolumeHi) hi = glm::min(hi, *setup.subvolumeHi);
+    if (glm::any(glm::greaterThanEqual(lo, hi)))
+      throw UsageError("--subvolume does not meet the volume (dims " + std::to_string(dims.x) + "x" +
+                       std::to_string(dims.y) + "x" + std::to_string(dims.z) + ")");
+    clip.lo = glm::vec3(lo) - 0.5f;
+    clip.hi = glm::vec3(hi) - 0.5f;
+  }
+
+  glm::ivec3 textureDims(size_t i) const {
+    const int s = 1 << blocks->record(i).log2Size;
+    return glm::ivec3(setup.borders ? s + 2 : s);
+  }
+
+  // The voxels a texture holds: the block's apron array whole, or its interior.
+  template <class F>
+  void forEachTexel(size_t i, F f) const {
+    const VoxelArrays& a = blocks->data(i);
+    const glm::ivec3 d = textureDims(i);
+    const int skip = setup.borders ? 0 : 1;
+    size_t n = 0;
+    for (int z = 0; z < d.z; ++z)
+      for (int y = 0; y < d.y; ++y)
+        for (int x = 0; x < d.x; ++x, ++n) {
+          const size_t v = (size_t(z + skip) * size_t(a.dims.y) + size_t(y + skip)) * size_t(a.dims.x) +
+                           size_t(x + skip);
+          f(n, a.voxels[v]);
+        }
+  }
+
+  // Premultiplied RGBA per voxel, alpha corrected for the slice spacing as the
+  // raycaster corrects it for its step.
+  void classify(double step) {
+    const Classifier classifier(setup.transferFunction, step);
+    const bool wide = setup.textureFormat == TextureFormat::kRgba16;
+    const float full = wide ? 65535.0f : 255.0f;
+    colour.resize(blocks->size());
+    tbb::parallel_for(size_t(0), blocks->size(), [&](size_t i) {
+      const glm::ivec3 d = textureDims(i);
+      std::vector<uint8_t>& out = colour[i];
+      out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * colourTexelBytes(setup.textureFormat), 0);
+      forEachTexel(i, [&](size_t n, const VoxelSample& s) {
+        Classifier::Lookup at;
+        if (!classifier.locate(s.value, at)) return;
+        const float alpha = classifier.alpha(at);
+        if (alpha <= 0.0f) return;
+        const glm::vec3 rgb = classifier.colour(at) * alpha;
+        const float c[4] = {rgb.r, rgb.g, rgb.b, alpha};
+        for (int ch = 0; ch < 4; ++ch) {
+          const float q = std::round(std::clamp(c[ch], 0.0f, 1.0f) * full);
+          if (wide) reinterpret_cast<uint16_t*>(out.data())[n * 4 + size_t(ch)] = uint16_t(q);
+          else out[n * 4 + size_t(ch)] = uint8_t(q);
+        }
+      });
+    });
+    classifiedStep = step;
+    ++generation;
+  }
+
+  // Gradients as half floats, scaled so that the largest component is 1.
+  void makeGradients() {
+    float largest = 0;
+    for (size_t i = 0; i < blocks->size(); ++i)
+      forEachTexel(i, [&](size_t, const VoxelSample& s) {
+        largest = std::max({largest, std::abs(s.gradient.x), std::abs(s.gradient.y), std::abs(s.gradient.z)});
+      });
+    gradientScale = largest > 0 && std::isfinite(largest) ? 1.0f / largest : 1.0f;
+    gradient.resize(blocks->size());
+    tbb::parallel_for(size_t(0), blocks->size(), [&](size_t i) {
+      const glm::ivec3 d = textureDims(i);
+      std::vector<uint16_t>& out = gradient[i];
+      out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * 4, 0);
+      forEachTexel(i, [&](size_t n, const VoxelSample& s) {
+        for (int ch = 0; ch < 3; ++ch) out[n * 4 + size_t(ch)] = glm::packHalf1x16(s.gradient[ch] * gradientScale);
+      });
+    });
+  }
+};
+
+TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
+    : impl_(std::make_unique<Impl>(file, std::move(setup))) {
+  Impl& m = *impl_;
+  const auto start = Clock::now();
+  const TransferFunction& tf = m.setup.transferFunction;
+  ChosenSelection chosen = chooseSelection(file, m.setup.selection, tf.supportLo(), tf.supportHi());
+  setupStats_.selectionNote = chosen.note;
+  std::vector<format::BlockRecord> kept;
+  for (const format::BlockRecord& b : chosen.blocks) {
+    const ClipBox box = blockBox(b, m.clip);
+    if (box.lo.x < box.hi.x && box.lo.y < box.hi.y && box.lo.z < box.hi.z) kept.push_back(b);
+  }
+  setupStats_.blocks = kept.size();
+  setupStats_.openSeconds = since(start);
+  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi());
+  setupStats_.extract = m.blocks->stats();
+  m.gl = std::make_unique<GlBackend>(m.setup.textureFormat, m.setup.textureMemory, m.setup.threads);
+}
+
+TmRenderer::~TmRenderer() = default;
+
+uint64_t TmRenderer::textureBytes() const {
+  uint64_t n = 0;
+  for (const auto& c : impl_->colour) n += c.size();
+  for (const auto& g : impl_->gradient) n += g.size() * sizeof(uint16_t);
+  return n;
+}
+
+Image TmRenderer::render(const FrameOptions& frame, TmFrameStats* stats) {
+  Image image;
+  render(frame, image, stats);
+  return image;
+}
+
+void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* stats) {
+  Impl& m = *impl_;
+  const auto start = Clock::now();
+  TmFrameStats local;
+  TmFrameStats& st = stats ? *stats : local;
+  st = TmFrameStats{};
+  if (frame.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
+  if (frame.shading) frame.lighting.validate();
+  const ViewGrid grid = makeViewGrid(frame.camera, m.dims, m.spacing);
+
+  // Classification is per transfer function and slice spacing, not per view.
+  auto t = Clock::now();
+  if (m.classifiedStep != frame.camera.step) m.classify(frame.camera.step);
+  if (frame.shading && m.gradient.empty()) m.makeGradients();
+  st.classifySeconds = since(t);
+
+  // Back to front: the raycaster's order reversed.
+  const BlockSet& set = *m.blocks;
+  std::vector<format::BlockRecord> records(set.size());
+  for (size_t i = 0; i < set.size(); ++i) records[i] = set.record(i);
+  std::vector<uint32_t> order = frontToBack(records, m.rootLog2, glm::dvec3(grid.ez));
+  std::reverse(order.begin(), order.end());
+
+  const double margin = tmMargin(grid);
+  std::vector<std::unique_ptr<TmBlockShape>> shapes(8);
+  std::vector<std::unique_ptr<TmTemplate>> templates(8);
+  t = Clock::now();
+  for (const auto& r : records)
+    if (!shapes[r.log2Size]) {
+      shapes[r.log2Size] = std::make_unique<TmBlockShape>(grid, r.log2Size, margin);
+      if (m.setup.method == TmMethod::kTemplate)
+        templates[r.log2Size] = std::make_unique<TmTemplate>(*shapes[r.log2Size]);
+    }
+  st.templateSeconds = since(t);
+
+  // Each block's polygons, then GL's vertices and triangle fans. Blocks whose
+  // polygons miss the image are not drawn, so their textures are never bound.
+  t = Clock::now();
+  m.vertices.clear();
+  m.indices.clear();
+  m.jobs.clear();
+  for (uint32_t b : order) {
+    const format::BlockRecord& r = records[b];
+    m.polygons.clear();
+    if (m.setup.method == TmMethod::kTemplate) templates[r.log2Size]->paste(r, m.polygons);
+    else intersectPlanes(*shapes[r.log2Size], r, m.polygons);
+    if (m.polygons.polygons.empty()) continue;
+    glm::dvec2 lo(1e300), hi(-1e300);
+    for (const TmVertex& v : m.polygons.vertices) {
+      lo = glm::min(lo, glm::dvec2(v.grid));
+      hi = glm::max(hi, glm::dvec2(v.grid));
+    }
+    if (hi.x < -1 || hi.y < -1 || lo.x > double(grid.width) || lo.y > double(grid.height)) continue;
+    const double s = double(1 << r.log2Size);
+    const double border = m.setup.borders ? 1.0 : 0.0;
+    const double texSize = s + 2 * border;
+    DrawJob job;
+    job.block = b;
+    job.firstIndex = uint32_t(m.indices.size());
+    job.box = blockBox(r, m.clip);
+    const uint32_t base = uint32_t(m.vertices.size() / 6);
+    for (const TmVertex& v : m.polygons.vertices) {
+      const glm::dvec3 tc = (v.local - margin + border) / texSize;
+      m.vertices.insert(m.vertices.end(), {float(v.grid.x), float(v.grid.y), float(v.grid.z), float(tc.x),
+                                           float(tc.y), float(tc.z)});
+    }
+    for (const TmPolygon& p : m.polygons.polygons) {
+      for (uint32_t i = 0; i < p.count; ++i) m.indices.push_back(base + p.first + i);
+      m.indices.push_back(0xffffffffu);
+    }
+    job.indexCount = uint32_t(m.indices.size()) - job.firstIndex;
+    st.polygons += m.polygons.polygons.size();
+    st.vertices += m.polygons.vertices.size();
+    m.jobs.push_back(job);
+  }
+  st.pastingSeconds = since(t);
+
+  t = Clock::now();
+  SliceUniforms u;
+  u.width = grid.width;
+  u.height = grid.height;
+  u.base = grid.base;
+  u.ex = grid.ex;
+  u.ey = grid.ey;
+  u.ez = grid.ez;
+  u.ownership = m.setup.ownership;
+  u.shading = frame.shading;
+  u.lighting = frame.lighting;
+  u.towardsViewer = grid.towardsViewer;
+  u.viewFromGradient = grid.viewFromVolumeGradient;
+  u.flatLimit = 1e-12f * m.gradientScale * m.gradientScale;
+  u.kNear = float(grid.kNear);
+  u.kFar = float(grid.kFar);
+  m.gl->resetCounters();
+  m.gl->beginFrame(u);
+  m.gl->setGeometry(m.vertices, m.indices);
+  for (const DrawJob& job : m.jobs) {
+    TextureSource src;
+    src.dims = m.textureDims(job.block);
+    src.colour = m.colour[job.block].data();
+    src.gradient = frame.shading ? m.gradient[job.block].data() : nullptr;
+    src.generation = m.generation;
+    m.gl->drawBlock(job.block, src, job.box.lo, job.box.hi, job.firstIndex, job.indexCount);
+  }
+  m.gl->finish();
+  const GlCounters& c = m.gl->counters();
+  st.uploadSeconds = c.uploadSeconds;
+  st.bindBlendSeconds = since(t) - c.uploadSeconds;
+  st.binds = c.binds;
+  st.uploads = c.uploads;
+  st.evictions = c.evictions;
+  st.residentBytes = m.gl->residentBytes();
+  st.blocksDrawn = m.jobs.size();
+
+  t = Clock::now();
+  m.gl->read(image);
+  st.readbackSeconds = since(t);
+  st.wallSeconds = since(start);
+}
+
+}  // namespace octvol

@@ -1,0 +1,97 @@
+// octrender's texture mapper (paper Section 3.4): blocks sorted back to front, each
+// drawn as the Z-plane polygons of its template (or of plane/box intersections) with
+// its classified subvolume as a 3D texture, through OSMesa (no display needed).
+//
+// A frame: sort the blocks back to front by the view-dependent traversal; build one
+// template per block size; paste each block's polygons; then for each block bind its
+// texture (uploading it if it is not resident, evicting the least recently used
+// ones past the texture-memory budget) and draw its polygons with premultiplied
+// "over" blending. Differences from the paper, all measured by the tests:
+//   - each texture holds the block's voxels and a border of its neighbours' (the
+//     apron BlockSet extracts), so linear filtering at a face sees what the interior
+//     would: no seams;
+//   - a fragment shader keeps only the samples inside the block's half-open box, so a
+//     sample on a face shared by two blocks is drawn once (see zplane_template.h);
+//   - the polygon planes are the raycaster's sample planes and fragments sit at pixel
+//     centres, so TM samples the positions RC samples; what remains is
+//     classification before interpolation (TM) against after (RC).
+//
+// Threads: the GL work runs on the calling thread; Mesa's llvmpipe rasterizes with
+// `threads` threads (its image does not depend on how many). A TmRenderer owns its
+// GL context; it must be used from one thread at a time. The OctvFile must outlive
+// the constructor only.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "format/reader.h"
+#include "lib/image/image.h"
+#include "lib/rc/block_cache.h"
+#include "lib/rc/renderer.h"
+#include "lib/shade/gradient.h"
+#include "lib/shade/transfer_function.h"
+#include "lib/tm/texture_format.h"
+
+namespace octvol {
+
+enum class TmMethod { kTemplate, kBrute };
+
+const char* tmMethodName(TmMethod m);
+
+struct TmSetup {
+  TmMethod method = TmMethod::kTemplate;
+  TransferFunction transferFunction;
+  std::string selection;  // empty: pick by the transfer function's support
+  GradientOperator gradient = GradientOperator::kZuckerHummel;
+  std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // as RenderSetup
+  // Budget for resident textures in bytes; 0: unlimited.
+  uint64_t textureMemory = 0;
+  TextureFormat textureFormat = TextureFormat::kRgba16;
+  int threads = 0;  // llvmpipe rasterizer threads; 0: Mesa's default (every core)
+  // For studying what the paper's seams come from (tests, evaluation): without
+  // borders a texture holds only its block's voxels (clamped at its faces); without
+  // the ownership test a sample on a shared face is drawn by both blocks.
+  bool borders = true;
+  bool ownership = true;
+};
+
+// The paper's Table 2 split, plus what else a frame did. Wall-clock seconds.
+struct TmFrameStats {
+  double wallSeconds = 0;
+  double templateSeconds = 0;      // building the templates (kTemplate)
+  double pastingSeconds = 0;       // each block's polygons: pasting, or intersecting (kBrute)
+  double bindBlendSeconds = 0;     // binding textures, drawing and blending (GL, to glFinish)
+  double uploadSeconds = 0;        // texture uploads (part of binding in the paper)
+  double classifySeconds = 0;      // classifying block textures (first frame, or a new step)
+  double readbackSeconds = 0;      // the image back from GL
+  uint64_t blocksDrawn = 0;
+  uint64_t polygons = 0;
+  uint64_t vertices = 0;
+  uint64_t binds = 0, uploads = 0, evictions = 0;
+  uint64_t residentBytes = 0;      // texture memory in use after the frame
+};
+
+class TmRenderer {
+ public:
+  // Chooses the selection, extracts the blocks and creates the GL context. Throws
+  // UsageError for bad settings and std::runtime_error when OSMesa fails.
+  TmRenderer(const format::OctvFile& file, TmSetup setup);
+  ~TmRenderer();
+  // Throws UsageError for options TM does not do (MIP).
+  void render(const FrameOptions& frame, Image& image, TmFrameStats* stats = nullptr);
+  Image render(const FrameOptions& frame, TmFrameStats* stats = nullptr);
+  const SetupStats& setupStats() const { return setupStats_; }
+  // Bytes of classified texture data held on the host (what the GPU would hold
+  // with an unlimited budget).
+  uint64_t textureBytes() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  SetupStats setupStats_;
+};
+
+}  // namespace octvol
