@@ -122,8 +122,7 @@ const TmTemplate::Subtemplate& TmTemplate::at(double q) const {
   return it == subs_.begin() ? subs_.front() : *(it - 1);
 }
 
-void TmTemplate::paste(const format::BlockRecord& b, TmPolygons& out) const {
-  const glm::dvec3 bottom = shape_.place(b);
+void TmTemplate::paste(const glm::dvec3& bottom, TmPolygons& out) const {
   const double k = std::floor(bottom.z);
   const double q = bottom.z - k;
   const Subtemplate& sub = at(q);
@@ -145,8 +144,7 @@ void TmTemplate::paste(const format::BlockRecord& b, TmPolygons& out) const {
 
 // ---- brute force ------------------------------------------------------------
 
-void intersectPlanes(const TmBlockShape& shape, const format::BlockRecord& b, TmPolygons& out) {
-  const glm::dvec3 bottom = shape.place(b);
+void intersectPlanes(const TmBlockShape& shape, const glm::dvec3& bottom, TmPolygons& out) {
   glm::dvec3 corner[8];
   for (int c = 0; c < 8; ++c) corner[c] = bottom + shape.corner(c);
   const double top = bottom.z + shape.height();

@@ -107,8 +107,10 @@ class TmTemplate {
   const std::vector<Subtemplate>& subtemplates() const { return subs_; }
   // The subtemplate serving offset q in [0, 1).
   const Subtemplate& at(double q) const;
-  // Appends block b's polygons, back to front.
-  void paste(const format::BlockRecord& b, TmPolygons& out) const;
+  // Appends block b's polygons, back to front; or those of a block of this size
+  // whose bottom corner sits at grid position `bottom`.
+  void paste(const format::BlockRecord& b, TmPolygons& out) const { paste(shape_.place(b), out); }
+  void paste(const glm::dvec3& bottom, TmPolygons& out) const;
 
  private:
   TmBlockShape shape_;
@@ -116,7 +118,10 @@ class TmTemplate {
 };
 
 // Brute force: intersects every plane with block b's grown box. Appends back to front.
-void intersectPlanes(const TmBlockShape& shape, const format::BlockRecord& b, TmPolygons& out);
+void intersectPlanes(const TmBlockShape& shape, const glm::dvec3& bottom, TmPolygons& out);
+inline void intersectPlanes(const TmBlockShape& shape, const format::BlockRecord& b, TmPolygons& out) {
+  intersectPlanes(shape, shape.place(b), out);
+}
 
 // The margin the renderer grows boxes by: enough that rasterization covers every
 // pixel centre inside a box (1/20 pixel, at least 0.01 voxel).

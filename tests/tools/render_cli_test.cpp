@@ -322,5 +322,59 @@ TEST_F(OctrenderCli, BadArgumentsFailCleanlyWithAMessage) {
   for (const std::string& e : entries(out_)) ADD_FAILURE() << "left in out/: " << e;
 }
 
+// Texture mapping: tm on 1 and 2 rasterizer threads gives the same floats, tm-brute
+// the same image, --stats the Table 2 split and the error against the reference.
+TEST_F(OctrenderCli, TextureMappingIsTheSameOnAnyThreadCountAndReportsItsError) {
+  const std::string view = "--size 72x64 --azimuth 50 --elevation 25 -q";
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("tm1.exr", view + " --method tm --threads 1"),
+      renderCommand("tm2.exr", view + " --method tm --threads 2"),
+      renderCommand("brute.exr", view + " --method tm-brute --texture-memory 0.05"),
+      renderCommand("ref.exr", view + " --method reference"),
+  });
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  const Image one = readImage(at("tm1.exr")), two = readImage(at("tm2.exr"));
+  EXPECT_EQ(compareImages(one, two).maxAbs, 0.0) << "--threads 1 and 2 differ";
+  EXPECT_LE(compareImages(one, readImage(at("brute.exr"))).maxAbs, 1e-4);
+  EXPECT_GT(coveredFraction(one), 0.02);
+  EXPECT_GT(compareImages(one, readImage(at("ref.exr"))).psnr, 25.0);
+
+  const std::string json = tmp_.file("tm.json");
+  test::RunResult r = render("tm.png", "--size 48x48 --method tm --texture-memory 0.05 --frames 2 "
+                                       "--stats --stats-json " + shq(json));
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  for (const char* word : {"pasting", "binding and blending", "evictions", "against the reference",
+                           "PSNR"})
+    EXPECT_NE(r.out.find(word), std::string::npos) << word << " in: " << r.out;
+  nlohmann::json j = nlohmann::json::parse(test::readFile(json), nullptr, false);
+  ASSERT_FALSE(j.is_discarded());
+  ASSERT_EQ(j["frames"].size(), 2u);
+  EXPECT_GT(j["frames"][1]["evictions"].get<double>(), 0.0) << "a 50 KB budget must evict";
+  EXPECT_GT(j["frames"][1]["reference_psnr_db"].get<double>(), 25.0);
+}
+
+TEST_F(OctrenderCli, TextureMappingFlagsAreChecked) {
+  const std::string tiny = " --size 16x16";
+  const std::vector<BadCase> cases = {
+      {"budget for rc", volume_, "a.png", tiny + " --texture-memory 4", 1, {"--texture-memory", "tm"}},
+      {"negative budget", volume_, "b.png", tiny + " --method tm --texture-memory -3", 1,
+       {"--texture-memory"}},
+      {"unknown texture format", volume_, "c.png", tiny + " --method tm --texture-format rgba32", 1,
+       {"--texture-format", "rgba32"}},
+      {"MIP by texture mapping", volume_, "d.png", tiny + " --method tm --mip", 1, {"--mip", "rc"}},
+  };
+  std::vector<std::string> cmds;
+  for (const BadCase& c : cases)
+    cmds.push_back(renderCommand(c.output, c.args));
+  const std::vector<test::RunResult> runs = runConcurrently(cmds);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    SCOPED_TRACE(cases[i].what);
+    EXPECT_EQ(runs[i].exitCode, cases[i].exitCode) << runs[i].out;
+    for (const std::string& k : cases[i].keywords)
+      EXPECT_NE(runs[i].out.find(k), std::string::npos) << k << " in: " << runs[i].out;
+  }
+  for (const std::string& e : entries(out_)) ADD_FAILURE() << "left in out/: " << e;
+}
+
 }  // namespace
 }  // namespace octvol

@@ -272,7 +272,10 @@ int runRender(const RenderArgs& a) {
     }
     writeImage(img, framePath(a.output, f, a.frames));
     if (reference) {
-      reference->render(fr, truth);
+      // The truth marches every ray to its end, as texture mapping does.
+      FrameOptions all = fr;
+      all.earlyTermination = false;
+      reference->render(all, truth);
       const ImageDifference d = compareImages(img, truth);
       j["reference_rmse"] = d.rmse;
       j["reference_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;

@@ -1,0 +1,279 @@
+// Texture mapping against the reference raycaster: the same samples, classified
+// before interpolation instead of after. What is held here:
+//   - unshaded TM within a PSNR bound of the reference on the hard views;
+//   - tm and tm-brute draw the same image;
+//   - no seams where a smooth field crosses many block faces, and the two things that
+//     prevent them (bordered textures, the half-open ownership test) each matter;
+//   - the texture budget changes what is uploaded, never the image;
+//   - the image does not depend on the rasterizer's thread count.
+#include "lib/tm/tm_renderer.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+#include "format/error.h"
+#include "format/reader.h"
+#include "lib/build/builder.h"
+#include "lib/image/metrics.h"
+#include "lib/select/block_ratios.h"
+#include "tests/memory_source.h"
+#include "tests/test_util.h"
+
+namespace octvol {
+namespace {
+
+// Soft blobs: smooth surfaces at every orientation, and empty space between.
+std::vector<uint8_t> blobs(const glm::u32vec3& d, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
+  for (int n = 0; n < 5; ++n) {
+    const glm::dvec3 c(u(rng) * d.x, u(rng) * d.y, u(rng) * d.z);
+    const double r = 4 + u(rng) * 0.3 * std::min({d.x, d.y, d.z});
+    for (uint32_t z = 0; z < d.z; ++z)
+      for (uint32_t y = 0; y < d.y; ++y)
+        for (uint32_t x = 0; x < d.x; ++x) {
+          const double t = 1 - std::hypot(x - c.x, y - c.y, z - c.z) / r;
+          uint8_t& o = v[x + size_t(d.x) * (y + size_t(d.y) * z)];
+          if (t > 0) o = std::max(o, uint8_t(255 * std::min(1.0, 1.2 * t)));
+        }
+  }
+  return v;
+}
+
+// A smooth wave filling the volume: with blocks of 8^3 everywhere, its faces cross
+// the whole image.
+std::vector<uint8_t> wave(const glm::u32vec3& d) {
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z);
+  for (uint32_t z = 0; z < d.z; ++z)
+    for (uint32_t y = 0; y < d.y; ++y)
+      for (uint32_t x = 0; x < d.x; ++x) {
+        const double f = 140 + 60 * std::sin(x / 9.0) * std::cos(y / 11.0) + 40 * std::sin(z / 7.0 + x / 13.0);
+        v[x + size_t(d.x) * (y + size_t(d.y) * z)] = uint8_t(std::clamp(f, 0.0, 255.0));
+      }
+  return v;
+}
+
+std::vector<CameraSpec> hardViews(uint32_t size) {
+  std::vector<CameraSpec> views;
+  auto dir = [&](double x, double y, double z, double zoom = 1) {
+    CameraSpec c;
+    c.width = c.height = size;
+    c.direction = glm::dvec3(x, y, z);
+    c.up = std::abs(z) > 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(0, 0, 1);
+    c.zoom = zoom;
+    views.push_back(c);
+  };
+  dir(1, 0, 0), dir(0, -1, 0), dir(0, 0, 1);              // zero components
+  dir(1, 1, 0), dir(1, -1, 1);                            // diagonals
+  dir(1, 1e-7, 0), dir(1e-6, -1, 1e-6);                   // a hair off an axis
+  dir(0.3, 0.5, 0.8, 8.0), dir(-0.6, 0.2, 0.4, 0.125);    // zoom x8 and x1/8
+  dir(0.42, -0.71, 0.33, 1.4), dir(-0.2, -0.9, -0.4, 0.8);
+  return views;
+}
+
+std::string describe(const CameraSpec& c) {
+  return "direction " + std::to_string(c.direction->x) + "," + std::to_string(c.direction->y) + "," +
+         std::to_string(c.direction->z) + " zoom " + std::to_string(c.zoom);
+}
+
+class TmRendererTest : public testing::Test {
+ protected:
+  void build(const std::vector<uint8_t>& voxels, const glm::u32vec3& d, const std::string& range,
+             const std::string& ratios = "") {
+    voxels_ = voxels;
+    test::MemorySource src(voxels_, d, VoxelType::kUInt8);
+    BuildOptions opt;
+    if (!ratios.empty()) opt.ratios = BlockRatios::parse(ratios);
+    opt.ranges = {parseRangeSpec(range)};
+    opt.overwrite = true;
+    path_ = dir_.file("tm.octv");
+    buildOctreeVolume(src, path_, opt);
+    file_ = format::OctvFile::open(path_);
+  }
+  TmSetup tmSetup(const std::string& preset, TmMethod m = TmMethod::kTemplate) const {
+    TmSetup s;
+    s.method = m;
+    s.transferFunction = TransferFunction::preset(preset, 0, 255);
+    s.threads = 2;
+    return s;
+  }
+  RenderSetup referenceSetup(const std::string& preset) const {
+    RenderSetup s;
+    s.method = RcMethod::kReference;
+    s.transferFunction = TransferFunction::preset(preset, 0, 255);
+    return s;
+  }
+
+  test::TempDir dir_;
+  std::vector<uint8_t> voxels_;
+  std::string path_;
+  std::unique_ptr<format::OctvFile> file_;
+};
+
+bool identical(const Image& a, const Image& b) {
+  return a.width() == b.width() && a.height() == b.height() &&
+         std::memcmp(a.data().data(), b.data().data(), a.data().size() * sizeof(float)) == 0;
+}
+
+// Classifying before interpolating differs from classifying after wherever the
+// transfer function bends inside a cell. For the translucent preset (piecewise
+// linear, gentle) on these smooth blobs that costs about 40-46 dB at 8 bits; 36 dB
+// leaves room for view-to-view variation, while a missing or doubled slice, a
+// shifted texture or a lost block costs far more (a doubled slice at these opacities
+// alone drops the PSNR below 30 dB).
+constexpr double kMinPsnrUnshaded = 36.0;
+
+TEST_F(TmRendererTest, UnshadedMatchesTheReferenceOnHardViews) {
+  build(blobs({40, 44, 36}, 2), {40, 44, 36}, "vis=20:255");
+  TmRenderer tm(*file_, tmSetup("translucent"));
+  Renderer ref(*file_, referenceSetup("translucent"));
+  for (const CameraSpec& c : hardViews(80)) {
+    FrameOptions f;
+    f.camera = c;
+    f.shading = false;
+    const Image a = tm.render(f), b = ref.render(f);
+    const ImageDifference d = compareImages(a, b);
+    EXPECT_GE(d.psnr, kMinPsnrUnshaded) << describe(c) << ": RMSE " << d.rmse;
+  }
+}
+
+TEST_F(TmRendererTest, TemplatesAndBruteForceDrawTheSameImage) {
+  build(blobs({40, 44, 36}, 3), {40, 44, 36}, "vis=20:255");
+  TmRenderer tm(*file_, tmSetup("surface")), brute(*file_, tmSetup("surface", TmMethod::kBrute));
+  for (const CameraSpec& c : hardViews(72)) {
+    FrameOptions f;
+    f.camera = c;
+    const ImageDifference d = compareImages(tm.render(f), brute.render(f));
+    // Polygons agree to ~1e-12 voxel; float texture coordinates may move a filter
+    // weight by one rounding step.
+    EXPECT_LE(d.maxAbs, 1e-4) << describe(c);
+  }
+}
+
+TEST_F(TmRendererTest, ShadedStaysCloseToTheReference) {
+  build(blobs({48, 40, 44}, 4), {48, 40, 44}, "vis=20:255");
+  TmRenderer tm(*file_, tmSetup("translucent"));
+  Renderer ref(*file_, referenceSetup("translucent"));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 96;
+  f.camera.azimuthDeg = 41;
+  f.lighting.depthCue = 0.3f;
+  f.earlyTermination = false;
+  const ImageDifference d = compareImages(tm.render(f), ref.render(f));
+  // Shading the interpolated classified colour (TM) against classifying the
+  // interpolated value (RC) adds the normal's filtering to the difference.
+  EXPECT_GE(d.psnr, 32.0) << "RMSE " << d.rmse;
+}
+
+// Seams: where a block face crosses the image, a wrong border (clamped instead of
+// the neighbour's voxels) or a slice drawn by both blocks shows as a line. The wave
+// is cut into 8^3 blocks, so faces cross every part of the image. Its transfer
+// function is linear in opacity with one colour, so classifying before or after
+// interpolation agree and any deviation from the reference is the method's own: the
+// largest per-pixel deviation is bounded, and the same bound fails with either
+// safeguard removed.
+TEST_F(TmRendererTest, NoSeamsAlongBlockFaces) {
+  const glm::u32vec3 d{64, 48, 56};
+  build(wave(d), d, "all=0:255", "8:1");
+  const std::string tfText =
+      "octvol-tf 1\ninterpolation linear\n0 0.9 0.7 0.4 0\n255 0.9 0.7 0.4 0.25\n";
+  const std::string tfPath = dir_.file("wave.tf");
+  test::writeFile(tfPath, tfText.data(), tfText.size());
+  const TransferFunction tf = TransferFunction::load(tfPath);
+  TmSetup s = tmSetup("ramp");
+  s.transferFunction = tf;
+  RenderSetup r = referenceSetup("ramp");
+  r.transferFunction = tf;
+  Renderer ref(*file_, r);
+  auto worst = [&](const TmSetup& setup) {
+    TmRenderer tm(*file_, setup);
+    double m = 0;
+    for (const CameraSpec& c : hardViews(96)) {
+      FrameOptions f;
+      f.camera = c;
+      f.shading = false;
+      f.earlyTermination = false;  // the reference marches to the end, as TM does
+      const Image ti = tm.render(f), ri = ref.render(f);
+      const double md = compareImages(ti, ri).maxAbs;
+      m = std::max(m, md);
+    }
+    return m;
+  };
+  ASSERT_GE(TmRenderer(*file_, s).setupStats().blocks, 8u * 6 * 7) << "the wave must cross many faces";
+  // Measured 1e-4 (16-bit textures, float filter weights); clamped borders alone
+  // give about 4.5e-3 on this smooth field, a sharper one more.
+  constexpr double kBound = 1e-3;
+  const double seamless = worst(s);
+  EXPECT_LE(seamless, kBound);
+  TmSetup noBorders = s;
+  noBorders.borders = false;
+  const double clamped = worst(noBorders);
+  EXPECT_GT(clamped, 2 * kBound) << "without borders the faces should show";
+  TmSetup noOwnership = s;
+  noOwnership.ownership = false;
+  const double doubled = worst(noOwnership);
+  EXPECT_GT(doubled, 2 * kBound) << "slices on shared faces drawn twice should show";
+  std::printf("largest deviation from the reference: %.5f seamless, %.5f without borders, %.5f "
+              "without the ownership test\n", seamless, clamped, doubled);
+}
+
+TEST_F(TmRendererTest, TextureBudgetChangesUploadsNotTheImage) {
+  build(blobs({64, 64, 64}, 5), {64, 64, 64}, "vis=20:255");
+  TmSetup unlimited = tmSetup("surface");
+  TmSetup tight = unlimited;
+  tight.textureMemory = 128 * 1024;
+  TmRenderer a(*file_, unlimited), b(*file_, tight);
+  FrameOptions f;
+  f.camera.width = f.camera.height = 64;
+  f.shading = false;
+  TmFrameStats sa, sb;
+  a.render(f, &sa);
+  const Image first = a.render(f, &sa);  // second frame: everything resident
+  EXPECT_EQ(sa.uploads, 0u);
+  EXPECT_EQ(sa.evictions, 0u);
+  EXPECT_EQ(sa.binds, sa.blocksDrawn);
+  ASSERT_GT(a.textureBytes(), 4 * tight.textureMemory) << "the volume must not fit the tight budget";
+  b.render(f, &sb);
+  const Image second = b.render(f, &sb);
+  EXPECT_GT(sb.evictions, 0u);
+  EXPECT_GT(sb.uploads, 0u);
+  EXPECT_LE(sb.residentBytes, tight.textureMemory);
+  EXPECT_TRUE(identical(first, second));
+}
+
+TEST_F(TmRendererTest, SubvolumeAndHalfStepsFollowTheReference) {
+  build(blobs({40, 40, 40}, 6), {40, 40, 40}, "vis=20:255");
+  TmSetup s = tmSetup("translucent");
+  s.subvolumeLo = glm::ivec3(5, 0, 8);
+  s.subvolumeHi = glm::ivec3(33, 40, 30);
+  RenderSetup r = referenceSetup("translucent");
+  r.subvolumeLo = s.subvolumeLo;
+  r.subvolumeHi = s.subvolumeHi;
+  TmRenderer tm(*file_, s);
+  Renderer ref(*file_, r);
+  for (double step : {1.0, 0.5}) {
+    FrameOptions f;
+    f.camera.width = f.camera.height = 80;
+    f.camera.step = step;
+    f.shading = false;
+    f.earlyTermination = false;
+    const ImageDifference d = compareImages(tm.render(f), ref.render(f));
+    EXPECT_GE(d.psnr, kMinPsnrUnshaded) << "step " << step;
+  }
+}
+
+TEST_F(TmRendererTest, MipIsRefused) {
+  build(blobs({24, 24, 24}, 7), {24, 24, 24}, "vis=20:255");
+  TmRenderer tm(*file_, tmSetup("surface"));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 16;
+  f.mip = true;
+  EXPECT_THROW(tm.render(f), UsageError);
+}
+
+}  // namespace
+}  // namespace octvol
