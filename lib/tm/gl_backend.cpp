@@ -1,21 +1,20 @@
 #include "lib/tm/gl_backend.h"
 
 #define GL_GLEXT_PROTOTYPES 1
-#include <GL/osmesa.h>
 #include <GL/gl.h>
 #include <GL/glext.h>
+#include <GL/osmesa.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <glm/geometric.hpp>
+#include <glm/gtc/type_ptr.hpp>
+#include <glm/matrix.hpp>
 #include <list>
 #include <stdexcept>
 #include <string>
 #include <unordered_map>
-
-#include <glm/geometric.hpp>
-#include <glm/gtc/type_ptr.hpp>
-#include <glm/matrix.hpp>
 
 namespace octvol {
 
@@ -205,7 +204,8 @@ GlBackend::GlBackend(TextureFormat format, uint64_t budgetBytes, int threads)
   m.context = OSMesaCreateContextAttribs(attributes, nullptr);
   if (!m.context)
     throw std::runtime_error(
-        "OSMesa could not create an OpenGL 3.3 core context (is libosmesa6 with llvmpipe installed?)");
+        "OSMesa could not create an OpenGL 3.3 core context (is libosmesa6 with llvmpipe "
+        "installed?)");
   if (!OSMesaMakeCurrent(m.context, m.dummy.data(), GL_UNSIGNED_BYTE, 1, 1)) {
     OSMesaDestroyContext(m.context);
     throw std::runtime_error("OSMesa could not make its context current");
@@ -267,7 +267,8 @@ void GlBackend::beginFrame(const SliceUniforms& u) {
     glGenRenderbuffers(1, &m.colourBuffer);
     glBindRenderbuffer(GL_RENDERBUFFER, m.colourBuffer);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA32F, GLsizei(u.width), GLsizei(u.height));
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, m.colourBuffer);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER,
+                              m.colourBuffer);
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
       throw std::runtime_error("OpenGL float framebuffer of " + std::to_string(u.width) + "x" +
                                std::to_string(u.height) + " is not supported");
@@ -309,16 +310,18 @@ void GlBackend::beginFrame(const SliceUniforms& u) {
     glUniform1f(m.uniform("depthCue"), l.depthCue);
     glUniform1f(m.uniform("kNear"), u.kNear);
     glUniform1f(m.uniform("kFar"), u.kFar);
-    glUniformMatrix3fv(m.uniform("viewFromGradient"), 1, GL_FALSE, glm::value_ptr(u.viewFromGradient));
+    glUniformMatrix3fv(m.uniform("viewFromGradient"), 1, GL_FALSE,
+                       glm::value_ptr(u.viewFromGradient));
     glUniform1f(m.uniform("flatLimit"), u.flatLimit);
   }
 }
 
-void GlBackend::setGeometry(const std::vector<float>& vertices, const std::vector<uint32_t>& indices) {
+void GlBackend::setGeometry(const std::vector<float>& vertices,
+                            const std::vector<uint32_t>& indices) {
   glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(vertices.size() * sizeof(float)), vertices.data(),
                GL_STREAM_DRAW);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)), indices.data(),
-               GL_STREAM_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(indices.size() * sizeof(uint32_t)),
+               indices.data(), GL_STREAM_DRAW);
 }
 
 void GlBackend::drawBlock(uint32_t id, const TextureSource& src, const glm::vec3& boxLo,
@@ -331,7 +334,8 @@ void GlBackend::drawBlock(uint32_t id, const TextureSource& src, const glm::vec3
       (needGradient && found->second->gradient == 0)) {
     // Make room, then upload what is missing.
     const size_t texels = size_t(src.dims.x) * size_t(src.dims.y) * size_t(src.dims.z);
-    const uint64_t need = texels * (colourTexelBytes(m.format) + (needGradient ? kGradientTexelBytes : 0));
+    const uint64_t need =
+        texels * (colourTexelBytes(m.format) + (needGradient ? kGradientTexelBytes : 0));
     if (found != m.resident.end()) {
       m.lru.splice(m.lru.begin(), m.lru, found->second);
     } else {
@@ -371,7 +375,8 @@ void GlBackend::read(Image& image) {
   glPixelStorei(GL_PACK_ALIGNMENT, 4);
   // Window row j is grid row j, the image's row j counted from the top.
   glReadPixels(0, 0, GLsizei(m.width), GLsizei(m.height), GL_RGBA, GL_FLOAT, image.data().data());
-  if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OpenGL failed while rendering the frame");
+  if (glGetError() != GL_NO_ERROR)
+    throw std::runtime_error("OpenGL failed while rendering the frame");
 }
 
 const GlCounters& GlBackend::counters() const { return impl_->counters; }

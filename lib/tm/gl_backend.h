@@ -12,11 +12,10 @@
 #pragma once
 
 #include <cstdint>
-#include <memory>
-#include <vector>
-
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
+#include <memory>
+#include <vector>
 
 #include "lib/image/image.h"
 #include "lib/shade/lighting.h"

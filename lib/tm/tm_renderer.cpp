@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-
 #include <glm/common.hpp>
 #include <glm/gtc/packing.hpp>
 #include <glm/vector_relational.hpp>
@@ -22,7 +21,9 @@ namespace octvol {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 // One block as this frame draws it.
 struct DrawJob {
@@ -43,8 +44,8 @@ struct TmRenderer::Impl {
   ClipBox clip;
   std::unique_ptr<BlockSet> blocks;
   // Host copies of the textures, one per block, made when first needed.
-  std::vector<std::vector<uint8_t>> colour;      // RGBA, 8 or 16 bits per channel
-  std::vector<std::vector<uint16_t>> gradient;   // RGBA half floats
+  std::vector<std::vector<uint8_t>> colour;     // RGBA, 8 or 16 bits per channel
+  std::vector<std::vector<uint16_t>> gradient;  // RGBA half floats
   double classifiedStep = -1;
   uint32_t generation = 0;
   float gradientScale = 1;
@@ -64,8 +65,8 @@ struct TmRenderer::Impl {
     if (setup.subvolumeLo) lo = glm::max(lo, *setup.subvolumeLo);
     if (setup.subvolumeHi) hi = glm::min(hi, *setup.subvolumeHi);
     if (glm::any(glm::greaterThanEqual(lo, hi)))
-      throw UsageError("--subvolume does not meet the volume (dims " + std::to_string(dims.x) + "x" +
-                       std::to_string(dims.y) + "x" + std::to_string(dims.z) + ")");
+      throw UsageError("--subvolume does not meet the volume (dims " + std::to_string(dims.x) +
+                       "x" + std::to_string(dims.y) + "x" + std::to_string(dims.z) + ")");
     clip.lo = glm::vec3(lo) - 0.5f;
     clip.hi = glm::vec3(hi) - 0.5f;
   }
@@ -85,8 +86,9 @@ struct TmRenderer::Impl {
     for (int z = 0; z < d.z; ++z)
       for (int y = 0; y < d.y; ++y)
         for (int x = 0; x < d.x; ++x, ++n) {
-          const size_t v = (size_t(z + skip) * size_t(a.dims.y) + size_t(y + skip)) * size_t(a.dims.x) +
-                           size_t(x + skip);
+          const size_t v =
+              (size_t(z + skip) * size_t(a.dims.y) + size_t(y + skip)) * size_t(a.dims.x) +
+              size_t(x + skip);
           f(n, a.voxels[v]);
         }
   }
@@ -101,7 +103,8 @@ struct TmRenderer::Impl {
     tbb::parallel_for(size_t(0), blocks->size(), [&](size_t i) {
       const glm::ivec3 d = textureDims(i);
       std::vector<uint8_t>& out = colour[i];
-      out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * colourTexelBytes(setup.textureFormat), 0);
+      out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * colourTexelBytes(setup.textureFormat),
+                 0);
       forEachTexel(i, [&](size_t n, const VoxelSample& s) {
         Classifier::Lookup at;
         if (!classifier.locate(s.value, at)) return;
@@ -111,8 +114,10 @@ struct TmRenderer::Impl {
         const float c[4] = {rgb.r, rgb.g, rgb.b, alpha};
         for (int ch = 0; ch < 4; ++ch) {
           const float q = std::round(std::clamp(c[ch], 0.0f, 1.0f) * full);
-          if (wide) reinterpret_cast<uint16_t*>(out.data())[n * 4 + size_t(ch)] = uint16_t(q);
-          else out[n * 4 + size_t(ch)] = uint8_t(q);
+          if (wide)
+            reinterpret_cast<uint16_t*>(out.data())[n * 4 + size_t(ch)] = uint16_t(q);
+          else
+            out[n * 4 + size_t(ch)] = uint8_t(q);
         }
       });
     });
@@ -125,7 +130,8 @@ struct TmRenderer::Impl {
     float largest = 0;
     for (size_t i = 0; i < blocks->size(); ++i)
       forEachTexel(i, [&](size_t, const VoxelSample& s) {
-        largest = std::max({largest, std::abs(s.gradient.x), std::abs(s.gradient.y), std::abs(s.gradient.z)});
+        largest = std::max(
+            {largest, std::abs(s.gradient.x), std::abs(s.gradient.y), std::abs(s.gradient.z)});
       });
     gradientScale = largest > 0 && std::isfinite(largest) ? 1.0f / largest : 1.0f;
     gradient.resize(blocks->size());
@@ -134,7 +140,8 @@ struct TmRenderer::Impl {
       std::vector<uint16_t>& out = gradient[i];
       out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * 4, 0);
       forEachTexel(i, [&](size_t n, const VoxelSample& s) {
-        for (int ch = 0; ch < 3; ++ch) out[n * 4 + size_t(ch)] = glm::packHalf1x16(s.gradient[ch] * gradientScale);
+        for (int ch = 0; ch < 3; ++ch)
+          out[n * 4 + size_t(ch)] = glm::packHalf1x16(s.gradient[ch] * gradientScale);
       });
     });
   }
@@ -154,7 +161,8 @@ TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
   }
   setupStats_.blocks = kept.size();
   setupStats_.openSeconds = since(start);
-  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi());
+  m.blocks =
+      std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi());
   setupStats_.extract = m.blocks->stats();
   m.gl = std::make_unique<GlBackend>(m.setup.textureFormat, m.setup.textureMemory, m.setup.threads);
 }
@@ -218,8 +226,10 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   for (uint32_t b : order) {
     const format::BlockRecord& r = records[b];
     m.polygons.clear();
-    if (m.setup.method == TmMethod::kTemplate) templates[r.log2Size]->paste(r, m.polygons);
-    else intersectPlanes(*shapes[r.log2Size], r, m.polygons);
+    if (m.setup.method == TmMethod::kTemplate)
+      templates[r.log2Size]->paste(r, m.polygons);
+    else
+      intersectPlanes(*shapes[r.log2Size], r, m.polygons);
     if (m.polygons.polygons.empty()) continue;
     glm::dvec2 lo(1e300), hi(-1e300);
     for (const TmVertex& v : m.polygons.vertices) {
@@ -237,8 +247,8 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     const uint32_t base = uint32_t(m.vertices.size() / 6);
     for (const TmVertex& v : m.polygons.vertices) {
       const glm::dvec3 tc = (v.local - margin + border) / texSize;
-      m.vertices.insert(m.vertices.end(), {float(v.grid.x), float(v.grid.y), float(v.grid.z), float(tc.x),
-                                           float(tc.y), float(tc.z)});
+      m.vertices.insert(m.vertices.end(), {float(v.grid.x), float(v.grid.y), float(v.grid.z),
+                                           float(tc.x), float(tc.y), float(tc.z)});
     }
     for (const TmPolygon& p : m.polygons.polygons) {
       for (uint32_t i = 0; i < p.count; ++i) m.indices.push_back(base + p.first + i);

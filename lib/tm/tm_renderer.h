@@ -49,7 +49,7 @@ struct TmSetup {
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // as RenderSetup
   // Budget for resident textures in bytes; 0: unlimited.
   uint64_t textureMemory = 0;
-  TextureFormat textureFormat = TextureFormat::kRgba16;
+  TextureFormat textureFormat = TextureFormat::kRgba8;
   int threads = 0;  // llvmpipe rasterizer threads; 0: Mesa's default (every core)
   // For studying what the paper's seams come from (tests, evaluation): without
   // borders a texture holds only its block's voxels (clamped at its faces); without
@@ -61,17 +61,17 @@ struct TmSetup {
 // The paper's Table 2 split, plus what else a frame did. Wall-clock seconds.
 struct TmFrameStats {
   double wallSeconds = 0;
-  double templateSeconds = 0;      // building the templates (kTemplate)
-  double pastingSeconds = 0;       // each block's polygons: pasting, or intersecting (kBrute)
-  double bindBlendSeconds = 0;     // binding textures, drawing and blending (GL, to glFinish)
-  double uploadSeconds = 0;        // texture uploads (part of binding in the paper)
-  double classifySeconds = 0;      // classifying block textures (first frame, or a new step)
-  double readbackSeconds = 0;      // the image back from GL
+  double templateSeconds = 0;   // building the templates (kTemplate)
+  double pastingSeconds = 0;    // each block's polygons: pasting, or intersecting (kBrute)
+  double bindBlendSeconds = 0;  // binding textures, drawing and blending (GL, to glFinish)
+  double uploadSeconds = 0;     // texture uploads (part of binding in the paper)
+  double classifySeconds = 0;   // classifying block textures (first frame, or a new step)
+  double readbackSeconds = 0;   // the image back from GL
   uint64_t blocksDrawn = 0;
   uint64_t polygons = 0;
   uint64_t vertices = 0;
   uint64_t binds = 0, uploads = 0, evictions = 0;
-  uint64_t residentBytes = 0;      // texture memory in use after the frame
+  uint64_t residentBytes = 0;  // texture memory in use after the frame
 };
 
 class TmRenderer {

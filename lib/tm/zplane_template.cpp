@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <glm/geometric.hpp>
 
 namespace octvol {
@@ -60,7 +59,8 @@ glm::dvec3 TmBlockShape::place(const format::BlockRecord& b) const {
 }
 
 double tmMargin(const ViewGrid& grid) {
-  const double pixel = std::sqrt(double(glm::dot(grid.ex, grid.ex)) + double(glm::dot(grid.ey, grid.ey)));
+  const double pixel =
+      std::sqrt(double(glm::dot(grid.ex, grid.ex)) + double(glm::dot(grid.ey, grid.ey)));
   return std::max(0.01, 0.05 * pixel);
 }
 
@@ -108,7 +108,8 @@ TmTemplate::TmTemplate(const TmBlockShape& shape) : shape_(shape) {
         continue;
       }
       const double toMid = mid - sub.qLo;
-      orderCyclic(sub.vertices, first, [&](const Vertex& v) { return v.grid + toMid * v.gridPerQ; });
+      orderCyclic(sub.vertices, first,
+                  [&](const Vertex& v) { return v.grid + toMid * v.gridPerQ; });
       sub.polygons.push_back({plane, uint32_t(first), uint32_t(sub.vertices.size() - first)});
     }
     subs_.push_back(std::move(sub));

@@ -21,9 +21,8 @@
 #pragma once
 
 #include <cstdint>
-#include <vector>
-
 #include <glm/vec3.hpp>
+#include <vector>
 
 #include "format/layout.h"
 #include "lib/view/camera.h"
@@ -38,7 +37,7 @@ struct TmVertex {
 };
 
 struct TmPolygon {
-  int32_t plane;  // k
+  int32_t plane;          // k
   uint32_t first, count;  // vertices [first, first + count) of the owning TmPolygons
 };
 
@@ -87,7 +86,7 @@ extern const BoxEdge kBoxEdges[12];
 class TmTemplate {
  public:
   struct Vertex {
-    glm::dvec3 grid;   // at the subinterval's low end, relative to the block's (x, y, k)
+    glm::dvec3 grid;  // at the subinterval's low end, relative to the block's (x, y, k)
     glm::dvec3 local;
     glm::dvec3 gridPerQ;   // p_e: the grid shift per unit of q (z component 0)
     glm::dvec3 localPerQ;  // the same for the local position
@@ -119,7 +118,8 @@ class TmTemplate {
 
 // Brute force: intersects every plane with block b's grown box. Appends back to front.
 void intersectPlanes(const TmBlockShape& shape, const glm::dvec3& bottom, TmPolygons& out);
-inline void intersectPlanes(const TmBlockShape& shape, const format::BlockRecord& b, TmPolygons& out) {
+inline void intersectPlanes(const TmBlockShape& shape, const format::BlockRecord& b,
+                            TmPolygons& out) {
   intersectPlanes(shape, shape.place(b), out);
 }
 

@@ -51,7 +51,8 @@ std::vector<uint8_t> wave(const glm::u32vec3& d) {
   for (uint32_t z = 0; z < d.z; ++z)
     for (uint32_t y = 0; y < d.y; ++y)
       for (uint32_t x = 0; x < d.x; ++x) {
-        const double f = 140 + 60 * std::sin(x / 9.0) * std::cos(y / 11.0) + 40 * std::sin(z / 7.0 + x / 13.0);
+        const double f =
+            140 + 60 * std::sin(x / 9.0) * std::cos(y / 11.0) + 40 * std::sin(z / 7.0 + x / 13.0);
         v[x + size_t(d.x) * (y + size_t(d.y) * z)] = uint8_t(std::clamp(f, 0.0, 255.0));
       }
   return v;
@@ -67,17 +68,17 @@ std::vector<CameraSpec> hardViews(uint32_t size) {
     c.zoom = zoom;
     views.push_back(c);
   };
-  dir(1, 0, 0), dir(0, -1, 0), dir(0, 0, 1);              // zero components
-  dir(1, 1, 0), dir(1, -1, 1);                            // diagonals
-  dir(1, 1e-7, 0), dir(1e-6, -1, 1e-6);                   // a hair off an axis
-  dir(0.3, 0.5, 0.8, 8.0), dir(-0.6, 0.2, 0.4, 0.125);    // zoom x8 and x1/8
+  dir(1, 0, 0), dir(0, -1, 0), dir(0, 0, 1);            // zero components
+  dir(1, 1, 0), dir(1, -1, 1);                          // diagonals
+  dir(1, 1e-7, 0), dir(1e-6, -1, 1e-6);                 // a hair off an axis
+  dir(0.3, 0.5, 0.8, 8.0), dir(-0.6, 0.2, 0.4, 0.125);  // zoom x8 and x1/8
   dir(0.42, -0.71, 0.33, 1.4), dir(-0.2, -0.9, -0.4, 0.8);
   return views;
 }
 
 std::string describe(const CameraSpec& c) {
-  return "direction " + std::to_string(c.direction->x) + "," + std::to_string(c.direction->y) + "," +
-         std::to_string(c.direction->z) + " zoom " + std::to_string(c.zoom);
+  return "direction " + std::to_string(c.direction->x) + "," + std::to_string(c.direction->y) +
+         "," + std::to_string(c.direction->z) + " zoom " + std::to_string(c.zoom);
 }
 
 class TmRendererTest : public testing::Test {
@@ -186,6 +187,7 @@ TEST_F(TmRendererTest, NoSeamsAlongBlockFaces) {
   const TransferFunction tf = TransferFunction::load(tfPath);
   TmSetup s = tmSetup("ramp");
   s.transferFunction = tf;
+  s.textureFormat = TextureFormat::kRgba16;  // the method's error, not 8-bit quantization
   RenderSetup r = referenceSetup("ramp");
   r.transferFunction = tf;
   Renderer ref(*file_, r);
@@ -203,7 +205,8 @@ TEST_F(TmRendererTest, NoSeamsAlongBlockFaces) {
     }
     return m;
   };
-  ASSERT_GE(TmRenderer(*file_, s).setupStats().blocks, 8u * 6 * 7) << "the wave must cross many faces";
+  ASSERT_GE(TmRenderer(*file_, s).setupStats().blocks, 8u * 6 * 7)
+      << "the wave must cross many faces";
   // Measured 1e-4 (16-bit textures, float filter weights); clamped borders alone
   // give about 4.5e-3 on this smooth field, a sharper one more.
   constexpr double kBound = 1e-3;
@@ -217,15 +220,17 @@ TEST_F(TmRendererTest, NoSeamsAlongBlockFaces) {
   noOwnership.ownership = false;
   const double doubled = worst(noOwnership);
   EXPECT_GT(doubled, 2 * kBound) << "slices on shared faces drawn twice should show";
-  std::printf("largest deviation from the reference: %.5f seamless, %.5f without borders, %.5f "
-              "without the ownership test\n", seamless, clamped, doubled);
+  std::printf(
+      "largest deviation from the reference: %.5f seamless, %.5f without borders, %.5f "
+      "without the ownership test\n",
+      seamless, clamped, doubled);
 }
 
 TEST_F(TmRendererTest, TextureBudgetChangesUploadsNotTheImage) {
   build(blobs({64, 64, 64}, 5), {64, 64, 64}, "vis=20:255");
   TmSetup unlimited = tmSetup("surface");
   TmSetup tight = unlimited;
-  tight.textureMemory = 128 * 1024;
+  tight.textureMemory = 64 * 1024;
   TmRenderer a(*file_, unlimited), b(*file_, tight);
   FrameOptions f;
   f.camera.width = f.camera.height = 64;
@@ -236,7 +241,8 @@ TEST_F(TmRendererTest, TextureBudgetChangesUploadsNotTheImage) {
   EXPECT_EQ(sa.uploads, 0u);
   EXPECT_EQ(sa.evictions, 0u);
   EXPECT_EQ(sa.binds, sa.blocksDrawn);
-  ASSERT_GT(a.textureBytes(), 4 * tight.textureMemory) << "the volume must not fit the tight budget";
+  ASSERT_GT(a.textureBytes(), 4 * tight.textureMemory)
+      << "the volume must not fit the tight budget";
   b.render(f, &sb);
   const Image second = b.render(f, &sb);
   EXPECT_GT(sb.evictions, 0u);

@@ -7,11 +7,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <random>
-#include <sstream>
-
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
+#include <random>
+#include <sstream>
 
 namespace octvol {
 namespace {
@@ -25,7 +24,9 @@ struct View {
 std::vector<View> views() {
   std::vector<View> v;
   auto add = [&](double x, double y, double z, double zoom = 1, double step = 1,
-                 glm::dvec3 spacing = glm::dvec3(1)) { v.push_back({{x, y, z}, zoom, step, spacing}); };
+                 glm::dvec3 spacing = glm::dvec3(1)) {
+    v.push_back({{x, y, z}, zoom, step, spacing});
+  };
   add(1, 0, 0), add(0, -1, 0), add(0, 0, 1), add(-1, 0, 0);  // zero components
   add(1, 1, 0), add(1, -1, 1), add(0, 1, 1);                 // diagonals: corners tie in z
   add(1, 1e-7, 0), add(1e-6, -1, 1e-6), add(1, 0, -1e-5);    // a hair off an axis
@@ -61,7 +62,8 @@ std::vector<TmVertex> distinct(const TmPolygons& p, const TmPolygon& poly) {
 
 // Largest distance (volume units) from a vertex of `a` to the nearest of `b`, both ways,
 // with local positions compared the same way.
-double setDistance(const ViewGrid& g, const std::vector<TmVertex>& a, const std::vector<TmVertex>& b) {
+double setDistance(const ViewGrid& g, const std::vector<TmVertex>& a,
+                   const std::vector<TmVertex>& b) {
   const glm::dmat3 volumeFromGrid = glm::inverse(g.gridFromVolume);
   double worst = 0;
   for (int pass = 0; pass < 2; ++pass) {
@@ -100,7 +102,8 @@ std::string compare(const ViewGrid& g, const TmTemplate& t, const glm::dvec3& bo
     for (int ax = 0; ax < 3; ++ax)
       for (double side : {0.0, t.shape().edge()}) {
         bool flat = true;
-        for (const TmVertex& v : distinct(p, poly)) flat = flat && std::abs(v.local[ax] - side) <= 1e-4;
+        for (const TmVertex& v : distinct(p, poly))
+          flat = flat && std::abs(v.local[ax] - side) <= 1e-4;
         if (flat) return true;
       }
     return false;
@@ -170,7 +173,8 @@ TEST(ZPlaneTemplate, PasteEqualsIntersectionAtSwitchPoints) {
           const glm::dvec3 bottom(17.25, -3.5, 40.0 + q);
           EXPECT_EQ(compare(g, t, bottom), "")
               << "direction " << v.direction.x << "," << v.direction.y << "," << v.direction.z
-              << " size " << (1 << log2) << " q " << q << " in [" << sub.qLo << ", " << sub.qHi << ")";
+              << " size " << (1 << log2) << " q " << q << " in [" << sub.qLo << ", " << sub.qHi
+              << ")";
         }
       }
     }
@@ -195,7 +199,8 @@ TEST(ZPlaneTemplate, VerticesLieOnTheBoxAndPlanesCoverIt) {
       EXPECT_LE(p.polygons.front().plane, expectTop);
       EXPECT_GE(p.polygons.back().plane, expectBottom);
       for (size_t i = 1; i < p.polygons.size(); ++i)
-        EXPECT_EQ(p.polygons[i].plane, p.polygons[i - 1].plane - 1) << "back to front, one step apart";
+        EXPECT_EQ(p.polygons[i].plane, p.polygons[i - 1].plane - 1)
+            << "back to front, one step apart";
       for (const TmVertex& w : p.vertices) {
         EXPECT_EQ(w.grid.z, std::round(w.grid.z));
         double onFace = 1e300;

@@ -2,7 +2,6 @@
 #include "octrender/render_command.h"
 
 #include <sys/resource.h>
-
 #include <tbb/global_control.h>
 
 #include <cmath>
@@ -64,7 +63,8 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
       "Render a .octv file (parallel projection) by raycasting or 3D texture mapping to PNG,\n"
       "TIFF or EXR.");
   cmd->add_option("file", a.file, "the .octv file")->required();
-  cmd->add_option("-o,--output", a.output, "image to write: .png, .tif or .exr (float RGBA)")->required();
+  cmd->add_option("-o,--output", a.output, "image to write: .png, .tif or .exr (float RGBA)")
+      ->required();
   cmd->add_option("--method", a.method,
                   "rc (raycasting with templates), rc-brute (ray/block intersection per\n"
                   "block), reference (whole-volume raycaster, no octree), tm (3D texture\n"
@@ -81,9 +81,11 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_option("--azimuth", a.azimuth, "degrees about the up axis")->capture_default_str();
   cmd->add_option("--elevation", a.elevation, "degrees above the horizon")->capture_default_str();
   cmd->add_option("--roll", a.roll, "degrees about the view axis")->capture_default_str();
-  cmd->add_option("--direction", a.direction, "viewing direction x,y,z (instead of azimuth/elevation)");
+  cmd->add_option("--direction", a.direction,
+                  "viewing direction x,y,z (instead of azimuth/elevation)");
   cmd->add_option("--up", a.up, "up vector x,y,z (default 0,0,1)");
-  cmd->add_option("--zoom", a.zoom, "1: the volume's bounding sphere fits the image")->capture_default_str();
+  cmd->add_option("--zoom", a.zoom, "1: the volume's bounding sphere fits the image")
+      ->capture_default_str();
   cmd->add_option("--pan", a.pan, "shift the image by x,y pixels");
   cmd->add_option("--step", a.step, "sample spacing along rays, in voxels")->capture_default_str();
   cmd->add_option("--subvolume", a.subvolume,
@@ -95,12 +97,14 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_flag("--no-early-termination", a.noEarlyTermination, "march every ray to its end");
   cmd->add_option("--frames", a.frames, "render a turntable of N frames (OUT_0000.png, ...)")
       ->capture_default_str();
-  cmd->add_option("--orbit", a.orbit, "degrees of azimuth the turntable covers")->capture_default_str();
+  cmd->add_option("--orbit", a.orbit, "degrees of azimuth the turntable covers")
+      ->capture_default_str();
   cmd->add_option("--texture-memory", a.textureMemoryMB,
                   "tm: texture memory budget in MB, least recently used blocks evicted\n"
                   "(default 0: unlimited)")
       ->capture_default_str();
-  cmd->add_option("--texture-format", a.textureFormat, "tm: rgba16 or rgba8 (the paper's) textures")
+  cmd->add_option("--texture-format", a.textureFormat,
+                  "tm: rgba8 (as the paper's hardware) or rgba16 (finer opacities, slower)")
       ->capture_default_str();
   cmd->add_flag("--stats", a.stats,
                 "print the time split (paper Table 1 for rc, Table 2 for tm) and counts;\n"
@@ -129,26 +133,35 @@ int runRender(const RenderArgs& a) {
 
   RenderSetup setup;
   const bool tm = a.method == "tm" || a.method == "tm-brute";
-  if (a.method == "rc" || tm) setup.method = RcMethod::kTemplate;
-  else if (a.method == "rc-brute") setup.method = RcMethod::kBrute;
-  else if (a.method == "reference") setup.method = RcMethod::kReference;
-  else throw UsageError("--method '" + a.method + "': expected rc, rc-brute, reference, tm or tm-brute");
-  if (!tm && (a.textureMemoryMB != 0 || a.textureFormat != "rgba16"))
+  if (a.method == "rc" || tm)
+    setup.method = RcMethod::kTemplate;
+  else if (a.method == "rc-brute")
+    setup.method = RcMethod::kBrute;
+  else if (a.method == "reference")
+    setup.method = RcMethod::kReference;
+  else
+    throw UsageError("--method '" + a.method +
+                     "': expected rc, rc-brute, reference, tm or tm-brute");
+  if (!tm && (a.textureMemoryMB != 0 || a.textureFormat != "rgba8"))
     throw UsageError("--texture-memory and --texture-format apply to --method tm or tm-brute only");
   if (!(a.textureMemoryMB >= 0) || a.textureMemoryMB > 1e9)
     throw UsageError("--texture-memory must be 0 (unlimited) or a positive number of MB");
   if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8")
-    throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba16 or rgba8");
+    throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8 or rgba16");
   if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
   if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
   const format::FileHeader& h = file->header();
-  setup.transferFunction = !a.tf.empty() ? TransferFunction::load(a.tf)
-                                         : TransferFunction::preset(a.preset.empty() ? "surface" : a.preset,
-                                                                    h.valueMin, h.valueMax);
+  setup.transferFunction = !a.tf.empty()
+                               ? TransferFunction::load(a.tf)
+                               : TransferFunction::preset(a.preset.empty() ? "surface" : a.preset,
+                                                          h.valueMin, h.valueMax);
   setup.selection = a.selection;
-  if (a.gradient == "zh") setup.gradient = GradientOperator::kZuckerHummel;
-  else if (a.gradient == "central") setup.gradient = GradientOperator::kCentralDifference;
-  else throw UsageError("--gradient '" + a.gradient + "': expected zh or central");
+  if (a.gradient == "zh")
+    setup.gradient = GradientOperator::kZuckerHummel;
+  else if (a.gradient == "central")
+    setup.gradient = GradientOperator::kCentralDifference;
+  else
+    throw UsageError("--gradient '" + a.gradient + "': expected zh or central");
   if (!a.subvolume.empty()) {
     const auto v = parseNumbers(a.subvolume, 6, "--subvolume");
     setup.subvolumeLo = glm::ivec3(int(v[0]), int(v[1]), int(v[2]));
@@ -233,13 +246,20 @@ int runRender(const RenderArgs& a) {
     if (tm) {
       TmFrameStats st;
       tmr->render(fr, img, &st);
-      j = {{"wall_ms", 1e3 * st.wallSeconds},         {"template_ms", 1e3 * st.templateSeconds},
-           {"pasting_ms", 1e3 * st.pastingSeconds},   {"bind_blend_ms", 1e3 * st.bindBlendSeconds},
-           {"upload_ms", 1e3 * st.uploadSeconds},     {"classify_ms", 1e3 * st.classifySeconds},
-           {"readback_ms", 1e3 * st.readbackSeconds}, {"blocks_drawn", st.blocksDrawn},
-           {"polygons", st.polygons},                 {"vertices", st.vertices},
-           {"binds", st.binds},                       {"uploads", st.uploads},
-           {"evictions", st.evictions},               {"resident_bytes", st.residentBytes}};
+      j = {{"wall_ms", 1e3 * st.wallSeconds},
+           {"template_ms", 1e3 * st.templateSeconds},
+           {"pasting_ms", 1e3 * st.pastingSeconds},
+           {"bind_blend_ms", 1e3 * st.bindBlendSeconds},
+           {"upload_ms", 1e3 * st.uploadSeconds},
+           {"classify_ms", 1e3 * st.classifySeconds},
+           {"readback_ms", 1e3 * st.readbackSeconds},
+           {"blocks_drawn", st.blocksDrawn},
+           {"polygons", st.polygons},
+           {"vertices", st.vertices},
+           {"binds", st.binds},
+           {"uploads", st.uploads},
+           {"evictions", st.evictions},
+           {"resident_bytes", st.residentBytes}};
       if (print)
         std::printf(
             "frame %d: %.2f ms wall; template %.3f ms, pasting %.2f ms, binding and blending %.2f "
@@ -282,21 +302,23 @@ int runRender(const RenderArgs& a) {
       j["reference_ssim"] = d.ssim;
       j["reference_max_abs"] = d.maxAbs;
       if (!a.quiet && (a.stats || a.compareReference))
-        std::printf("frame %d against the reference raycaster: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, "
-                    "largest difference %.4f\n",
-                    f, d.rmse, d.psnr, d.ssim, d.maxAbs);
+        std::printf(
+            "frame %d against the reference raycaster: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, "
+            "largest difference %.4f\n",
+            f, d.rmse, d.psnr, d.ssim, d.maxAbs);
     }
     frames.push_back(j);
   }
   if (print)
-    std::printf("setup: open %.2f ms, selection %.2f ms, extract %.2f ms (%llu bricks, %.1f MiB "
-                "decompressed; %llu blocks, %.1f MiB held%s); peak RSS %.0f MiB\n",
-                1e3 * openSeconds, 1e3 * ss.openSeconds, 1e3 * ss.extract.seconds,
-                (unsigned long long)ss.extract.bricksDecompressed,
-                double(ss.extract.bytesDecompressed) / 1048576.0, (unsigned long long)ss.blocks,
-                double(ss.extract.bytesHeld) / 1048576.0,
-                tm ? (", " + std::to_string(tmr->textureBytes() >> 20) + " MiB of textures").c_str() : "",
-                peakRssMiB());
+    std::printf(
+        "setup: open %.2f ms, selection %.2f ms, extract %.2f ms (%llu bricks, %.1f MiB "
+        "decompressed; %llu blocks, %.1f MiB held%s); peak RSS %.0f MiB\n",
+        1e3 * openSeconds, 1e3 * ss.openSeconds, 1e3 * ss.extract.seconds,
+        (unsigned long long)ss.extract.bricksDecompressed,
+        double(ss.extract.bytesDecompressed) / 1048576.0, (unsigned long long)ss.blocks,
+        double(ss.extract.bytesHeld) / 1048576.0,
+        tm ? (", " + std::to_string(tmr->textureBytes() >> 20) + " MiB of textures").c_str() : "",
+        peakRssMiB());
   if (!a.statsJson.empty()) {
     nlohmann::json j = {{"file", a.file},
                         {"method", a.method},

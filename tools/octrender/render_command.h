@@ -1,16 +1,15 @@
 // octrender render FILE -o IMAGE: flags to RenderSetup/FrameOptions, frames out.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 namespace octvol::tools {
 
 struct RenderArgs {
   std::string file, output, method = "rc", tf, preset, selection, size = "512x512";
-  std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba16";
+  std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba8";
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
   double textureMemoryMB = 0;
   int frames = 1, threads = 0;
