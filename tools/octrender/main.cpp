@@ -1,4 +1,4 @@
-// octrender: render a .octv file (raycasting), or describe it.
+// octrender: render a .octv file (raycasting or texture mapping), or describe it.
 #include <CLI/CLI.hpp>
 
 #include "common/info_command.h"
@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   octrender render ch2.octv -o ch2.png --preset surface --size 512x512 --stats
   octrender render ch2.octv -o ch2.exr --preset translucent --azimuth 90 --elevation 10
   octrender render ch2.octv -o turn.png --frames 36 --orbit 360 --method rc
+  octrender render ch2.octv -o tm.png --method tm --texture-memory 4 --stats
   octrender render ct.octv -o bone.png --tf bone.tf --selection bone --subvolume 0,0,0:256,256,100
   octrender info ch2.octv --json
 
