@@ -11,4 +11,6 @@ mkdir -p "$out"
 "$root/build/bin/octrender" info "$out/demo.octv"
 "$root/build/bin/octrender" render "$out/demo.octv" -o "$out/demo.png" --preset surface \
   --size 512x512 --azimuth 30 --elevation 25 --stats
-echo "demo: wrote $out/demo.octv and the image $out/demo.png"
+"$root/build/bin/octrender" render "$out/demo.octv" -o "$out/demo_tm.png" --preset surface \
+  --size 512x512 --azimuth 30 --elevation 25 --method tm --stats
+echo "demo: wrote $out/demo.octv and the images $out/demo.png (raycasting) and $out/demo_tm.png (texture mapping)"
