@@ -3,15 +3,13 @@
 #include <sys/mman.h>
 #include <tbb/parallel_for.h>
 
-#include <cstdlib>
-#include <new>
-
 #include <algorithm>
-#include <cmath>
 #include <chrono>
-#include <memory>
-
+#include <cmath>
+#include <cstdlib>
 #include <glm/common.hpp>
+#include <memory>
+#include <new>
 
 #include "format/error.h"
 
@@ -38,7 +36,8 @@ class BrickPool {
     });
     stats.bricksDecompressed += list.size();
     for (uint32_t i : list)
-      if (!(file.bricks()[i].flags & format::kBrickFill)) stats.bytesDecompressed += file.brickBytes();
+      if (!(file.bricks()[i].flags & format::kBrickFill))
+        stats.bytesDecompressed += file.brickBytes();
   }
 
   // Value of voxel v, which must lie inside the volume and in a needed brick.
@@ -85,8 +84,7 @@ void markBricks(const format::OctvFile& file, glm::ivec3 lo, glm::ivec3 hi,
   const int b = int(file.brickSize());
   for (int z = lo.z / b; z <= hi.z / b; ++z)
     for (int y = lo.y / b; y <= hi.y / b; ++y)
-      for (int x = lo.x / b; x <= hi.x / b; ++x)
-        needed[file.brickIndex(glm::u32vec3(x, y, z))] = 1;
+      for (int x = lo.x / b; x <= hi.x / b; ++x) needed[file.brickIndex(glm::u32vec3(x, y, z))] = 1;
 }
 
 // Fills `out` (origin, dims set) with the values and gradients of clamp(v) for each
@@ -98,7 +96,8 @@ void fillArrays(const BrickPool& pool, const glm::ivec3& volumeDims, GradientOpe
   wide.resize(size_t(wideDims.x) * wideDims.y * wideDims.z);
   thread_local std::vector<int> xs;
   xs.resize(size_t(wideDims.x));
-  for (int x = 0; x < wideDims.x; ++x) xs[size_t(x)] = std::clamp(wideOrigin.x + x, 0, volumeDims.x - 1);
+  for (int x = 0; x < wideDims.x; ++x)
+    xs[size_t(x)] = std::clamp(wideOrigin.x + x, 0, volumeDims.x - 1);
   for (int z = 0; z < wideDims.z; ++z) {
     const int cz = std::clamp(wideOrigin.z + z, 0, volumeDims.z - 1);
     for (int y = 0; y < wideDims.y; ++y) {
@@ -115,7 +114,8 @@ void fillArrays(const BrickPool& pool, const glm::ivec3& volumeDims, GradientOpe
         const glm::ivec3 w =
             clampToVolume(out.origin + glm::ivec3(x, y, z), volumeDims) - wideOrigin;
         const float* c = &wide[size_t(w.z * sz + w.y * sy + w.x)];
-        out.voxels[(size_t(z) * out.dims.y + y) * out.dims.x + x] = {*c, gradientAtInterior(c, sy, sz, op)};
+        out.voxels[(size_t(z) * out.dims.y + y) * out.dims.x + x] = {
+            *c, gradientAtInterior(c, sy, sz, op)};
       }
 }
 
@@ -134,44 +134,58 @@ VoxelStorage::VoxelStorage(size_t count) {
 void VoxelStorage::Free::operator()(VoxelSample* p) const { std::free(p); }
 
 BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRecord> blocks,
-                   GradientOperator op, double supportLo, double supportHi)
-    : records_(blocks.begin(), blocks.end()), blocks_(blocks.size()) {
-  const auto start = std::chrono::steady_clock::now();
-  const glm::ivec3 dims(file.dims());
-  std::vector<uint8_t> needed(file.bricks().size(), 0);
-  for (const format::BlockRecord& b : records_) {
-    const glm::ivec3 o(b.x, b.y, b.z);
-    const int s = 1 << b.log2Size;
-    markBricks(file, o - 2, o + s + 2, needed);
-  }
-  BrickPool pool(file, needed, stats_);
-  size_t total = 0;
-  for (size_t i = 0; i < records_.size(); ++i) {
-    const format::BlockRecord& b = records_[i];
-    VoxelArrays& a = blocks_[i];
-    a.origin = glm::ivec3(b.x, b.y, b.z) - 1;
-    a.dims = glm::ivec3((1 << b.log2Size) + 2);
-    total += a.count();
-  }
-  storage_ = VoxelStorage(total);
-  size_t at = 0;
-  for (VoxelArrays& a : blocks_) {
-    a.voxels = storage_.data() + at;
-    at += a.count();
-  }
-  transparent_.assign(total, 0);
-  at = 0;
-  for (VoxelArrays& a : blocks_) {
-    a.transparentCell = transparent_.data() + at;
-    at += a.count();
-  }
+                   GradientOperator op, double supportLo, double supportHi, Extraction when)
+    : file_(file), op_(op), records_(blocks.begin(), blocks.end()), blocks_(blocks.size()) {
   // A margin keeps float rounding of the interpolation from reaching the support.
   const float margin = float(1e-3 * (1.0 + std::abs(supportLo) + std::abs(supportHi)));
-  const float lo = float(supportLo) - margin, hi = float(supportHi) + margin;
-  tbb::parallel_for(size_t(0), records_.size(), [&](size_t i) {
-    VoxelArrays& a = blocks_[i];
-    fillArrays(pool, dims, op, a);
+  transparentLo_ = float(supportLo) - margin;
+  transparentHi_ = float(supportHi) + margin;
+  for (size_t i = 0; i < records_.size(); ++i) {
+    const format::BlockRecord& b = records_[i];
+    blocks_[i].origin = glm::ivec3(b.x, b.y, b.z) - 1;
+    blocks_[i].dims = glm::ivec3((1 << b.log2Size) + 2);
+  }
+  if (when == Extraction::kNow) {
+    std::vector<uint32_t> all(records_.size());
+    for (uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+    extract(all);
+  }
+}
+
+ExtractStats BlockSet::extract(std::span<const uint32_t> indices) {
+  const auto start = std::chrono::steady_clock::now();
+  ExtractStats done;
+  std::vector<uint32_t> todo;
+  for (uint32_t i : indices)
+    if (!extracted(i)) todo.push_back(i);
+  std::sort(todo.begin(), todo.end());
+  todo.erase(std::unique(todo.begin(), todo.end()), todo.end());
+  if (todo.empty()) return done;
+  const glm::ivec3 dims(file_.dims());
+  std::vector<uint8_t> needed(file_.bricks().size(), 0);
+  size_t total = 0;
+  for (uint32_t i : todo) {
+    const format::BlockRecord& b = records_[i];
+    const glm::ivec3 o(b.x, b.y, b.z);
+    const int s = 1 << b.log2Size;
+    markBricks(file_, o - 2, o + s + 2, needed);
+    total += blocks_[i].count();
+  }
+  BrickPool pool(file_, needed, done);
+  VoxelStorage storage(total);
+  auto transparent = std::make_unique<uint8_t[]>(total);
+  size_t at = 0;
+  for (uint32_t i : todo) {
+    blocks_[i].voxels = storage.data() + at;
+    blocks_[i].transparentCell = transparent.get() + at;
+    at += blocks_[i].count();
+  }
+  const float lo = transparentLo_, hi = transparentHi_;
+  tbb::parallel_for(size_t(0), todo.size(), [&](size_t n) {
+    VoxelArrays& a = blocks_[todo[n]];
+    fillArrays(pool, dims, op_, a);
     const size_t sy = size_t(a.dims.x), sz = sy * size_t(a.dims.y);
+    std::fill_n(a.transparentCell, a.count(), uint8_t(0));
     for (int z = 0; z + 1 < a.dims.z; ++z)
       for (int y = 0; y + 1 < a.dims.y; ++y)
         for (int x = 0; x + 1 < a.dims.x; ++x) {
@@ -185,12 +199,21 @@ BlockSet::BlockSet(const format::OctvFile& file, std::span<const format::BlockRe
           a.transparentCell[b] = uint8_t(mx < lo || mn > hi);
         }
   });
-  stats_.blocks = records_.size();
-  stats_.bytesHeld = total * (sizeof(VoxelSample) + 1);
-  stats_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  storage_.push_back(std::move(storage));
+  transparent_.push_back(std::move(transparent));
+  done.blocks = todo.size();
+  done.bytesHeld = total * (sizeof(VoxelSample) + 1);
+  done.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  stats_.seconds += done.seconds;
+  stats_.bricksDecompressed += done.bricksDecompressed;
+  stats_.bytesDecompressed += done.bytesDecompressed;
+  stats_.blocks += done.blocks;
+  stats_.bytesHeld += done.bytesHeld;
+  return done;
 }
 
-WholeVolume loadWholeVolume(const format::OctvFile& file, GradientOperator op, ExtractStats& stats) {
+WholeVolume loadWholeVolume(const format::OctvFile& file, GradientOperator op,
+                            ExtractStats& stats) {
   const auto start = std::chrono::steady_clock::now();
   const glm::ivec3 dims(file.dims());
   std::vector<uint8_t> needed(file.bricks().size(), 1);

@@ -9,17 +9,21 @@
 // operator on the same neighbours as the reference volume computes them, so a block
 // and the reference return bit-identical corner data for the same sample.
 //
-// Ownership: a BlockSet owns its arrays; the file must outlive its construction only.
-// Bricks are decompressed once per extraction (only those the blocks touch) and
-// dropped afterwards; the blocks are kept for every frame of a run.
+// Extraction is on demand: a frame asks for the blocks it will project (those whose
+// footprint meets the image), and only those not yet extracted are read, so a frame
+// decompresses no brick the scene does not need. Bricks are decompressed once per
+// request (only those the requested blocks touch) and dropped afterwards; extracted
+// blocks are kept for every later frame of a run.
+//
+// Ownership: a BlockSet owns its arrays; the file must outlive the BlockSet (blocks
+// not yet extracted are read from its mapping).
 #pragma once
 
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <memory>
 #include <span>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "format/layout.h"
 #include "format/reader.h"
@@ -38,7 +42,7 @@ static_assert(sizeof(VoxelSample) == 16);
 // Corner data of one grid (a block's, or the whole volume's): a view into storage
 // its owner (BlockSet, WholeVolume) holds.
 struct VoxelArrays {
-  glm::ivec3 origin{0};   // volume index of element (0,0,0)
+  glm::ivec3 origin{0};  // volume index of element (0,0,0)
   glm::ivec3 dims{0};
   VoxelSample* voxels = nullptr;  // dims.x * dims.y * dims.z, x fastest
   // Per voxel v (same indexing), 1 when the cell with v as its low corner cannot
@@ -66,29 +70,42 @@ class VoxelStorage {
 };
 
 struct ExtractStats {
-  double seconds = 0;            // decompression and extraction, wall
+  double seconds = 0;  // decompression and extraction, wall
   uint64_t bricksDecompressed = 0;
   uint64_t bytesDecompressed = 0;
   uint64_t blocks = 0;
-  uint64_t bytesHeld = 0;        // values and gradients kept
+  uint64_t bytesHeld = 0;  // values and gradients kept
 };
 
 class BlockSet {
  public:
-  // Extracts every block in `blocks` (in their order) from `file`, and marks the
-  // cells that are transparent for values outside [supportLo, supportHi].
+  enum class Extraction { kNow, kOnDemand };
+  // Takes the blocks in `blocks` (in their order) from `file`, marking the cells
+  // that are transparent for values outside [supportLo, supportHi]; with kNow every
+  // block is extracted here, with kOnDemand none until extract() asks.
   BlockSet(const format::OctvFile& file, std::span<const format::BlockRecord> blocks,
-           GradientOperator op, double supportLo, double supportHi);
+           GradientOperator op, double supportLo, double supportHi,
+           Extraction when = Extraction::kNow);
+  // Extracts the blocks of `indices` not extracted yet (in parallel); returns what
+  // this call did. Not to be called concurrently with itself or with data().
+  ExtractStats extract(std::span<const uint32_t> indices);
   size_t size() const { return blocks_.size(); }
+  bool extracted(size_t i) const { return blocks_[i].voxels != nullptr; }
   const format::BlockRecord& record(size_t i) const { return records_[i]; }
+  // Valid once extracted(i); stays valid as long as the BlockSet.
   const VoxelArrays& data(size_t i) const { return blocks_[i]; }
+  // Everything extracted so far.
   const ExtractStats& stats() const { return stats_; }
 
  private:
+  const format::OctvFile& file_;
+  GradientOperator op_;
+  float transparentLo_, transparentHi_;
   std::vector<format::BlockRecord> records_;
   std::vector<VoxelArrays> blocks_;
-  VoxelStorage storage_;
-  std::vector<uint8_t> transparent_;
+  // One arena per extract() call.
+  std::vector<VoxelStorage> storage_;
+  std::vector<std::unique_ptr<uint8_t[]>> transparent_;
   ExtractStats stats_;
 };
 

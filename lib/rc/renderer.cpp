@@ -200,8 +200,8 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   }
   setupStats_.blocks = kept.size();
   setupStats_.openSeconds = since(start);
-  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi());
-  setupStats_.extract = m.blocks->stats();
+  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi(),
+                                        BlockSet::Extraction::kOnDemand);
 }
 
 Renderer::~Renderer() = default;
@@ -264,6 +264,18 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
         job.rect = boxFootprint(grid, job.box);
       }
     });
+    st.projectionSeconds += since(t);
+    // Only blocks that reach the image are extracted (once per run).
+    std::vector<uint32_t> wanted;
+    for (const BlockJob& job : jobs)
+      if (!job.rect.empty() && !m.blocks->extracted(job.block)) wanted.push_back(job.block);
+    const ExtractStats got = m.blocks->extract(wanted);
+    st.extractSeconds = got.seconds;
+    st.blocksExtracted = got.blocks;
+    st.bricksDecompressed = got.bricksDecompressed;
+    st.bytesDecompressed = got.bytesDecompressed;
+    setupStats_.extract = m.blocks->stats();
+    t = Clock::now();
     for (uint32_t n = 0; n < jobs.size(); ++n) {
       const BlockJob& job = jobs[n];
       if (job.rect.empty()) continue;

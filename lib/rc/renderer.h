@@ -11,8 +11,9 @@
 // threads. A ray stops once opaque, and a tile stops walking blocks once all its
 // pixels are opaque (the block-level early termination the paper lacked).
 //
-// A Renderer owns the extracted blocks (or, for the reference, the whole volume),
-// made once and reused by every frame; the OctvFile must outlive the constructor only.
+// A Renderer owns the extracted blocks (or, for the reference, the whole volume).
+// Blocks are extracted when a frame first needs them (their footprint meets the
+// image) and reused by every later frame; the OctvFile must outlive the Renderer.
 #pragma once
 
 #include <memory>
@@ -66,11 +67,16 @@ struct FrameStats {
   uint64_t blocksSkipped = 0;    // block-tile pairs skipped because the tile was opaque
   uint64_t samples = 0;
   int threads = 0;
+  // Blocks this frame needed that no earlier frame had extracted (part of wall).
+  double extractSeconds = 0;
+  uint64_t blocksExtracted = 0, bricksDecompressed = 0, bytesDecompressed = 0;
 };
 
 struct SetupStats {
   double openSeconds = 0;      // choosing the selection
-  ExtractStats extract;        // decompression and extraction (or whole-volume load)
+  // Decompression and extraction so far: the whole volume for the reference at
+  // construction; blocks on demand, as frames need them, for the others.
+  ExtractStats extract;
   std::string selectionNote;   // which selection, and why
   uint64_t blocks = 0;
 };
@@ -89,7 +95,7 @@ class Renderer {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  SetupStats setupStats_;
+  mutable SetupStats setupStats_;  // extraction grows as frames need blocks
 };
 
 }  // namespace octvol

@@ -43,9 +43,11 @@ struct TmRenderer::Impl {
   TmSetup setup;
   ClipBox clip;
   std::unique_ptr<BlockSet> blocks;
-  // Host copies of the textures, one per block, made when first needed.
+  // Host copies of the textures, one per block, made when a frame first draws it.
   std::vector<std::vector<uint8_t>> colour;     // RGBA, 8 or 16 bits per channel
+  std::vector<uint32_t> colourGeneration;       // generation each colour[i] was made for
   std::vector<std::vector<uint16_t>> gradient;  // RGBA half floats
+  std::unique_ptr<Classifier> classifier;
   double classifiedStep = -1;
   uint32_t generation = 0;
   float gradientScale = 1;
@@ -95,54 +97,39 @@ struct TmRenderer::Impl {
 
   // Premultiplied RGBA per voxel, alpha corrected for the slice spacing as the
   // raycaster corrects it for its step.
-  void classify(double step) {
-    const Classifier classifier(setup.transferFunction, step);
+  void classify(size_t i) {
     const bool wide = setup.textureFormat == TextureFormat::kRgba16;
     const float full = wide ? 65535.0f : 255.0f;
-    colour.resize(blocks->size());
-    tbb::parallel_for(size_t(0), blocks->size(), [&](size_t i) {
-      const glm::ivec3 d = textureDims(i);
-      std::vector<uint8_t>& out = colour[i];
-      out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * colourTexelBytes(setup.textureFormat),
-                 0);
-      forEachTexel(i, [&](size_t n, const VoxelSample& s) {
-        Classifier::Lookup at;
-        if (!classifier.locate(s.value, at)) return;
-        const float alpha = classifier.alpha(at);
-        if (alpha <= 0.0f) return;
-        const glm::vec3 rgb = classifier.colour(at) * alpha;
-        const float c[4] = {rgb.r, rgb.g, rgb.b, alpha};
-        for (int ch = 0; ch < 4; ++ch) {
-          const float q = std::round(std::clamp(c[ch], 0.0f, 1.0f) * full);
-          if (wide)
-            reinterpret_cast<uint16_t*>(out.data())[n * 4 + size_t(ch)] = uint16_t(q);
-          else
-            out[n * 4 + size_t(ch)] = uint8_t(q);
-        }
-      });
+    const glm::ivec3 d = textureDims(i);
+    std::vector<uint8_t>& out = colour[i];
+    out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * colourTexelBytes(setup.textureFormat), 0);
+    forEachTexel(i, [&](size_t n, const VoxelSample& s) {
+      Classifier::Lookup at;
+      if (!classifier->locate(s.value, at)) return;
+      const float alpha = classifier->alpha(at);
+      if (alpha <= 0.0f) return;
+      const glm::vec3 rgb = classifier->colour(at) * alpha;
+      const float c[4] = {rgb.r, rgb.g, rgb.b, alpha};
+      for (int ch = 0; ch < 4; ++ch) {
+        const float q = std::round(std::clamp(c[ch], 0.0f, 1.0f) * full);
+        if (wide)
+          reinterpret_cast<uint16_t*>(out.data())[n * 4 + size_t(ch)] = uint16_t(q);
+        else
+          out[n * 4 + size_t(ch)] = uint8_t(q);
+      }
     });
-    classifiedStep = step;
-    ++generation;
+    colourGeneration[i] = generation;
   }
 
-  // Gradients as half floats, scaled so that the largest component is 1.
-  void makeGradients() {
-    float largest = 0;
-    for (size_t i = 0; i < blocks->size(); ++i)
-      forEachTexel(i, [&](size_t, const VoxelSample& s) {
-        largest = std::max(
-            {largest, std::abs(s.gradient.x), std::abs(s.gradient.y), std::abs(s.gradient.z)});
-      });
-    gradientScale = largest > 0 && std::isfinite(largest) ? 1.0f / largest : 1.0f;
-    gradient.resize(blocks->size());
-    tbb::parallel_for(size_t(0), blocks->size(), [&](size_t i) {
-      const glm::ivec3 d = textureDims(i);
-      std::vector<uint16_t>& out = gradient[i];
-      out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * 4, 0);
-      forEachTexel(i, [&](size_t n, const VoxelSample& s) {
-        for (int ch = 0; ch < 3; ++ch)
-          out[n * 4 + size_t(ch)] = glm::packHalf1x16(s.gradient[ch] * gradientScale);
-      });
+  // Gradients as half floats, scaled by one factor per file (from its value range)
+  // so that they neither overflow nor sink into subnormals.
+  void makeGradient(size_t i) {
+    const glm::ivec3 d = textureDims(i);
+    std::vector<uint16_t>& out = gradient[i];
+    out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * 4, 0);
+    forEachTexel(i, [&](size_t n, const VoxelSample& s) {
+      for (int ch = 0; ch < 3; ++ch)
+        out[n * 4 + size_t(ch)] = glm::packHalf1x16(s.gradient[ch] * gradientScale);
     });
   }
 };
@@ -161,9 +148,14 @@ TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
   }
   setupStats_.blocks = kept.size();
   setupStats_.openSeconds = since(start);
-  m.blocks =
-      std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi());
-  setupStats_.extract = m.blocks->stats();
+  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(),
+                                        tf.supportHi(), BlockSet::Extraction::kOnDemand);
+  m.colour.resize(kept.size());
+  m.colourGeneration.assign(kept.size(), 0);
+  m.gradient.resize(kept.size());
+  const double range =
+      std::max({std::abs(file.header().valueMin), std::abs(file.header().valueMax)});
+  m.gradientScale = range > 0 && std::isfinite(range) ? float(1.0 / range) : 1.0f;
   m.gl = std::make_unique<GlBackend>(m.setup.textureFormat, m.setup.textureMemory, m.setup.threads);
 }
 
@@ -193,10 +185,12 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   const ViewGrid grid = makeViewGrid(frame.camera, m.dims, m.spacing);
 
   // Classification is per transfer function and slice spacing, not per view.
+  if (m.classifiedStep != frame.camera.step) {
+    m.classifier = std::make_unique<Classifier>(m.setup.transferFunction, frame.camera.step);
+    m.classifiedStep = frame.camera.step;
+    ++m.generation;
+  }
   auto t = Clock::now();
-  if (m.classifiedStep != frame.camera.step) m.classify(frame.camera.step);
-  if (frame.shading && m.gradient.empty()) m.makeGradients();
-  st.classifySeconds = since(t);
 
   // Back to front: the raycaster's order reversed.
   const BlockSet& set = *m.blocks;
@@ -260,6 +254,30 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     m.jobs.push_back(job);
   }
   st.pastingSeconds = since(t);
+
+  // The blocks drawn that no earlier frame drew: extract, then classify them.
+  std::vector<uint32_t> wanted;
+  for (const DrawJob& job : m.jobs)
+    if (!m.blocks->extracted(job.block)) wanted.push_back(job.block);
+  const ExtractStats got = m.blocks->extract(wanted);
+  st.extractSeconds = got.seconds;
+  st.blocksExtracted = got.blocks;
+  st.bricksDecompressed = got.bricksDecompressed;
+  st.bytesDecompressed = got.bytesDecompressed;
+  setupStats_.extract = m.blocks->stats();
+  t = Clock::now();
+  std::vector<uint32_t> stale;
+  for (const DrawJob& job : m.jobs)
+    if (m.colourGeneration[job.block] != m.generation ||
+        (frame.shading && m.gradient[job.block].empty()))
+      stale.push_back(job.block);
+  tbb::parallel_for(size_t(0), stale.size(), [&](size_t n) {
+    const uint32_t b = stale[n];
+    if (m.colourGeneration[b] != m.generation) m.classify(b);
+    if (frame.shading && m.gradient[b].empty()) m.makeGradient(b);
+  });
+  st.blocksClassified = stale.size();
+  st.classifySeconds = since(t);
 
   t = Clock::now();
   SliceUniforms u;

@@ -18,8 +18,8 @@
 //
 // Threads: the GL work runs on the calling thread; Mesa's llvmpipe rasterizes with
 // `threads` threads (its image does not depend on how many). A TmRenderer owns its
-// GL context; it must be used from one thread at a time. The OctvFile must outlive
-// the constructor only.
+// GL context; it must be used from one thread at a time. Blocks are extracted and
+// classified when a frame first draws them; the OctvFile must outlive the TmRenderer.
 #pragma once
 
 #include <cstdint>
@@ -65,8 +65,10 @@ struct TmFrameStats {
   double pastingSeconds = 0;    // each block's polygons: pasting, or intersecting (kBrute)
   double bindBlendSeconds = 0;  // binding textures, drawing and blending (GL, to glFinish)
   double uploadSeconds = 0;     // texture uploads (part of binding in the paper)
-  double classifySeconds = 0;   // classifying block textures (first frame, or a new step)
-  double readbackSeconds = 0;   // the image back from GL
+  double classifySeconds = 0;   // classifying block textures not classified yet (or a new step)
+  double extractSeconds = 0;    // extracting blocks no earlier frame needed
+  uint64_t blocksExtracted = 0, bricksDecompressed = 0, bytesDecompressed = 0, blocksClassified = 0;
+  double readbackSeconds = 0;  // the image back from GL
   uint64_t blocksDrawn = 0;
   uint64_t polygons = 0;
   uint64_t vertices = 0;
@@ -83,6 +85,7 @@ class TmRenderer {
   // Throws UsageError for options TM does not do (MIP).
   void render(const FrameOptions& frame, Image& image, TmFrameStats* stats = nullptr);
   Image render(const FrameOptions& frame, TmFrameStats* stats = nullptr);
+  // Extraction counts what frames have needed so far.
   const SetupStats& setupStats() const { return setupStats_; }
   // Bytes of classified texture data held on the host (what the GPU would hold
   // with an unlimited budget).

@@ -175,6 +175,35 @@ TEST_F(RendererTest, NonCubicAnisotropicAndHalfSteps) {
   expectPathsAgree(setup(RcMethod::kTemplate), 72, [](FrameOptions& f) { f.camera.step = 0.5; });
 }
 
+// A frame extracts only the blocks whose footprint meets the image; a later frame
+// extracts what it adds, and the images are those of a renderer holding every block.
+TEST_F(RendererTest, ExtractsOnlyTheBlocksAFrameNeeds) {
+  build({64, 64, 64}, 9);
+  Renderer lazy(*file_, setup(RcMethod::kTemplate));
+  FrameOptions zoomed;
+  zoomed.camera.width = zoomed.camera.height = 64;
+  zoomed.camera.zoom = 4;
+  zoomed.camera.pan = {12, -6};
+  FrameStats a, b;
+  const Image first = lazy.render(zoomed, &a);
+  const uint64_t all = lazy.setupStats().blocks;
+  EXPECT_GT(a.blocksExtracted, 0u);
+  EXPECT_LT(a.blocksExtracted, all / 2) << "a quarter of the view should need a fraction of the blocks";
+  FrameOptions whole = zoomed;
+  whole.camera.zoom = 1;
+  whole.camera.pan = {0, 0};
+  lazy.render(whole, &b);
+  EXPECT_EQ(a.blocksExtracted + b.blocksExtracted, all);
+  EXPECT_EQ(lazy.setupStats().extract.blocks, all);
+  EXPECT_LT(a.bytesDecompressed, lazy.setupStats().extract.bytesDecompressed);
+  FrameStats again;
+  EXPECT_TRUE(identical(lazy.render(zoomed, &again), first));
+  EXPECT_EQ(again.blocksExtracted, 0u);
+  Renderer fresh(*file_, setup(RcMethod::kTemplate));
+  fresh.render(whole);
+  EXPECT_TRUE(identical(fresh.render(zoomed), first));
+}
+
 TEST_F(RendererTest, SameImageOnAnyThreadCount) {
   build({48, 48, 48}, 4);
   Renderer rc(*file_, setup(RcMethod::kTemplate));

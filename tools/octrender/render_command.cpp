@@ -281,7 +281,10 @@ int runRender(const RenderArgs& a) {
            {"blocks_projected", st.blocksProjected},
            {"blocks_skipped_opaque", st.blocksSkipped},
            {"samples", st.samples},
-           {"threads", st.threads}};
+           {"threads", st.threads},
+           {"extract_ms", 1e3 * st.extractSeconds},
+           {"blocks_extracted", st.blocksExtracted},
+           {"bytes_decompressed", st.bytesDecompressed}};
       if (print)
         std::printf(
             "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
