@@ -19,6 +19,7 @@ packages=(
   mricron-data                    # real input: ch2.nii.gz MRI head
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
   python3                         # bench/ scripts
+  python3-matplotlib              # bench/evaluate.py's charts
 )
 
 missing=()
