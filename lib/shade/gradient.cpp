@@ -25,7 +25,8 @@ float pairWeight(int du, int dv) {
 // however it was fetched, so the clamped and the unclamped entry points agree bit
 // for bit.
 glm::vec3 centralDifference(const float (&n)[3][3][3]) {
-  return 0.5f * glm::vec3(n[1][1][2] - n[1][1][0], n[1][2][1] - n[1][0][1], n[2][1][1] - n[0][1][1]);
+  return 0.5f *
+         glm::vec3(n[1][1][2] - n[1][1][0], n[1][2][1] - n[1][0][1], n[2][1][1] - n[0][1][1]);
 }
 
 glm::vec3 zuckerHummel(const float (&n)[3][3][3]) {
@@ -43,7 +44,12 @@ glm::vec3 zuckerHummel(const float (&n)[3][3][3]) {
 }
 
 glm::vec3 apply(const float (&n)[3][3][3], GradientOperator op) {
-  return op == GradientOperator::kCentralDifference ? centralDifference(n) : zuckerHummel(n);
+  const glm::vec3 g =
+      op == GradientOperator::kCentralDifference ? centralDifference(n) : zuckerHummel(n);
+  // A neighbour holding NaN or Inf (float volumes) gives no direction: the zero
+  // gradient makes shading take its flat term, where NaN would reach every pixel
+  // shaded from it (and crash the shininess table lookup).
+  return std::isfinite(g.x) && std::isfinite(g.y) && std::isfinite(g.z) ? g : glm::vec3(0.0f);
 }
 
 }  // namespace

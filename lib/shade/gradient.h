@@ -19,6 +19,9 @@
 // does Zucker-Hummel. Shading uses only the gradient's direction, which the clamp
 // keeps right for a ramp along one axis.
 //
+// A neighbourhood holding NaN or Inf (or differences overflowing a float) gives the
+// zero gradient: no direction, so shading uses its flat term and stays finite.
+//
 // FloatGridView does not own `data`; the array must outlive the view.
 #pragma once
 
