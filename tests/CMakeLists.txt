@@ -25,6 +25,7 @@ add_executable(octvol_tests
   shade/lighting_test.cpp
   rc/renderer_test.cpp
   tm/zplane_template_test.cpp
+  eval/failure_cases_test.cpp
   tm/tm_renderer_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_samples octvol_warnings
