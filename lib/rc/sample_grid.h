@@ -148,6 +148,7 @@ class FrameShading {
  private:
   static constexpr int kPowerEntries = 2048;
   float power(float x) const {
+    if (!(x > 0.0f)) return powerTable_[0];  // also NaN, from dot products that overflowed
     const float f = std::min(x, 1.0f) * float(kPowerEntries);
     const int i = std::min(int(f), kPowerEntries - 1);
     return powerTable_[size_t(i)] + (f - float(i)) * (powerTable_[size_t(i) + 1] - powerTable_[size_t(i)]);
