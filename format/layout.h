@@ -96,6 +96,16 @@ struct BlockRecord {
 };
 static_assert(sizeof(BlockRecord) == 16 && alignof(BlockRecord) == 4);
 
+// The tables the header points to, in header order: the index of each one's checksum.
+enum TableIndex : int {
+  kTableNodes,
+  kTableBricks,
+  kTableSelections,
+  kTableBlocks,
+  kTableProvenance,
+  kTableCount
+};
+
 // The directory: at byte 0 of the file, in the HDF5 user block.
 struct FileHeader {
   char magic[8];             //   0: kMagic
@@ -122,10 +132,13 @@ struct FileHeader {
   TableRef selections;       // 176: SelectionRecord records
   TableRef blocks;           // 200: BlockRecord records of all selections
   TableRef provenance;       // 224: UTF-8 JSON bytes (count = bytes)
-  uint64_t reserved[6];      // 248: zero
+  uint64_t tableChecksums[kTableCount];  // 248: XXH3-64 of each table's bytes, TableIndex
+                                        //      order (format 1.1; zero in 1.0)
+  uint64_t reserved;         // 288: zero
   uint64_t checksum;         // 296: XXH3-64 of bytes [0, 296)
 };
 static_assert(sizeof(FileHeader) == 304 && alignof(FileHeader) == 8);
+static_assert(offsetof(FileHeader, tableChecksums) == 248 && offsetof(FileHeader, reserved) == 288);
 static_assert(offsetof(FileHeader, checksum) == 296);
 
 inline constexpr size_t voxelBytes(VoxelType t) {

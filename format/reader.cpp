@@ -98,6 +98,25 @@ void OctvFile::validate() {
   blocks_ = table<BlockRecord>(h.blocks, "/selections/blocks");
   auto prov = table<uint8_t>(h.provenance, "/provenance");
   provenance_ = std::string_view(reinterpret_cast<const char*>(prov.data()), prov.size());
+
+  // From 1.1 on every table is checksummed: a flipped byte in a node, brick, selection
+  // or block record is refused here instead of giving a wrong image.
+  if (h.minor >= kMinorTableChecksums) {
+    const struct {
+      const TableRef& ref;
+      const char* name;
+    } tables[kTableCount] = {{h.nodes, "/octree/nodes"},
+                             {h.bricks, "/octree/bricks"},
+                             {h.selections, "/selections/table"},
+                             {h.blocks, "/selections/blocks"},
+                             {h.provenance, "/provenance"}};
+    for (int t = 0; t < kTableCount; ++t)
+      if (checksum64(map_.data() + tables[t].ref.offset, tables[t].ref.bytes) !=
+          h.tableChecksums[t])
+        throw FormatError(p + ": table " + tables[t].name +
+                          ": checksum mismatch, the file is damaged (rebuild it with octbuild)");
+  }
+
   if (nodes_.empty()) throw FormatError(p + ": the octree has no root node");
   uint64_t expectBricks = uint64_t(h.brickGrid[0]) * h.brickGrid[1] * h.brickGrid[2];
   if (bricks_.size() != expectBricks)
@@ -157,7 +176,8 @@ uint32_t OctvFile::child(uint32_t i, int c) const {
   uint32_t first = nodes_[i].firstChild;
   if (first == kNoChildren) return kNoChildren;
   if (first <= i || uint64_t(first) + 8 > nodes_.size())
-    throw FormatError(path() + ": node " + std::to_string(i) + " has an invalid child index");
+    throw FormatError(path() + ": table /octree/nodes is damaged: node " + std::to_string(i) +
+                      " has an invalid child index");
   return first + uint32_t(c);
 }
 

@@ -1,8 +1,8 @@
 // Reads a .octv file through one read-only memory mapping.
 //
 // open() checks the directory (magic, version, checksum, size, that every table
-// lies inside the file and is aligned) and nothing else: the node, brick, selection
-// and block tables are used in place, and a brick is checked and decompressed only
+// lies inside the file and is aligned) and, from format 1.1 on, each table's checksum;
+// the tables are then used in place, and a brick is checked and decompressed only
 // when readBrick() asks for it. No HDF5 call is made. The OctvFile owns the mapping;
 // every span and pointer it returns stays valid as long as the OctvFile lives, even
 // if the path is replaced meanwhile. All const members are thread-safe.

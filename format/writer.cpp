@@ -152,6 +152,25 @@ void verifyLayout(const std::string& path, const FileHeader& h,
     throw FormatError("internal: HDF5 put the bricks of " + path + " elsewhere than reported");
 }
 
+// XXH3-64 of the `ref.bytes` bytes at `ref.offset` of the file at `path`.
+uint64_t tableChecksum(const std::string& path, const TableRef& ref) {
+  std::vector<uint8_t> bytes(ref.bytes);
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw IoError("cannot reopen " + path + ": " + std::strerror(errno));
+  size_t done = 0;
+  while (done < bytes.size()) {
+    ssize_t n = ::pread(fd, bytes.data() + done, bytes.size() - done, off_t(ref.offset + done));
+    if (n <= 0) {
+      int e = errno;
+      ::close(fd);
+      throw IoError("cannot read back " + path + ": " + (n == 0 ? "short file" : std::strerror(e)));
+    }
+    done += size_t(n);
+  }
+  ::close(fd);
+  return checksum64(bytes.data(), bytes.size());
+}
+
 }  // namespace
 
 // ---- Writer -----------------------------------------------------------------------
@@ -347,6 +366,22 @@ void Writer::finish(const Tables& tables) {
   if (::stat(m.out.tempPath().c_str(), &st) != 0)
     throw IoError("cannot stat " + m.out.tempPath() + ": " + std::strerror(errno));
   h.fileBytes = uint64_t(st.st_size);
+  // Checksums of the tables as they lie in the file (what readers verify), each
+  // compared with the bytes handed to HDF5.
+  const struct {
+    const TableRef& ref;
+    const void* data;
+  } written[kTableCount] = {{h.nodes, tables.nodes.data()},
+                            {h.bricks, m.bricks.data()},
+                            {h.selections, tables.selections.data()},
+                            {h.blocks, tables.blocks.data()},
+                            {h.provenance, tables.provenanceJson.data()}};
+  for (int t = 0; t < kTableCount; ++t) {
+    h.tableChecksums[t] = tableChecksum(m.out.tempPath(), written[t].ref);
+    if (h.tableChecksums[t] != checksum64(written[t].data, written[t].ref.bytes))
+      throw FormatError("internal: HDF5 stored a table of " + m.out.tempPath() +
+                        " other than it was given");
+  }
   h.checksum = checksum64(&h, offsetof(FileHeader, checksum));
 
   int fd = ::open(m.out.tempPath().c_str(), O_WRONLY | O_CLOEXEC);

@@ -235,7 +235,9 @@ void expectCommonHeader(const OctvFile& f, const std::string& path) {
   EXPECT_EQ(h.sclInter, 0.0);
   EXPECT_EQ(h.background, 0.0);
   EXPECT_EQ(h.zstdLevel, 3u);
-  for (uint64_t r : h.reserved) EXPECT_EQ(r, 0u);
+  // Reserved in 1.0; the table checksums from 1.1 on (verified by open()).
+  for (uint64_t r : h.tableChecksums) EXPECT_EQ(r, 0u);
+  EXPECT_EQ(h.reserved, 0u);
   auto prov = nlohmann::json::parse(f.provenance(), nullptr, false);
   ASSERT_TRUE(prov.is_object()) << f.provenance();
   EXPECT_EQ(prov["tool"], "octbuild");

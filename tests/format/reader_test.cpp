@@ -46,6 +46,16 @@ class ReaderTest : public testing::Test {
         if (uint32_t k = f.child(n, c); k != format::kNoChildren) stack.push_back(k);
     }
   }
+  // Makes table t's checksum match its (edited) bytes again, then the header's.
+  void rewriteTableChecksum(std::vector<uint8_t>& b, format::TableIndex t) const {
+    format::FileHeader h;
+    std::memcpy(&h, b.data(), sizeof(h));
+    const format::TableRef* refs[] = {&h.nodes, &h.bricks, &h.selections, &h.blocks,
+                                      &h.provenance};
+    uint64_t sum = XXH3_64bits(b.data() + refs[t]->offset, refs[t]->bytes);
+    std::memcpy(b.data() + offsetof(format::FileHeader, tableChecksums) + 8 * size_t(t), &sum, 8);
+    rewriteChecksum(b);
+  }
   void rewriteChecksum(std::vector<uint8_t>& b) const {
     uint64_t sum = XXH3_64bits(b.data(), offsetof(format::FileHeader, checksum));
     std::memcpy(b.data() + offsetof(format::FileHeader, checksum), &sum, 8);
@@ -146,8 +156,44 @@ TEST_F(ReaderTest, NodeChildrenThatLoopAreRefused) {
   const uint64_t nodes = good->header().nodes.offset;
   for (uint32_t bad : {0u, 1u << 30}) {  // points at itself, past the table
     std::memcpy(b.data() + nodes + offsetof(format::Node, firstChild), &bad, 4);
-    auto f = format::OctvFile::open(write(b, "loop.octv"));
-    EXPECT_THROW(readEverything(*f), FormatError);
+    // Caught by the table checksum (format 1.1) and, with that made to match, when
+    // the children are asked for (what protects 1.0 files).
+    EXPECT_THROW(format::OctvFile::open(write(b, "loop.octv")), FormatError);
+    rewriteTableChecksum(b, format::kTableNodes);
+    try {
+      auto f = format::OctvFile::open(write(b, "loop.octv"));
+      readEverything(*f);
+      ADD_FAILURE() << "a looping octree was read";
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find("/octree/nodes"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST_F(ReaderTest, DamagedTablesAreRefusedAtOpenNamingTheTable) {
+  auto good = format::OctvFile::open(path());
+  const format::FileHeader& h = good->header();
+  const std::pair<const format::TableRef*, const char*> tables[] = {
+      {&h.nodes, "/octree/nodes"},
+      {&h.bricks, "/octree/bricks"},
+      {&h.selections, "/selections/table"},
+      {&h.blocks, "/selections/blocks"},
+      {&h.provenance, "/provenance"}};
+  for (const auto& [ref, name] : tables) {
+    ASSERT_GT(ref->bytes, 0u) << name;
+    for (uint64_t at : {uint64_t(0), ref->bytes / 2, ref->bytes - 1}) {
+      std::vector<uint8_t> b = bytes_;
+      b[ref->offset + at] ^= 0x10;
+      try {
+        format::OctvFile::open(write(b, "table.octv"));
+        ADD_FAILURE() << "opened with byte " << at << " of " << name << " flipped";
+      } catch (const FormatError& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find(name), std::string::npos) << m;
+        EXPECT_NE(m.find("damaged"), std::string::npos) << m;
+        EXPECT_NE(m.find("table.octv"), std::string::npos) << m;
+      }
+    }
   }
 }
 
