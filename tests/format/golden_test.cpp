@@ -1,11 +1,15 @@
-// Files written by format 1.0 stay readable: the golden files in tests/golden/ were
+// Files written by format 1.0 and 1.1 stay readable: the golden files in tests/golden/ were
 // made once (tests/golden/README.md) and are never regenerated. Every header field,
 // every voxel (against the formula the file was made from), the octree's min/max,
 // the brick flags and the selection tables as recorded when the files were made.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -13,7 +17,9 @@
 #include <type_traits>
 #include <vector>
 
+#include "format/error.h"
 #include "format/reader.h"
+#include "format/version.h"
 
 namespace octvol {
 namespace {
@@ -221,11 +227,11 @@ void expectDefaultRatios(const format::SelectionRecord& s) {
   for (int k = 0; k < format::kRatioSlots; ++k) EXPECT_EQ(s.ratio[k], want[k]) << "size " << (1 << k);
 }
 
-void expectCommonHeader(const OctvFile& f, const std::string& path) {
+void expectCommonHeader(const OctvFile& f, const std::string& path, uint16_t minor = 0) {
   const format::FileHeader& h = f.header();
   EXPECT_EQ(std::memcmp(h.magic, "OCTVOL\r\n", 8), 0);
   EXPECT_EQ(h.major, 1);
-  EXPECT_EQ(h.minor, 0);
+  EXPECT_EQ(h.minor, minor);
   EXPECT_EQ(h.headerBytes, 304u);
   EXPECT_EQ(h.fileBytes, std::filesystem::file_size(path));
   EXPECT_EQ(h.brickLog2, 3);
@@ -236,7 +242,7 @@ void expectCommonHeader(const OctvFile& f, const std::string& path) {
   EXPECT_EQ(h.background, 0.0);
   EXPECT_EQ(h.zstdLevel, 3u);
   // Reserved in 1.0; the table checksums from 1.1 on (verified by open()).
-  for (uint64_t r : h.tableChecksums) EXPECT_EQ(r, 0u);
+  for (uint64_t r : h.tableChecksums) EXPECT_EQ(r != 0, minor >= format::kMinorTableChecksums);
   EXPECT_EQ(h.reserved, 0u);
   auto prov = nlohmann::json::parse(f.provenance(), nullptr, false);
   ASSERT_TRUE(prov.is_object()) << f.provenance();
@@ -246,11 +252,11 @@ void expectCommonHeader(const OctvFile& f, const std::string& path) {
 
 // ---- The files ----
 
-TEST(GoldenFile, Uint8Version1_0ReadsAsWritten) {
-  const std::string path = goldenPath("v1_0_uint8.octv");
+// v1_0_uint8.octv and v1_1_uint8.octv hold the same volume, made with the same flags.
+void expectUint8GoldenFile(const std::string& path, uint16_t minor) {
   ASSERT_TRUE(std::filesystem::exists(path)) << path;
   auto f = OctvFile::open(path);
-  expectCommonHeader(*f, path);
+  expectCommonHeader(*f, path, minor);
   const format::FileHeader& h = f->header();
   EXPECT_EQ(f->dims(), kUint8Dims);
   EXPECT_EQ(f->voxelType(), format::VoxelType::kUInt8);
@@ -308,6 +314,44 @@ TEST(GoldenFile, Uint8Version1_0ReadsAsWritten) {
   }
   EXPECT_EQ(nextBlock, 29u);
   EXPECT_EQ(f->findSelection("all"), nullptr);
+}
+
+TEST(GoldenFile, Uint8Version1_0ReadsAsWritten) {
+  expectUint8GoldenFile(goldenPath("v1_0_uint8.octv"), 0);
+}
+
+TEST(GoldenFile, Uint8Version1_1ReadsAsWritten) {
+  expectUint8GoldenFile(goldenPath("v1_1_uint8.octv"), format::kMinorTableChecksums);
+}
+
+// The one reading change of 1.1: a flipped byte inside a table is refused at open in
+// a 1.1 file, while a 1.0 file (no table checksums) still opens as it always did.
+TEST(GoldenFile, TableChecksumsAreVerifiedFromVersion1_1Only) {
+  const char* dir = std::getenv("TMPDIR");
+  const std::string copy = std::string(dir ? dir : "/tmp") + "/octvol-golden-flip-" +
+                           std::to_string(::getpid()) + ".octv";
+  for (const char* name : {"v1_0_uint8.octv", "v1_1_uint8.octv"}) {
+    SCOPED_TRACE(name);
+    std::ifstream in(goldenPath(name), std::ios::binary);
+    std::vector<char> bytes{std::istreambuf_iterator<char>(in), {}};
+    ASSERT_GT(bytes.size(), 304u);
+    format::FileHeader h;
+    std::memcpy(&h, bytes.data(), sizeof(h));
+    // The last block's padding: no reader looks at it, so only a checksum can notice.
+    bytes[h.blocks.offset + h.blocks.bytes - 1] ^= 0x01;
+    std::ofstream(copy, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size()));
+    if (h.minor >= format::kMinorTableChecksums) {
+      try {
+        OctvFile::open(copy);
+        ADD_FAILURE() << "a damaged blocks table was not noticed";
+      } catch (const FormatError& e) {
+        EXPECT_NE(std::string(e.what()).find("/selections/blocks"), std::string::npos) << e.what();
+      }
+    } else {
+      EXPECT_NO_THROW(OctvFile::open(copy));
+    }
+  }
+  std::remove(copy.c_str());
 }
 
 TEST(GoldenFile, Float32WithNaNVersion1_0ReadsAsWritten) {
