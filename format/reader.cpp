@@ -1,6 +1,7 @@
 #include "format/reader.h"
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 
 #include <glm/common.hpp>
@@ -118,10 +119,50 @@ void OctvFile::validate() {
   }
 
   if (nodes_.empty()) throw FormatError(p + ": the octree has no root node");
-  uint64_t expectBricks = uint64_t(h.brickGrid[0]) * h.brickGrid[1] * h.brickGrid[2];
-  if (bricks_.size() != expectBricks)
+  // The grid is at most 2^28 per axis: two factors fit in 64 bits, three may not.
+  const uint64_t bricksPerLayer = uint64_t(h.brickGrid[0]) * h.brickGrid[1];
+  if (bricks_.size() % bricksPerLayer != 0 || bricks_.size() / bricksPerLayer != h.brickGrid[2])
     throw FormatError(p + ": brick index holds " + std::to_string(bricks_.size()) +
-                      " entries, dims need " + std::to_string(expectBricks));
+                      " entries, dims need " + std::to_string(h.brickGrid[0]) + " x " +
+                      std::to_string(h.brickGrid[1]) + " x " + std::to_string(h.brickGrid[2]));
+  validateNodes();
+}
+
+// Breadth-first storage means the parents, in index order, own the consecutive groups
+// of 8 that follow the root. Checking exactly that makes the table a tree (every node
+// but the root is the child of one earlier node), so a traversal visits each node at
+// most once: no loop, and no shared subtree that would multiply the work. Levels
+// follow from the same order, which checks the header's root and leaf sizes against
+// the tree: a node has children exactly when it is larger than a leaf and is neither
+// outside, homogeneous nor all NaN.
+void OctvFile::validateNodes() const {
+  const std::string where = path() + ": table /octree/nodes is damaged: node ";
+  uint64_t next = 1;        // index where the next parent's children must begin
+  uint64_t levelEnd = 1;    // nodes [.., levelEnd) lie at `level`
+  int level = header_.rootLog2;
+  for (size_t i = 0; i < nodes_.size(); ++i) {
+    if (i > 0 && i >= next) throw FormatError(where + std::to_string(i) + " is no node's child");
+    if (i == levelEnd) {  // the children of the level above start here
+      levelEnd = next;
+      --level;
+    }
+    const Node& n = nodes_[i];
+    const bool leafLike = level <= header_.leafLog2 ||
+                          (n.flags & (kNodeOutside | kNodeHomogeneous | kNodeAllNaN)) != 0;
+    if (n.firstChild == kNoChildren) {
+      if (!leafLike)
+        throw FormatError(where + std::to_string(i) + " of edge 2^" + std::to_string(level) +
+                          " lacks children (do the header's root and leaf sizes match it?)");
+      continue;
+    }
+    if (leafLike)
+      throw FormatError(where + std::to_string(i) + " of edge 2^" + std::to_string(level) +
+                        " has children it cannot have");
+    if (n.firstChild != next || next + 8 > nodes_.size())
+      throw FormatError(where + std::to_string(i) + " has an invalid child index " +
+                        std::to_string(n.firstChild));
+    next += 8;
+  }
 }
 
 glm::u32vec3 OctvFile::brickGrid() const {
@@ -134,9 +175,40 @@ size_t OctvFile::brickBytes() const {
 }
 
 std::span<const BlockRecord> OctvFile::blocks(const SelectionRecord& s) const {
+  const std::string name(s.name, strnlen(s.name, sizeof(s.name)));
   if (s.blockBegin > blocks_.size() || s.blockCount > blocks_.size() - s.blockBegin)
-    throw FormatError(path() + ": selection's blocks lie outside the block table");
-  return blocks_.subspan(size_t(s.blockBegin), size_t(s.blockCount));
+    throw FormatError(path() + ": selection '" + name +
+                      "': its blocks lie outside the table /selections/blocks, the file is "
+                      "damaged");
+  const auto run = blocks_.subspan(size_t(s.blockBegin), size_t(s.blockCount));
+  // Renderers rely on the SPEC's promises (aligned octants inside the volume, in
+  // depth-first order, no overlap) to sort blocks and index per-size tables.
+  const int maxLog2 = std::min<int>(kMaxBlockLog2, header_.rootLog2);
+  for (size_t i = 0; i < run.size(); ++i) {
+    const BlockRecord& b = run[i];
+    const auto damaged = [&](const char* what) {
+      return FormatError(path() + ": selection '" + name + "': block " + std::to_string(i) +
+                         " in /selections/blocks " + what + ", the file is damaged");
+    };
+    if (b.log2Size < kMinBlockLog2 || b.log2Size > maxLog2) throw damaged("has an invalid size");
+    const uint32_t mask = (1u << b.log2Size) - 1;
+    if ((b.x & mask) || (b.y & mask) || (b.z & mask)) throw damaged("is not aligned to its size");
+    if (b.x >= header_.dims[0] || b.y >= header_.dims[1] || b.z >= header_.dims[2])
+      throw damaged("lies outside the volume");
+    if (i == 0) continue;
+    // The highest bit where two corners differ is the level at which the blocks part:
+    // the later one must lie in a later child there, and neither may span that level.
+    const BlockRecord& a = run[i - 1];
+    const uint32_t diff = (a.x ^ b.x) | (a.y ^ b.y) | (a.z ^ b.z);
+    if (diff == 0) throw damaged("repeats the block before it");
+    const int level = std::bit_width(diff) - 1;
+    const auto childAt = [level](const BlockRecord& r) {
+      return (r.x >> level & 1) | (r.y >> level & 1) << 1 | (r.z >> level & 1) << 2;
+    };
+    if (a.log2Size > level || b.log2Size > level) throw damaged("overlaps the block before it");
+    if (childAt(b) < childAt(a)) throw damaged("is out of depth-first order");
+  }
+  return run;
 }
 
 const SelectionRecord* OctvFile::findSelection(std::string_view name) const {

@@ -1,9 +1,10 @@
 // Reads a .octv file through one read-only memory mapping.
 //
 // open() checks the directory (magic, version, checksum, size, that every table
-// lies inside the file and is aligned) and, from format 1.1 on, each table's checksum;
-// the tables are then used in place, and a brick is checked and decompressed only
-// when readBrick() asks for it. No HDF5 call is made. The OctvFile owns the mapping;
+// lies inside the file and is aligned), from format 1.1 on each table's checksum, and
+// that the nodes form one breadth-first tree; the tables are then used in place.
+// blocks() checks a selection's blocks when asked for them, and a brick is checked
+// and decompressed only when readBrick() asks for it. No HDF5 call is made. The OctvFile owns the mapping;
 // every span and pointer it returns stays valid as long as the OctvFile lives, even
 // if the path is replaced meanwhile. All const members are thread-safe.
 #pragma once
@@ -39,7 +40,8 @@ class OctvFile {
   std::span<const Node> nodes() const { return nodes_; }
   std::span<const BrickRef> bricks() const { return bricks_; }
   std::span<const SelectionRecord> selections() const { return selections_; }
-  // The blocks of one selection; throws FormatError if its range is out of the table.
+  // The blocks of one selection; throws FormatError if its range is out of the table or
+  // a block breaks SPEC.md's rules (aligned, inside the volume, depth-first, disjoint).
   std::span<const BlockRecord> blocks(const SelectionRecord& s) const;
   std::string_view provenance() const { return provenance_; }
   // nullptr when no selection has that name.
@@ -58,6 +60,7 @@ class OctvFile {
  private:
   explicit OctvFile(const std::string& path);
   void validate();
+  void validateNodes() const;
   template <class T>
   std::span<const T> table(const TableRef& ref, const char* name) const;
 
