@@ -1,13 +1,16 @@
 #include "format/atomic_output.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdint>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <string_view>
 
 #include "format/error.h"
 
@@ -50,6 +53,41 @@ void fsyncPath(const std::string& path, int flags, const std::string& what) {
   ::close(fd);
 }
 
+// Parses all of `s` as a decimal number (a pid or counter in a temporary's name).
+bool parseNumber(std::string_view s, long long& value) {
+  if (s.empty() || s.size() > 18) return false;
+  value = 0;
+  for (char c : s) {
+    if (c < '0' || c > '9') return false;
+    value = value * 10 + (c - '0');
+  }
+  return true;
+}
+
+// Removes the temporaries ".<filename>.tmp-<pid>-<n>" in `dir` whose process no longer
+// exists: SIGKILL or a power cut leaves them, and nothing else would ever remove them.
+// A pid that exists (or that we may not signal) may still be writing: its file stays.
+std::vector<std::string> removeStaleTemporaries(const std::filesystem::path& dir,
+                                                const std::string& filename) {
+  std::vector<std::string> removed;
+  const std::string prefix = "." + filename + ".tmp-";
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string_view rest = std::string_view(name).substr(prefix.size());
+    const size_t dash = rest.find('-');
+    long long pid = 0, n = 0;
+    if (dash == std::string_view::npos || !parseNumber(rest.substr(0, dash), pid) ||
+        !parseNumber(rest.substr(dash + 1), n) || pid <= 0 || pid > INT32_MAX ||
+        pid == ::getpid())
+      continue;
+    if (::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;
+    if (::unlink(e.path().c_str()) == 0) removed.push_back(e.path().string());
+  }
+  return removed;
+}
+
 }  // namespace
 
 AtomicOutput::AtomicOutput(const std::string& target, bool overwrite) : target_(target) {
@@ -68,6 +106,7 @@ AtomicOutput::AtomicOutput(const std::string& target, bool overwrite) : target_(
     throw IoError("cannot write " + target + ": folder " + dir.string() + " does not exist");
   if (::access(dir.c_str(), W_OK) != 0)
     throw IoError("cannot write " + target + ": folder " + dir.string() + " is not writable");
+  stale_ = removeStaleTemporaries(dir, t.filename().string());
   std::string name = ".";
   name += t.filename().string();
   name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(gCounter++);

@@ -6,9 +6,13 @@
 // destructor removes an uncommitted temporary, and removeAllPendingOutputs() (safe
 // in a signal handler) removes every temporary still pending in this process, so
 // an interrupted run leaves neither a partial target nor a stray temporary.
+// SIGKILL runs no handler, so its temporary stays: the next AtomicOutput for the
+// same target removes every such temporary whose process (the pid in its name) no
+// longer exists, and lists them in staleRemoved() for the tool to report.
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace octvol::format {
 
@@ -22,12 +26,15 @@ class AtomicOutput {
 
   const std::string& tempPath() const { return temp_; }
   const std::string& target() const { return target_; }
+  // Temporaries of this target left by dead processes, removed by the constructor.
+  const std::vector<std::string>& staleRemoved() const { return stale_; }
   // fsync, rename over the target, fsync the folder. Throws IoError.
   void commit();
 
  private:
   std::string target_;
   std::string temp_;
+  std::vector<std::string> stale_;
   int slot_ = -1;  // index in the process-wide pending table
   bool committed_ = false;
 };

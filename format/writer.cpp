@@ -402,6 +402,9 @@ void Writer::commit() {
 }
 
 uint64_t Writer::storedBricks() const { return impl_->storedCount; }
+const std::vector<std::string>& Writer::staleTemporariesRemoved() const {
+  return impl_->out.staleRemoved();
+}
 uint64_t Writer::fileBytes() const { return impl_->fileBytes; }
 
 }  // namespace octvol::format

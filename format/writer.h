@@ -64,6 +64,8 @@ class Writer {
   void commit();
 
   uint64_t storedBricks() const;
+  // Temporaries of the target left by dead processes, removed on construction.
+  const std::vector<std::string>& staleTemporariesRemoved() const;
   uint64_t fileBytes() const;  // valid after finish()
 
  private:

@@ -152,6 +152,7 @@ class SlabBuilder {
     report_.fileBytes = writer_->fileBytes();
     report_.bricks = layout_.brickCount();
     report_.storedBricks = writer_->storedBricks();
+    report_.staleTemporariesRemoved = writer_->staleTemporariesRemoved();
     report_.nodes = tables.nodes.size();
     report_.valueMin = tables.valueMin;
     report_.valueMax = tables.valueMax;

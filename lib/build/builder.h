@@ -58,6 +58,8 @@ struct BuildReport {
   uint64_t bricks = 0, storedBricks = 0, nodes = 0, nanVoxels = 0;
   double valueMin = 0, valueMax = 0;
   std::vector<SelectionSummary> selections;
+  // Temporaries of the output left by killed builds, found and removed (format::AtomicOutput).
+  std::vector<std::string> staleTemporariesRemoved;
 };
 
 // Throws InputError (bad volume or NaN under kReject), UsageError (options), IoError.

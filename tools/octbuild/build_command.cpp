@@ -187,6 +187,9 @@ int runBuild(const BuildArgs& a) {
     opt.progress = [&bar](double f) { bar.update(f); };
     BuildReport r = buildOctreeVolume(*source, a.output, opt);
     bar.finish();
+    if (!a.quiet)
+      for (const std::string& t : r.staleTemporariesRemoved)
+        std::fprintf(stderr, "octbuild: note: removed %s, left by an interrupted run\n", t.c_str());
     if (!a.statsJson.empty())
       writeTextAtomically(a.statsJson, reportJson(r, a.input, a.output).dump(2) + "\n");
     if (!a.quiet) {
