@@ -27,7 +27,8 @@ add_executable(octvol_tests
   # Hardening (issue 6): damaged files, killed builds, concurrent use, bad command lines.
   hardening/process.cpp
   hardening/corruption_test.cpp
-  hardening/interruption_test.cpp)
+  hardening/interruption_test.cpp
+  hardening/concurrent_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_samples octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
