@@ -103,7 +103,9 @@ AtomicOutput::AtomicOutput(const std::string& target, bool overwrite) : target_(
   }
   fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
   if (!fs::is_directory(dir, ec))
-    throw IoError("cannot write " + target + ": folder " + dir.string() + " does not exist");
+    throw IoError("cannot write " + target + ": " +
+                  (fs::exists(dir, ec) ? dir.string() + " is not a folder"
+                                       : "folder " + dir.string() + " does not exist"));
   if (::access(dir.c_str(), W_OK) != 0)
     throw IoError("cannot write " + target + ": folder " + dir.string() + " is not writable");
   stale_ = removeStaleTemporaries(dir, t.filename().string());

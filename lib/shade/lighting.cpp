@@ -52,7 +52,7 @@ void Lighting::validate() const {
                      ", shininess " + std::to_string(shininess) + " (expected all 0 or more)");
   }
   if (!(depthCue >= 0.0f && depthCue <= 1.0f)) {
-    throw UsageError("depth cue " + std::to_string(depthCue) +
+    throw UsageError("--depth-cue " + std::to_string(depthCue) +
                      " is outside [0, 1] (expected 0 for "
                      "none up to 1 for black at the far end)");
   }

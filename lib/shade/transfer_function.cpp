@@ -291,8 +291,8 @@ TransferFunction TransferFunction::preset(const std::string& name, double lo, do
         {point(0.0, 0.0f, 0.0f, 0.0f, 0.0f), point(1.0, 1.0f, 1.0f, 1.0f, 1.0f)},
         TfInterpolation::kLinear);
   }
-  throw UsageError("unknown transfer-function preset '" + name +
-                   "' (expected one of: " + joinedPresetNames() + ", or a transfer-function file)");
+  throw UsageError("--preset '" + name + "': unknown transfer-function preset (expected one of: " +
+                   joinedPresetNames() + ", or --tf with a transfer-function file)");
 }
 
 // --- Evaluation -------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include <glm/geometric.hpp>
@@ -13,6 +14,10 @@
 
 namespace octvol {
 
+namespace {
+constexpr int kMaxHalfSamples = 1 << 22;  // 8 Mi samples along one ray
+}  // namespace
+
 ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm::dvec3& spacing) {
   constexpr uint32_t kMaxSide = 16384;
   if (cam.width == 0 || cam.height == 0 || cam.width > kMaxSide || cam.height > kMaxSide)
@@ -20,6 +25,12 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
                      " is out of range: each side must lie in 1.." + std::to_string(kMaxSide));
   if (!(cam.zoom > 0) || !std::isfinite(cam.zoom)) throw UsageError("--zoom must be positive");
   if (!(cam.step > 0) || !std::isfinite(cam.step)) throw UsageError("--step must be positive");
+  // An infinite or NaN angle would make every ray NaN: an empty image, no error.
+  if (!std::isfinite(cam.azimuthDeg))
+    throw UsageError("--azimuth must be a finite number of degrees (for a turntable, --orbit too)");
+  if (!std::isfinite(cam.elevationDeg))
+    throw UsageError("--elevation must be a finite number of degrees");
+  if (!std::isfinite(cam.rollDeg)) throw UsageError("--roll must be a finite number of degrees");
 
   // Camera frame in world axes: forward (eye to scene), right, up.
   glm::dvec3 forward;
@@ -77,7 +88,19 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
                                                                   glm::dvec3(0, 1 / spacing.y, 0),
                                                                   glm::dvec3(0, 0, 1 / spacing.z)));
   g.towardsViewer = glm::vec3(0, 0, -1);
-  const int reach = int(std::ceil(0.5 * diameter / stepWorld)) + 2;
+  // Samples per ray must fit an int (and a frame in reasonable time): a tiny --step
+  // would overflow the conversion below and silently render nothing.
+  const double halfSamples = std::ceil(0.5 * diameter / stepWorld);
+  if (!(halfSamples <= double(kMaxHalfSamples)))
+  {
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  "--step %g is too small for this volume (%.3g samples per ray, at most %d); "
+                  "give a larger --step",
+                  cam.step, 2 * halfSamples, 2 * kMaxHalfSamples);
+    throw UsageError(text);
+  }
+  const int reach = int(halfSamples) + 2;
   g.kNear = -reach;
   g.kFar = reach;
   return g;

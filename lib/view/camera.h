@@ -53,7 +53,8 @@ struct ViewGrid {
 };
 
 // Throws UsageError for an image size of 0 or beyond 16384, a zoom or step that is
-// not positive, or a direction parallel to `up`.
+// not positive, an angle that is not finite, a step so small that a ray would take
+// more than 2^23 samples, or a direction parallel to `up`.
 ViewGrid makeViewGrid(const CameraSpec& camera, const glm::u32vec3& dims,
                       const glm::dvec3& spacing);
 

@@ -174,7 +174,8 @@ int runBuild(const BuildArgs& a) {
   if (!type) throw UsageError("--type '" + a.type + "': expected uint8, uint16, int16 or float32");
   raw.type = *type;
   raw.byteOrder = parseByteOrder(a.endian, "--endian");
-  raw.headerBytes = a.header;
+  if (a.header < 0) throw UsageError("--header " + std::to_string(a.header) + ": expected 0 or more bytes");
+  raw.headerBytes = uint64_t(a.header);
   if (!a.spacing.empty()) raw.spacing = parseSpacing(a.spacing);
 
   std::unique_ptr<tbb::global_control> threads;

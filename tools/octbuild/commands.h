@@ -16,7 +16,7 @@ struct BuildArgs {
   std::string input, output;
   std::string dims, type = "uint8", endian = "little", spacing, ratios, nan = "reject";
   std::vector<std::string> ranges;
-  uint64_t header = 0;
+  int64_t header = 0;  // signed, so that a negative value is refused, not wrapped
   int brick = 32, level = 3, threads = 0;
   double background = 0.0;
   bool force = false, quiet = false;
