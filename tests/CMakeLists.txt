@@ -28,7 +28,8 @@ add_executable(octvol_tests
   hardening/process.cpp
   hardening/corruption_test.cpp
   hardening/interruption_test.cpp
-  hardening/concurrent_test.cpp)
+  hardening/concurrent_test.cpp
+  hardening/bad_cli_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_samples octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
