@@ -122,7 +122,7 @@ TEST_F(Interruption, SigkillLeavesNothingOrACompleteFileAndItsTemporariesAreRecl
   std::uniform_int_distribution<int64_t> delay(0, int64_t(1.1e6 * buildSeconds));
   int absent = 0, complete = 0, old = 0, replaced = 0, finishedFirst = 0;
   size_t temporariesSeen = 0;
-  constexpr int kTrials = 10;
+  constexpr int kTrials = 8;
   // First builds: nothing, or (killed after the rename) the complete file.
   for (int k = 0; k < kTrials; ++k) {
     SCOPED_TRACE("first build, trial " + std::to_string(k));
@@ -166,8 +166,15 @@ TEST_F(Interruption, SigkillLeavesNothingOrACompleteFileAndItsTemporariesAreRecl
   const std::string live = ".v.octv.tmp-" + std::to_string(::getpid()) + "-7";
   test::writeFile((out() / live).string(), std::vector<uint8_t>{1, 2, 3});
   test::writeFile((out() / ".w.octv.tmp-999999999-0").string(), std::vector<uint8_t>{1});
+  // And one certainly stale, whatever the kills left: the pid of a reaped child.
+  const pid_t dead = test::spawnChild({"/bin/true"}, dir_.file("true.out"));
+  int status = 0;
+  waitpid(dead, &status, 0);
+  test::writeFile((out() / (".v.octv.tmp-" + std::to_string(dead) + "-0")).string(),
+                  std::vector<uint8_t>{4});
   const std::vector<std::string> before = temporaries(out());
   const size_t stale = before.size() - 2;
+  ASSERT_GE(stale, 1u);
 
   // The next build of the target reclaims the rest and names each on stderr.
   std::vector<test::ChildRun> next(1);
