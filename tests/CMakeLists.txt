@@ -25,8 +25,14 @@ add_executable(octvol_tests
   shade/lighting_test.cpp
   rc/renderer_test.cpp
   tm/zplane_template_test.cpp
+  tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp
-  tm/tm_renderer_test.cpp)
+  # Hardening (issue 6): damaged files, killed builds, concurrent use, bad command lines.
+  hardening/process.cpp
+  hardening/corruption_test.cpp
+  hardening/interruption_test.cpp
+  hardening/concurrent_test.cpp
+  hardening/bad_cli_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_samples octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)

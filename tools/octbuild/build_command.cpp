@@ -174,7 +174,8 @@ int runBuild(const BuildArgs& a) {
   if (!type) throw UsageError("--type '" + a.type + "': expected uint8, uint16, int16 or float32");
   raw.type = *type;
   raw.byteOrder = parseByteOrder(a.endian, "--endian");
-  raw.headerBytes = a.header;
+  if (a.header < 0) throw UsageError("--header " + std::to_string(a.header) + ": expected 0 or more bytes");
+  raw.headerBytes = uint64_t(a.header);
   if (!a.spacing.empty()) raw.spacing = parseSpacing(a.spacing);
 
   std::unique_ptr<tbb::global_control> threads;
@@ -187,6 +188,9 @@ int runBuild(const BuildArgs& a) {
     opt.progress = [&bar](double f) { bar.update(f); };
     BuildReport r = buildOctreeVolume(*source, a.output, opt);
     bar.finish();
+    if (!a.quiet)
+      for (const std::string& t : r.staleTemporariesRemoved)
+        std::fprintf(stderr, "octbuild: note: removed %s, left by an interrupted run\n", t.c_str());
     if (!a.statsJson.empty())
       writeTextAtomically(a.statsJson, reportJson(r, a.input, a.output).dump(2) + "\n");
     if (!a.quiet) {
