@@ -28,7 +28,7 @@ target_link_libraries(octvol_lib
   PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json)
 
 # lib/image/: image buffers, output through OpenImageIO (only here), error metrics.
-add_library(octvol_image STATIC image/image.cpp image/metrics.cpp)
+add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp)
 target_include_directories(octvol_image PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings PkgConfig::OIIO)
 

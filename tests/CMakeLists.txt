@@ -20,6 +20,7 @@ add_executable(octvol_tests
   tools/render_cli_test.cpp
   image/image_test.cpp
   image/metrics_test.cpp
+  image/downsample_test.cpp
   shade/transfer_function_test.cpp
   shade/gradient_test.cpp
   shade/lighting_test.cpp
