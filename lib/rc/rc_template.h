@@ -71,6 +71,8 @@ class RcTemplate {
   int log2Size() const { return log2_; }
   // Pixel rectangle relative to the block's integer displacement.
   const PixelRect& rect() const { return rect_; }
+  // Memory held by the entries (the paper's template storage).
+  size_t bytes() const { return entries_.size() * sizeof(Entry); }
   const Entry& at(int ti, int tj) const {
     return entries_[size_t(tj - rect_.lo.y) * size_t(rect_.hi.x - rect_.lo.x + 1) + size_t(ti - rect_.lo.x)];
   }

@@ -244,6 +244,8 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
       for (const auto& r : records)
         if (!templates[r.log2Size]) templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
       st.templateSeconds = since(t);
+      for (const auto& tmpl : templates)
+        if (tmpl) st.templateBytes += tmpl->bytes();
     }
     // Each block's footprint (in parallel), then the tiles it reaches, in
     // front-to-back order.

@@ -65,6 +65,7 @@ struct FrameStats {
   uint64_t blocksProjected = 0;  // block-tile pairs walked
   uint64_t blocksSkipped = 0;    // block-tile pairs skipped because the tile was opaque
   uint64_t samples = 0;
+  uint64_t templateBytes = 0;    // RcTemplate entries built this frame (kTemplate)
   int threads = 0;
 };
 

@@ -216,6 +216,8 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
         templates[r.log2Size] = std::make_unique<TmTemplate>(*shapes[r.log2Size]);
     }
   st.templateSeconds = since(t);
+  for (const auto& tmpl : templates)
+    if (tmpl) st.templateBytes += tmpl->bytes();
 
   // Each block's polygons, then GL's vertices and triangle fans. Blocks whose
   // polygons miss the image are not drawn, so their textures are never bound.

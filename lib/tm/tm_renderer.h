@@ -72,6 +72,7 @@ struct TmFrameStats {
   uint64_t vertices = 0;
   uint64_t binds = 0, uploads = 0, evictions = 0;
   uint64_t residentBytes = 0;  // texture memory in use after the frame
+  uint64_t templateBytes = 0;  // TmTemplate subtemplates built this frame (kTemplate)
 };
 
 class TmRenderer {

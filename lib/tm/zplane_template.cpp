@@ -116,6 +116,13 @@ TmTemplate::TmTemplate(const TmBlockShape& shape) : shape_(shape) {
   }
 }
 
+uint64_t TmTemplate::bytes() const {
+  uint64_t total = 0;
+  for (const Subtemplate& s : subs_)
+    total += s.vertices.size() * sizeof(Vertex) + s.polygons.size() * sizeof(Polygon);
+  return total;
+}
+
 const TmTemplate::Subtemplate& TmTemplate::at(double q) const {
   // The last subtemplate starting at or below q.
   auto it = std::upper_bound(subs_.begin(), subs_.end(), q,

@@ -104,6 +104,8 @@ class TmTemplate {
   explicit TmTemplate(const TmBlockShape& shape);
   const TmBlockShape& shape() const { return shape_; }
   const std::vector<Subtemplate>& subtemplates() const { return subs_; }
+  // Memory held by the subtemplates' vertices and polygons.
+  uint64_t bytes() const;
   // The subtemplate serving offset q in [0, 1).
   const Subtemplate& at(double q) const;
   // Appends block b's polygons, back to front; or those of a block of this size
