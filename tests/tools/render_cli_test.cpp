@@ -2,7 +2,8 @@
 // built by octbuild: PNG/EXR/TIFF output and sizes, turntables, --stats and
 // --stats-json, the three methods (rc, rc-brute and rc on one thread byte-identical),
 // transfer-function files, and what each bad argument says and that it leaves no
-// image or temporary behind.
+// image or temporary behind; then the evaluation's pieces: --supersample, --compare,
+// and the memory figures.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -17,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "format/layout.h"
+#include "lib/image/downsample.h"
 #include "lib/image/image.h"
 #include "lib/image/metrics.h"
 #include "tests/test_util.h"
@@ -374,6 +377,157 @@ TEST_F(OctrenderCli, TextureMappingFlagsAreChecked) {
       EXPECT_NE(runs[i].out.find(k), std::string::npos) << k << " in: " << runs[i].out;
   }
   for (const std::string& e : entries(out_)) ADD_FAILURE() << "left in out/: " << e;
+}
+
+// ---- Evaluation: supersampling, --compare, memory figures ----
+
+nlohmann::json readJson(const std::string& path) {
+  const std::vector<uint8_t> bytes = test::readFile(path);
+  return nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
+}
+
+// --supersample N renders N*W x N*H with the same camera and box-filters it: exactly
+// the downsampled large render, pan included (the large render's pan is N times).
+TEST_F(OctrenderCli, SupersampleIsTheDownsampledLargeRenderExactly) {
+  const std::string view = " --azimuth 40 --elevation 15 --step 0.5 -q";
+  const std::string json = tmp_.file("ss.json");
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("ss.exr", "--method reference --size 40x30 --supersample 2 --pan 1.5,-2" +
+                                  view + " --stats-json " + shq(json)),
+      renderCommand("big.exr", "--method reference --size 80x60 --pan 3,-4" + view),
+      renderCommand("rc-ss.exr", "--method rc --size 40x30 --supersample 3" + view),
+      renderCommand("rc-big.exr", "--method rc --size 120x90" + view),
+  });
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  const Image ss = readImage(at("ss.exr"));
+  ASSERT_EQ(ss.width(), 40u);
+  ASSERT_EQ(ss.height(), 30u);
+  EXPECT_GT(coveredFraction(ss), 0.02);
+  EXPECT_EQ(ss.data(), downsample(readImage(at("big.exr")), 2).data());
+  EXPECT_EQ(readImage(at("rc-ss.exr")).data(), downsample(readImage(at("rc-big.exr")), 3).data());
+  // Supersampling changes the image: the plain 40x30 render differs.
+  ASSERT_EQ(render("plain.exr", "--method reference --size 40x30 --pan 1.5,-2" + view).exitCode, 0);
+  EXPECT_GT(compareImages(ss, readImage(at("plain.exr"))).maxAbs, 0.01);
+
+  const nlohmann::json j = readJson(json);
+  ASSERT_FALSE(j.is_discarded());
+  EXPECT_EQ(j["supersample"], 2);
+  EXPECT_EQ(j["image_bytes"], 80 * 60 * 16) << "the float image rendered into is the large one";
+  // Samples are those of the large render: about 4 times the plain one's.
+  const std::string plainJson = tmp_.file("plain.json");
+  ASSERT_EQ(render("plain2.exr", "--method reference --size 40x30 --pan 1.5,-2" + view +
+                                     " --stats-json " + shq(plainJson))
+                .exitCode,
+            0);
+  const double ratio = j["frames"][0]["samples"].get<double>() /
+                       readJson(plainJson)["frames"][0]["samples"].get<double>();
+  EXPECT_NEAR(ratio, 4.0, 0.3);
+}
+
+TEST_F(OctrenderCli, SupersampleFlagIsChecked) {
+  const std::vector<BadCase> cases = {
+      {"zero", volume_, "a.png", " --size 16x16 --supersample 0", 1, {"--supersample", "1..8"}},
+      {"nine", volume_, "b.png", " --size 16x16 --supersample 9", 1, {"--supersample"}},
+      {"too large", volume_, "c.png", " --size 4000x16 --supersample 5", 1,
+       {"--supersample", "16384"}},
+  };
+  std::vector<std::string> cmds;
+  for (const BadCase& c : cases) cmds.push_back(renderCommand(c.output, c.args));
+  const std::vector<test::RunResult> runs = runConcurrently(cmds);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    SCOPED_TRACE(cases[i].what);
+    EXPECT_EQ(runs[i].exitCode, cases[i].exitCode) << runs[i].out;
+    for (const std::string& k : cases[i].keywords)
+      EXPECT_NE(runs[i].out.find(k), std::string::npos) << k << " in: " << runs[i].out;
+  }
+  for (const std::string& e : entries(out_)) ADD_FAILURE() << "left in out/: " << e;
+}
+
+TEST_F(OctrenderCli, CompareReportsEachFramesErrorAgainstAnImage) {
+  const std::string view = " --size 48x40 --azimuth 60 --elevation 20";
+  ASSERT_EQ(render("truth.exr", "--method reference --no-early-termination -q" + view).exitCode, 0);
+  const std::string truth = at("truth.exr");
+  const std::string same = tmp_.file("same.json"), rc = tmp_.file("rc.json");
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("same.exr", "--method reference --no-early-termination --compare " +
+                                    shq(truth) + view + " --stats-json " + shq(same)),
+      renderCommand("rc.png", "--method rc --frames 2 --orbit 10 --compare " + shq(truth) + view +
+                                  " --stats-json " + shq(rc)),
+      renderCommand("quiet.png", "--compare " + shq(truth) + view + " -q"),
+  });
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_NE(runs[0].out.find("frame 0 against"), std::string::npos) << runs[0].out;
+  EXPECT_NE(runs[0].out.find("PSNR inf dB"), std::string::npos) << runs[0].out;
+  EXPECT_EQ(runs[2].out, "") << "-q prints nothing";
+
+  const nlohmann::json s = readJson(same);
+  ASSERT_FALSE(s.is_discarded());
+  const nlohmann::json& f = s["frames"][0];
+  EXPECT_EQ(f["compare_rmse"], 0.0);
+  EXPECT_EQ(f["compare_psnr_db"], 999.0);
+  EXPECT_EQ(f["compare_ssim"], 1.0);
+  EXPECT_EQ(f["compare_max_abs"], 0.0);
+
+  // rc against the reference: close, not identical (8-bit PNG, early termination), and
+  // the second frame is another view, so it differs more.
+  const nlohmann::json r = readJson(rc);
+  ASSERT_EQ(r["frames"].size(), 2u);
+  const double psnr0 = r["frames"][0]["compare_psnr_db"].get<double>();
+  EXPECT_GT(psnr0, 30.0);
+  EXPECT_LT(psnr0, 999.0);
+  EXPECT_LT(r["frames"][1]["compare_psnr_db"].get<double>(), psnr0);
+  for (const char* key : {"compare_rmse", "compare_ssim", "compare_max_abs"})
+    EXPECT_TRUE(r["frames"][1][key].is_number()) << key;
+}
+
+TEST_F(OctrenderCli, CompareRefusesAnotherSizeOrAMissingImage) {
+  ASSERT_EQ(render("small.png", "--size 20x10 -q").exitCode, 0);
+  const std::vector<BadCase> cases = {
+      {"other size", volume_, "a.png", " --size 30x10 --compare " + shq(at("small.png")), 1,
+       {"--compare", "20x10", "30x10"}},
+      {"missing", volume_, "b.png", " --size 20x10 --compare " + shq(tmp_.file("none.exr")), 4,
+       {"none.exr"}},
+  };
+  std::vector<std::string> cmds;
+  for (const BadCase& c : cases) cmds.push_back(renderCommand(c.output, c.args));
+  const std::vector<test::RunResult> runs = runConcurrently(cmds);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    SCOPED_TRACE(cases[i].what);
+    EXPECT_EQ(runs[i].exitCode, cases[i].exitCode) << runs[i].out;
+    for (const std::string& k : cases[i].keywords)
+      EXPECT_NE(runs[i].out.find(k), std::string::npos) << k << " in: " << runs[i].out;
+    EXPECT_FALSE(fs::exists(at(cases[i].output)));
+  }
+}
+
+// Table 3's figures: the node table, the float image, and the templates of the last
+// frame (none for the brute-force twins and the reference).
+TEST_F(OctrenderCli, StatsJsonHasTheMemoryFigures) {
+  const std::vector<std::string> methods = {"rc", "rc-brute", "reference", "tm", "tm-brute"};
+  std::vector<std::string> cmds;
+  for (const std::string& m : methods)
+    cmds.push_back(renderCommand(m + ".png", "--size 40x24 -q --method " + m + " --stats-json " +
+                                                 shq(tmp_.file(m + ".json"))));
+  cmds.push_back(shq(test::tool("octrender")) + " info --json " + shq(volume_));
+  const std::vector<test::RunResult> runs = runConcurrently(cmds);
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  const nlohmann::json info = nlohmann::json::parse(runs.back().out, nullptr, false);
+  ASSERT_FALSE(info.is_discarded()) << runs.back().out;
+  const uint64_t nodeBytes = info["octree"]["nodes"].get<uint64_t>() * sizeof(format::Node);
+  for (const std::string& m : methods) {
+    SCOPED_TRACE(m);
+    const nlohmann::json j = readJson(tmp_.file(m + ".json"));
+    ASSERT_FALSE(j.is_discarded());
+    EXPECT_EQ(j["octree_bytes"].get<uint64_t>(), nodeBytes);
+    EXPECT_EQ(j["image_bytes"], 40 * 24 * 16);
+    EXPECT_EQ(j["supersample"], 1);
+    const uint64_t templates = j["template_bytes"].get<uint64_t>();
+    EXPECT_EQ(templates, j["frames"][0]["template_bytes"].get<uint64_t>());
+    if (m == "rc" || m == "tm")
+      EXPECT_GT(templates, 0u);
+    else
+      EXPECT_EQ(templates, 0u);
+  }
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "common/text_output.h"
 #include "format/error.h"
 #include "format/reader.h"
+#include "lib/image/downsample.h"
 #include "lib/image/image.h"
 #include "lib/image/metrics.h"
 #include "lib/rc/renderer.h"
@@ -111,7 +112,16 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                 "for tm also the error against the reference raycaster");
   cmd->add_flag("--compare-reference", a.compareReference,
                 "print each frame's RMSE, PSNR and SSIM against the reference raycaster");
-  cmd->add_option("--stats-json", a.statsJson, "write the same as JSON here");
+  cmd->add_option("--supersample", a.supersample,
+                  "render N*W x N*H pixels with the same camera and average each N x N block\n"
+                  "(1..8; frame statistics are those of the large render)")
+      ->capture_default_str();
+  cmd->add_option("--compare", a.compare,
+                  "after each frame print its RMSE, PSNR, SSIM and largest difference against\n"
+                  "this image (same size, any format; e.g. a ground truth EXR)");
+  cmd->add_option("--stats-json", a.statsJson,
+                  "write the same as JSON here, with memory figures (octree, image and template\n"
+                  "bytes) and, with --compare, compare_* per frame");
   cmd->add_option("-j,--threads", a.threads, "worker threads (default: every core)");
   cmd->add_flag("-q,--quiet", a.quiet, "print nothing but errors");
   return cmd;
@@ -120,6 +130,7 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
 int runRender(const RenderArgs& a) {
   if (a.frames < 1 || a.frames > 100000) throw UsageError("--frames must lie in 1..100000");
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
+  if (a.supersample < 1 || a.supersample > 8) throw UsageError("--supersample must lie in 1..8");
   // Paths written at the end are checked now, so that a bad one costs no rendering.
   if (!a.statsJson.empty()) checkWritable(a.statsJson, "--stats-json");
   std::unique_ptr<tbb::global_control> threads;
@@ -192,6 +203,24 @@ int runRender(const RenderArgs& a) {
     const auto p = parseNumbers(a.pan, 2, "--pan");
     frame.camera.pan = glm::dvec2(p[0], p[1]);
   }
+  // Supersampling: N times the pixels over the same view; makeViewGrid shrinks the
+  // pixel by N, so the N x N sub-pixel centres average to the output pixel's centre.
+  const int n = a.supersample;
+  if (frame.camera.width * n > 16384 || frame.camera.height * n > 16384)
+    throw UsageError("--size '" + a.size + "' times --supersample " + std::to_string(n) +
+                     " exceeds 16384 pixels a side");
+  Image compareTo;
+  if (!a.compare.empty()) {
+    compareTo = readImage(a.compare);
+    if (compareTo.width() != frame.camera.width || compareTo.height() != frame.camera.height)
+      throw UsageError("--compare " + a.compare + " is " + std::to_string(compareTo.width()) + "x" +
+                       std::to_string(compareTo.height()) + " but the frames are " +
+                       std::to_string(frame.camera.width) + "x" +
+                       std::to_string(frame.camera.height) + " (--size)");
+  }
+  frame.camera.width *= uint32_t(n);
+  frame.camera.height *= uint32_t(n);
+  frame.camera.pan *= double(n);
   frame.camera.zoom = a.zoom;
   frame.camera.step = a.step;
   frame.shading = !a.noShading;
@@ -238,14 +267,16 @@ int runRender(const RenderArgs& a) {
   const bool print = a.stats && !a.quiet;
 
   nlohmann::json frames = nlohmann::json::array();
-  Image img, truth;
+  Image img, truth, rendered;  // rendered: the supersampled frame before downsampling
+  uint64_t templateBytes = 0;
   for (int f = 0; f < a.frames; ++f) {
     FrameOptions fr = frame;
     fr.camera.azimuthDeg = a.azimuth + a.orbit * f / a.frames;
     nlohmann::json j;
     if (tm) {
       TmFrameStats st;
-      tmr->render(fr, img, &st);
+      tmr->render(fr, n > 1 ? rendered : img, &st);
+      templateBytes = st.templateBytes;
       j = {{"wall_ms", 1e3 * st.wallSeconds},
            {"template_ms", 1e3 * st.templateSeconds},
            {"pasting_ms", 1e3 * st.pastingSeconds},
@@ -259,7 +290,8 @@ int runRender(const RenderArgs& a) {
            {"binds", st.binds},
            {"uploads", st.uploads},
            {"evictions", st.evictions},
-           {"resident_bytes", st.residentBytes}};
+           {"resident_bytes", st.residentBytes},
+           {"template_bytes", st.templateBytes}};
       if (print)
         std::printf(
             "frame %d: %.2f ms wall; template %.3f ms, pasting %.2f ms, binding and blending %.2f "
@@ -273,7 +305,8 @@ int runRender(const RenderArgs& a) {
             double(st.residentBytes) / 1048576.0);
     } else {
       FrameStats st;
-      rc->render(fr, img, &st);
+      rc->render(fr, n > 1 ? rendered : img, &st);
+      templateBytes = st.templateBytes;
       j = {{"wall_ms", 1e3 * st.wallSeconds},
            {"template_ms", 1e3 * st.templateSeconds},
            {"projection_cpu_ms", 1e3 * st.projectionSeconds},
@@ -281,6 +314,7 @@ int runRender(const RenderArgs& a) {
            {"blocks_projected", st.blocksProjected},
            {"blocks_skipped_opaque", st.blocksSkipped},
            {"samples", st.samples},
+           {"template_bytes", st.templateBytes},
            {"threads", st.threads}};
       if (print)
         std::printf(
@@ -290,12 +324,14 @@ int runRender(const RenderArgs& a) {
             1e3 * st.samplingSeconds, st.threads, (unsigned long long)st.blocksProjected,
             (unsigned long long)st.blocksSkipped, (unsigned long long)st.samples);
     }
+    if (n > 1) img = downsample(rendered, n);
     writeImage(img, framePath(a.output, f, a.frames));
     if (reference) {
       // The truth marches every ray to its end, as texture mapping does.
       FrameOptions all = fr;
       all.earlyTermination = false;
-      reference->render(all, truth);
+      reference->render(all, n > 1 ? rendered : truth);
+      if (n > 1) truth = downsample(rendered, n);
       const ImageDifference d = compareImages(img, truth);
       j["reference_rmse"] = d.rmse;
       j["reference_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
@@ -306,6 +342,17 @@ int runRender(const RenderArgs& a) {
             "frame %d against the reference raycaster: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, "
             "largest difference %.4f\n",
             f, d.rmse, d.psnr, d.ssim, d.maxAbs);
+    }
+    if (!a.compare.empty()) {
+      const ImageDifference d = compareImages(img, compareTo);
+      j["compare_rmse"] = d.rmse;
+      j["compare_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
+      j["compare_ssim"] = d.ssim;
+      j["compare_max_abs"] = d.maxAbs;
+      if (!a.quiet)
+        std::printf(
+            "frame %d against %s: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, largest difference %.4f\n", f,
+            a.compare.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs);
     }
     frames.push_back(j);
   }
@@ -330,6 +377,10 @@ int runRender(const RenderArgs& a) {
                         {"blocks", ss.blocks},
                         {"bytes_held", ss.extract.bytesHeld},
                         {"peak_rss_mib", peakRssMiB()},
+                        {"supersample", n},
+                        {"octree_bytes", h.nodes.bytes},
+                        {"image_bytes", uint64_t(frame.camera.width) * frame.camera.height * 16},
+                        {"template_bytes", templateBytes},
                         {"frames", frames}};
     if (tm) j["texture_bytes"] = tmr->textureBytes();
     writeTextAtomically(a.statsJson, j.dump(2) + "\n");

@@ -13,6 +13,8 @@ struct RenderArgs {
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
   double textureMemoryMB = 0;
   int frames = 1, threads = 0;
+  int supersample = 1;  // render at N times the size, then box-filter down
+  std::string compare;  // an image to measure each frame against
   bool noShading = false, mip = false, noEarlyTermination = false, stats = false, quiet = false;
   bool compareReference = false;
 };
