@@ -3,7 +3,7 @@
 // --stats-json, the three methods (rc, rc-brute and rc on one thread byte-identical),
 // transfer-function files, and what each bad argument says and that it leaves no
 // image or temporary behind; then the evaluation's pieces: --supersample, --compare,
-// and the memory figures.
+// the memory figures, and octrender compare.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -379,7 +379,7 @@ TEST_F(OctrenderCli, TextureMappingFlagsAreChecked) {
   for (const std::string& e : entries(out_)) ADD_FAILURE() << "left in out/: " << e;
 }
 
-// ---- Evaluation: supersampling, --compare, memory figures ----
+// ---- Evaluation: supersampling, --compare, memory figures, octrender compare ----
 
 nlohmann::json readJson(const std::string& path) {
   const std::vector<uint8_t> bytes = test::readFile(path);
@@ -528,6 +528,78 @@ TEST_F(OctrenderCli, StatsJsonHasTheMemoryFigures) {
     else
       EXPECT_EQ(templates, 0u);
   }
+}
+
+TEST_F(OctrenderCli, CompareCommandPrintsTheMetricsOfTwoImages) {
+  ASSERT_EQ(render("a.exr", "--size 32x24 -q --azimuth 10").exitCode, 0);
+  ASSERT_EQ(render("b.exr", "--size 32x24 -q --azimuth 14").exitCode, 0);
+  ASSERT_EQ(render("c.exr", "--size 24x24 -q").exitCode, 0);
+  const std::string cmp = shq(test::tool("octrender")) + " compare ";
+  const std::string a = shq(at("a.exr")), b = shq(at("b.exr"));
+
+  test::RunResult same = test::run(cmp + a + " " + a);
+  EXPECT_EQ(same.exitCode, 0) << same.out;
+  for (const char* word : {"RMSE        0.000000", "PSNR        inf dB", "SSIM        1.00000",
+                           "max abs     0.000000", "over 1/255  0.000% of pixels"})
+    EXPECT_NE(same.out.find(word), std::string::npos) << word << " in: " << same.out;
+
+  test::RunResult json = test::run(cmp + a + " " + b + " --json");
+  ASSERT_EQ(json.exitCode, 0) << json.out;
+  const nlohmann::json j = nlohmann::json::parse(json.out, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << json.out;
+  const ImageDifference d = compareImages(readImage(at("a.exr")), readImage(at("b.exr")));
+  EXPECT_DOUBLE_EQ(j["rmse"].get<double>(), d.rmse);
+  EXPECT_DOUBLE_EQ(j["psnr_db"].get<double>(), d.psnr);
+  EXPECT_DOUBLE_EQ(j["ssim"].get<double>(), d.ssim);
+  EXPECT_DOUBLE_EQ(j["max_abs"].get<double>(), d.maxAbs);
+  EXPECT_DOUBLE_EQ(j["fraction_over"].get<double>(), d.fractionOver);
+  EXPECT_GT(d.rmse, 0.0);
+  EXPECT_EQ(j["channels"], "rgba");
+  EXPECT_EQ(j["width"], 32);
+
+  // --rgb: an image and the same colours with alpha halved differ only in alpha.
+  Image half = readImage(at("a.exr"));
+  for (size_t i = 3; i < half.data().size(); i += 4) half.data()[i] *= 0.5f;
+  writeImage(half, at("half.exr"));
+  const nlohmann::json rgba =
+      nlohmann::json::parse(test::run(cmp + a + " " + shq(at("half.exr")) + " --json").out);
+  const nlohmann::json rgb =
+      nlohmann::json::parse(test::run(cmp + a + " " + shq(at("half.exr")) + " --json --rgb").out);
+  EXPECT_GT(rgba["rmse"].get<double>(), 0.0);
+  EXPECT_EQ(rgb["rmse"].get<double>(), 0.0);
+  EXPECT_EQ(rgb["channels"], "rgb");
+
+  // A PGM (grey, no alpha) against the same grey as PNG: equal within an 8-bit step.
+  const uint8_t grey[8] = {0, 40, 80, 120, 160, 200, 240, 255};
+  std::string pgm = "P5\n4 2\n255\n";
+  pgm.append(reinterpret_cast<const char*>(grey), sizeof grey);
+  test::writeFile(at("g.pgm"), pgm.data(), pgm.size());
+  Image g(4, 2);
+  for (uint32_t i = 0; i < 8; ++i) {
+    float* p = g.pixel(i % 4, i / 4);
+    p[0] = p[1] = p[2] = float(grey[i]) / 255.0f;
+    p[3] = 1.0f;
+  }
+  writeImage(g, at("g.png"));
+  test::RunResult pg = test::run(cmp + shq(at("g.pgm")) + " " + shq(at("g.png")) + " --json");
+  ASSERT_EQ(pg.exitCode, 0) << pg.out;
+  EXPECT_LT(nlohmann::json::parse(pg.out)["max_abs"].get<double>(), 1e-6);
+
+  // Sizes that differ: exit 1 naming both; a missing file: exit 4 naming it.
+  test::RunResult sizes = test::run(cmp + a + " " + shq(at("c.exr")));
+  EXPECT_EQ(sizes.exitCode, 1) << sizes.out;
+  for (const char* word : {"32x24", "24x24", "c.exr"})
+    EXPECT_NE(sizes.out.find(word), std::string::npos) << word << " in: " << sizes.out;
+  test::RunResult missing = test::run(cmp + a + " " + shq(tmp_.file("nothing.png")));
+  EXPECT_EQ(missing.exitCode, 4) << missing.out;
+  EXPECT_NE(missing.out.find("nothing.png"), std::string::npos) << missing.out;
+  test::RunResult notImage = test::run(cmp + shq(volume_) + " " + a);
+  EXPECT_EQ(notImage.exitCode, 4) << notImage.out;
+  EXPECT_NE(notImage.out.find("v.octv"), std::string::npos) << notImage.out;
+
+  test::RunResult help = test::run(shq(test::tool("octrender")) + " --help");
+  EXPECT_NE(help.out.find("octrender compare"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("--supersample"), std::string::npos) << help.out;
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
-// octrender: render a .octv file (raycasting or texture mapping), or describe it.
+// octrender: render a .octv file (raycasting or texture mapping), describe it, or compare
+// two images.
 #include <CLI/CLI.hpp>
 
 #include "common/info_command.h"
 #include "common/tool_main.h"
+#include "octrender/compare_command.h"
 #include "octrender/render_command.h"
 
 int main(int argc, char** argv) {
@@ -14,6 +16,9 @@ int main(int argc, char** argv) {
   octrender render ch2.octv -o turn.png --frames 36 --orbit 360 --method rc
   octrender render ch2.octv -o tm.png --method tm --texture-memory 4 --stats
   octrender render ct.octv -o bone.png --tf bone.tf --selection bone --subvolume 0,0,0:256,256,100
+  octrender render ml.octv -o ml.exr --method reference --step 0.125 --supersample 4
+  octrender render ml.octv -o rc.png --compare truth.exr --stats-json rc.json
+  octrender compare rc.png truth.exr --json
   octrender info ch2.octv --json
 
 )") + kExitCodeHelp);
@@ -21,11 +26,16 @@ int main(int argc, char** argv) {
   InfoArgs info;
   CLI::App* infoCmd = addInfoCommand(app, info);
   RenderArgs render;
-  addRenderCommand(app, render);
+  CLI::App* renderCmd = addRenderCommand(app, render);
+  CompareArgs compare;
+  addCompareCommand(app, compare);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : kExitUsage;
   }
-  return runTool("octrender", [&] { return infoCmd->parsed() ? runInfo(info) : runRender(render); });
+  return runTool("octrender", [&] {
+    if (infoCmd->parsed()) return runInfo(info);
+    return renderCmd->parsed() ? runRender(render) : runCompare(compare);
+  });
 }
