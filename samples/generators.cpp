@@ -7,6 +7,7 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <glm/vec2.hpp>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <type_traits>
@@ -68,6 +69,19 @@ double marschnerLobb(double x, double y, double z) {
   return (1.0 - std::sin(kPi * z / 2.0) + kAlpha * (1.0 + rhoR)) / (2.0 * (1.0 + kAlpha));
 }
 
+glm::dvec3 marschnerLobbGradient(double x, double y, double z) {
+  constexpr double kFm = 6.0, kAlpha = 0.25, kPi = std::numbers::pi;
+  constexpr double kNorm = 1.0 / (2.0 * (1.0 + kAlpha));
+  const double r = std::sqrt(x * x + y * y);
+  // d rho / dr = pi^2 f_M sin(2 pi f_M cos(pi r / 2)) sin(pi r / 2); d r / dx = x / r,
+  // with sin(pi r / 2) / r -> pi / 2 on the axis.
+  const double sinOverR = r > 1e-12 ? std::sin(kPi * r / 2.0) / r : kPi / 2.0;
+  const double dRhoOverR =
+      kPi * kPi * kFm * std::sin(2.0 * kPi * kFm * std::cos(kPi * r / 2.0)) * sinOverR;
+  return {kNorm * kAlpha * dRhoOverR * x, kNorm * kAlpha * dRhoOverR * y,
+          -kNorm * (kPi / 2.0) * std::cos(kPi * z / 2.0)};
+}
+
 namespace {
 
 // ---- Small helpers -------------------------------------------------------------
@@ -103,7 +117,7 @@ template <typename T>
 T storeValue(float v);
 template <>
 uint8_t storeValue<uint8_t>(float v) {
-  return uint8_t(std::clamp(v, 0.0f, 1.0f) * 255.0f + 0.5f);
+  return uint8_t(std::clamp(v, 0.0f, 1.0f) * float(kUint8Scale) + 0.5f);
 }
 template <>
 float storeValue<float>(float v) {
@@ -484,9 +498,7 @@ template <typename T>
 void SampleGenerator::fillMarschnerLobb(uint32_t z0, uint32_t nz, T* dst) const {
   const glm::u32vec3 dims = spec_.dims;
   // The standard grid: the first and last voxel of an axis on the cube's faces.
-  auto coord = [](uint32_t i, uint32_t n) {
-    return n > 1 ? -1.0 + 2.0 * double(i) / double(n - 1) : 0.0;
-  };
+  auto coord = [](uint32_t i, uint32_t n) { return marschnerLobbCoord(double(i), n); };
   auto fillRows = [&](const tbb::blocked_range2d<uint32_t>& r) {
     for (uint32_t z = r.rows().begin(); z < r.rows().end(); ++z) {
       for (uint32_t y = r.cols().begin(); y < r.cols().end(); ++y) {
@@ -496,13 +508,40 @@ void SampleGenerator::fillMarschnerLobb(uint32_t z0, uint32_t nz, T* dst) const 
           if constexpr (std::is_same_v<T, float>) {
             row[x] = float(v);
           } else {
-            row[x] = uint8_t(std::clamp(v, 0.0, 1.0) * 255.0 + 0.5);
+            row[x] = uint8_t(std::clamp(v, 0.0, 1.0) * kUint8Scale + 0.5);
           }
         }
       }
     }
   };
   tbb::parallel_for(tbb::blocked_range2d<uint32_t>(z0, z0 + nz, 1, 0, dims.y, kRowGrain), fillRows);
+}
+
+ValueRange storedValueRange(const SampleGenerator& generator) {
+  const SampleSpec& spec = generator.spec();
+  const uint32_t slabSlices =
+      uint32_t(std::clamp<uint64_t>((uint64_t(64) << 20) / spec.sliceBytes(), 1, 32));
+  const size_t slabVoxels = size_t(spec.dims.x) * spec.dims.y * slabSlices;
+  ValueRange range{std::numeric_limits<double>::infinity(),
+                   -std::numeric_limits<double>::infinity()};
+  auto scan = [&](auto& slab) {
+    for (uint32_t z = 0; z < spec.dims.z; z += slabSlices) {
+      const uint32_t nz = std::min(slabSlices, spec.dims.z - z);
+      generator.fillSlab(z, nz, slab.data());
+      const auto [lo, hi] = std::minmax_element(
+          slab.begin(), slab.begin() + ptrdiff_t(spec.dims.x) * spec.dims.y * nz);
+      range.lo = std::min(range.lo, double(*lo));
+      range.hi = std::max(range.hi, double(*hi));
+    }
+  };
+  if (spec.float32) {
+    std::vector<float> slab(slabVoxels);
+    scan(slab);
+  } else {
+    std::vector<uint8_t> slab(slabVoxels);
+    scan(slab);
+  }
+  return range;
 }
 
 }  // namespace octvol::samples

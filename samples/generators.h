@@ -30,6 +30,9 @@ enum class SampleKind {
   kDemo,           // a small knot plus two thin vessels, for the README demo
 };
 
+// A uint8 voxel stores round(kUint8Scale * value); a float32 voxel the value itself.
+inline constexpr double kUint8Scale = 255.0;
+
 struct SampleSpec {
   SampleKind kind = SampleKind::kKnot;
   glm::u32vec3 dims{0};  // voxels in x, y, z; each in [1, 2^31]
@@ -39,6 +42,8 @@ struct SampleSpec {
   uint64_t voxelBytes() const { return float32 ? 4 : 1; }
   uint64_t sliceBytes() const { return uint64_t(dims.x) * dims.y * voxelBytes(); }
   uint64_t totalBytes() const { return sliceBytes() * dims.z; }
+  // Stored value per unit of value (before uint8 rounding).
+  double valueScale() const { return float32 ? 1.0 : kUint8Scale; }
 };
 
 // The kind's usual size: knot 256^3, vessels 419x419x1218, Marschner-Lobb 41^3,
@@ -53,6 +58,16 @@ const char* sampleKindName(SampleKind kind);
 // (the standard grid, whose end voxels sit on the faces of the cube; an axis of
 // one voxel samples 0).
 double marschnerLobb(double x, double y, double z);
+// Its gradient (d/dx, d/dy, d/dz) at a point of [-1, 1]^3 (exact; finite on the z axis).
+glm::dvec3 marschnerLobbGradient(double x, double y, double z);
+// Where voxel coordinate v (continuous, voxel centres at integers) of an axis of n
+// voxels lies in the function's domain: -1 + 2 v / (n - 1), 0 for n = 1. The volume
+// stores the function at integer v; the analytic truth evaluates it between them.
+inline double marschnerLobbCoord(double v, uint32_t n) {
+  return n > 1 ? -1.0 + 2.0 * v / double(n - 1) : 0.0;
+}
+// d marschnerLobbCoord / dv: the chain-rule factor from domain to voxel units.
+inline double marschnerLobbCoordScale(uint32_t n) { return n > 1 ? 2.0 / double(n - 1) : 0.0; }
 
 // One piece of a tube's centre line, in voxel coordinates. The tube's value at a
 // point falls from peak on the centre line to 0 at distance `reach`, both taken
@@ -68,6 +83,15 @@ struct TubeSegment {
 // UsageError on bad dims;
 // after that the generator is immutable, so fillSlab may be called from several
 // threads at once.
+class SampleGenerator;
+// The smallest and largest stored voxel value of the volume, as octbuild records
+// them in the file (valueMin, valueMax), e.g. 0 and 255 for a uint8 volume using
+// the whole range. Generates the volume slab by slab.
+struct ValueRange {
+  double lo = 0, hi = 0;
+};
+ValueRange storedValueRange(const SampleGenerator& generator);
+
 class SampleGenerator {
  public:
   explicit SampleGenerator(const SampleSpec& spec);

@@ -21,6 +21,7 @@
 
 #include "format/error.h"
 #include "samples/generators.h"
+#include "samples/octsample_commands.h"
 
 namespace {
 
@@ -45,8 +46,9 @@ OutputFormat outputFormatFor(const std::string& path) {
   throw UsageError("-o " + path + ": the name must end in .raw, .nii or .nii.gz");
 }
 
-// "X,Y,Z" (or "XxYxZ"), each a whole number in [1, 2^31].
-glm::u32vec3 parseDims(const std::string& text) {
+}  // namespace
+
+glm::u32vec3 octvol::samples::parseDims(const std::string& text) {
   glm::u32vec3 dims(0);
   const char* p = text.data();
   const char* end = text.data() + text.size();
@@ -63,6 +65,8 @@ glm::u32vec3 parseDims(const std::string& text) {
   }
   return dims;
 }
+
+namespace {
 
 // ---- NIfTI-1 header ----------------------------------------------------------------
 
@@ -252,6 +256,7 @@ void writeSample(const Options& options) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string_view(argv[1]) == "truth") return runTruth(argc - 1, argv + 1);
   CLI::App app{
       "Writes a synthetic volume as a raw or NIfTI-1 file.\n"
       "Kinds: knot (256^3), vessels (419x419x1218), marschner-lobb (41^3), "
@@ -264,7 +269,9 @@ int main(int argc, char** argv) {
       "Examples:\n"
       "  octsample knot -o knot.raw\n"
       "  octsample marschner-lobb --float -o ml.nii.gz\n"
-      "  octsample vessels --dims 2048,2048,1024 --seed 7 -o big-vessels.raw");
+      "  octsample vessels --dims 2048,2048,1024 --seed 7 -o big-vessels.raw\n\n"
+      "`octsample truth marschner-lobb -o truth.exr ...` renders the analytic ground truth\n"
+      "(see octsample truth --help).");
   std::string kindName, dimsText;
   Options options;
   bool float32 = false;

@@ -16,6 +16,7 @@ add_executable(octvol_tests
   build/roundtrip_test.cpp
   build/real_volumes_test.cpp
   samples/generators_test.cpp
+  samples/analytic_truth_test.cpp
   tools/cli_test.cpp
   tools/render_cli_test.cpp
   image/image_test.cpp
