@@ -16,10 +16,12 @@ add_executable(octvol_tests
   build/roundtrip_test.cpp
   build/real_volumes_test.cpp
   samples/generators_test.cpp
+  samples/analytic_truth_test.cpp
   tools/cli_test.cpp
   tools/render_cli_test.cpp
   image/image_test.cpp
   image/metrics_test.cpp
+  image/downsample_test.cpp
   shade/transfer_function_test.cpp
   shade/gradient_test.cpp
   shade/lighting_test.cpp
