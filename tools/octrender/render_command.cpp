@@ -291,7 +291,11 @@ int runRender(const RenderArgs& a) {
            {"uploads", st.uploads},
            {"evictions", st.evictions},
            {"resident_bytes", st.residentBytes},
-           {"template_bytes", st.templateBytes}};
+           {"template_bytes", st.templateBytes},
+           {"extract_ms", 1e3 * st.extractSeconds},
+           {"blocks_extracted", st.blocksExtracted},
+           {"bytes_decompressed", st.bytesDecompressed},
+           {"blocks_classified", st.blocksClassified}};
       if (print)
         std::printf(
             "frame %d: %.2f ms wall; template %.3f ms, pasting %.2f ms, binding and blending %.2f "
