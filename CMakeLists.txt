@@ -12,6 +12,25 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(OCTVOL_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(OCTVOL_WERROR "Treat warnings as errors" OFF)
+option(OCTVOL_SANITIZE "Build and link everything with AddressSanitizer and UBSan" OFF)
+option(OCTVOL_FUZZ "Build the libFuzzer targets in fuzz/ (clang; implies OCTVOL_SANITIZE)" OFF)
+
+# Sanitizers apply to every target (libraries, tools, tests, the HDF5 plugin), so
+# they are set before any target exists. OCTVOL_FUZZ adds coverage instrumentation
+# to the same objects, so one tree serves the sanitized tests and the fuzz targets.
+if(OCTVOL_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "OCTVOL_FUZZ needs clang (libFuzzer): configure with "
+                      "-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++")
+endif()
+if(OCTVOL_SANITIZE OR OCTVOL_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  if(OCTVOL_FUZZ)
+    add_compile_options(-fsanitize=fuzzer-no-link)
+  endif()
+  include(cmake/sanitizer_env.cmake)
+endif()
 
 # Warning flags live in one INTERFACE target that every octvol target links.
 add_library(octvol_warnings INTERFACE)

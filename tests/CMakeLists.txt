@@ -33,4 +33,17 @@ target_compile_definitions(octvol_tests PRIVATE
   OCTVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(octvol_tests octbuild octrender octsample h5zzstd_octvol)
 include(GoogleTest)
-gtest_discover_tests(octvol_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+if(OCTVOL_SANITIZE OR OCTVOL_FUZZ)
+  # Sanitized builds run the suite as 4 GoogleTest shards, one process each: a
+  # process here takes seconds to start (ASan over OpenImageIO's ~260 shared
+  # libraries), and one per test would dominate CI. Leak suppressions and the
+  # h5dump wrapper come from cmake/sanitizer_env.cmake.
+  foreach(shard RANGE 3)
+    add_test(NAME octvol_tests_shard${shard} COMMAND octvol_tests)
+    set_tests_properties(octvol_tests_shard${shard} PROPERTIES TIMEOUT 1800
+      ENVIRONMENT "GTEST_TOTAL_SHARDS=4;GTEST_SHARD_INDEX=${shard};${OCTVOL_SANITIZER_ENV}"
+      ENVIRONMENT_MODIFICATION "PATH=path_list_prepend:${OCTVOL_SANITIZER_PATH_PREPEND}")
+  endforeach()
+else()
+  gtest_discover_tests(octvol_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()
