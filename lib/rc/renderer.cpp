@@ -136,12 +136,12 @@ struct Renderer::Impl {
           if (!k.empty()) spans.push_back({uint16_t(i - x0), uint16_t(j - y0), k});
         };
         for (int j = ja; j <= jb; ++j) {
-          const PixelAccum* row = &acc[(j - y0) * kTile - x0];
+          const PixelAccum* row = &acc[(j - y0) * kTile];  // pixel i is row[i - x0]
           if (job.tmpl) {
             // job.rect lies inside the template's rectangle shifted by job.shift.
             const RcTemplate::Entry* e = &job.tmpl->at(ia - job.shift.x, j - job.shift.y);
             for (int i = ia; i <= ib; ++i, ++e) {
-              if (e->span.empty() || opaque(row[i])) continue;
+              if (e->span.empty() || opaque(row[i - x0])) continue;
               if (e->certain)  // hit at every offset: paste, trim the ends
                 keep(i, j, {e->span.k0 + job.shift.z, e->span.k1 + job.shift.z});
               else  // the rim: the block may or may not be hit here
@@ -149,7 +149,7 @@ struct Renderer::Impl {
             }
           } else {
             for (int i = ia; i <= ib; ++i)
-              if (!opaque(row[i])) keep(i, j, intersectRay(g, i, j, job.box));
+              if (!opaque(row[i - x0])) keep(i, j, intersectRay(g, i, j, job.box));
           }
         }
         sums.projection += ticks() - t;
