@@ -135,7 +135,8 @@ class FrameShading {
     const float cue = 1.0f - depthCue_ * depth;
     const glm::vec3 world = gradient * inverseSpacing_;
     const float len2 = glm::dot(world, world);
-    if (len2 < 1e-12f) return rgb * ((ambient_ + diffuse_) * cue);
+    // Flat, or NaN next to a NaN voxel, or overflowing: no normal (as in shade()).
+    if (!(len2 >= 1e-12f && std::isfinite(len2))) return rgb * ((ambient_ + diffuse_) * cue);
     const float inv = 1.0f / std::sqrt(len2);
     float d = 0, sp = 0;
     for (int i = 0; i < count_; ++i) {

@@ -54,14 +54,16 @@ struct Lighting {
 
 // Shaded colour for base colour `rgb` at a sample whose gradient (volume units,
 // already in view space) is `gradient`; `viewDir` (unit length) points from the
-// sample to the viewer (view space). A gradient shorter than 1e-6 (a flat region)
-// has no normal: it gives rgb * (ambient + diffuse), unlit as if facing the light.
+// sample to the viewer (view space). A gradient shorter than 1e-6 (a flat region),
+// NaN (next to a NaN voxel) or too long for a float has no normal: it gives
+// rgb * (ambient + diffuse), unlit as if facing the light.
 // `depth` in [0,1] for depth cueing.
 inline glm::vec3 shade(const Lighting& lighting, const glm::vec3& rgb, const glm::vec3& gradient,
                        const glm::vec3& viewDir, float depth) {
   const float cue = 1.0f - lighting.depthCue * depth;
   const float gradientLength2 = glm::dot(gradient, gradient);
-  if (gradientLength2 < 1e-12f) return rgb * ((lighting.ambient + lighting.diffuse) * cue);
+  if (!(gradientLength2 >= 1e-12f && std::isfinite(gradientLength2)))
+    return rgb * ((lighting.ambient + lighting.diffuse) * cue);
 
   // The sign of N does not matter below (two-sided), so skip the negation.
   const glm::vec3 normal = gradient / std::sqrt(gradientLength2);
