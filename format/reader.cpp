@@ -20,6 +20,18 @@ void fillWith(void* dst, size_t count, double value) {
   std::fill_n(static_cast<T*>(dst), count, v);
 }
 
+// Whether corner a comes before corner b in depth-first (Morton) order, for any
+// 32-bit corners: the axis whose coordinates differ in the highest bit decides, z
+// before y before x on a tie (z holds the highest bit of each interleaved triple).
+bool mortonBefore(const BlockRecord& a, const BlockRecord& b) {
+  const uint32_t ca[3] = {a.x, a.y, a.z}, cb[3] = {b.x, b.y, b.z};
+  auto highestBitBelow = [](uint32_t p, uint32_t q) { return p < q && p < (p ^ q); };
+  int axis = 2;
+  for (int k : {1, 0})
+    if (highestBitBelow(ca[axis] ^ cb[axis], ca[k] ^ cb[k])) axis = k;
+  return ca[axis] < cb[axis];
+}
+
 int ceilLog2(uint32_t v) {
   int k = 0;
   while ((uint64_t(1) << k) < v) ++k;
@@ -117,7 +129,29 @@ size_t OctvFile::brickBytes() const {
 std::span<const BlockRecord> OctvFile::blocks(const SelectionRecord& s) const {
   if (s.blockBegin > blocks_.size() || s.blockCount > blocks_.size() - s.blockBegin)
     throw FormatError(path() + ": selection's blocks lie outside the block table");
-  return blocks_.subspan(size_t(s.blockBegin), size_t(s.blockCount));
+  const auto b = blocks_.subspan(size_t(s.blockBegin), size_t(s.blockCount));
+  // Renderers size and place their arrays by these records, and sort them assuming
+  // depth-first order: an edge out of range, a corner off its edge's grid or outside
+  // the volume, or a block not after the previous one's octant breaks them.
+  for (size_t i = 0; i < b.size(); ++i) {
+    const BlockRecord& r = b[i];
+    const bool sizeOk = r.log2Size >= kMinBlockLog2 && r.log2Size <= kMaxBlockLog2;
+    const uint32_t mask = sizeOk ? (1u << r.log2Size) - 1 : 0;
+    bool ok = sizeOk && ((r.x | r.y | r.z) & mask) == 0 && r.x < header_.dims[0] &&
+              r.y < header_.dims[1] && r.z < header_.dims[2];
+    if (ok && i > 0) {
+      const BlockRecord& q = b[i - 1];
+      const int k = q.log2Size;
+      const bool insidePrevious = (r.x >> k) == (q.x >> k) && (r.y >> k) == (q.y >> k) &&
+                                  (r.z >> k) == (q.z >> k);
+      ok = mortonBefore(q, r) && !insidePrevious;
+    }
+    if (!ok)
+      throw FormatError(path() + ": block record " + std::to_string(s.blockBegin + i) +
+                        " has an invalid size or corner, or is out of depth-first order; the "
+                        "file is damaged");
+  }
+  return b;
 }
 
 const SelectionRecord* OctvFile::findSelection(std::string_view name) const {
