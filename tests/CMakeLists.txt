@@ -23,9 +23,10 @@ add_executable(octvol_tests
   shade/transfer_function_test.cpp
   shade/gradient_test.cpp
   shade/lighting_test.cpp
-  rc/renderer_test.cpp)
+  rc/renderer_test.cpp
+  fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_samples octvol_warnings
+target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_samples octvol_fuzz_entries octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
 target_compile_definitions(octvol_tests PRIVATE
   OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
