@@ -19,6 +19,8 @@ packages=(
   mricron-data                    # real input: ch2.nii.gz MRI head
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
   python3                         # bench/ scripts
+  clang-14 libclang-rt-14-dev     # the sanitized build and libFuzzer (-fsanitize=fuzzer)
+  llvm-14                         # llvm-symbolizer: file and line in sanitizer reports
 )
 
 missing=()
