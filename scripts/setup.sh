@@ -20,6 +20,8 @@ packages=(
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
   python3                         # bench/ scripts
   python3-matplotlib              # bench/evaluate.py's charts
+  clang-14 libclang-rt-14-dev     # the sanitized build and libFuzzer (-fsanitize=fuzzer)
+  llvm-14                         # llvm-symbolizer: file and line in sanitizer reports
 )
 
 missing=()

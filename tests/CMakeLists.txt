@@ -34,9 +34,10 @@ add_executable(octvol_tests
   hardening/corruption_test.cpp
   hardening/interruption_test.cpp
   hardening/concurrent_test.cpp
-  hardening/bad_cli_test.cpp)
+  hardening/bad_cli_test.cpp
+  fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_samples octvol_warnings
+target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_samples octvol_fuzz_entries octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
 target_compile_definitions(octvol_tests PRIVATE
   OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
@@ -44,4 +45,17 @@ target_compile_definitions(octvol_tests PRIVATE
   OCTVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(octvol_tests octbuild octrender octsample h5zzstd_octvol)
 include(GoogleTest)
-gtest_discover_tests(octvol_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+if(OCTVOL_SANITIZE OR OCTVOL_FUZZ)
+  # Sanitized builds run the suite as 4 GoogleTest shards, one process each: a
+  # process here takes seconds to start (ASan over OpenImageIO's ~260 shared
+  # libraries), and one per test would dominate CI. Leak suppressions and the
+  # h5dump wrapper come from cmake/sanitizer_env.cmake.
+  foreach(shard RANGE 3)
+    add_test(NAME octvol_tests_shard${shard} COMMAND octvol_tests)
+    set_tests_properties(octvol_tests_shard${shard} PROPERTIES TIMEOUT 1800
+      ENVIRONMENT "GTEST_TOTAL_SHARDS=4;GTEST_SHARD_INDEX=${shard};${OCTVOL_SANITIZER_ENV}"
+      ENVIRONMENT_MODIFICATION "PATH=path_list_prepend:${OCTVOL_SANITIZER_PATH_PREPEND}")
+  endforeach()
+else()
+  gtest_discover_tests(octvol_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endif()
