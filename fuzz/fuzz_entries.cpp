@@ -109,6 +109,13 @@ std::vector<uint8_t> withChecksumsFixed(Bytes data) {
       std::memcpy(at, &r, sizeof(r));
     }
   }
+  // Format 1.1 checksums every table too (after the brick table's own fix-ups).
+  const format::TableRef* tables[] = {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance};
+  for (size_t k = 0; k < std::size(tables); ++k) {
+    const format::TableRef& r = *tables[k];
+    if (r.offset <= n && r.bytes <= n - r.offset)
+      h.tableChecksums[k] = format::checksum64(bytes.data() + r.offset, r.bytes);
+  }
   h.checksum = format::checksum64(&h, offsetof(FileHeader, checksum));
   std::memcpy(bytes.data(), &h, sizeof(h));
   return bytes;
