@@ -502,8 +502,11 @@ std::vector<Hostile> hostileCases(const FileHeader& h0, const std::vector<uint8_
       {"brick frame offset 0, not fill", [=](auto& b, FileHeader&) { put(b, ref, uint64_t(0)); }});
   c.push_back({"brick frame offset into the header",
                [=](auto& b, FileHeader&) { put(b, ref, uint64_t(16)); }});
-  for (const auto& [claim, raw] : std::vector<std::pair<uint64_t, size_t>>{
+  for (const auto& frame : std::vector<std::pair<uint64_t, size_t>>{
            {uint64_t(1) << 40, 16}, {~0ull - 2, 16}, {0, 16}, {512, 16}, {64, 64}}) {
+    // Plain copies: clang 14 cannot capture structured bindings in a lambda.
+    const uint64_t claim = frame.first;
+    const size_t raw = frame.second;
     c.push_back(
         {"brick frame claiming " + std::to_string(claim) + " bytes, holding " + std::to_string(raw),
          [=](auto& b, FileHeader&) {
@@ -536,8 +539,9 @@ std::vector<Hostile> hostileCases(const FileHeader& h0, const std::vector<uint8_
   // Selections: block ranges outside the blocks table.
   const uint64_t sel = h0.selections.offset;
   const uint64_t nBlocks = h0.blocks.count;
-  for (const auto& [begin, count] : std::vector<std::pair<uint64_t, uint64_t>>{
+  for (const auto& range : std::vector<std::pair<uint64_t, uint64_t>>{
            {nBlocks + 1, 0}, {0, nBlocks + 1}, {~0ull, 1}, {2, ~0ull - 1}, {nBlocks, ~0ull}}) {
+    const uint64_t begin = range.first, count = range.second;
     c.push_back({"selection blocks [" + std::to_string(begin) + ", +" + std::to_string(count) + ")",
                  [=](auto& b, FileHeader&) {
                    put(b, sel + offsetof(format::SelectionRecord, blockBegin), begin);
