@@ -89,13 +89,28 @@ class Watchdog {
   std::thread thread_;
 };
 
+// Sanitizers reserve terabytes of shadow memory, so address-space caps stay off under
+// them (gcc says so by __SANITIZE_ADDRESS__, clang 14 by __has_feature).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define OCTVOL_TEST_SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#define OCTVOL_TEST_SANITIZED 1
+#endif
+#endif
+#ifdef OCTVOL_TEST_SANITIZED
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 // Caps this process's address space at its current size plus `headroom` while alive,
 // so that a runaway allocation throws std::bad_alloc instead of exhausting the machine.
 // Sanitizers reserve terabytes of shadow memory: there the cap is left off.
 class AddressSpaceCap {
  public:
   explicit AddressSpaceCap(uint64_t headroom) {
-#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#ifdef OCTVOL_TEST_SANITIZED
     (void)headroom;
 #else
     getrlimit(RLIMIT_AS, &old_);
@@ -662,7 +677,8 @@ TEST_F(Corruption, OctrenderUnderMemoryAndTimeLimitsFailsCleanly) {
               "--preset",
               "bone",
               "-q"};
-    r.addressSpaceBytes = uint64_t(2) << 30;
+    // The children are sanitized too when this test is: no cap for them then.
+    r.addressSpaceBytes = kSanitized ? 0 : uint64_t(2) << 30;
     r.timeoutSeconds = 30;
     runs.push_back(r);
   }
