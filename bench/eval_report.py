@@ -264,7 +264,7 @@ def write(ev):
              "onto the middle of the scene, `--zoom 512/size`: blocks are extracted when a frame's "
              "footprint first reaches them, so a smaller window decompresses less).\n")
     L.append("![economy](economy.png)\n")
-    L.append("| study | x | decompressed MB | decompressed / raw | blocks | block memory MB | ms/frame | samples |")
+    L.append("| study | x | decompressed MB | decompressed / raw | blocks extracted | block memory MB | ms/frame | samples |")
     L.append("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in ev.econ:
         L.append(f"| {r['study']} | {r['x']:g} | {r['bytes_decompressed'] / 1e6:.2f} | "

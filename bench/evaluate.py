@@ -337,7 +337,8 @@ class Eval:
 
         def record(kind, x, j):
             rows.append({"study": kind, "x": x, "bytes_decompressed": j["bytes_decompressed"],
-                         "blocks": j["blocks"], "bytes_held": j["bytes_held"],
+                         "blocks": sum(fr.get("blocks_extracted", 0) for fr in j["frames"]),
+                         "bytes_held": j["bytes_held"],
                          "ms": j["median"]["wall_ms"], "samples": j["median"].get("samples", 0),
                          "peak_rss_mib": j["peak_rss_mib"], "raw_bytes": raw})
 
