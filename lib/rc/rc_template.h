@@ -21,10 +21,11 @@
 #pragma once
 
 #include <cstdint>
-#include <vector>
-
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <optional>
+#include <span>
+#include <vector>
 
 #include "format/layout.h"
 #include "lib/view/camera.h"
@@ -46,6 +47,15 @@ struct ClipBox {
 
 // The box of a block, [o - 0.5, o + s - 0.5), intersected with `clip`.
 ClipBox blockBox(const format::BlockRecord& b, const ClipBox& clip);
+
+// The sample box of the voxels [lo, hi) (default: the whole volume) within `dims`.
+// Throws UsageError when the subvolume does not meet the volume.
+ClipBox subvolumeClip(const glm::u32vec3& dims, const std::optional<glm::ivec3>& lo,
+                      const std::optional<glm::ivec3>& hi);
+
+// The blocks whose box meets `clip`, in their order (Section 5's subvolume).
+std::vector<format::BlockRecord> blocksMeeting(std::span<const format::BlockRecord> blocks,
+                                               const ClipBox& clip);
 
 // Shrinks [k0, k1] from both ends to the samples of pixel (i, j) inside `box`. The
 // samples inside a box form one run along a ray, so this gives exactly that run
@@ -74,7 +84,8 @@ class RcTemplate {
   // Memory held by the entries (the paper's template storage).
   size_t bytes() const { return entries_.size() * sizeof(Entry); }
   const Entry& at(int ti, int tj) const {
-    return entries_[size_t(tj - rect_.lo.y) * size_t(rect_.hi.x - rect_.lo.x + 1) + size_t(ti - rect_.lo.x)];
+    return entries_[size_t(tj - rect_.lo.y) * size_t(rect_.hi.x - rect_.lo.x + 1) +
+                    size_t(ti - rect_.lo.x)];
   }
 
  private:

@@ -85,16 +85,8 @@ struct Renderer::Impl {
       : dims(f.dims()),
         rootLog2(f.header().rootLog2),
         spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
-        setup(std::move(s)) {
-    glm::ivec3 lo(0), hi(dims);
-    if (setup.subvolumeLo) lo = glm::max(lo, *setup.subvolumeLo);
-    if (setup.subvolumeHi) hi = glm::min(hi, *setup.subvolumeHi);
-    if (glm::any(glm::greaterThanEqual(lo, hi)))
-      throw UsageError("--subvolume does not meet the volume (dims " + std::to_string(dims.x) + "x" +
-                       std::to_string(dims.y) + "x" + std::to_string(dims.z) + ")");
-    clip.lo = glm::vec3(lo) - 0.5f;
-    clip.hi = glm::vec3(hi) - 0.5f;
-  }
+        setup(std::move(s)),
+        clip(subvolumeClip(dims, setup.subvolumeLo, setup.subvolumeHi)) {}
 
   // Composites the tile at (tx, ty) into the image.
   void renderTile(const FrameContext& ctx, const FrameOptions& frame,
@@ -192,12 +184,8 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   }
   ChosenSelection chosen = chooseSelection(file, m.setup.selection, tf.supportLo(), tf.supportHi());
   setupStats_.selectionNote = chosen.note;
-  // Only blocks meeting the subvolume (Section 5), still in depth-first order.
-  std::vector<format::BlockRecord> kept;
-  for (const format::BlockRecord& b : chosen.blocks) {
-    const ClipBox box = blockBox(b, m.clip);
-    if (box.lo.x < box.hi.x && box.lo.y < box.hi.y && box.lo.z < box.hi.z) kept.push_back(b);
-  }
+  // Only blocks meeting the subvolume, still in depth-first order.
+  const std::vector<format::BlockRecord> kept = blocksMeeting(chosen.blocks, m.clip);
   setupStats_.blocks = kept.size();
   setupStats_.openSeconds = since(start);
   m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi(),

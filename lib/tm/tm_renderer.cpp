@@ -62,16 +62,8 @@ struct TmRenderer::Impl {
       : dims(f.dims()),
         rootLog2(f.header().rootLog2),
         spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
-        setup(std::move(s)) {
-    glm::ivec3 lo(0), hi(dims);
-    if (setup.subvolumeLo) lo = glm::max(lo, *setup.subvolumeLo);
-    if (setup.subvolumeHi) hi = glm::min(hi, *setup.subvolumeHi);
-    if (glm::any(glm::greaterThanEqual(lo, hi)))
-      throw UsageError("--subvolume does not meet the volume (dims " + std::to_string(dims.x) +
-                       "x" + std::to_string(dims.y) + "x" + std::to_string(dims.z) + ")");
-    clip.lo = glm::vec3(lo) - 0.5f;
-    clip.hi = glm::vec3(hi) - 0.5f;
-  }
+        setup(std::move(s)),
+        clip(subvolumeClip(dims, setup.subvolumeLo, setup.subvolumeHi)) {}
 
   glm::ivec3 textureDims(size_t i) const {
     const int s = 1 << blocks->record(i).log2Size;
@@ -141,11 +133,8 @@ TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
   const TransferFunction& tf = m.setup.transferFunction;
   ChosenSelection chosen = chooseSelection(file, m.setup.selection, tf.supportLo(), tf.supportHi());
   setupStats_.selectionNote = chosen.note;
-  std::vector<format::BlockRecord> kept;
-  for (const format::BlockRecord& b : chosen.blocks) {
-    const ClipBox box = blockBox(b, m.clip);
-    if (box.lo.x < box.hi.x && box.lo.y < box.hi.y && box.lo.z < box.hi.z) kept.push_back(b);
-  }
+  // Only blocks meeting the subvolume, still in depth-first order.
+  const std::vector<format::BlockRecord> kept = blocksMeeting(chosen.blocks, m.clip);
   setupStats_.blocks = kept.size();
   setupStats_.openSeconds = since(start);
   m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(),
