@@ -119,13 +119,19 @@ def chart_economy(ev):
                                   "share of the volume's x extent rendered",
                                   "image side, same view (pixels)",
                                   "image side, same pixel size (pixels)")):
-        rows = sorted((r for r in ev.econ if r["study"] == study), key=lambda r: r["x"])
-        xs = [r["x"] for r in rows]
-        ax.plot(xs, [r["bytes_decompressed"] / r["raw_bytes"] for r in rows], "o-", label="decompressed / raw")
-        ax.plot(xs, [r["bytes_held"] / (16 * r["raw_bytes"]) for r in rows], "s-",
-                label="block memory / (16 B x raw voxels)")
         ax2 = ax.twinx()
-        ax2.plot(xs, [r["ms"] for r in rows], "^-", color="tab:red", label="ms per frame")
+        for brick, style in ((32, "-"), (16, ":")):
+            rows = sorted((r for r in ev.econ if r["study"] == study and r.get("brick", 32) == brick),
+                          key=lambda r: r["x"])
+            if not rows:
+                continue
+            xs = [r["x"] for r in rows]
+            tag = f" ({brick}^3 bricks)" if study in ("subvolume", "window") else ""
+            ax.plot(xs, [r["bytes_decompressed"] / r["raw_bytes"] for r in rows], "o" + style,
+                    color="tab:blue", label="decompressed / raw" + tag)
+            ax.plot(xs, [r["bytes_held"] / (16 * r["raw_bytes"]) for r in rows], "s" + style,
+                    color="tab:green", label="block memory / (16 B x raw voxels)" + tag)
+            ax2.plot(xs, [r["ms"] for r in rows], "^" + style, color="tab:red", label="ms per frame" + tag)
         ax2.set_ylabel("ms per frame", color="tab:red")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("share of the raw volume")
@@ -181,6 +187,18 @@ def write(ev):
     for (case, size), front in sorted(fronts.items()):
         L.append(f"- {case} {size}: frontier " + ", ".join(
             f"{p['method']}@{f(p['step'], 2)} ({f(p['ms'])} ms, RMSE {p['rmse']:.4f})" for p in front))
+    # Cases whose rc error hardly moves from step 2 to step 0.5: the error is not along
+    # the ray but across the pixel.
+    flat = []
+    for key in sorted({(r["case"], r["size"]) for r in ev.c1}):
+        e = {r["step"]: r["rmse"] for r in ev.c1 if (r["case"], r["size"]) == key and r["method"] == "rc"}
+        if 0.5 in e and 2.0 in e and e[0.5] > 0 and e[2.0] / e[0.5] < 1.1:
+            flat.append(f"{key[0]} {key[1]} ({e[2.0]:.4f} at step 2, {e[0.5]:.4f} at 0.5)")
+    if flat:
+        L.append("\nWhere rc's error moves less than 10% from step 2 to step 0.5 ("
+                 + "; ".join(flat) + "), it does not come from the step: one ray per pixel "
+                 "against the truth's 4x4 aliases thin structures, which only more rays per pixel "
+                 "(`--supersample`) would remove.")
     L.append("")
 
     L.append("## 2. The paper's tables on this machine\n")
@@ -262,12 +280,16 @@ def write(ev):
              "subvolume shrinks (`--subvolume`, x extent), the image shrinks with the same view "
              "(fewer samples, the same blocks), and the image shrinks at the same pixel size (a window "
              "onto the middle of the scene, `--zoom 512/size`: blocks are extracted when a frame's "
-             "footprint first reaches them, so a smaller window decompresses less).\n")
+             "footprint first reaches them, so a smaller window decompresses less). Bricks are "
+             "decompressed whole, and each block's 2-voxel apron (its gradients' neighbours) reaches "
+             "into the bricks beside it, so decompression falls in steps of whole brick columns: the "
+             "subvolume and window studies run twice, on the default 32^3 bricks and on a copy built "
+             "with `--brick 16`. Block memory and time follow the scene itself.\n")
     L.append("![economy](economy.png)\n")
-    L.append("| study | x | decompressed MB | decompressed / raw | blocks extracted | block memory MB | ms/frame | samples |")
-    L.append("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    L.append("| study | x | bricks | decompressed MB | decompressed / raw | blocks extracted | block memory MB | ms/frame | samples |")
+    L.append("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in ev.econ:
-        L.append(f"| {r['study']} | {r['x']:g} | {r['bytes_decompressed'] / 1e6:.2f} | "
+        L.append(f"| {r['study']} | {r['x']:g} | {r.get('brick', 32)}^3 | {r['bytes_decompressed'] / 1e6:.2f} | "
                  f"{r['bytes_decompressed'] / r['raw_bytes']:.3f} | {r['blocks']} | {r['bytes_held'] / 1e6:.1f} | "
                  f"{f(r['ms'])} | {r['samples']:.0f} |")
     if getattr(ev, "sparse_rows", None):

@@ -120,7 +120,7 @@ class Eval:
         octv, build_json = self.build(name, src, src_args, ranges)
         inf = self.info(octv)
         d = {"name": name, "octv": octv, "source": src, "src_args": src_args, "info": inf,
-             "build": build_json, "raw_bytes": inf["raw_bytes"]}
+             "build": build_json, "raw_bytes": inf["raw_bytes"], "ranges": ranges}
         # VolPack reads raw uint8: the exported voxels.
         if name in ("ch2", "brainsmall"):
             if name == "ch2":
@@ -335,8 +335,8 @@ class Eval:
         lo, hi = d["info"]["value_range"]
         rows = []
 
-        def record(kind, x, j):
-            rows.append({"study": kind, "x": x, "bytes_decompressed": j["bytes_decompressed"],
+        def record(kind, x, j, brick=32):
+            rows.append({"study": kind, "x": x, "brick": brick, "bytes_decompressed": j["bytes_decompressed"],
                          "blocks": sum(fr.get("blocks_extracted", 0) for fr in j["frames"]),
                          "bytes_held": j["bytes_held"],
                          "ms": j["median"]["wall_ms"], "samples": j["median"].get("samples", 0),
@@ -352,23 +352,32 @@ class Eval:
                 f.write(f"octvol-tf 1\ninterpolation linear\n{s} 1 1 1 0\n{hi:g} 1 1 1 0.6\n")
             j = self.render_tf(ranged, f"e_range_{s}", tf)
             record("range", (hi - s) / (hi - lo), j)
+        # Bricks are decompressed whole, and a block's apron reaches 2 voxels into its
+        # neighbours' bricks: the subvolume and window studies run on the default 32^3
+        # bricks and again on 16^3 bricks, to show that granularity.
+        surface = [r for r in d["ranges"] if r.startswith("surface=")]
+        octv16, _ = self.build("ch2_brick16", d["source"], d["src_args"] + ["--brick", "16"], surface)
+        files = ((32, d), (16, dict(d, octv=octv16)))
         # Smaller subvolumes: the x extent cut to a fraction, centred.
         dims = d["info"]["dims"]
-        for frac in (1.0, 0.5, 0.25, 0.125):
-            w = max(1, round(dims[0] * frac))
-            x0 = (dims[0] - w) // 2
-            sub = f"{x0},0,0:{x0 + w},{dims[1]},{dims[2]}"
-            j = self.render(d, f"e_sub_{frac:g}", "rc", "surface", 256, 1.0, 3, ["--subvolume", sub])
-            record("subvolume", frac, j)
+        for brick, ds in files:
+            for frac in (1.0, 0.5, 0.25, 0.125):
+                w = max(1, round(dims[0] * frac))
+                x0 = (dims[0] - w) // 2
+                sub = f"{x0},0,0:{x0 + w},{dims[1]},{dims[2]}"
+                j = self.render(ds, f"e_sub_b{brick}_{frac:g}", "rc", "surface", 256, 1.0, a.frames,
+                                ["--subvolume", sub])
+                record("subvolume", frac, j, brick)
         # Smaller images of the same view (fewer samples), and smaller windows at the
         # same pixel size (a smaller part of the scene: fewer blocks extracted).
         for size in (64, 128, 256, 512) + (() if a.quick else (1024,)):
-            j = self.render(d, f"e_size_{size}", "rc", "surface", size, 1.0, 3)
+            j = self.render(d, f"e_size_{size}", "rc", "surface", size, 1.0, a.frames)
             record("image", size, j)
-        for size in (64, 128, 256, 512):
-            j = self.render(d, f"e_window_{size}", "rc", "surface", size, 1.0, 3,
-                            ["--zoom", f"{512 / size:g}"])
-            record("window", size, j)
+        for brick, ds in files:
+            for size in (64, 128, 256, 512):
+                j = self.render(ds, f"e_window_b{brick}_{size}", "rc", "surface", size, 1.0, a.frames,
+                                ["--zoom", f"{512 / size:g}"])
+                record("window", size, j, brick)
         self.write_csv("economy.csv", rows)
         self.econ = rows
         if not a.quick:
@@ -379,7 +388,7 @@ class Eval:
         out = os.path.join(self.images, f"{tag}.png")
         stats = os.path.join(self.work, f"stats_{tag}.json")
         cmd = [self.octrender, "render", d["octv"], "-o", out, "--method", "rc", "--tf", tf,
-               "--size", "256x256", "--frames", "3", "--orbit", "0", "--threads",
+               "--size", "256x256", "--frames", str(self.args.frames), "--orbit", "0", "--threads",
                str(self.args.threads), "--stats-json", stats, "-q"] + VIEW
         run(cmd)
         with open(stats) as f:
@@ -393,6 +402,7 @@ class Eval:
         """The vessels in their own box against the same vessels in a box 2x wider in
         x and y (4x the voxels): at the same pixel size, rc's time should follow the
         occupied voxels, the reference's the box."""
+        a = self.args
         d = self.dataset("vessels")
         nx, ny, nz = d["info"]["dims"]
         padded = os.path.join(self.work, "vessels_padded.raw")
@@ -417,7 +427,7 @@ class Eval:
         zoom = diam(nx, ny, nz) / diam(px, py, nz)
         res = []
         for label, ds, extra in (("own box", d, ["--zoom", f"{zoom:.6f}"]), ("2x wider box", big, [])):
-            j = self.render(ds, f"e_sparse_{label.replace(' ', '_')}", "rc", "surface", 512, 1.0, 3, extra)
+            j = self.render(ds, f"e_sparse_{label.replace(' ', '_')}", "rc", "surface", 512, 1.0, a.frames, extra)
             res.append({"box": label, "dims": "x".join(map(str, ds["info"]["dims"])),
                         "voxels": math.prod(ds["info"]["dims"]), "ms": j["median"]["wall_ms"],
                         "samples": j["median"]["samples"], "blocks": j["blocks"],
@@ -443,7 +453,7 @@ def main():
     ap.add_argument("--build", default=os.path.join(root, "build"))
     ap.add_argument("--out", default=None)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--frames", type=int, default=3, help="per run; frame 0 is a warm-up")
+    ap.add_argument("--frames", type=int, default=4, help="per run; frame 0 is a warm-up (default 4: a median of 3)")
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     if args.frames < 2:

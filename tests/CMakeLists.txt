@@ -2,6 +2,7 @@
 find_package(GTest REQUIRED)
 add_executable(octvol_tests
   test_util.cpp
+  scenes.cpp
   format/reader_test.cpp
   format/writer_test.cpp
   format/zstd_filter_test.cpp

@@ -52,6 +52,7 @@
 #include "lib/tm/tm_renderer.h"
 #include "lib/tm/zplane_template.h"
 #include "tests/memory_source.h"
+#include "tests/scenes.h"
 #include "tests/test_util.h"
 
 namespace octvol {
@@ -80,36 +81,12 @@ size_t at(const glm::u32vec3& d, uint32_t x, uint32_t y, uint32_t z) {
 
 // Soft blobs, peaking at `top`, and empty space between: surfaces at every angle.
 std::vector<uint8_t> blobs(const glm::u32vec3& d, uint64_t seed, double top = 255) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
-  for (int n = 0; n < 5; ++n) {
-    const glm::dvec3 c(u(rng) * d.x, u(rng) * d.y, u(rng) * d.z);
-    const double r = 4 + u(rng) * 0.3 * std::min({d.x, d.y, d.z});
-    for (uint32_t z = 0; z < d.z; ++z)
-      for (uint32_t y = 0; y < d.y; ++y)
-        for (uint32_t x = 0; x < d.x; ++x) {
-          const double t = 1 - std::hypot(x - c.x, y - c.y, z - c.z) / r;
-          uint8_t& o = v[at(d, x, y, z)];
-          if (t > 0) o = std::max(o, uint8_t(top * std::min(1.0, 1.3 * t)));
-        }
-  }
-  return v;
+  return test::blobs(d, seed, {.top = top});
 }
 
-// A smooth wave filling the volume (values 40..240): every block face lies inside
-// visible material.
-std::vector<uint8_t> wave(const glm::u32vec3& d) {
-  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z);
-  for (uint32_t z = 0; z < d.z; ++z)
-    for (uint32_t y = 0; y < d.y; ++y)
-      for (uint32_t x = 0; x < d.x; ++x) {
-        const double f =
-            140 + 60 * std::sin(x / 9.0) * std::cos(y / 11.0) + 40 * std::sin(z / 7.0 + x / 13.0);
-        v[at(d, x, y, z)] = uint8_t(std::clamp(f, 0.0, 255.0));
-      }
-  return v;
-}
+using test::describe;
+using test::identical;
+using test::wave;
 
 // 12^2 + 16^2 + 21^2 = 29^2: the view's pixel is exactly 29 / 58 = 0.5 voxel at zoom 1
 // on a 58-pixel image, and for axis-aligned views every grid quantity is a multiple
@@ -158,14 +135,6 @@ std::vector<CameraSpec> axisViews(uint32_t size, double zoom = 1, glm::dvec2 pan
   return v;
 }
 
-std::string describe(const CameraSpec& c) {
-  char s[200];
-  std::snprintf(s, sizeof s, "direction (%g,%g,%g) zoom %g pan (%g,%g) step %g %ux%u",
-                c.direction->x, c.direction->y, c.direction->z, c.zoom, c.pan.x, c.pan.y, c.step,
-                c.width, c.height);
-  return s;
-}
-
 // ---- measuring --------------------------------------------------------------
 
 std::string number(double v) {
@@ -173,11 +142,6 @@ std::string number(double v) {
   char s[32];
   std::snprintf(s, sizeof s, "%.6g", v);
   return s;
-}
-
-bool identical(const Image& a, const Image& b) {
-  return a.width() == b.width() && a.height() == b.height() &&
-         std::memcmp(a.data().data(), b.data().data(), a.data().size() * sizeof(float)) == 0;
 }
 
 size_t nonFinite(const Image& a) {

@@ -19,6 +19,7 @@
 #include "lib/rc/block_order.h"
 #include "lib/rc/rc_template.h"
 #include "tests/memory_source.h"
+#include "tests/scenes.h"
 #include "tests/test_util.h"
 
 namespace octvol {
@@ -26,27 +27,16 @@ namespace {
 
 // A few soft blobs and a thin tube: surfaces at many orientations, empty space.
 std::vector<uint8_t> scene(const glm::u32vec3& d, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
-  for (int n = 0; n < 4; ++n) {
-    const glm::dvec3 c(u(rng) * d.x, u(rng) * d.y, u(rng) * d.z);
-    const double r = 3 + u(rng) * 0.3 * std::min({d.x, d.y, d.z});
-    for (uint32_t z = 0; z < d.z; ++z)
-      for (uint32_t y = 0; y < d.y; ++y)
-        for (uint32_t x = 0; x < d.x; ++x) {
-          const double t = 1 - std::hypot(x - c.x, y - c.y, z - c.z) / r;
-          uint8_t& o = v[x + size_t(d.x) * (y + size_t(d.y) * z)];
-          if (t > 0) o = std::max(o, uint8_t(255 * std::min(1.0, 1.5 * t)));
-        }
-  }
+  std::vector<uint8_t> v = test::blobs(d, seed, {.count = 4, .minRadius = 3, .slope = 1.5});
   for (uint32_t z = 0; z < d.z; ++z) v[d.x / 2 + size_t(d.x) * (d.y / 3 + size_t(d.y) * z)] = 200;
   return v;
 }
 
-bool identical(const Image& a, const Image& b);
-float maxDifference(const Image& a, const Image& b);
-std::vector<CameraSpec> hardViews(uint32_t size);
+using test::identical;
+using test::maxDifference;
+
+// The hard views, plus 12 random ones.
+std::vector<CameraSpec> hardViews(uint32_t size) { return test::hardViews(size, 12); }
 
 class RendererTest : public testing::Test {
  protected:
@@ -105,42 +95,10 @@ class RendererTest : public testing::Test {
   std::unique_ptr<format::OctvFile> file_;
 };
 
-bool identical(const Image& a, const Image& b) {
-  return a.width() == b.width() && a.height() == b.height() &&
-         std::memcmp(a.data().data(), b.data().data(), a.data().size() * sizeof(float)) == 0;
-}
-
-float maxDifference(const Image& a, const Image& b) {
-  float m = 0;
-  for (size_t i = 0; i < a.data().size(); ++i) m = std::max(m, std::abs(a.data()[i] - b.data()[i]));
-  return m;
-}
-
 float coverage(const Image& a) {
   size_t n = 0;
   for (size_t i = 3; i < a.data().size(); i += 4) n += a.data()[i] > 0.01f;
   return float(n) / float(a.width() * a.height());
-}
-
-// The views templates find hard, plus random ones.
-std::vector<CameraSpec> hardViews(uint32_t size) {
-  std::vector<CameraSpec> views;
-  auto dir = [&](double x, double y, double z, double zoom = 1) {
-    CameraSpec c;
-    c.width = c.height = size;
-    c.direction = glm::dvec3(x, y, z);
-    c.up = std::abs(z) > 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(0, 0, 1);
-    c.zoom = zoom;
-    views.push_back(c);
-  };
-  dir(1, 0, 0), dir(0, -1, 0), dir(0, 0, 1), dir(-1, 0, 0);  // axis-aligned: zero components
-  dir(1, 1, 0), dir(1, -1, 1), dir(0, 1, 1);                 // 45-degree diagonals
-  dir(1, 1e-7, 0), dir(1e-6, -1, 1e-6), dir(1, 0, -1e-5);    // a hair off an axis
-  dir(0.3, 0.5, 0.8, 8.0), dir(-0.6, 0.2, 0.4, 0.125);       // zoom x8 and x1/8
-  std::mt19937_64 rng(42);
-  std::normal_distribution<double> n(0, 1);
-  for (int i = 0; i < 12; ++i) dir(n(rng), n(rng), n(rng), 0.7 + (i % 4) * 0.5);
-  return views;
 }
 
 TEST_F(RendererTest, TemplatesAndBruteForceAreBitIdentical) {

@@ -20,6 +20,7 @@
 #include "lib/image/metrics.h"
 #include "lib/select/block_ratios.h"
 #include "tests/memory_source.h"
+#include "tests/scenes.h"
 #include "tests/test_util.h"
 
 namespace octvol {
@@ -27,59 +28,13 @@ namespace {
 
 // Soft blobs: smooth surfaces at every orientation, and empty space between.
 std::vector<uint8_t> blobs(const glm::u32vec3& d, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0, 1);
-  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
-  for (int n = 0; n < 5; ++n) {
-    const glm::dvec3 c(u(rng) * d.x, u(rng) * d.y, u(rng) * d.z);
-    const double r = 4 + u(rng) * 0.3 * std::min({d.x, d.y, d.z});
-    for (uint32_t z = 0; z < d.z; ++z)
-      for (uint32_t y = 0; y < d.y; ++y)
-        for (uint32_t x = 0; x < d.x; ++x) {
-          const double t = 1 - std::hypot(x - c.x, y - c.y, z - c.z) / r;
-          uint8_t& o = v[x + size_t(d.x) * (y + size_t(d.y) * z)];
-          if (t > 0) o = std::max(o, uint8_t(255 * std::min(1.0, 1.2 * t)));
-        }
-  }
-  return v;
+  return test::blobs(d, seed, {.slope = 1.2});
 }
 
-// A smooth wave filling the volume: with blocks of 8^3 everywhere, its faces cross
-// the whole image.
-std::vector<uint8_t> wave(const glm::u32vec3& d) {
-  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z);
-  for (uint32_t z = 0; z < d.z; ++z)
-    for (uint32_t y = 0; y < d.y; ++y)
-      for (uint32_t x = 0; x < d.x; ++x) {
-        const double f =
-            140 + 60 * std::sin(x / 9.0) * std::cos(y / 11.0) + 40 * std::sin(z / 7.0 + x / 13.0);
-        v[x + size_t(d.x) * (y + size_t(d.y) * z)] = uint8_t(std::clamp(f, 0.0, 255.0));
-      }
-  return v;
-}
-
-std::vector<CameraSpec> hardViews(uint32_t size) {
-  std::vector<CameraSpec> views;
-  auto dir = [&](double x, double y, double z, double zoom = 1) {
-    CameraSpec c;
-    c.width = c.height = size;
-    c.direction = glm::dvec3(x, y, z);
-    c.up = std::abs(z) > 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(0, 0, 1);
-    c.zoom = zoom;
-    views.push_back(c);
-  };
-  dir(1, 0, 0), dir(0, -1, 0), dir(0, 0, 1);            // zero components
-  dir(1, 1, 0), dir(1, -1, 1);                          // diagonals
-  dir(1, 1e-7, 0), dir(1e-6, -1, 1e-6);                 // a hair off an axis
-  dir(0.3, 0.5, 0.8, 8.0), dir(-0.6, 0.2, 0.4, 0.125);  // zoom x8 and x1/8
-  dir(0.42, -0.71, 0.33, 1.4), dir(-0.2, -0.9, -0.4, 0.8);
-  return views;
-}
-
-std::string describe(const CameraSpec& c) {
-  return "direction " + std::to_string(c.direction->x) + "," + std::to_string(c.direction->y) +
-         "," + std::to_string(c.direction->z) + " zoom " + std::to_string(c.zoom);
-}
+using test::describe;
+using test::hardViews;
+using test::identical;
+using test::wave;
 
 class TmRendererTest : public testing::Test {
  protected:
@@ -114,11 +69,6 @@ class TmRendererTest : public testing::Test {
   std::string path_;
   std::unique_ptr<format::OctvFile> file_;
 };
-
-bool identical(const Image& a, const Image& b) {
-  return a.width() == b.width() && a.height() == b.height() &&
-         std::memcmp(a.data().data(), b.data().data(), a.data().size() * sizeof(float)) == 0;
-}
 
 // Classifying before interpolating differs from classifying after wherever the
 // transfer function bends inside a cell. For the translucent preset (piecewise

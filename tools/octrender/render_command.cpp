@@ -19,6 +19,7 @@
 #include "lib/image/metrics.h"
 #include "lib/rc/renderer.h"
 #include "lib/tm/tm_renderer.h"
+#include "octrender/frame_report.h"
 
 namespace octvol::tools {
 
@@ -54,6 +55,107 @@ double peakRssMiB() {
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   return double(ru.ru_maxrss) / 1024.0;
+}
+
+bool isTextureMapping(const RenderArgs& a) { return a.method == "tm" || a.method == "tm-brute"; }
+
+// The flags that choose the renderer and what it draws; for tm, the raycaster's
+// setup that TmSetup copies. Throws UsageError.
+RenderSetup setupFromArgs(const RenderArgs& a, const format::FileHeader& h) {
+  RenderSetup setup;
+  const bool tm = isTextureMapping(a);
+  if (a.method == "rc" || tm)
+    setup.method = RcMethod::kTemplate;
+  else if (a.method == "rc-brute")
+    setup.method = RcMethod::kBrute;
+  else if (a.method == "reference")
+    setup.method = RcMethod::kReference;
+  else
+    throw UsageError("--method '" + a.method +
+                     "': expected rc, rc-brute, reference, tm or tm-brute");
+  if (!tm && (a.textureMemoryMB != 0 || a.textureFormat != "rgba8"))
+    throw UsageError("--texture-memory and --texture-format apply to --method tm or tm-brute only");
+  if (!(a.textureMemoryMB >= 0) || a.textureMemoryMB > 1e9)
+    throw UsageError("--texture-memory must be 0 (unlimited) or a positive number of MB");
+  if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8")
+    throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8 or rgba16");
+  if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
+  if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
+  setup.transferFunction = !a.tf.empty()
+                               ? TransferFunction::load(a.tf)
+                               : TransferFunction::preset(a.preset.empty() ? "surface" : a.preset,
+                                                          h.valueMin, h.valueMax);
+  setup.selection = a.selection;
+  if (a.gradient == "zh")
+    setup.gradient = GradientOperator::kZuckerHummel;
+  else if (a.gradient == "central")
+    setup.gradient = GradientOperator::kCentralDifference;
+  else
+    throw UsageError("--gradient '" + a.gradient + "': expected zh or central");
+  if (!a.subvolume.empty()) {
+    const auto v = parseNumbers(a.subvolume, 6, "--subvolume");
+    setup.subvolumeLo = glm::ivec3(int(v[0]), int(v[1]), int(v[2]));
+    setup.subvolumeHi = glm::ivec3(int(v[3]), int(v[4]), int(v[5]));
+  }
+  return setup;
+}
+
+// The view and frame flags, at the output size (before --supersample).
+FrameOptions frameFromArgs(const RenderArgs& a) {
+  FrameOptions frame;
+  const auto size = parseNumbers(a.size, 2, "--size");
+  if (size[0] != std::floor(size[0]) || size[1] != std::floor(size[1]))
+    throw UsageError("--size '" + a.size + "': width and height must be whole numbers");
+  if (size[0] < 1 || size[1] < 1 || size[0] > 16384 || size[1] > 16384)
+    throw UsageError("--size '" + a.size + "': each side must lie in 1..16384");
+  frame.camera.width = uint32_t(size[0]);
+  frame.camera.height = uint32_t(size[1]);
+  frame.camera.azimuthDeg = a.azimuth;
+  frame.camera.elevationDeg = a.elevation;
+  frame.camera.rollDeg = a.roll;
+  if (!a.direction.empty()) {
+    const auto d = parseNumbers(a.direction, 3, "--direction");
+    frame.camera.direction = glm::dvec3(d[0], d[1], d[2]);
+  }
+  if (!a.up.empty()) {
+    const auto u = parseNumbers(a.up, 3, "--up");
+    frame.camera.up = glm::dvec3(u[0], u[1], u[2]);
+    if (u[0] == 0 && u[1] == 0 && u[2] == 0) throw UsageError("--up must not be the zero vector");
+  }
+  if (!a.pan.empty()) {
+    const auto p = parseNumbers(a.pan, 2, "--pan");
+    frame.camera.pan = glm::dvec2(p[0], p[1]);
+  }
+  frame.camera.zoom = a.zoom;
+  frame.camera.step = a.step;
+  frame.shading = !a.noShading;
+  frame.mip = a.mip;
+  frame.earlyTermination = !a.noEarlyTermination;
+  frame.lighting.depthCue = float(a.depthCue);
+  return frame;
+}
+
+// The texture mapper's setup: the raycaster's choices plus the texture flags.
+TmSetup tmSetupFrom(const RenderArgs& a, const RenderSetup& setup) {
+  TmSetup ts;
+  ts.method = a.method == "tm" ? TmMethod::kTemplate : TmMethod::kBrute;
+  ts.transferFunction = setup.transferFunction;
+  ts.selection = setup.selection;
+  ts.gradient = setup.gradient;
+  ts.subvolumeLo = setup.subvolumeLo;
+  ts.subvolumeHi = setup.subvolumeHi;
+  ts.textureMemory = uint64_t(a.textureMemoryMB * 1048576.0);
+  ts.textureFormat = a.textureFormat == "rgba8" ? TextureFormat::kRgba8 : TextureFormat::kRgba16;
+  ts.threads = a.threads;
+  return ts;
+}
+
+void checkImageExtension(const std::string& output) {
+  std::string e;
+  for (char c : std::filesystem::path(output).extension().string())
+    e += char(std::tolower(static_cast<unsigned char>(c)));
+  if (e != ".png" && e != ".tif" && e != ".tiff" && e != ".exr")
+    throw UsageError("-o " + output + ": the extension must be .png, .tif, .tiff or .exr");
 }
 
 }  // namespace
@@ -142,67 +244,10 @@ int runRender(const RenderArgs& a) {
   const double openSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  RenderSetup setup;
-  const bool tm = a.method == "tm" || a.method == "tm-brute";
-  if (a.method == "rc" || tm)
-    setup.method = RcMethod::kTemplate;
-  else if (a.method == "rc-brute")
-    setup.method = RcMethod::kBrute;
-  else if (a.method == "reference")
-    setup.method = RcMethod::kReference;
-  else
-    throw UsageError("--method '" + a.method +
-                     "': expected rc, rc-brute, reference, tm or tm-brute");
-  if (!tm && (a.textureMemoryMB != 0 || a.textureFormat != "rgba8"))
-    throw UsageError("--texture-memory and --texture-format apply to --method tm or tm-brute only");
-  if (!(a.textureMemoryMB >= 0) || a.textureMemoryMB > 1e9)
-    throw UsageError("--texture-memory must be 0 (unlimited) or a positive number of MB");
-  if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8")
-    throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8 or rgba16");
-  if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
-  if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
   const format::FileHeader& h = file->header();
-  setup.transferFunction = !a.tf.empty()
-                               ? TransferFunction::load(a.tf)
-                               : TransferFunction::preset(a.preset.empty() ? "surface" : a.preset,
-                                                          h.valueMin, h.valueMax);
-  setup.selection = a.selection;
-  if (a.gradient == "zh")
-    setup.gradient = GradientOperator::kZuckerHummel;
-  else if (a.gradient == "central")
-    setup.gradient = GradientOperator::kCentralDifference;
-  else
-    throw UsageError("--gradient '" + a.gradient + "': expected zh or central");
-  if (!a.subvolume.empty()) {
-    const auto v = parseNumbers(a.subvolume, 6, "--subvolume");
-    setup.subvolumeLo = glm::ivec3(int(v[0]), int(v[1]), int(v[2]));
-    setup.subvolumeHi = glm::ivec3(int(v[3]), int(v[4]), int(v[5]));
-  }
-
-  FrameOptions frame;
-  const auto size = parseNumbers(a.size, 2, "--size");
-  if (size[0] != std::floor(size[0]) || size[1] != std::floor(size[1]))
-    throw UsageError("--size '" + a.size + "': width and height must be whole numbers");
-  if (size[0] < 1 || size[1] < 1 || size[0] > 16384 || size[1] > 16384)
-    throw UsageError("--size '" + a.size + "': each side must lie in 1..16384");
-  frame.camera.width = uint32_t(size[0]);
-  frame.camera.height = uint32_t(size[1]);
-  frame.camera.azimuthDeg = a.azimuth;
-  frame.camera.elevationDeg = a.elevation;
-  frame.camera.rollDeg = a.roll;
-  if (!a.direction.empty()) {
-    const auto d = parseNumbers(a.direction, 3, "--direction");
-    frame.camera.direction = glm::dvec3(d[0], d[1], d[2]);
-  }
-  if (!a.up.empty()) {
-    const auto u = parseNumbers(a.up, 3, "--up");
-    frame.camera.up = glm::dvec3(u[0], u[1], u[2]);
-    if (u[0] == 0 && u[1] == 0 && u[2] == 0) throw UsageError("--up must not be the zero vector");
-  }
-  if (!a.pan.empty()) {
-    const auto p = parseNumbers(a.pan, 2, "--pan");
-    frame.camera.pan = glm::dvec2(p[0], p[1]);
-  }
+  const RenderSetup setup = setupFromArgs(a, h);
+  const bool tm = isTextureMapping(a);
+  FrameOptions frame = frameFromArgs(a);
   // Supersampling: N times the pixels over the same view; makeViewGrid shrinks the
   // pixel by N, so the N x N sub-pixel centres average to the output pixel's centre.
   const int n = a.supersample;
@@ -221,36 +266,14 @@ int runRender(const RenderArgs& a) {
   frame.camera.width *= uint32_t(n);
   frame.camera.height *= uint32_t(n);
   frame.camera.pan *= double(n);
-  frame.camera.zoom = a.zoom;
-  frame.camera.step = a.step;
-  frame.shading = !a.noShading;
-  frame.mip = a.mip;
-  frame.earlyTermination = !a.noEarlyTermination;
-  frame.lighting.depthCue = float(a.depthCue);
-  // Check the output's extension and folder before the (possibly long) setup.
-  {
-    const std::string ext = std::filesystem::path(a.output).extension().string();
-    std::string e;
-    for (char c : ext) e += char(std::tolower(static_cast<unsigned char>(c)));
-    if (e != ".png" && e != ".tif" && e != ".tiff" && e != ".exr")
-      throw UsageError("-o " + a.output + ": the extension must be .png, .tif, .tiff or .exr");
-  }
+  // Checked before the (possibly long) setup.
+  checkImageExtension(a.output);
 
   // One of two renderers; the frame loop below is the same for both.
   std::unique_ptr<Renderer> rc;
   std::unique_ptr<TmRenderer> tmr;
   if (tm) {
-    TmSetup ts;
-    ts.method = a.method == "tm" ? TmMethod::kTemplate : TmMethod::kBrute;
-    ts.transferFunction = setup.transferFunction;
-    ts.selection = setup.selection;
-    ts.gradient = setup.gradient;
-    ts.subvolumeLo = setup.subvolumeLo;
-    ts.subvolumeHi = setup.subvolumeHi;
-    ts.textureMemory = uint64_t(a.textureMemoryMB * 1048576.0);
-    ts.textureFormat = a.textureFormat == "rgba8" ? TextureFormat::kRgba8 : TextureFormat::kRgba16;
-    ts.threads = a.threads;
-    tmr = std::make_unique<TmRenderer>(*file, ts);
+    tmr = std::make_unique<TmRenderer>(*file, tmSetupFrom(a, setup));
   } else {
     rc = std::make_unique<Renderer>(*file, setup);
   }
@@ -277,59 +300,14 @@ int runRender(const RenderArgs& a) {
       TmFrameStats st;
       tmr->render(fr, n > 1 ? rendered : img, &st);
       templateBytes = st.templateBytes;
-      j = {{"wall_ms", 1e3 * st.wallSeconds},
-           {"template_ms", 1e3 * st.templateSeconds},
-           {"pasting_ms", 1e3 * st.pastingSeconds},
-           {"bind_blend_ms", 1e3 * st.bindBlendSeconds},
-           {"upload_ms", 1e3 * st.uploadSeconds},
-           {"classify_ms", 1e3 * st.classifySeconds},
-           {"readback_ms", 1e3 * st.readbackSeconds},
-           {"blocks_drawn", st.blocksDrawn},
-           {"polygons", st.polygons},
-           {"vertices", st.vertices},
-           {"binds", st.binds},
-           {"uploads", st.uploads},
-           {"evictions", st.evictions},
-           {"resident_bytes", st.residentBytes},
-           {"template_bytes", st.templateBytes},
-           {"extract_ms", 1e3 * st.extractSeconds},
-           {"blocks_extracted", st.blocksExtracted},
-           {"bytes_decompressed", st.bytesDecompressed},
-           {"blocks_classified", st.blocksClassified}};
-      if (print)
-        std::printf(
-            "frame %d: %.2f ms wall; template %.3f ms, pasting %.2f ms, binding and blending %.2f "
-            "ms, upload %.2f ms, classification %.2f ms, readback %.2f ms; %llu blocks, %llu "
-            "polygons; %llu binds, %llu uploads, %llu evictions, %.1f MiB resident\n",
-            f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.pastingSeconds,
-            1e3 * st.bindBlendSeconds, 1e3 * st.uploadSeconds, 1e3 * st.classifySeconds,
-            1e3 * st.readbackSeconds, (unsigned long long)st.blocksDrawn,
-            (unsigned long long)st.polygons, (unsigned long long)st.binds,
-            (unsigned long long)st.uploads, (unsigned long long)st.evictions,
-            double(st.residentBytes) / 1048576.0);
+      j = frameJson(st);
+      if (print) printFrame(f, st);
     } else {
       FrameStats st;
       rc->render(fr, n > 1 ? rendered : img, &st);
       templateBytes = st.templateBytes;
-      j = {{"wall_ms", 1e3 * st.wallSeconds},
-           {"template_ms", 1e3 * st.templateSeconds},
-           {"projection_cpu_ms", 1e3 * st.projectionSeconds},
-           {"sampling_cpu_ms", 1e3 * st.samplingSeconds},
-           {"blocks_projected", st.blocksProjected},
-           {"blocks_skipped_opaque", st.blocksSkipped},
-           {"samples", st.samples},
-           {"template_bytes", st.templateBytes},
-           {"threads", st.threads},
-           {"extract_ms", 1e3 * st.extractSeconds},
-           {"blocks_extracted", st.blocksExtracted},
-           {"bytes_decompressed", st.bytesDecompressed}};
-      if (print)
-        std::printf(
-            "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
-            "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples\n",
-            f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
-            1e3 * st.samplingSeconds, st.threads, (unsigned long long)st.blocksProjected,
-            (unsigned long long)st.blocksSkipped, (unsigned long long)st.samples);
+      j = frameJson(st);
+      if (print) printFrame(f, st);
     }
     if (n > 1) img = downsample(rendered, n);
     writeImage(img, framePath(a.output, f, a.frames));
@@ -339,28 +317,11 @@ int runRender(const RenderArgs& a) {
       all.earlyTermination = false;
       reference->render(all, n > 1 ? rendered : truth);
       if (n > 1) truth = downsample(rendered, n);
-      const ImageDifference d = compareImages(img, truth);
-      j["reference_rmse"] = d.rmse;
-      j["reference_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
-      j["reference_ssim"] = d.ssim;
-      j["reference_max_abs"] = d.maxAbs;
-      if (!a.quiet && (a.stats || a.compareReference))
-        std::printf(
-            "frame %d against the reference raycaster: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, "
-            "largest difference %.4f\n",
-            f, d.rmse, d.psnr, d.ssim, d.maxAbs);
+      reportDifference(j, "reference", f, "the reference raycaster", compareImages(img, truth),
+                       !a.quiet && (a.stats || a.compareReference));
     }
-    if (!a.compare.empty()) {
-      const ImageDifference d = compareImages(img, compareTo);
-      j["compare_rmse"] = d.rmse;
-      j["compare_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
-      j["compare_ssim"] = d.ssim;
-      j["compare_max_abs"] = d.maxAbs;
-      if (!a.quiet)
-        std::printf(
-            "frame %d against %s: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, largest difference %.4f\n", f,
-            a.compare.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs);
-    }
+    if (!a.compare.empty())
+      reportDifference(j, "compare", f, a.compare, compareImages(img, compareTo), !a.quiet);
     frames.push_back(j);
   }
   if (print)

@@ -1,0 +1,47 @@
+// Scenes, views and image checks shared by the renderer tests (rc, tm and the
+// FailureCases suite), so that a bound measured on one scene means the same scene
+// everywhere it is quoted.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "lib/image/image.h"
+#include "lib/view/camera.h"
+
+namespace octvol::test {
+
+// Soft spherical blobs at seeded random places, with empty space between: surfaces
+// at every orientation. Each blob's value rises linearly from its rim to `top`,
+// reached `1 / slope` of the way in (so a larger slope gives a steeper, thinner
+// shell). Radii are minRadius + up to 0.3 of the volume's smallest side.
+struct BlobShape {
+  int count = 5;
+  double minRadius = 4;
+  double slope = 1.3;
+  double top = 255;
+};
+std::vector<uint8_t> blobs(const glm::u32vec3& dims, uint64_t seed, const BlobShape& shape = {});
+
+// A smooth wave filling the whole volume (values about 40..240): every block face
+// lies inside visible material.
+std::vector<uint8_t> wave(const glm::u32vec3& dims);
+
+// The views that templates and texture slicing find hard, square images of `size`:
+// all six axis-aligned directions and some with one zero component, 45-degree
+// diagonals, directions 1e-7..1e-5 off an axis, zoom x8 and x1/8, two fixed oblique
+// views, then `randomViews` seeded random directions at zooms 0.7..2.2.
+std::vector<CameraSpec> hardViews(uint32_t size, int randomViews = 0);
+
+// "direction (x,y,z) zoom z pan (x,y) step s WxH", for failure messages.
+std::string describe(const CameraSpec& camera);
+
+// Same size and the same float bits in every channel.
+bool identical(const Image& a, const Image& b);
+// The largest per-channel absolute difference (the images must be the same size).
+float maxDifference(const Image& a, const Image& b);
+
+}  // namespace octvol::test
