@@ -135,11 +135,14 @@ def chart_economy(ev):
         ax2.set_ylabel("ms per frame", color="tab:red")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("share of the raw volume")
+        ax.set_ylim(0, 1.05)
         if study in ("image", "window"):
             ax.set_xscale("log", base=2)
             ax2.set_yscale("log")
+        else:
+            ax2.set_ylim(bottom=0)
         ax.set_title(f"ch2, rc: {study}", fontsize=9)
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=6, loc="best")
         ax.grid(True, lw=0.3)
     fig.tight_layout()
     fig.savefig(os.path.join(ev.out, "economy.png"), dpi=110)
@@ -284,7 +287,8 @@ def write(ev):
              "decompressed whole, and each block's 2-voxel apron (its gradients' neighbours) reaches "
              "into the bricks beside it, so decompression falls in steps of whole brick columns: the "
              "subvolume and window studies run twice, on the default 32^3 bricks and on a copy built "
-             "with `--brick 16`. Block memory and time follow the scene itself.\n")
+             "with `--brick 16`. Blocks too are kept whole (up to 32^3 here), so a subvolume narrower than "
+             "a block still holds every block it meets.\n")
     L.append("![economy](economy.png)\n")
     L.append("| study | x | bricks | decompressed MB | decompressed / raw | blocks extracted | block memory MB | ms/frame | samples |")
     L.append("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
