@@ -175,7 +175,8 @@ def write(ev):
              "gradients), the Marschner-Lobb case unshaded. Ground truth: the reference raycaster at "
              f"step 1/8 with 4x4 supersampled pixels and no early termination; for Marschner-Lobb, "
              "the analytic function rendered the same way, so its errors include reconstruction "
-             "from 64^3 voxels. VolPack (shear-warp, one thread) renders the ramp cases with the "
+             "from 64^3 voxels. VolPack (shear-warp, one thread) renders the ramp cases (not the "
+             "vessels, whose ramp from 0 would select the whole 214-million-voxel box) with the "
              "same view, the ramp opacity over the same range, grey colour and matching lights "
              "(bench/volpack/vp_render.c says what differs); it is compared in RGB over black. "
              "Error: RMSE over premultiplied RGBA in [0, 1].\n")

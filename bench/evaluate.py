@@ -128,6 +128,8 @@ class Eval:
                 d["raw"], d["header"] = raw, 0
             else:
                 d["raw"], d["header"] = BRAINSMALL, 62
+        elif name == "knot":
+            d["raw"], d["header"] = src, 0
         self.datasets[name] = d
         self.log(f"dataset {name}: {'x'.join(map(str, inf['dims']))} {inf['voxel_type']}, "
                  f"built in {time.time() - t:.1f} s")
@@ -184,6 +186,7 @@ class Eval:
         a = self.args
         cases = [("ch2-surface", "ch2", "surface", True), ("ch2-ramp", "ch2", "ramp", True),
                  ("brainsmall-ramp", "brainsmall", "ramp", True), ("knot-surface", "knot", "surface", True),
+                 ("knot-ramp", "knot", "ramp", True),
                  ("vessels-surface", "vessels", "surface", True), ("ml-ramp", "ml", "ramp", False)]
         sizes = {"ch2-surface": [256, 512], "knot-surface": [256, 512], "ch2-ramp": [256, 512]}
         if a.quick:
@@ -205,7 +208,7 @@ class Eval:
                                      "ms": m["wall_ms"], "rmse": m["compare_rmse"],
                                      "psnr_db": m["compare_psnr_db"], "ssim": m["compare_ssim"],
                                      "max_abs": m["compare_max_abs"], "command": j["command"]})
-                if volpack and "ramp" in case and ds in ("ch2", "brainsmall"):
+                if volpack and "ramp" in case and "raw" in d:
                     rows.append(self.volpack_point(volpack, d, case, size, truth, shading))
                 self.log(f"chart 1: {case} {size} done")
         self.write_csv("time_vs_error.csv", rows)
