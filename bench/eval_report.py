@@ -199,10 +199,9 @@ def write(ev):
         if 0.5 in e and 2.0 in e and e[0.5] > 0 and e[2.0] / e[0.5] < 1.1:
             flat.append(f"{key[0]} {key[1]} ({e[2.0]:.4f} at step 2, {e[0.5]:.4f} at 0.5)")
     if flat:
-        L.append("\nWhere rc's error moves less than 10% from step 2 to step 0.5 ("
-                 + "; ".join(flat) + "), it does not come from the step: one ray per pixel "
-                 "against the truth's 4x4 aliases thin structures, which only more rays per pixel "
-                 "(`--supersample`) would remove.")
+        L.append("\nWhere rc's error moves less than 10% from step 2 to step 0.5, it does not come from "
+                 "the step: one ray per pixel against the truth's 4x4 aliases thin structures, which only "
+                 "more rays per pixel (`--supersample`) would remove. Those cases: " + "; ".join(flat) + ".")
     L.append("")
 
     L.append("## 2. The paper's tables on this machine\n")
@@ -230,14 +229,15 @@ def write(ev):
              "both paths here pay the same exact trim at block faces (which is what makes rc and "
              "rc-brute bit-identical). Sampling dominates both then and now.\n")
     L.append("### Table 2: texture mapping, 512x512 (with templates / without)\n")
-    L.append("| dataset | mode | blocks | template ms | pasting ms | binding+blending ms | total ms | pasting speedup | total speedup | 4 MB budget: ms, uploads, evictions |")
+    L.append("| dataset | mode | blocks | template ms | pasting ms | binding+blending ms | total ms | pasting speedup | total speedup | 4 MB budget: ms (upload, binding+blending), uploads, evictions |")
     L.append("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |")
     for r in ev.t2:
         L.append(f"| {r['dataset']} | {r['mode']} | {r['blocks']} | {f(r['template_ms'], 3)} | "
                  f"{f(r['pasting_ms'], 2)} / {f(r['pasting_brute_ms'], 2)} | {f(r['bind_blend_ms'])} | "
                  f"{f(r['total_ms'])} / {f(r['total_brute_ms'])} | "
                  f"{r['pasting_brute_ms'] / r['pasting_ms']:.1f}x | {r['total_brute_ms'] / r['total_ms']:.2f}x | "
-                 f"{f(r['budget_4mb_ms'])}, {r['budget_4mb_uploads']:.0f}, {r['budget_4mb_evictions']:.0f} |")
+                 f"{f(r['budget_4mb_ms'])} ({f(r['budget_4mb_upload_ms'])}, {f(r['budget_4mb_bind_blend_ms'])}), "
+                 f"{r['budget_4mb_uploads']:.0f}, {r['budget_4mb_evictions']:.0f} |")
     L.append("\nThe paper's Table 2 (seconds):\n")
     L.append("| dataset | mode | template | pasting | binding+blending | total | pasting speedup | total speedup |")
     L.append("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
@@ -246,7 +246,11 @@ def write(ev):
     L.append("\nDifference that matters: the paper's pasting speedup (11-48x) carried its total (4.4-6.7x) "
              "because its brute-force intersection took seconds while hardware blended in a fraction of "
              "one. Here polygon generation is milliseconds either way and the total is dominated by "
-             "binding and blending, which llvmpipe does on the CPU, so the total speedup is near 1.\n")
+             "binding and blending, which llvmpipe does on the CPU, so the total speedup is near 1. "
+             "The 4 MB budget re-uploads every block every frame (the paper's swapping), yet on "
+             "llvmpipe binding and blending get cheaper by about what the uploads cost, most likely "
+             "because a texture uploaded just before its draw is still in the CPU's cache when it is "
+             "sampled, where tens of MB of resident textures are not.\n")
     L.append("![tables](tables.png)\n")
     L.append("### Table 3: memory and preprocessing\n")
     L.append("| dataset | dims | raw MB | file MB | octree MB | blocks MB | textures MB | image MB | templates MB | total MB | blocks | octree s | selection s | texture s | build total s | peak RSS MB |")

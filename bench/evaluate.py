@@ -276,6 +276,8 @@ class Eval:
                        "total_brute_ms": r["tm-brute"]["median"]["wall_ms"],
                        "budget_4mb_ms": b["median"]["wall_ms"], "budget_4mb_uploads": b["median"]["uploads"],
                        "budget_4mb_evictions": b["median"]["evictions"],
+                       "budget_4mb_upload_ms": b["median"]["upload_ms"],
+                       "budget_4mb_bind_blend_ms": b["median"]["bind_blend_ms"],
                        "classify_ms": r["tm"]["frames"][0]["classify_ms"],
                        "texture_mb": r["tm"]["texture_bytes"] / 1e6})
             if ds == "ch2" or ds == "knot":
