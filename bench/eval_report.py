@@ -32,9 +32,10 @@ PAPER_T3 = [  # dataset, dims, raw MB, octree MB, total MB, blocks, octree s, se
     ("Human Vessels", "419x419x1218", 204, 1.36, 1.88, 3190, 182, 4.5, None),
 ]
 
-MARKERS = {"rc": "o", "rc-brute": "s", "reference": "^", "tm": "D", "tm-brute": "v", "volpack": "*"}
+MARKERS = {"rc": "o", "rc-brute": "s", "reference": "^", "tm": "D", "tm-brute": "v", "tm-post": "P",
+           "volpack": "*"}
 COLOURS = {"rc": "tab:blue", "rc-brute": "tab:cyan", "reference": "tab:green", "tm": "tab:red",
-           "tm-brute": "tab:orange", "volpack": "tab:purple"}
+           "tm-brute": "tab:orange", "tm-post": "tab:brown", "volpack": "tab:purple"}
 
 
 def pareto(points):

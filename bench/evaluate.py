@@ -10,7 +10,8 @@ One command writes, into --out (default bench/results/eval-YYYYmmdd-HHMMSS):
 
 Sections:
   1. Time against error. Per case (dataset and transfer function) and image size,
-     each method (rc, rc-brute, reference, tm, tm-brute, and VolPack's shear-warp
+     each method (rc, rc-brute, reference, tm, tm-brute, tm-post: tm with
+     --texture-format value, and VolPack's shear-warp
      for the ramp cases) at sampling steps 0.5, 1 and 2: median wall time per frame
      (the same view repeated, frame 0 a warm-up) against the error from the ground
      truth, with the Pareto frontier. Ground truth: the reference raycaster at step
@@ -43,7 +44,9 @@ import time
 
 CH2 = "/usr/share/mricron/templates/ch2.nii.gz"
 BRAINSMALL = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
-METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute")
+METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute", "tm-post")
+# Methods that are octrender flags rather than a --method name.
+METHOD_FLAGS = {"tm-post": ["--method", "tm", "--texture-format", "value"]}
 STEPS = (0.5, 1.0, 2.0)
 VIEW = ["--azimuth", "30", "--elevation", "20"]
 TRUTH_STEP, TRUTH_SUPERSAMPLE = 0.125, 4
@@ -140,10 +143,11 @@ class Eval:
     def render(self, d, tag, method, preset, size, step, frames, extra=(), compare=None):
         out = os.path.join(self.images, f"{tag}.png")
         stats = os.path.join(self.work, f"stats_{tag}.json")
-        cmd = [self.octrender, "render", d["octv"], "-o", out, "--method", method,
-               "--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
-               "--frames", str(frames), "--orbit", "0", "--threads", str(self.args.threads),
-               "--stats-json", stats, "-q"] + VIEW + list(extra)
+        cmd = [self.octrender, "render", d["octv"], "-o", out] + \
+            METHOD_FLAGS.get(method, ["--method", method]) + \
+            ["--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
+             "--frames", str(frames), "--orbit", "0", "--threads", str(self.args.threads),
+             "--stats-json", stats, "-q"] + VIEW + list(extra)
         if compare:
             cmd += ["--compare", compare]
         run(cmd)

@@ -53,6 +53,14 @@ class Classifier {
     return a + at.t * (b - a);
   }
 
+  // The table itself, for a renderer that classifies elsewhere (TM's shader): entry
+  // x = (v - lo()) * scale() is visible for 0 <= x <= last(); last() < 0 means nothing is.
+  float lo() const { return lo_; }
+  float scale() const { return scale_; }
+  float last() const { return last_; }
+  const std::vector<float>& alphaTable() const { return alpha_; }
+  const std::vector<glm::vec3>& colourTable() const { return rgb_; }
+
  private:
   float lo_ = 0, scale_ = 0, last_ = 0;
   std::vector<float> alpha_;

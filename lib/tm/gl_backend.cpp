@@ -37,13 +37,17 @@ void main() {
 )";
 
 // Keeps the samples of the block's half-open box (the raycaster's test, on the same
-// grid expression), classifies by texture and, when asked, shades as
-// lib/shade/lighting.h does, on premultiplied colour.
+// grid expression), classifies (by texture, or from the interpolated value with the
+// raycaster's table and arithmetic) and, when asked, shades as lib/shade/lighting.h
+// does, on premultiplied colour.
 const char* kFragmentShader = R"(#version 330 core
 in vec3 vTex;
 flat in float vPlane;
 uniform sampler3D colourTex;
 uniform sampler3D gradientTex;
+uniform sampler1D tfTable;
+uniform bool postClassify;
+uniform float tfLo, tfScale, tfLast;
 uniform vec3 base, ex, ey, ez;
 uniform vec3 boxLo, boxHi;
 uniform bool ownership;
@@ -64,8 +68,21 @@ void main() {
     vec3 p = (base + ij.x * ex + ij.y * ey) + vPlane * ez;
     if (any(lessThan(p, boxLo)) || any(greaterThanEqual(p, boxHi))) discard;
   }
-  vec4 c = texture(colourTex, vTex);
-  if (c.a <= 0.0) discard;
+  vec4 c;
+  if (postClassify) {
+    // Classifier::locate, alpha() and colour(), in the same float arithmetic.
+    float x = (texture(colourTex, vTex).r - tfLo) * tfScale;
+    if (!(x >= 0.0) || x > tfLast) discard;
+    int i = min(int(x), int(tfLast) - 1);
+    float t = x - float(i);
+    vec4 a = texelFetch(tfTable, i, 0), b = texelFetch(tfTable, i + 1, 0);
+    float alpha = a.a + t * (b.a - a.a);
+    if (alpha <= 0.0) discard;
+    c = vec4((a.rgb + t * (b.rgb - a.rgb)) * alpha, alpha);
+  } else {
+    c = texture(colourTex, vTex);
+    if (c.a <= 0.0) discard;
+  }
   if (shading) {
     vec3 g = viewFromGradient * texture(gradientTex, vTex).xyz;
     float len2 = dot(g, g);
@@ -116,7 +133,7 @@ struct GlBackend::Impl {
   uint64_t budget;
   OSMesaContext context = nullptr;
   std::vector<uint8_t> dummy = std::vector<uint8_t>(4);
-  GLuint program = 0, vao = 0, vbo = 0, ibo = 0, fbo = 0, colourBuffer = 0;
+  GLuint program = 0, vao = 0, vbo = 0, ibo = 0, fbo = 0, colourBuffer = 0, tfTexture = 0;
   uint32_t width = 0, height = 0;
   bool shading = false;
   std::unordered_map<std::string, GLint> uniforms;
@@ -125,6 +142,14 @@ struct GlBackend::Impl {
   std::unordered_map<uint32_t, std::list<Resident>::iterator> resident;
   uint64_t residentBytes = 0;
   GlCounters counters;
+
+  // Several backends may live in one process (and a renderer may move between
+  // threads): every entry point that starts GL work makes this context current.
+  void makeCurrent() {
+    if (OSMesaGetCurrentContext() != context &&
+        !OSMesaMakeCurrent(context, dummy.data(), GL_UNSIGNED_BYTE, 1, 1))
+      throw std::runtime_error("OSMesa could not make its context current");
+  }
 
   GLint uniform(const char* name) {
     auto it = uniforms.find(name);
@@ -143,7 +168,8 @@ struct GlBackend::Impl {
     ++counters.evictions;
   }
 
-  GLuint makeTexture(const glm::ivec3& dims, GLint internal, GLenum type, const void* data) {
+  GLuint makeTexture(const glm::ivec3& dims, GLint internal, GLenum layout, GLenum type,
+                     const void* data) {
     GLuint t = 0;
     glGenTextures(1, &t);
     glBindTexture(GL_TEXTURE_3D, t);
@@ -153,27 +179,35 @@ struct GlBackend::Impl {
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glTexImage3D(GL_TEXTURE_3D, 0, internal, dims.x, dims.y, dims.z, 0, GL_RGBA, type, data);
+    glTexImage3D(GL_TEXTURE_3D, 0, internal, dims.x, dims.y, dims.z, 0, layout, type, data);
     return t;
   }
 
   void upload(Resident& r, const TextureSource& src, bool needGradient) {
     const auto t = Clock::now();
     const size_t texels = size_t(src.dims.x) * size_t(src.dims.y) * size_t(src.dims.z);
-    const bool wide = format == TextureFormat::kRgba16;
     if (r.colour == 0 || r.generation != src.generation) {
       if (r.colour) {
         glDeleteTextures(1, &r.colour);
         r.bytes -= texels * colourTexelBytes(format);
       }
-      r.colour = makeTexture(src.dims, wide ? GL_RGBA16 : GL_RGBA8,
-                             wide ? GL_UNSIGNED_SHORT : GL_UNSIGNED_BYTE, src.colour);
+      switch (format) {
+        case TextureFormat::kRgba8:
+          r.colour = makeTexture(src.dims, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE, src.colour);
+          break;
+        case TextureFormat::kRgba16:
+          r.colour = makeTexture(src.dims, GL_RGBA16, GL_RGBA, GL_UNSIGNED_SHORT, src.colour);
+          break;
+        case TextureFormat::kValue:
+          r.colour = makeTexture(src.dims, GL_R32F, GL_RED, GL_FLOAT, src.colour);
+          break;
+      }
       r.generation = src.generation;
       r.bytes += texels * colourTexelBytes(format);
       ++counters.uploads;
     }
     if (needGradient && r.gradient == 0) {
-      r.gradient = makeTexture(src.dims, GL_RGBA16F, GL_HALF_FLOAT, src.gradient);
+      r.gradient = makeTexture(src.dims, GL_RGBA16F, GL_RGBA, GL_HALF_FLOAT, src.gradient);
       r.bytes += texels * kGradientTexelBytes;
       ++counters.uploads;
     }
@@ -224,6 +258,8 @@ GlBackend::GlBackend(TextureFormat format, uint64_t budgetBytes, int threads)
   glUseProgram(m.program);
   glUniform1i(m.uniform("colourTex"), 0);
   glUniform1i(m.uniform("gradientTex"), 1);
+  glUniform1i(m.uniform("tfTable"), 2);
+  glUniform1i(m.uniform("postClassify"), format == TextureFormat::kValue ? 1 : 0);
 
   glGenVertexArrays(1, &m.vao);
   glBindVertexArray(m.vao);
@@ -250,11 +286,17 @@ GlBackend::GlBackend(TextureFormat format, uint64_t budgetBytes, int threads)
 GlBackend::~GlBackend() {
   Impl& m = *impl_;
   if (!m.context) return;
+  if (OSMesaGetCurrentContext() != m.context &&
+      !OSMesaMakeCurrent(m.context, m.dummy.data(), GL_UNSIGNED_BYTE, 1, 1)) {
+    OSMesaDestroyContext(m.context);  // its objects go with it
+    return;
+  }
   while (!m.lru.empty()) m.evict(std::prev(m.lru.end()));
   glDeleteBuffers(1, &m.vbo);
   glDeleteBuffers(1, &m.ibo);
   glDeleteVertexArrays(1, &m.vao);
   glDeleteRenderbuffers(1, &m.colourBuffer);
+  if (m.tfTexture) glDeleteTextures(1, &m.tfTexture);
   glDeleteFramebuffers(1, &m.fbo);
   glDeleteProgram(m.program);
   OSMesaDestroyContext(m.context);
@@ -262,6 +304,7 @@ GlBackend::~GlBackend() {
 
 void GlBackend::beginFrame(const SliceUniforms& u) {
   Impl& m = *impl_;
+  m.makeCurrent();
   if (u.width != m.width || u.height != m.height) {
     if (m.colourBuffer) glDeleteRenderbuffers(1, &m.colourBuffer);
     glGenRenderbuffers(1, &m.colourBuffer);
@@ -314,6 +357,28 @@ void GlBackend::beginFrame(const SliceUniforms& u) {
                        glm::value_ptr(u.viewFromGradient));
     glUniform1f(m.uniform("flatLimit"), u.flatLimit);
   }
+}
+
+void GlBackend::setClassification(const std::vector<float>& rgba, float lo, float scale,
+                                  float last) {
+  Impl& m = *impl_;
+  m.makeCurrent();
+  if (m.tfTexture) glDeleteTextures(1, &m.tfTexture);
+  glGenTextures(1, &m.tfTexture);
+  glActiveTexture(GL_TEXTURE2);
+  glBindTexture(GL_TEXTURE_1D, m.tfTexture);
+  glTexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_1D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_1D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+  // An empty table still makes a complete texture; last < 0 discards every sample.
+  const std::vector<float> none(8, 0.0f);
+  const std::vector<float>& data = rgba.size() >= 8 ? rgba : none;
+  glTexImage1D(GL_TEXTURE_1D, 0, GL_RGBA32F, GLsizei(data.size() / 4), 0, GL_RGBA, GL_FLOAT,
+               data.data());
+  glUniform1f(m.uniform("tfLo"), lo);
+  glUniform1f(m.uniform("tfScale"), scale);
+  glUniform1f(m.uniform("tfLast"), rgba.size() >= 8 ? last : -1.0f);
+  if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OpenGL transfer-function table failed");
 }
 
 void GlBackend::setGeometry(const std::vector<float>& vertices,

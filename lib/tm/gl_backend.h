@@ -1,12 +1,12 @@
 // The only place octvol talks to OpenGL: an OSMesa context rendering offscreen into
 // a float framebuffer, the slicing shaders, and texture residency under a budget.
 //
-// Residency: each block has a colour texture (classified, premultiplied RGBA) and,
-// once a shaded frame needs it, a gradient texture. Binding a block that is not
-// resident uploads it, first evicting least-recently-used blocks until the budget
-// holds it (a block bigger than the budget is still drawn, alone). Textures are
-// deleted on eviction rather than reused, so an upload never waits for draws that
-// still read the evicted texture.
+// Residency: each block has a colour texture (classified, premultiplied RGBA, or its
+// values for classification in the shader) and, once a shaded frame needs it, a
+// gradient texture. Binding a block that is not resident uploads it, first evicting
+// least-recently-used blocks until the budget holds it (a block bigger than the
+// budget is still drawn, alone). Textures are deleted on eviction rather than reused,
+// so an upload never waits for draws that still read the evicted texture.
 //
 // No GL type appears here, so nothing outside lib/tm/ includes GL headers.
 #pragma once
@@ -23,9 +23,9 @@
 
 namespace octvol {
 
-// Host data of one block's textures, x fastest. Colour: 4 channels of 8 or 16 bits
-// (TextureFormat); gradient: 4 half floats (x, y, z, 0), scaled by the frame's
-// gradientScale. Must stay valid while the block is drawn.
+// Host data of one block's textures, x fastest. Colour: 4 channels of 8 or 16 bits,
+// or one 32-bit float value (TextureFormat); gradient: 4 half floats (x, y, z, 0),
+// scaled by the frame's gradientScale. Must stay valid while the block is drawn.
 struct TextureSource {
   glm::ivec3 dims{0};
   const void* colour = nullptr;
@@ -57,8 +57,12 @@ class GlBackend {
   GlBackend(TextureFormat format, uint64_t budgetBytes, int threads);
   ~GlBackend();
 
-  // Sizes and clears the framebuffer and sets the per-frame uniforms.
+  // Makes this backend's context current, sizes and clears the framebuffer and sets
+  // the per-frame uniforms. Every call after it, to read(), belongs to the frame.
   void beginFrame(const SliceUniforms& u);
+  // For TextureFormat::kValue: the classification table, 4 floats (r, g, b, alpha
+  // for one step) an entry, and Classifier's lo, scale and last (see sample_grid.h).
+  void setClassification(const std::vector<float>& rgba, float lo, float scale, float last);
   // The frame's polygons: vertices of 6 floats (grid x, y, z; texture s, t, r) and
   // triangle-fan indices with 0xffffffff between polygons.
   void setGeometry(const std::vector<float>& vertices, const std::vector<uint32_t>& indices);

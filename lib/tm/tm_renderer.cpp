@@ -88,8 +88,17 @@ struct TmRenderer::Impl {
   }
 
   // Premultiplied RGBA per voxel, alpha corrected for the slice spacing as the
-  // raycaster corrects it for its step.
+  // raycaster corrects it for its step; or, for kValue, the voxel values.
   void classify(size_t i) {
+    if (setup.textureFormat == TextureFormat::kValue) {
+      const glm::ivec3 d = textureDims(i);
+      std::vector<uint8_t>& out = colour[i];
+      out.resize(size_t(d.x) * size_t(d.y) * size_t(d.z) * sizeof(float));
+      float* values = reinterpret_cast<float*>(out.data());
+      forEachTexel(i, [&](size_t n, const VoxelSample& s) { values[n] = s.value; });
+      colourGeneration[i] = generation;
+      return;
+    }
     const bool wide = setup.textureFormat == TextureFormat::kRgba16;
     const float full = wide ? 65535.0f : 255.0f;
     const glm::ivec3 d = textureDims(i);
@@ -173,11 +182,22 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   if (frame.shading) frame.lighting.validate();
   const ViewGrid grid = makeViewGrid(frame.camera, m.dims, m.spacing);
 
-  // Classification is per transfer function and slice spacing, not per view.
+  // Classification is per transfer function and slice spacing, not per view. Value
+  // textures do not depend on either: only the shader's table changes.
   if (m.classifiedStep != frame.camera.step) {
     m.classifier = std::make_unique<Classifier>(m.setup.transferFunction, frame.camera.step);
     m.classifiedStep = frame.camera.step;
-    ++m.generation;
+    const bool post = m.setup.textureFormat == TextureFormat::kValue;
+    if (!post || m.generation == 0) ++m.generation;
+    if (post) {
+      const Classifier& c = *m.classifier;
+      std::vector<float> rgba;
+      rgba.reserve(c.alphaTable().size() * 4);
+      for (size_t i = 0; i < c.alphaTable().size(); ++i)
+        rgba.insert(rgba.end(), {c.colourTable()[i].r, c.colourTable()[i].g,
+                                 c.colourTable()[i].b, c.alphaTable()[i]});
+      m.gl->setClassification(rgba, c.lo(), c.scale(), c.last());
+    }
   }
   auto t = Clock::now();
 

@@ -14,7 +14,9 @@
 //     sample on a face shared by two blocks is drawn once (see zplane_template.h);
 //   - the polygon planes are the raycaster's sample planes and fragments sit at pixel
 //     centres, so TM samples the positions RC samples; what remains is
-//     classification before interpolation (TM) against after (RC).
+//     classification before interpolation (TM) against after (RC), and
+//     TextureFormat::kValue removes that too (the shader classifies, see
+//     texture_format.h).
 //
 // Threads: the GL work runs on the calling thread; Mesa's llvmpipe rasterizes with
 // `threads` threads (its image does not depend on how many). A TmRenderer owns its

@@ -634,6 +634,9 @@ TEST_F(FailureCases, SubtemplateSwitchPoints) {
 // half-way, where the reference classifies the interpolated 100 (alpha 0.065, a
 // darker colour). Measured 18.8 dB (36 dB on smooth blobs); held to 15 dB. Geometric
 // errors on top (a sample drawn twice: 18.1 dB here) show against the linear bound.
+// Post-classified tm (value textures) classifies the interpolated value, as the
+// reference does, and is held to the linear bound with the translucent preset
+// (measured 8.6e-6).
 TEST_F(FailureCases, OneVoxelThinStructures) {
   const glm::u32vec3 d{40, 40, 40};
   std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
@@ -656,10 +659,18 @@ TEST_F(FailureCases, OneVoxelThinStructures) {
   translucent.tmMaxAbs = kInf;
   translucent.tmMinPsnr = 15;
   measure(views, translucent);
+  // What is ours to fix: classify after interpolating, as rc does (value textures).
+  Plan post = translucent;
+  post.tmFormat = TextureFormat::kValue;
+  post.tmSuffix = "-translucent-post";
+  post.tmMaxAbs = kTmExactBound;
+  post.tmMinPsnr = -kInf;
+  measure(views, post);
   finish("tm with the translucent preset: PSNR " + number(method("tm-translucent").psnr) +
          " dB against the reference (36 dB on smooth data): classification before "
-         "interpolation on one-voxel structures; rc, rc-brute and tm with a linear transfer "
-         "function hold");
+         "interpolation on one-voxel structures; post-classified tm (--texture-format value) "
+         "holds at max-abs " + number(method("tm-translucent-post").maxAbs) +
+         ", as do rc, rc-brute and tm with a linear transfer function");
 }
 
 // 7. Zoom x8 (a block spans hundreds of pixels: large templates, few blocks per tile)
@@ -758,7 +769,9 @@ TEST_F(FailureCases, FullSelection) {
 // tm classifies voxels before interpolating: a NaN/Inf texel is transparent black and
 // its finite neighbours blend into it, where rc sees nothing within one voxel of it,
 // so tm's bound against the reference is a PSNR one: these holes touch few pixels,
-// measured 38.4 dB (shaded) and 39.2 dB (unshaded), held to 34 dB. Before the fix in
+// measured 38.4 dB (shaded) and 39.2 dB (unshaded), held to 34 dB; post-classified tm
+// (value textures) discards the samples rc discards and is held to 1e-3 (measured
+// 8.3e-5, shaded). Before the fix in
 // lib/shade/gradient.cpp, rc and the reference crashed (a NaN gradient indexed the
 // shininess table) and shaded tm gave NaN pixels.
 TEST_F(FailureCases, NanAndInfVoxels) {
@@ -798,6 +811,13 @@ TEST_F(FailureCases, NanAndInfVoxels) {
   shaded.tmMaxAbs = kInf;
   shaded.tmMinPsnr = 34;
   measure(views, shaded);
+  // Post-classified, a sample next to a NaN or Inf is transparent exactly where rc's is.
+  Plan post = shaded;
+  post.tmFormat = TextureFormat::kValue;
+  post.tmSuffix = "-shaded-post";
+  post.tmMaxAbs = kTmExactBound;
+  post.tmMinPsnr = -kInf;
+  measure(views, post);
   finish();
 }
 

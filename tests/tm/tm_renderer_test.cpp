@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <random>
 
@@ -77,6 +78,11 @@ class TmRendererTest : public testing::Test {
 // shifted texture or a lost block costs far more (a doubled slice at these opacities
 // alone drops the PSNR below 30 dB).
 constexpr double kMinPsnrUnshaded = 36.0;
+
+// Post-classified TM against the reference, per channel: measured at most 1.9e-4
+// (surface, shaded) over the hard views, 4.7e-5 unshaded; a wrong table entry, a
+// half-texel shift or a doubled slice costs 1e-2 and more.
+constexpr double kMaxPostClassifiedDifference = 1e-3;
 
 TEST_F(TmRendererTest, UnshadedMatchesTheReferenceOnHardViews) {
   build(blobs({40, 44, 36}, 2), {40, 44, 36}, "vis=20:255");
@@ -220,6 +226,69 @@ TEST_F(TmRendererTest, SubvolumeAndHalfStepsFollowTheReference) {
     const ImageDifference d = compareImages(tm.render(f), ref.render(f));
     EXPECT_GE(d.psnr, kMinPsnrUnshaded) << "step " << step;
   }
+}
+
+// Post-classification (TextureFormat::kValue): the shader interpolates the value and
+// classifies it with the raycaster's own table and arithmetic, so TM draws the
+// reference's image, on the steep surface preset as on the gentle translucent one,
+// shaded or not. What is left is compositing order (back to front here, front to back
+// there) in float, llvmpipe's filtering, and half-float gradients. The same views
+// pre-classified miss the bound by far, so the bound tells the two apart. The two
+// renderers draw in turn, each in its own GL context (a backend that drew in
+// whichever context was made last failed this test).
+TEST_F(TmRendererTest, PostClassifiedDrawsTheReferenceImage) {
+  build(blobs({40, 44, 36}, 2), {40, 44, 36}, "vis=20:255");
+  for (const char* preset : {"surface", "translucent"})
+    for (bool shading : {false, true}) {
+      TmSetup post = tmSetup(preset), pre = tmSetup(preset);
+      post.textureFormat = TextureFormat::kValue;
+      pre.textureFormat = TextureFormat::kRgba16;
+      TmRenderer tmPost(*file_, post), tmPre(*file_, pre);
+      Renderer ref(*file_, referenceSetup(preset));
+      double worstPost = 0, worstPre = 0;
+      for (const CameraSpec& c : hardViews(80)) {
+        FrameOptions f;
+        f.camera = c;
+        f.shading = shading;
+        f.earlyTermination = false;
+        const Image truth = ref.render(f);
+        const ImageDifference d = compareImages(tmPost.render(f), truth);
+        EXPECT_LE(d.maxAbs, kMaxPostClassifiedDifference)
+            << preset << (shading ? " shaded, " : " unshaded, ") << describe(c);
+        worstPost = std::max(worstPost, d.maxAbs);
+        worstPre = std::max(worstPre, compareImages(tmPre.render(f), truth).maxAbs);
+      }
+      std::printf("%s %s: largest deviation from the reference %.2e post-classified, %.2e pre\n",
+                  preset, shading ? "shaded" : "unshaded", worstPost, worstPre);
+      EXPECT_GT(worstPre, 10 * kMaxPostClassifiedDifference) << preset;
+    }
+}
+
+// Value textures do not depend on the step or the transfer function's table: a new
+// step changes the shader's table and re-uploads nothing (pre-classified textures
+// are all re-classified and re-uploaded), and the image follows the new step.
+TEST_F(TmRendererTest, PostClassifiedTexturesSurviveANewStep) {
+  build(blobs({40, 40, 40}, 6), {40, 40, 40}, "vis=20:255");
+  TmSetup post = tmSetup("surface"), pre = tmSetup("surface");
+  post.textureFormat = TextureFormat::kValue;
+  TmRenderer tmPost(*file_, post), tmPre(*file_, pre);
+  Renderer ref(*file_, referenceSetup("surface"));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 64;
+  f.earlyTermination = false;
+  TmFrameStats st;
+  tmPost.render(f, &st);
+  tmPre.render(f);
+  ASSERT_GT(st.uploads, 0u);
+  f.camera.step = 0.5;
+  const Image a = tmPost.render(f, &st);
+  EXPECT_EQ(st.uploads, 0u);
+  EXPECT_EQ(st.blocksClassified, 0u);
+  EXPECT_LE(compareImages(a, ref.render(f)).maxAbs, kMaxPostClassifiedDifference);
+  TmFrameStats preStats;
+  tmPre.render(f, &preStats);
+  EXPECT_GT(preStats.uploads, 0u);
+  EXPECT_EQ(preStats.blocksClassified, preStats.blocksDrawn);
 }
 
 TEST_F(TmRendererTest, MipIsRefused) {

@@ -334,6 +334,9 @@ TEST_F(OctrenderCli, TextureMappingIsTheSameOnAnyThreadCountAndReportsItsError) 
       renderCommand("tm2.exr", view + " --method tm --threads 2"),
       renderCommand("brute.exr", view + " --method tm-brute --texture-memory 0.05"),
       renderCommand("ref.exr", view + " --method reference"),
+      renderCommand("post1.exr", view + " --method tm --texture-format value --threads 1"),
+      renderCommand("post2.exr", view + " --method tm --texture-format value --threads 2"),
+      renderCommand("all.exr", view + " --method reference --no-early-termination"),
   });
   for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
   const Image one = readImage(at("tm1.exr")), two = readImage(at("tm2.exr"));
@@ -341,6 +344,10 @@ TEST_F(OctrenderCli, TextureMappingIsTheSameOnAnyThreadCountAndReportsItsError) 
   EXPECT_LE(compareImages(one, readImage(at("brute.exr"))).maxAbs, 1e-4);
   EXPECT_GT(coveredFraction(one), 0.02);
   EXPECT_GT(compareImages(one, readImage(at("ref.exr"))).psnr, 25.0);
+  // Post-classified: the same on any thread count, and the reference's image.
+  const Image post = readImage(at("post1.exr"));
+  EXPECT_EQ(compareImages(post, readImage(at("post2.exr"))).maxAbs, 0.0) << "value: -j1 and -j2";
+  EXPECT_LE(compareImages(post, readImage(at("all.exr"))).maxAbs, 1e-3);
 
   const std::string json = tmp_.file("tm.json");
   test::RunResult r = render("tm.png", "--size 48x48 --method tm --texture-memory 0.05 --frames 2 "

@@ -77,8 +77,9 @@ RenderSetup setupFromArgs(const RenderArgs& a, const format::FileHeader& h) {
     throw UsageError("--texture-memory and --texture-format apply to --method tm or tm-brute only");
   if (!(a.textureMemoryMB >= 0) || a.textureMemoryMB > 1e9)
     throw UsageError("--texture-memory must be 0 (unlimited) or a positive number of MB");
-  if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8")
-    throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8 or rgba16");
+  if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8" && a.textureFormat != "value")
+    throw UsageError("--texture-format '" + a.textureFormat +
+                     "': expected rgba8, rgba16 or value");
   if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
   if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
   setup.transferFunction = !a.tf.empty()
@@ -145,7 +146,9 @@ TmSetup tmSetupFrom(const RenderArgs& a, const RenderSetup& setup) {
   ts.subvolumeLo = setup.subvolumeLo;
   ts.subvolumeHi = setup.subvolumeHi;
   ts.textureMemory = uint64_t(a.textureMemoryMB * 1048576.0);
-  ts.textureFormat = a.textureFormat == "rgba8" ? TextureFormat::kRgba8 : TextureFormat::kRgba16;
+  ts.textureFormat = a.textureFormat == "rgba8"    ? TextureFormat::kRgba8
+                     : a.textureFormat == "rgba16" ? TextureFormat::kRgba16
+                                                   : TextureFormat::kValue;
   ts.threads = a.threads;
   return ts;
 }
@@ -207,7 +210,10 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                   "(default 0: unlimited)")
       ->capture_default_str();
   cmd->add_option("--texture-format", a.textureFormat,
-                  "tm: rgba8 (as the paper's hardware) or rgba16 (finer opacities, slower)")
+                  "tm: rgba8 or rgba16, classified colours interpolated (the paper's\n"
+                  "pre-classification; rgba16 has finer opacities), or value: voxel values\n"
+                  "interpolated and classified per sample in the shader, as rc does\n"
+                  "(post-classification: rc's image on thin structures and steep ramps)")
       ->capture_default_str();
   cmd->add_flag("--stats", a.stats,
                 "print the time split (paper Table 1 for rc, Table 2 for tm) and counts;\n"
