@@ -180,7 +180,10 @@ def write(ev):
              "vessels, whose ramp from 0 would select the whole 214-million-voxel box) with the "
              "same view, the ramp opacity over the same range, grey colour and matching lights "
              "(bench/volpack/vp_render.c says what differs); it is compared in RGB over black. "
-             "Error: RMSE over premultiplied RGBA in [0, 1].\n")
+             "tm-post is tm with `--texture-format value`: the textures hold voxel values and the "
+             "shader classifies each interpolated value with the raycaster's table "
+             "(post-classification), where tm classifies voxels into RGBA textures first, as the "
+             "paper does. Error: RMSE over premultiplied RGBA in [0, 1].\n")
     L.append("![time against error](time_vs_error.png)\n")
     L.append("| case | size | method | step | ms/frame | RMSE | PSNR dB | SSIM | on the Pareto frontier |")
     L.append("| --- | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- |")
