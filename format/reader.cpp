@@ -81,6 +81,9 @@ void OctvFile::validate() {
                       std::to_string(map_.size()));
   if (!isKnownVoxelType(h.voxelType))
     throw FormatError(p + ": unknown voxel type code " + std::to_string(h.voxelType));
+  if (!representableAs(VoxelType(h.voxelType), h.background))
+    throw FormatError(p + ": background " + std::to_string(h.background) + " is not a " +
+                      voxelTypeName(VoxelType(h.voxelType)) + " value");
   for (int a = 0; a < 3; ++a)
     if (h.dims[a] == 0 || h.dims[a] > (1u << 31))
       throw FormatError(p + ": invalid dims in header");

@@ -13,5 +13,8 @@ const char* voxelTypeName(VoxelType t);
 std::optional<VoxelType> parseVoxelType(std::string_view name);
 // A stored voxelType byte that is one of ours.
 bool isKnownVoxelType(uint8_t v);
+// Whether v is exactly a value of type t: an integer in range for the integer types,
+// a finite float for float32 (so never NaN). The background must be one.
+bool representableAs(VoxelType t, double v);
 
 }  // namespace octvol::format

@@ -38,15 +38,6 @@ int ceilLog2(uint64_t v) {
   return k;
 }
 
-template <class T>
-bool representable(double v) {
-  if constexpr (std::is_integral_v<T>)
-    return v >= double(std::numeric_limits<T>::min()) &&
-           v <= double(std::numeric_limits<T>::max()) && std::floor(v) == v;
-  else
-    return std::isfinite(v) && double(float(v)) == v;
-}
-
 // What pass A learns about one brick of the slab.
 struct BrickState {
   enum Kind : uint8_t { kFill, kConstant, kData } kind = kFill;
@@ -403,7 +394,7 @@ class SlabBuilder {
 template <class T>
 BuildReport buildTyped(VolumeSource& source, const std::string& outPath,
                        const BuildOptions& options) {
-  if (!representable<T>(options.background))
+  if (!format::representableAs(source.info().type, options.background))
     throw UsageError("--background " + std::to_string(options.background) +
                      " is not a value a " + format::voxelTypeName(source.info().type) +
                      " voxel can hold");
