@@ -202,6 +202,19 @@ def write(ev):
         e = {r["step"]: r["rmse"] for r in ev.c1 if (r["case"], r["size"]) == key and r["method"] == "rc"}
         if 0.5 in e and 2.0 in e and e[0.5] > 0 and e[2.0] / e[0.5] < 1.1:
             flat.append(f"{key[0]} {key[1]} ({e[2.0]:.4f} at step 2, {e[0.5]:.4f} at 0.5)")
+    # Cases where tm-post (every slice composited, as in the truth) beats rc at the same
+    # fine step: what separates them is rc's early termination.
+    early = []
+    for key in sorted({(r["case"], r["size"]) for r in ev.c1}):
+        e = {r["method"]: r["rmse"] for r in ev.c1
+             if (r["case"], r["size"]) == key and r["step"] == 0.5}
+        if "rc" in e and "tm-post" in e and e["tm-post"] < 0.8 * e["rc"]:
+            early.append(f"{key[0]} {key[1]} (rc {e['rc']:.4f}, tm-post {e['tm-post']:.4f})")
+    if early:
+        L.append("\nWhere tm-post's error at step 0.5 is clearly below rc's, the difference is rc's "
+                 "early ray termination at opacity 0.99: tm-post samples the same positions and "
+                 "classifies the same way, but composites every slice, as the truth does. Those "
+                 "cases: " + "; ".join(early) + ".")
     if flat:
         L.append("\nWhere rc's error moves less than 10% from step 2 to step 0.5, it does not come from "
                  "the step: one ray per pixel against the truth's 4x4 aliases thin structures, which only "
