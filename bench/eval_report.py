@@ -263,11 +263,21 @@ def write(ev):
     L.append("\nDifference that matters: the paper's pasting speedup (11-48x) carried its total (4.4-6.7x) "
              "because its brute-force intersection took seconds while hardware blended in a fraction of "
              "one. Here polygon generation is milliseconds either way and the total is dominated by "
-             "binding and blending, which llvmpipe does on the CPU, so the total speedup is near 1. "
-             "The 4 MB budget re-uploads every block every frame (the paper's swapping), yet on "
-             "llvmpipe binding and blending get cheaper by about what the uploads cost, most likely "
-             "because a texture uploaded just before its draw is still in the CPU's cache when it is "
-             "sampled, where tens of MB of resident textures are not.\n")
+             "binding and blending, which llvmpipe does on the CPU, so the total speedup is near 1.\n")
+    if ev.t2:
+        extra = [r["budget_4mb_ms"] / r["total_ms"] - 1 for r in ev.t2]
+        cheaper = [1 - r["budget_4mb_bind_blend_ms"] / r["bind_blend_ms"] for r in ev.t2]
+        span = lambda v, fmt: (f"{100 * min(v):{fmt}}%" if round(100 * min(v)) == round(100 * max(v))
+                               else f"{100 * min(v):{fmt}}% to {100 * max(v):{fmt}}%")
+        line = (f"The 4 MB budget re-uploads every block every frame (the paper's swapping): "
+                f"{span(extra, '+.0f')} frame time here.")
+        if all(r["budget_4mb_ms"] - r["total_ms"] < r["budget_4mb_upload_ms"] for r in ev.t2) and \
+                min(cheaper) > 0:
+            line += (f" That is less than the uploads themselves take, because binding and blending "
+                     f"get {span(cheaper, '.0f')} cheaper, most likely "
+                     f"since a texture uploaded just before its draw is still in the CPU's cache "
+                     f"when llvmpipe samples it, where tens of MB of resident textures are not.")
+        L.append(line + "\n")
     L.append("![tables](tables.png)\n")
     L.append("### Table 3: memory and preprocessing\n")
     L.append("| dataset | dims | raw MB | file MB | octree MB | blocks MB | textures MB | image MB | templates MB | total MB | blocks | octree s | selection s | texture s | build total s | peak RSS MB |")

@@ -2,9 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdio>
 #include <cstring>
 #include <random>
+
+#include "format/brick_codec.h"
+#include "format/layout.h"
+#include "tests/test_util.h"
 
 namespace octvol::test {
 
@@ -57,6 +62,16 @@ std::vector<CameraSpec> hardViews(uint32_t size, int randomViews) {
   std::normal_distribution<double> n(0, 1);
   for (int i = 0; i < randomViews; ++i) dir(n(rng), n(rng), n(rng), 0.7 + (i % 4) * 0.5);
   return views;
+}
+
+void setSpacing(const std::string& octvPath, const glm::dvec3& spacing) {
+  std::vector<uint8_t> b = readFile(octvPath);
+  format::FileHeader h;
+  std::memcpy(&h, b.data(), sizeof h);
+  h.spacing[0] = spacing.x, h.spacing[1] = spacing.y, h.spacing[2] = spacing.z;
+  h.checksum = format::checksum64(&h, offsetof(format::FileHeader, checksum));
+  std::memcpy(b.data(), &h, sizeof h);
+  writeFile(octvPath, b);
 }
 
 std::string describe(const CameraSpec& c) {

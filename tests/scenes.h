@@ -36,6 +36,10 @@ std::vector<uint8_t> wave(const glm::u32vec3& dims);
 // views, then `randomViews` seeded random directions at zooms 0.7..2.2.
 std::vector<CameraSpec> hardViews(uint32_t size, int randomViews = 0);
 
+// Rewrites the spacing in a built file's header, and the header's checksum: a
+// test-only shortcut to an anisotropic volume.
+void setSpacing(const std::string& octvPath, const glm::dvec3& spacing);
+
 // "direction (x,y,z) zoom z pan (x,y) step s WxH", for failure messages.
 std::string describe(const CameraSpec& camera);
 

@@ -205,16 +205,10 @@ class FailureCases : public testing::Test {
     file_ = format::OctvFile::open(path_);
   }
 
-  // The header's spacing, rewritten with its checksum (as renderer_test.cpp does).
+  // The header's spacing, rewritten with its checksum.
   void patchSpacing(const glm::dvec3& s) {
     file_.reset();
-    std::vector<uint8_t> b = test::readFile(path_);
-    format::FileHeader h;
-    std::memcpy(&h, b.data(), sizeof h);
-    h.spacing[0] = s.x, h.spacing[1] = s.y, h.spacing[2] = s.z;
-    h.checksum = format::checksum64(&h, offsetof(format::FileHeader, checksum));
-    std::memcpy(b.data(), &h, sizeof h);
-    test::writeFile(path_, b);
+    test::setSpacing(path_, s);
     file_ = format::OctvFile::open(path_);
   }
 

@@ -49,18 +49,8 @@ class RendererTest : public testing::Test {
     path_ = dir_.file("scene.octv");
     opt.overwrite = true;
     buildOctreeVolume(src, path_, opt);
-    if (spacing != glm::dvec3(1)) patchSpacing(spacing);
+    if (spacing != glm::dvec3(1)) test::setSpacing(path_, spacing);
     file_ = format::OctvFile::open(path_);
-  }
-  // The header's spacing, rewritten with its checksum (a test-only shortcut).
-  void patchSpacing(const glm::dvec3& s) {
-    std::vector<uint8_t> b = test::readFile(path_);
-    format::FileHeader h;
-    std::memcpy(&h, b.data(), sizeof h);
-    h.spacing[0] = s.x, h.spacing[1] = s.y, h.spacing[2] = s.z;
-    h.checksum = format::checksum64(&h, offsetof(format::FileHeader, checksum));
-    std::memcpy(b.data(), &h, sizeof h);
-    test::writeFile(path_, b);
   }
   // Renders every hard view with rc, rc-brute and the reference from `s` (method
   // ignored), with `tweak` applied to each frame: rc must equal rc-brute bit for
