@@ -370,6 +370,16 @@ Plan standardPlan() {
 }
 const std::vector<std::string> kStandardRanges = {"vis=40:255", "all=0:255"};
 
+// `pre`'s tm pass again with value textures (classification in the shader, as rc
+// classifies), named "tm<suffix>-post" and held to the exact bound.
+Plan postClassified(Plan pre) {
+  pre.tmFormat = TextureFormat::kValue;
+  pre.tmSuffix += "-post";
+  pre.tmMaxAbs = kTmExactBound;
+  pre.tmMinPsnr = -kInf;
+  return pre;
+}
+
 // ---- geometry probes --------------------------------------------------------
 
 // How block corners meet the grid: a component of the unrounded displacement (the
@@ -654,12 +664,7 @@ TEST_F(FailureCases, OneVoxelThinStructures) {
   translucent.tmMinPsnr = 15;
   measure(views, translucent);
   // What is ours to fix: classify after interpolating, as rc does (value textures).
-  Plan post = translucent;
-  post.tmFormat = TextureFormat::kValue;
-  post.tmSuffix = "-translucent-post";
-  post.tmMaxAbs = kTmExactBound;
-  post.tmMinPsnr = -kInf;
-  measure(views, post);
+  measure(views, postClassified(translucent));
   finish("tm with the translucent preset: PSNR " + number(method("tm-translucent").psnr) +
          " dB against the reference (36 dB on smooth data): classification before "
          "interpolation on one-voxel structures; post-classified tm (--texture-format value) "
@@ -806,12 +811,7 @@ TEST_F(FailureCases, NanAndInfVoxels) {
   shaded.tmMinPsnr = 34;
   measure(views, shaded);
   // Post-classified, a sample next to a NaN or Inf is transparent exactly where rc's is.
-  Plan post = shaded;
-  post.tmFormat = TextureFormat::kValue;
-  post.tmSuffix = "-shaded-post";
-  post.tmMaxAbs = kTmExactBound;
-  post.tmMinPsnr = -kInf;
-  measure(views, post);
+  measure(views, postClassified(shaded));
   finish();
 }
 
