@@ -6,8 +6,8 @@
 #include <unistd.h>
 
 #include <atomic>
-#include <cstdint>
 #include <cerrno>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <string_view>
@@ -79,8 +79,7 @@ std::vector<std::string> removeStaleTemporaries(const std::filesystem::path& dir
     const size_t dash = rest.find('-');
     long long pid = 0, n = 0;
     if (dash == std::string_view::npos || !parseNumber(rest.substr(0, dash), pid) ||
-        !parseNumber(rest.substr(dash + 1), n) || pid <= 0 || pid > INT32_MAX ||
-        pid == ::getpid())
+        !parseNumber(rest.substr(dash + 1), n) || pid <= 0 || pid > INT32_MAX || pid == ::getpid())
       continue;
     if (::kill(pid_t(pid), 0) == 0 || errno != ESRCH) continue;
     if (::unlink(e.path().c_str()) == 0) removed.push_back(e.path().string());
@@ -98,8 +97,7 @@ AtomicOutput::AtomicOutput(const std::string& target, bool overwrite) : target_(
   auto status = fs::status(t, ec);
   if (fs::exists(status)) {
     if (fs::is_directory(status)) throw IoError("output path " + target + " is a folder");
-    if (!overwrite)
-      throw IoError("output " + target + " exists; pass --force to replace it");
+    if (!overwrite) throw IoError("output " + target + " exists; pass --force to replace it");
   }
   fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
   if (!fs::is_directory(dir, ec))
@@ -129,8 +127,7 @@ void AtomicOutput::commit() {
   releaseSlot(slot_);
   slot_ = -1;
   std::filesystem::path t(target_);
-  fsyncPath(t.has_parent_path() ? t.parent_path().string() : ".", O_RDONLY | O_DIRECTORY,
-            "folder");
+  fsyncPath(t.has_parent_path() ? t.parent_path().string() : ".", O_RDONLY | O_DIRECTORY, "folder");
 }
 
 void removeAllPendingOutputs() {

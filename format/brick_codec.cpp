@@ -51,7 +51,8 @@ void compressBrick(const void* src, size_t srcBytes, int level, CompressedBrick&
 void decompressBrick(const uint8_t* frame, size_t frameBytes, uint64_t checksum, void* dst,
                      size_t dstBytes, const std::string& where) {
   if (checksum64(frame, frameBytes) != checksum)
-    throw FormatError(where + ": checksum mismatch, the file is damaged (rebuild it with octbuild)");
+    throw FormatError(where +
+                      ": checksum mismatch, the file is damaged (rebuild it with octbuild)");
   unsigned long long content = ZSTD_getFrameContentSize(frame, frameBytes);
   if (content != dstBytes)
     throw FormatError(where + ": frame holds " +

@@ -49,8 +49,7 @@ class UsageError : public Error {
 
 }  // namespace octvol
 
-#define OCTVOL_CHECK(expr) \
-  ((expr) ? (void)0 : ::octvol::checkFailed(#expr, __FILE__, __LINE__))
+#define OCTVOL_CHECK(expr) ((expr) ? (void)0 : ::octvol::checkFailed(#expr, __FILE__, __LINE__))
 #ifdef NDEBUG
 #define OCTVOL_DCHECK(expr) ((void)0)
 #else

@@ -88,11 +88,11 @@ static_assert(sizeof(SelectionRecord) == 192 && alignof(SelectionRecord) == 8);
 // one selection are stored in octree depth-first order (children 0..7), so every
 // octant's blocks are one contiguous run.
 struct BlockRecord {
-  uint32_t x;         //  0
-  uint32_t y;         //  4
-  uint32_t z;         //  8
-  uint8_t log2Size;   // 12
-  uint8_t pad[3];     // 13: zero
+  uint32_t x;        //  0
+  uint32_t y;        //  4
+  uint32_t z;        //  8
+  uint8_t log2Size;  // 12
+  uint8_t pad[3];    // 13: zero
 };
 static_assert(sizeof(BlockRecord) == 16 && alignof(BlockRecord) == 4);
 
@@ -108,34 +108,34 @@ enum TableIndex : int {
 
 // The directory: at byte 0 of the file, in the HDF5 user block.
 struct FileHeader {
-  char magic[8];             //   0: kMagic
-  uint16_t major;            //   8
-  uint16_t minor;            //  10
-  uint32_t headerBytes;      //  12: sizeof(FileHeader)
-  uint64_t fileBytes;        //  16: size of the whole file (catches truncation)
-  uint32_t dims[3];          //  24: voxels in x, y, z
-  uint8_t voxelType;         //  36: VoxelType
-  uint8_t brickLog2;         //  37: brick edge = 2^brickLog2
-  uint8_t leafLog2;          //  38: octree leaf edge = 2^leafLog2
-  uint8_t rootLog2;          //  39: root edge = 2^rootLog2 >= every dim
-  double spacing[3];         //  40: voxel spacing in x, y, z (mm where the input says so)
-  double sclSlope;           //  64: physical = stored * sclSlope + sclInter (NIfTI)
-  double sclInter;           //  72
-  double background;         //  80: the fill value; fill bricks hold only this
-  double valueMin;           //  88: smallest non-NaN voxel value
-  double valueMax;           //  96: largest non-NaN voxel value
-  uint64_t nanVoxels;        // 104: number of NaN voxels (float32 only)
-  uint32_t brickGrid[3];     // 112: bricks in x, y, z
-  uint32_t zstdLevel;        // 124
-  TableRef nodes;            // 128: Node records, root first
-  TableRef bricks;           // 152: BrickRef records
-  TableRef selections;       // 176: SelectionRecord records
-  TableRef blocks;           // 200: BlockRecord records of all selections
-  TableRef provenance;       // 224: UTF-8 JSON bytes (count = bytes)
+  char magic[8];          //   0: kMagic
+  uint16_t major;         //   8
+  uint16_t minor;         //  10
+  uint32_t headerBytes;   //  12: sizeof(FileHeader)
+  uint64_t fileBytes;     //  16: size of the whole file (catches truncation)
+  uint32_t dims[3];       //  24: voxels in x, y, z
+  uint8_t voxelType;      //  36: VoxelType
+  uint8_t brickLog2;      //  37: brick edge = 2^brickLog2
+  uint8_t leafLog2;       //  38: octree leaf edge = 2^leafLog2
+  uint8_t rootLog2;       //  39: root edge = 2^rootLog2 >= every dim
+  double spacing[3];      //  40: voxel spacing in x, y, z (mm where the input says so)
+  double sclSlope;        //  64: physical = stored * sclSlope + sclInter (NIfTI)
+  double sclInter;        //  72
+  double background;      //  80: the fill value; fill bricks hold only this
+  double valueMin;        //  88: smallest non-NaN voxel value
+  double valueMax;        //  96: largest non-NaN voxel value
+  uint64_t nanVoxels;     // 104: number of NaN voxels (float32 only)
+  uint32_t brickGrid[3];  // 112: bricks in x, y, z
+  uint32_t zstdLevel;     // 124
+  TableRef nodes;         // 128: Node records, root first
+  TableRef bricks;        // 152: BrickRef records
+  TableRef selections;    // 176: SelectionRecord records
+  TableRef blocks;        // 200: BlockRecord records of all selections
+  TableRef provenance;    // 224: UTF-8 JSON bytes (count = bytes)
   uint64_t tableChecksums[kTableCount];  // 248: XXH3-64 of each table's bytes, TableIndex
-                                        //      order (format 1.1; zero in 1.0)
-  uint64_t reserved;         // 288: zero
-  uint64_t checksum;         // 296: XXH3-64 of bytes [0, 296)
+                                         //      order (format 1.1; zero in 1.0)
+  uint64_t reserved;                     // 288: zero
+  uint64_t checksum;                     // 296: XXH3-64 of bytes [0, 296)
 };
 static_assert(sizeof(FileHeader) == 304 && alignof(FileHeader) == 8);
 static_assert(offsetof(FileHeader, tableChecksums) == 248 && offsetof(FileHeader, reserved) == 288);
@@ -143,10 +143,13 @@ static_assert(offsetof(FileHeader, checksum) == 296);
 
 inline constexpr size_t voxelBytes(VoxelType t) {
   switch (t) {
-    case VoxelType::kUInt8: return 1;
+    case VoxelType::kUInt8:
+      return 1;
     case VoxelType::kUInt16:
-    case VoxelType::kInt16: return 2;
-    case VoxelType::kFloat32: return 4;
+    case VoxelType::kInt16:
+      return 2;
+    case VoxelType::kFloat32:
+      return 4;
   }
   return 0;
 }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <bit>
 #include <cstring>
-
 #include <glm/common.hpp>
 
 #include "format/brick_codec.h"
@@ -85,8 +84,7 @@ void OctvFile::validate() {
     throw FormatError(p + ": background " + std::to_string(h.background) + " is not a " +
                       voxelTypeName(VoxelType(h.voxelType)) + " value");
   for (int a = 0; a < 3; ++a)
-    if (h.dims[a] == 0 || h.dims[a] > (1u << 31))
-      throw FormatError(p + ": invalid dims in header");
+    if (h.dims[a] == 0 || h.dims[a] > (1u << 31)) throw FormatError(p + ": invalid dims in header");
   uint32_t maxDim = std::max({h.dims[0], h.dims[1], h.dims[2]});
   if (h.brickLog2 < 3 || h.brickLog2 > 7 || h.leafLog2 < 1 || h.leafLog2 > h.brickLog2 ||
       h.rootLog2 > 31 || h.rootLog2 < ceilLog2(maxDim) || h.rootLog2 < h.brickLog2)
@@ -140,8 +138,8 @@ void OctvFile::validate() {
 // outside, homogeneous nor all NaN.
 void OctvFile::validateNodes() const {
   const std::string where = path() + ": table /octree/nodes is damaged: node ";
-  uint64_t next = 1;        // index where the next parent's children must begin
-  uint64_t levelEnd = 1;    // nodes [.., levelEnd) lie at `level`
+  uint64_t next = 1;      // index where the next parent's children must begin
+  uint64_t levelEnd = 1;  // nodes [.., levelEnd) lie at `level`
   int level = header_.rootLog2;
   for (size_t i = 0; i < nodes_.size(); ++i) {
     if (i > 0 && i >= next) throw FormatError(where + std::to_string(i) + " is no node's child");
@@ -226,16 +224,25 @@ uint64_t OctvFile::brickIndex(const glm::u32vec3& brick) const {
 }
 
 void OctvFile::readBrick(uint64_t i, void* dst) const {
-  if (i >= bricks_.size()) throw FormatError(path() + ": brick " + std::to_string(i) + " does not exist");
+  if (i >= bricks_.size())
+    throw FormatError(path() + ": brick " + std::to_string(i) + " does not exist");
   const BrickRef& r = bricks_[i];
   const size_t bytes = brickBytes();
   if (r.flags & kBrickFill) {
     size_t n = bytes / voxelBytes(voxelType());
     switch (voxelType()) {
-      case VoxelType::kUInt8: fillWith<uint8_t>(dst, n, header_.background); break;
-      case VoxelType::kUInt16: fillWith<uint16_t>(dst, n, header_.background); break;
-      case VoxelType::kInt16: fillWith<int16_t>(dst, n, header_.background); break;
-      case VoxelType::kFloat32: fillWith<float>(dst, n, header_.background); break;
+      case VoxelType::kUInt8:
+        fillWith<uint8_t>(dst, n, header_.background);
+        break;
+      case VoxelType::kUInt16:
+        fillWith<uint16_t>(dst, n, header_.background);
+        break;
+      case VoxelType::kInt16:
+        fillWith<int16_t>(dst, n, header_.background);
+        break;
+      case VoxelType::kFloat32:
+        fillWith<float>(dst, n, header_.background);
+        break;
     }
     return;
   }

@@ -4,17 +4,16 @@
 // lies inside the file and is aligned), from format 1.1 on each table's checksum, and
 // that the nodes form one breadth-first tree; the tables are then used in place.
 // blocks() checks a selection's blocks when asked for them, and a brick is checked
-// and decompressed only when readBrick() asks for it. No HDF5 call is made. The OctvFile owns the mapping;
-// every span and pointer it returns stays valid as long as the OctvFile lives, even
-// if the path is replaced meanwhile. All const members are thread-safe.
+// and decompressed only when readBrick() asks for it. No HDF5 call is made. The OctvFile owns the
+// mapping; every span and pointer it returns stays valid as long as the OctvFile lives, even if the
+// path is replaced meanwhile. All const members are thread-safe.
 #pragma once
 
+#include <glm/vec3.hpp>
 #include <memory>
 #include <span>
 #include <string>
 #include <string_view>
-
-#include <glm/vec3.hpp>
 
 #include "format/layout.h"
 #include "format/mapped_file.h"

@@ -9,10 +9,14 @@ namespace octvol::format {
 
 const char* voxelTypeName(VoxelType t) {
   switch (t) {
-    case VoxelType::kUInt8: return "uint8";
-    case VoxelType::kUInt16: return "uint16";
-    case VoxelType::kInt16: return "int16";
-    case VoxelType::kFloat32: return "float32";
+    case VoxelType::kUInt8:
+      return "uint8";
+    case VoxelType::kUInt16:
+      return "uint16";
+    case VoxelType::kInt16:
+      return "int16";
+    case VoxelType::kFloat32:
+      return "float32";
   }
   return "unknown";
 }
@@ -40,10 +44,14 @@ bool representable(double v) {
 
 bool representableAs(VoxelType t, double v) {
   switch (t) {
-    case VoxelType::kUInt8: return representable<uint8_t>(v);
-    case VoxelType::kUInt16: return representable<uint16_t>(v);
-    case VoxelType::kInt16: return representable<int16_t>(v);
-    case VoxelType::kFloat32: return representable<float>(v);
+    case VoxelType::kUInt8:
+      return representable<uint8_t>(v);
+    case VoxelType::kUInt16:
+      return representable<uint16_t>(v);
+    case VoxelType::kInt16:
+      return representable<int16_t>(v);
+    case VoxelType::kFloat32:
+      return representable<float>(v);
   }
   return false;
 }

@@ -7,11 +7,10 @@
 // temporary. SPEC.md describes what lands where.
 #pragma once
 
+#include <glm/vec3.hpp>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "format/brick_codec.h"
 #include "format/layout.h"

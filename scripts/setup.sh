@@ -22,6 +22,7 @@ packages=(
   python3-matplotlib              # bench/evaluate.py's charts
   clang-14 libclang-rt-14-dev     # the sanitized build and libFuzzer (-fsanitize=fuzzer)
   llvm-14                         # llvm-symbolizer: file and line in sanitizer reports
+  clang-format-14                 # the format check scripts/test.sh runs (.clang-format)
 )
 
 missing=()

@@ -4,6 +4,7 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh"
+"$root/scripts/check_format.sh"
 (cd "$root/build" && ctest --output-on-failure -j"$(nproc)" --timeout 600)
 
 # Sanitized tree (clang, ASan + UBSan + fuzzer coverage): it serves both the suite

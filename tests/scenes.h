@@ -4,10 +4,9 @@
 #pragma once
 
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <string>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "lib/image/image.h"
 #include "lib/view/camera.h"

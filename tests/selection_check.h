@@ -37,9 +37,12 @@ std::vector<uint8_t> nonEmptyMask(const std::vector<T>& v, const glm::u32vec3& d
             for (int dx = -1; dx <= 1; ++dx) {
               double s = at(x + dx, y + dy, z + dz);
               if (std::isnan(s)) continue;
-              if (s < lo) below = true;
-              else if (s > hi) above = true;
-              else in = true;
+              if (s < lo)
+                below = true;
+              else if (s > hi)
+                above = true;
+              else
+                in = true;
             }
         mask[size_t(x + int64_t(d.x) * (y + int64_t(d.y) * z))] = in || (below && above);
       }

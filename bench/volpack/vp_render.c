@@ -36,23 +36,22 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include <errno.h>
-#include <stddef.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
 #include <time.h>
-
 #include <volpack.h>
 
 /* One voxel as VolPack stores it before classification. The shading fields
    (normal, then density) come first: VolPack keeps the first shade-field-count
    fields in the classified volume, and the shader reads both. */
 typedef struct {
-  unsigned short normal;   /* encoded surface normal (vpNormalIndex) */
-  unsigned char density;   /* the scalar value */
-  unsigned char gradient;  /* gradient magnitude (computed, unused) */
+  unsigned short normal;  /* encoded surface normal (vpNormalIndex) */
+  unsigned char density;  /* the scalar value */
+  unsigned char gradient; /* gradient magnitude (computed, unused) */
 } Voxel;
 
 enum { kNormalField = 0, kDensityField = 1, kGradientField = 2 };
@@ -257,7 +256,8 @@ static void setView(vpContext* vpc, const Args* a) {
   double forward[3] = {-sin(az) * cos(el), -cos(az) * cos(el), -sin(el)};
   double up[3] = {0, 0, 1};
   /* right = forward x up; up' = right x forward (octrender's makeViewGrid). */
-  double right[3] = {forward[1] * up[2] - forward[2] * up[1], forward[2] * up[0] - forward[0] * up[2],
+  double right[3] = {forward[1] * up[2] - forward[2] * up[1],
+                     forward[2] * up[0] - forward[0] * up[2],
                      forward[0] * up[1] - forward[1] * up[0]};
   double len = sqrt(right[0] * right[0] + right[1] * right[1] + right[2] * right[2]);
   if (len < 1e-9) { /* straight down or up: any horizontal up */
@@ -301,9 +301,10 @@ static void setLighting(vpContext* vpc, const Args* a) {
                                {diagonal, diagonal, back, 0.25},
                                {0.0, -side, back, 0.25}};
   for (int l = 0; l < 4; ++l) {
-    vpCheck(vpc,
-            vpSetLight(vpc, VP_LIGHT0 + l, VP_DIRECTION, -lights[l][0], -lights[l][1], -lights[l][2]),
-            "vpSetLight");
+    vpCheck(
+        vpc,
+        vpSetLight(vpc, VP_LIGHT0 + l, VP_DIRECTION, -lights[l][0], -lights[l][1], -lights[l][2]),
+        "vpSetLight");
     vpCheck(vpc, vpSetLight(vpc, VP_LIGHT0 + l, VP_COLOR, lights[l][3], lights[l][3], lights[l][3]),
             "vpSetLight");
     vpCheck(vpc, vpEnable(vpc, VP_LIGHT0 + l, a->shading), "vpEnable");
@@ -312,18 +313,25 @@ static void setLighting(vpContext* vpc, const Args* a) {
   /* Material 0: ambient and diffuse, weighted by the ramp. Unshaded: ambient 1. */
   const double ambient = a->shading ? 0.15 : 1.0, diffuse = a->shading ? 0.7 : 0.0;
   const double specular = a->shading ? 0.25 : 0.0;
-  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL0, VP_AMBIENT, VP_BOTH_SIDES, ambient, ambient, ambient),
+  vpCheck(vpc,
+          vpSetMaterial(vpc, VP_MATERIAL0, VP_AMBIENT, VP_BOTH_SIDES, ambient, ambient, ambient),
           "vpSetMaterial");
-  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL0, VP_DIFFUSE, VP_BOTH_SIDES, diffuse, diffuse, diffuse),
+  vpCheck(vpc,
+          vpSetMaterial(vpc, VP_MATERIAL0, VP_DIFFUSE, VP_BOTH_SIDES, diffuse, diffuse, diffuse),
           "vpSetMaterial");
-  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL0, VP_SPECULAR, VP_BOTH_SIDES, 0, 0, 0), "vpSetMaterial");
+  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL0, VP_SPECULAR, VP_BOTH_SIDES, 0, 0, 0),
+          "vpSetMaterial");
   vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL0, VP_SHINYNESS, VP_BOTH_SIDES, 24.0, 0, 0),
           "vpSetMaterial");
   /* Material 1: the white highlight only, weight 1. */
-  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL1, VP_AMBIENT, VP_BOTH_SIDES, 0, 0, 0), "vpSetMaterial");
-  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL1, VP_DIFFUSE, VP_BOTH_SIDES, 0, 0, 0), "vpSetMaterial");
-  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL1, VP_SPECULAR, VP_BOTH_SIDES, specular, specular, specular),
+  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL1, VP_AMBIENT, VP_BOTH_SIDES, 0, 0, 0),
           "vpSetMaterial");
+  vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL1, VP_DIFFUSE, VP_BOTH_SIDES, 0, 0, 0),
+          "vpSetMaterial");
+  vpCheck(
+      vpc,
+      vpSetMaterial(vpc, VP_MATERIAL1, VP_SPECULAR, VP_BOTH_SIDES, specular, specular, specular),
+      "vpSetMaterial");
   vpCheck(vpc, vpSetMaterial(vpc, VP_MATERIAL1, VP_SHINYNESS, VP_BOTH_SIDES, 24.0, 0, 0),
           "vpSetMaterial");
 }
@@ -343,27 +351,33 @@ int main(int argc, char** argv) {
   vpContext* vpc = vpCreateContext();
   if (!vpc) die(5, "vpCreateContext failed");
   vpCheck(vpc, vpSetVolumeSize(vpc, nx, ny, nz), "vpSetVolumeSize");
-  vpCheck(vpc, vpSetVoxelSize(vpc, sizeof(Voxel), kFieldCount, kShadeFieldCount, kClassifyParamCount),
+  vpCheck(vpc,
+          vpSetVoxelSize(vpc, sizeof(Voxel), kFieldCount, kShadeFieldCount, kClassifyParamCount),
           "vpSetVoxelSize");
-  vpCheck(vpc, vpSetVoxelField(vpc, kNormalField, sizeof(unsigned short), offsetof(Voxel, normal),
-                               VP_NORM_MAX),
+  vpCheck(vpc,
+          vpSetVoxelField(vpc, kNormalField, sizeof(unsigned short), offsetof(Voxel, normal),
+                          VP_NORM_MAX),
           "vpSetVoxelField");
-  vpCheck(vpc, vpSetVoxelField(vpc, kDensityField, sizeof(unsigned char), offsetof(Voxel, density),
-                               VP_SCALAR_MAX),
+  vpCheck(vpc,
+          vpSetVoxelField(vpc, kDensityField, sizeof(unsigned char), offsetof(Voxel, density),
+                          VP_SCALAR_MAX),
           "vpSetVoxelField");
-  vpCheck(vpc, vpSetVoxelField(vpc, kGradientField, sizeof(unsigned char), offsetof(Voxel, gradient),
-                               VP_GRAD_MAX),
+  vpCheck(vpc,
+          vpSetVoxelField(vpc, kGradientField, sizeof(unsigned char), offsetof(Voxel, gradient),
+                          VP_GRAD_MAX),
           "vpSetVoxelField");
 
   /* The voxel array, with normals and gradients from the scalars. */
   const size_t voxelBytes = count * sizeof(Voxel);
   Voxel* voxels = malloc(voxelBytes);
   if (!voxels) die(2, "out of memory for the voxel array");
-  vpCheck(vpc, vpSetRawVoxels(vpc, voxels, (int)voxelBytes, sizeof(Voxel), nx * (int)sizeof(Voxel),
-                              nx * ny * (int)sizeof(Voxel)),
+  vpCheck(vpc,
+          vpSetRawVoxels(vpc, voxels, (int)voxelBytes, sizeof(Voxel), nx * (int)sizeof(Voxel),
+                         nx * ny * (int)sizeof(Voxel)),
           "vpSetRawVoxels");
   t = nowMs();
-  vpCheck(vpc, vpVolumeNormals(vpc, scalars, (int)count, kDensityField, kGradientField, kNormalField),
+  vpCheck(vpc,
+          vpVolumeNormals(vpc, scalars, (int)count, kDensityField, kGradientField, kNormalField),
           "vpVolumeNormals");
   const double normalsMs = nowMs() - t;
 
@@ -391,8 +405,9 @@ int main(int argc, char** argv) {
 
   /* Shading: two materials mixed by the density (see the top comment). */
   static float shadeTable[VP_NORM_MAX + 1][kMaterials];
-  vpCheck(vpc, vpSetLookupShader(vpc, 1, kMaterials, kNormalField, &shadeTable[0][0],
-                                 sizeof(shadeTable), kDensityField, &weights[0][0], sizeof(weights)),
+  vpCheck(vpc,
+          vpSetLookupShader(vpc, 1, kMaterials, kNormalField, &shadeTable[0][0], sizeof(shadeTable),
+                            kDensityField, &weights[0][0], sizeof(weights)),
           "vpSetLookupShader");
   vpCheck(vpc, vpCurrentMatrix(vpc, VP_MODEL), "vpCurrentMatrix");
   vpCheck(vpc, vpIdentityMatrix(vpc), "vpIdentityMatrix"); /* lights in eye coordinates */
@@ -440,11 +455,12 @@ int main(int argc, char** argv) {
   printf("\"dims\": [%d, %d, %d], \"lo\": %g, \"hi\": %g, ", nx, ny, nz, a.lo, a.hi);
   printf("\"size\": [%d, %d], \"azimuth\": %g, \"elevation\": %g, ", a.width, a.height, a.azimuth,
          a.elevation);
-  printf("\"shading\": %s, \"min_opacity\": %g, \"max_ray_opacity\": %g, ", a.shading ? "true" : "false",
-         a.minOpacity, a.maxRayOpacity);
+  printf("\"shading\": %s, \"min_opacity\": %g, \"max_ray_opacity\": %g, ",
+         a.shading ? "true" : "false", a.minOpacity, a.maxRayOpacity);
   printf("\"load_ms\": %.3f, \"normals_ms\": %.3f, \"classify_ms\": %.3f, ", loadMs, normalsMs,
          classifyMs);
-  printf("\"classified_bytes\": [%d, %d, %d], \"view_axis\": %d, ", sizes[0], sizes[1], sizes[2], axis);
+  printf("\"classified_bytes\": [%d, %d, %d], \"view_axis\": %d, ", sizes[0], sizes[1], sizes[2],
+         axis);
   printf("\"runs\": %d, \"warmup\": %d, \"frame_ms\": [", a.runs, a.warmup);
   for (int f = 0; f < a.runs; ++f) printf("%s%.3f", f ? ", " : "", frameMs[f]);
   printf("], \"frame_ms_median\": %.3f, \"render_ms_median\": %.3f, ", median(frameMs, a.runs),

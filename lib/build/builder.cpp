@@ -167,14 +167,17 @@ class SlabBuilder {
     const glm::u32vec3 dims = info_.dims;
     const size_t slice = size_t(dims.x) * dims.y;
     std::vector<T>& buffer = buffers_[current_];
-    if (readAhead_.valid()) readAhead_.get();  // rethrows what the reader threw
-    else readFresh(z0, buffer);
+    if (readAhead_.valid())
+      readAhead_.get();  // rethrows what the reader threw
+    else
+      readFresh(z0, buffer);
     if (z0 > 0)
       std::memcpy(buffer.data(), buffers_[1 - current_].data() + size_t(slab_) * slice,
                   2 * slice * sizeof(T));
     if (uint32_t next = z0 + slab_; next < dims.z)
-      readAhead_ = std::async(std::launch::async,
-                              [this, next, &ahead = buffers_[1 - current_]] { readFresh(next, ahead); });
+      readAhead_ = std::async(std::launch::async, [this, next, &ahead = buffers_[1 - current_]] {
+        readFresh(next, ahead);
+      });
     current_ = 1 - current_;
     SlabView<T> v;
     v.dims = dims;
@@ -198,42 +201,45 @@ class SlabBuilder {
     const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
     const uint32_t leaf = 1u << layout_.leafLog2;
     const T background = T(options_.background);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t i = r.begin(); i != r.end(); ++i) {
-        const uint32_t bx = uint32_t(i % grid.x), by = uint32_t(i / grid.x % grid.y);
-        const uint32_t layer = uint32_t(i / (size_t(grid.x) * grid.y));
-        const glm::u32vec3 origin = glm::u32vec3(bx, by, bz0 + layer) * brick_;
-        const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), info_.dims - origin);
-        BrickState& s = states_[i];
-        s.nanVoxels = summariseOctant(view, origin, extent, leaves);
-        // Constant when every leaf holds the same single value; fill when that value
-        // is, bit for bit, the background.
-        const LeafRange& first = leaves.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
-        bool constant = s.nanVoxels == 0 && first.min == first.max;
-        for (uint32_t z = 0; constant && z < extent.z; z += leaf)
-          for (uint32_t y = 0; constant && y < extent.y; y += leaf)
-            for (uint32_t x = 0; constant && x < extent.x; x += leaf) {
-              const LeafRange& l = leaves.at((origin.x + x) / leaf, (origin.y + y) / leaf,
-                                             (origin.z + z) / leaf);
-              constant = l.min == first.min && l.max == first.min;
-            }
-        bool fill = constant && first.min == float(background);
-        if (fill && std::is_floating_point_v<T>)  // -0.0 equals 0.0 but is not the same bits
-          for (uint32_t z = 0; fill && z < extent.z; ++z)
-            for (uint32_t y = 0; fill && y < extent.y; ++y)
-              fill = std::memcmp(view.row(origin.y + y, origin.z + z) + origin.x,
-                                 backgroundBrick_.data(), extent.x * sizeof(T)) == 0;
-        s.kind = fill ? BrickState::kFill : constant ? BrickState::kConstant : BrickState::kData;
-        if (fill) continue;
-        T* dst = brickData(i);
-        if (extent != glm::u32vec3(brick_))
-          std::copy(backgroundBrick_.begin(), backgroundBrick_.end(), dst);
-        for (uint32_t z = 0; z < extent.z; ++z)
-          for (uint32_t y = 0; y < extent.y; ++y)
-            std::memcpy(dst + (size_t(z) * brick_ + y) * brick_,
-                        view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
-      }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
+          for (size_t i = r.begin(); i != r.end(); ++i) {
+            const uint32_t bx = uint32_t(i % grid.x), by = uint32_t(i / grid.x % grid.y);
+            const uint32_t layer = uint32_t(i / (size_t(grid.x) * grid.y));
+            const glm::u32vec3 origin = glm::u32vec3(bx, by, bz0 + layer) * brick_;
+            const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), info_.dims - origin);
+            BrickState& s = states_[i];
+            s.nanVoxels = summariseOctant(view, origin, extent, leaves);
+            // Constant when every leaf holds the same single value; fill when that value
+            // is, bit for bit, the background.
+            const LeafRange& first = leaves.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
+            bool constant = s.nanVoxels == 0 && first.min == first.max;
+            for (uint32_t z = 0; constant && z < extent.z; z += leaf)
+              for (uint32_t y = 0; constant && y < extent.y; y += leaf)
+                for (uint32_t x = 0; constant && x < extent.x; x += leaf) {
+                  const LeafRange& l = leaves.at((origin.x + x) / leaf, (origin.y + y) / leaf,
+                                                 (origin.z + z) / leaf);
+                  constant = l.min == first.min && l.max == first.min;
+                }
+            bool fill = constant && first.min == float(background);
+            if (fill && std::is_floating_point_v<T>)  // -0.0 equals 0.0 but is not the same bits
+              for (uint32_t z = 0; fill && z < extent.z; ++z)
+                for (uint32_t y = 0; fill && y < extent.y; ++y)
+                  fill = std::memcmp(view.row(origin.y + y, origin.z + z) + origin.x,
+                                     backgroundBrick_.data(), extent.x * sizeof(T)) == 0;
+            s.kind = fill       ? BrickState::kFill
+                     : constant ? BrickState::kConstant
+                                : BrickState::kData;
+            if (fill) continue;
+            T* dst = brickData(i);
+            if (extent != glm::u32vec3(brick_))
+              std::copy(backgroundBrick_.begin(), backgroundBrick_.end(), dst);
+            for (uint32_t z = 0; z < extent.z; ++z)
+              for (uint32_t y = 0; y < extent.y; ++y)
+                std::memcpy(dst + (size_t(z) * brick_ + y) * brick_,
+                            view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
+          }
+        });
     uint64_t nans = 0;
     for (size_t i = 0; i < count; ++i) nans += states_[i].nanVoxels;
     if (nans > 0 && options_.nan == NanPolicy::kReject)
@@ -257,37 +263,38 @@ class SlabBuilder {
     std::vector<RegionBlocks> results(count * ranges_.size());
     std::vector<SelectionStats> stats(count * ranges_.size());
     tbb::enumerable_thread_specific<RegionSelector> selectors(options_.ratios);
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& br) {
-      RegionSelector& sel = selectors.local();
-      for (size_t i = br.begin(); i != br.end(); ++i) {
-        const glm::u32vec3 cell(uint32_t(i % rgrid.x), uint32_t(i / rgrid.x % rgrid.y),
-                                rz0 + uint32_t(i / (size_t(rgrid.x) * rgrid.y)));
-        const glm::u32vec3 origin = cell * r;
-        // Value range of the region and its one-voxel shell: skips ranges it misses.
-        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-        const int64_t x0 = std::max<int64_t>(0, int64_t(origin.x) - 1);
-        const int64_t x1 = std::min<int64_t>(dims.x, int64_t(origin.x) + r + 1);
-        for (int64_t z = int64_t(origin.z) - 1; z <= int64_t(origin.z) + r; ++z)
-          for (int64_t y = int64_t(origin.y) - 1; y <= int64_t(origin.y) + r; ++y) {
-            const T* row = view.row(y, z);
-            // Written so that NaN compares false and drops out (it is never non-empty).
-            T mn = std::numeric_limits<T>::max(), mx = std::numeric_limits<T>::lowest();
-            for (int64_t x = x0; x < x1; ++x) {
-              mn = row[x] < mn ? row[x] : mn;
-              mx = row[x] > mx ? row[x] : mx;
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& br) {
+          RegionSelector& sel = selectors.local();
+          for (size_t i = br.begin(); i != br.end(); ++i) {
+            const glm::u32vec3 cell(uint32_t(i % rgrid.x), uint32_t(i / rgrid.x % rgrid.y),
+                                    rz0 + uint32_t(i / (size_t(rgrid.x) * rgrid.y)));
+            const glm::u32vec3 origin = cell * r;
+            // Value range of the region and its one-voxel shell: skips ranges it misses.
+            double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+            const int64_t x0 = std::max<int64_t>(0, int64_t(origin.x) - 1);
+            const int64_t x1 = std::min<int64_t>(dims.x, int64_t(origin.x) + r + 1);
+            for (int64_t z = int64_t(origin.z) - 1; z <= int64_t(origin.z) + r; ++z)
+              for (int64_t y = int64_t(origin.y) - 1; y <= int64_t(origin.y) + r; ++y) {
+                const T* row = view.row(y, z);
+                // Written so that NaN compares false and drops out (it is never non-empty).
+                T mn = std::numeric_limits<T>::max(), mx = std::numeric_limits<T>::lowest();
+                for (int64_t x = x0; x < x1; ++x) {
+                  mn = row[x] < mn ? row[x] : mn;
+                  mx = row[x] > mx ? row[x] : mx;
+                }
+                lo = std::min(lo, double(mn));
+                hi = std::max(hi, double(mx));
+              }
+            for (size_t j = 0; j < ranges_.size(); ++j) {
+              const RangeSpec& spec = ranges_[j].spec;
+              RegionBlocks& out = results[i * ranges_.size() + j];
+              out.key = format::mortonKey(cell.x, cell.y, cell.z);  // depth-first order of regions
+              if (hi < spec.lo || lo > spec.hi) continue;
+              sel.select(view, origin, classifiers_[j], out.blocks, stats[i * ranges_.size() + j]);
             }
-            lo = std::min(lo, double(mn));
-            hi = std::max(hi, double(mx));
           }
-        for (size_t j = 0; j < ranges_.size(); ++j) {
-          const RangeSpec& spec = ranges_[j].spec;
-          RegionBlocks& out = results[i * ranges_.size() + j];
-          out.key = format::mortonKey(cell.x, cell.y, cell.z);  // depth-first order of regions
-          if (hi < spec.lo || lo > spec.hi) continue;
-          sel.select(view, origin, classifiers_[j], out.blocks, stats[i * ranges_.size() + j]);
-        }
-      }
-    });
+        });
     for (size_t i = 0; i < count; ++i)
       for (size_t j = 0; j < ranges_.size(); ++j) {
         RegionBlocks& rb = results[i * ranges_.size() + j];
@@ -301,11 +308,12 @@ class SlabBuilder {
     const glm::u32vec3 grid = layout_.brickGrid();
     const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
     const size_t bytes = layout_.brickBytes();
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t i = r.begin(); i != r.end(); ++i)
-        if (states_[i].kind != BrickState::kFill)
-          format::compressBrick(brickData(i), bytes, layout_.zstdLevel, frames_[i]);
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
+          for (size_t i = r.begin(); i != r.end(); ++i)
+            if (states_[i].kind != BrickState::kFill)
+              format::compressBrick(brickData(i), bytes, layout_.zstdLevel, frames_[i]);
+        });
   }
 
   // Pass D: hand the frames to HDF5, in brick order.
@@ -395,9 +403,8 @@ template <class T>
 BuildReport buildTyped(VolumeSource& source, const std::string& outPath,
                        const BuildOptions& options) {
   if (!format::representableAs(source.info().type, options.background))
-    throw UsageError("--background " + std::to_string(options.background) +
-                     " is not a value a " + format::voxelTypeName(source.info().type) +
-                     " voxel can hold");
+    throw UsageError("--background " + std::to_string(options.background) + " is not a value a " +
+                     format::voxelTypeName(source.info().type) + " voxel can hold");
   SlabBuilder<T> builder(source, outPath, options);
   return builder.run();
 }
@@ -414,10 +421,17 @@ std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::Voxe
   double lowest = -std::numeric_limits<double>::infinity();
   double highest = std::numeric_limits<double>::infinity();
   switch (type) {
-    case format::VoxelType::kUInt8: lowest = 0, highest = 255; break;
-    case format::VoxelType::kUInt16: lowest = 0, highest = 65535; break;
-    case format::VoxelType::kInt16: lowest = -32768, highest = 32767; break;
-    case format::VoxelType::kFloat32: break;
+    case format::VoxelType::kUInt8:
+      lowest = 0, highest = 255;
+      break;
+    case format::VoxelType::kUInt16:
+      lowest = 0, highest = 65535;
+      break;
+    case format::VoxelType::kInt16:
+      lowest = -32768, highest = 32767;
+      break;
+    case format::VoxelType::kFloat32:
+      break;
   }
   const bool integral = type != format::VoxelType::kFloat32;
   if (bg < highest) {
@@ -446,10 +460,14 @@ BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
     names.push_back(r.name);
   }
   switch (info.type) {
-    case format::VoxelType::kUInt8: return buildTyped<uint8_t>(source, outPath, options);
-    case format::VoxelType::kUInt16: return buildTyped<uint16_t>(source, outPath, options);
-    case format::VoxelType::kInt16: return buildTyped<int16_t>(source, outPath, options);
-    case format::VoxelType::kFloat32: return buildTyped<float>(source, outPath, options);
+    case format::VoxelType::kUInt8:
+      return buildTyped<uint8_t>(source, outPath, options);
+    case format::VoxelType::kUInt16:
+      return buildTyped<uint16_t>(source, outPath, options);
+    case format::VoxelType::kInt16:
+      return buildTyped<int16_t>(source, outPath, options);
+    case format::VoxelType::kFloat32:
+      return buildTyped<float>(source, outPath, options);
   }
   throw InputError("unknown voxel type");
 }

@@ -30,12 +30,12 @@ enum class NanPolicy {
 struct BuildOptions {
   std::vector<RangeSpec> ranges;  // none: one selection "all", see effectiveRanges()
   BlockRatios ratios = BlockRatios::paperDefault();
-  int brickLog2 = 5;              // bricks (HDF5 chunks) of 32^3 voxels
+  int brickLog2 = 5;  // bricks (HDF5 chunks) of 32^3 voxels
   int zstdLevel = 3;
-  double background = 0.0;        // the fill value: bricks of only this are not stored
+  double background = 0.0;  // the fill value: bricks of only this are not stored
   NanPolicy nan = NanPolicy::kReject;
   bool overwrite = false;
-  std::string commandLine;        // recorded in the file's provenance
+  std::string commandLine;  // recorded in the file's provenance
   // Called after each slab with the fraction of the input done, in [0, 1].
   std::function<void(double)> progress;
 };

@@ -1,9 +1,8 @@
 #include "lib/build/export.h"
 
 #include <fcntl.h>
-#include <unistd.h>
-
 #include <tbb/parallel_for.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>

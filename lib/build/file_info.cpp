@@ -75,11 +75,15 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
   j["nan_voxels"] = h.nanVoxels;
   j["file_bytes"] = f.fileBytes();
   j["raw_bytes"] = rawBytes(f);
-  j["octree"] = {{"root_size", 1u << h.rootLog2}, {"leaf_size", 1u << h.leafLog2},
-                 {"nodes", c.nodes}, {"leaf_nodes", c.leaves},
-                 {"homogeneous_nodes", c.homogeneous}, {"outside_nodes", c.outside}};
-  j["bricks"] = {{"size", f.brickSize()}, {"total", f.bricks().size()}, {"stored", c.stored},
-                 {"constant", c.constant}, {"fill", c.fill}, {"compressed_bytes", c.compressed},
+  j["octree"] = {{"root_size", 1u << h.rootLog2},
+                 {"leaf_size", 1u << h.leafLog2},
+                 {"nodes", c.nodes},
+                 {"leaf_nodes", c.leaves},
+                 {"homogeneous_nodes", c.homogeneous},
+                 {"outside_nodes", c.outside}};
+  j["bricks"] = {{"size", f.brickSize()},    {"total", f.bricks().size()},
+                 {"stored", c.stored},       {"constant", c.constant},
+                 {"fill", c.fill},           {"compressed_bytes", c.compressed},
                  {"zstd_level", h.zstdLevel}};
   nlohmann::json sels = nlohmann::json::array();
   for (const format::SelectionRecord& s : f.selections()) {
@@ -91,9 +95,14 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
     }
     const double emptyInBlocks =
         s.coveredVoxels ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels) : 0;
-    sels.push_back({{"name", selectionName(s)}, {"lo", s.lo}, {"hi", s.hi},
-                    {"blocks", s.blockCount}, {"blocks_by_size", bySize}, {"ratios", ratios},
-                    {"non_empty_voxels", s.nonEmptyVoxels}, {"covered_voxels", s.coveredVoxels},
+    sels.push_back({{"name", selectionName(s)},
+                    {"lo", s.lo},
+                    {"hi", s.hi},
+                    {"blocks", s.blockCount},
+                    {"blocks_by_size", bySize},
+                    {"ratios", ratios},
+                    {"non_empty_voxels", s.nonEmptyVoxels},
+                    {"covered_voxels", s.coveredVoxels},
                     {"empty_fraction_in_blocks", emptyInBlocks}});
   }
   j["selections"] = sels;
@@ -140,9 +149,9 @@ std::string describeFile(const format::OctvFile& f) {
                   "range", "blocks", "64^3", "32^3", "16^3", "8^3", "4^3", "empty-in", "covered");
     os << line;
     for (const format::SelectionRecord& s : f.selections()) {
-      const double emptyIn = s.coveredVoxels
-                                 ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels)
-                                 : 0.0;
+      const double emptyIn =
+          s.coveredVoxels ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels)
+                          : 0.0;
       std::string range = num(s.lo) + ".." + num(s.hi);
       std::snprintf(line, sizeof(line),
                     "  %-16s %-18s %8llu %7llu %7llu %7llu %7llu %7llu %8.1f%% %12llu\n",
@@ -152,8 +161,7 @@ std::string describeFile(const format::OctvFile& f) {
                     (unsigned long long)s.blocksPerLog2[2], 100.0 * emptyIn,
                     (unsigned long long)s.coveredVoxels);
       os << line;
-      if (s.blocksPerLog2[1])
-        os << "    (and " << s.blocksPerLog2[1] << " blocks of 2^3)\n";
+      if (s.blocksPerLog2[1]) os << "    (and " << s.blocksPerLog2[1] << " blocks of 2^3)\n";
     }
   }
   auto prov = nlohmann::json::parse(f.provenance(), nullptr, false);

@@ -4,9 +4,8 @@
 // large file costs one pass over the node table at most.
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json_fwd.hpp>
+#include <string>
 
 #include "format/reader.h"
 

@@ -1,16 +1,15 @@
 // The octree's bottom level: the value range of every leaf cube of the volume.
 //
 // octbuild fills it brick by brick while streaming, reading the slab in place
-// (leaves never straddle bricks, so bricks can be summarised in parallel); buildNodeTable() then folds it into the
-// node table. It costs 12 bytes per leaf, i.e. 12 / 8^3 bytes per voxel with the
+// (leaves never straddle bricks, so bricks can be summarised in parallel); buildNodeTable() then
+// folds it into the node table. It costs 12 bytes per leaf, i.e. 12 / 8^3 bytes per voxel with the
 // default 8^3 leaves: 24 MiB for a 1 GiB volume.
 #pragma once
 
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <limits>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "lib/volume/slab_view.h"
 

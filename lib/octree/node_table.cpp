@@ -60,10 +60,13 @@ std::vector<format::Node> buildNodeTable(const LeafGrid& leaves, int rootLog2) {
           LeafRange r;
           bool first = true;
           for (int c = 0; c < 8; ++c) {
-            const LeafRange* f = fine.at(2 * x + (c & 1), 2 * y + (c >> 1 & 1), 2 * z + (c >> 2 & 1));
+            const LeafRange* f =
+                fine.at(2 * x + (c & 1), 2 * y + (c >> 1 & 1), 2 * z + (c >> 2 & 1));
             if (!f) continue;
-            if (first) r = *f, first = false;
-            else r.merge(*f);
+            if (first)
+              r = *f, first = false;
+            else
+              r.merge(*f);
           }
           coarse.cells[x + size_t(coarse.dims.x) * (y + size_t(coarse.dims.y) * z)] = r;
         }
@@ -82,9 +85,9 @@ std::vector<format::Node> buildNodeTable(const LeafGrid& leaves, int rootLog2) {
   for (size_t i = 0; i < nodes.size(); ++i) {
     const Key key = keys[i];
     const format::Node n = nodes[i];
-    const bool split = key.level > 0 &&
-                       !(n.flags & (format::kNodeOutside | format::kNodeHomogeneous |
-                                    format::kNodeAllNaN));
+    const bool split =
+        key.level > 0 &&
+        !(n.flags & (format::kNodeOutside | format::kNodeHomogeneous | format::kNodeAllNaN));
     if (!split) continue;
     if (nodes.size() + 8 >= format::kNoChildren)
       throw Error("the octree needs more than 2^32 nodes; use larger bricks");

@@ -3,10 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <glm/common.hpp>
 #include <limits>
 #include <sstream>
-
-#include <glm/common.hpp>
 
 #include "format/error.h"
 #include "format/morton.h"
@@ -49,7 +48,8 @@ void visit(std::span<const format::BlockRecord> blocks, size_t first, size_t las
 // Blocks of leaf size covering every voxel the selection rule could call non-empty
 // for [lo, hi]: a leaf qualifies when it or one of its 26 neighbours has a value in
 // the range, or the range of the 27 straddles it. Conservative, from nodes only.
-std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, double lo, double hi) {
+std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, double lo,
+                                                 double hi) {
   const int leafLog2 = file.header().leafLog2;
   const uint32_t leaf = 1u << leafLog2;
   const glm::u32vec3 dims = file.dims();
@@ -71,8 +71,8 @@ std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, d
     if (node.firstChild != format::kNoChildren && it.log2 > leafLog2) {
       const int h = 1 << (it.log2 - 1);
       for (int c = 0; c < 8; ++c)
-        stack.push_back({file.child(it.node, c), it.origin + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h,
-                         it.log2 - 1});
+        stack.push_back({file.child(it.node, c),
+                         it.origin + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, it.log2 - 1});
       continue;
     }
     if (!(node.min <= node.max)) continue;  // all NaN
@@ -123,7 +123,8 @@ std::string nameOf(const format::SelectionRecord& s) {
 
 std::vector<uint32_t> frontToBack(std::span<const format::BlockRecord> blocks, int rootLog2,
                                   const glm::dvec3& direction) {
-  const int mask = (direction.x < 0 ? 1 : 0) | (direction.y < 0 ? 2 : 0) | (direction.z < 0 ? 4 : 0);
+  const int mask =
+      (direction.x < 0 ? 1 : 0) | (direction.y < 0 ? 2 : 0) | (direction.z < 0 ? 4 : 0);
   std::vector<uint32_t> out;
   out.reserve(blocks.size());
   visit(blocks, 0, blocks.size(), rootLog2, mask, out);

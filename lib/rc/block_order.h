@@ -8,11 +8,10 @@
 // each index XOR-ed by the mask of negative components). No comparison sort.
 #pragma once
 
+#include <glm/vec3.hpp>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "format/layout.h"
 #include "format/reader.h"

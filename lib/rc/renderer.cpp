@@ -2,8 +2,8 @@
 
 #include <tbb/combinable.h>
 #include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #if defined(__x86_64__) || defined(__i386__)
 #include <x86intrin.h>
@@ -12,7 +12,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstring>
-
 #include <glm/common.hpp>
 #include <glm/vector_relational.hpp>
 
@@ -27,7 +26,9 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr int kTile = 32;
 
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
 
 // Phase accounting inside tiles reads a tick counter thousands of times a frame:
 // the x86 time-stamp counter costs a fraction of a clock call. Ticks become seconds
@@ -63,9 +64,12 @@ struct ThreadSums {
 
 const char* rcMethodName(RcMethod m) {
   switch (m) {
-    case RcMethod::kTemplate: return "rc";
-    case RcMethod::kBrute: return "rc-brute";
-    case RcMethod::kReference: return "reference";
+    case RcMethod::kTemplate:
+      return "rc";
+    case RcMethod::kBrute:
+      return "rc-brute";
+    case RcMethod::kReference:
+      return "reference";
   }
   return "?";
 }
@@ -107,7 +111,8 @@ struct Renderer::Impl {
         for (int x = 0; x < w; ++x) {
           KInterval k = intersectRay(g, x0 + x, y0 + y, clip);
           trim(g, x0 + x, y0 + y, clip, k);
-          if (!k.empty()) sums.samples += march(ctx, fetch, x0 + x, y0 + y, k.k0, k.k1, acc[y * kTile + x]);
+          if (!k.empty())
+            sums.samples += march(ctx, fetch, x0 + x, y0 + y, k.k0, k.k1, acc[y * kTile + x]);
         }
       sums.sampling += ticks() - t;
     } else {
@@ -188,8 +193,8 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   const std::vector<format::BlockRecord> kept = blocksMeeting(chosen.blocks, m.clip);
   setupStats_.blocks = kept.size();
   setupStats_.openSeconds = since(start);
-  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(), tf.supportHi(),
-                                        BlockSet::Extraction::kOnDemand);
+  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(),
+                                        tf.supportHi(), BlockSet::Extraction::kOnDemand);
 }
 
 Renderer::~Renderer() = default;
@@ -218,7 +223,8 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;
 
-  const int tilesX = int(grid.width + kTile - 1) / kTile, tilesY = int(grid.height + kTile - 1) / kTile;
+  const int tilesX = int(grid.width + kTile - 1) / kTile,
+            tilesY = int(grid.height + kTile - 1) / kTile;
   std::vector<BlockJob> jobs;
   std::vector<std::vector<uint32_t>> tileLists(size_t(tilesX) * tilesY);
   std::vector<std::unique_ptr<RcTemplate>> templates(8);
@@ -230,7 +236,8 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     if (m.setup.method == RcMethod::kTemplate) {
       auto t = Clock::now();
       for (const auto& r : records)
-        if (!templates[r.log2Size]) templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
+        if (!templates[r.log2Size])
+          templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
       st.templateSeconds = since(t);
       for (const auto& tmpl : templates)
         if (tmpl) st.templateBytes += tmpl->bytes();

@@ -66,7 +66,7 @@ struct FrameStats {
   uint64_t blocksProjected = 0;  // block-tile pairs walked
   uint64_t blocksSkipped = 0;    // block-tile pairs skipped because the tile was opaque
   uint64_t samples = 0;
-  uint64_t templateBytes = 0;    // RcTemplate entries built this frame (kTemplate)
+  uint64_t templateBytes = 0;  // RcTemplate entries built this frame (kTemplate)
   int threads = 0;
   // Blocks this frame needed that no earlier frame had extracted (part of wall).
   double extractSeconds = 0;
@@ -74,11 +74,11 @@ struct FrameStats {
 };
 
 struct SetupStats {
-  double openSeconds = 0;      // choosing the selection
+  double openSeconds = 0;  // choosing the selection
   // Decompression and extraction so far: the whole volume for the reference at
   // construction; blocks on demand, as frames need them, for the others.
   ExtractStats extract;
-  std::string selectionNote;   // which selection, and why
+  std::string selectionNote;  // which selection, and why
   uint64_t blocks = 0;
 };
 

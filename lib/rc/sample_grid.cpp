@@ -1,7 +1,6 @@
 #include "lib/rc/sample_grid.h"
 
 #include <algorithm>
-
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 

@@ -8,13 +8,12 @@
 #pragma once
 
 #include <array>
-#include <type_traits>
 #include <cmath>
-#include <vector>
-
 #include <glm/common.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
+#include <type_traits>
+#include <vector>
 
 #include "lib/rc/block_cache.h"
 #include "lib/shade/lighting.h"
@@ -100,7 +99,8 @@ struct VolumeFetch {
     const glm::vec3 fl = glm::floor(p);
     const glm::ivec3 c(fl);
     const glm::ivec3 hi = a->dims - 1;
-    const glm::ivec3 c0 = glm::clamp(c, glm::ivec3(0), hi), c1 = glm::clamp(c + 1, glm::ivec3(0), hi);
+    const glm::ivec3 c0 = glm::clamp(c, glm::ivec3(0), hi),
+                     c1 = glm::clamp(c + 1, glm::ivec3(0), hi);
     const size_t sy = size_t(a->dims.x), sz = sy * size_t(a->dims.y);
     return {{size_t(c0.x), size_t(c1.x)},
             {size_t(c0.y) * sy, size_t(c1.y) * sy},
@@ -160,7 +160,8 @@ class FrameShading {
     if (!(x > 0.0f)) return powerTable_[0];  // also NaN, from dot products that overflowed
     const float f = std::min(x, 1.0f) * float(kPowerEntries);
     const int i = std::min(int(f), kPowerEntries - 1);
-    return powerTable_[size_t(i)] + (f - float(i)) * (powerTable_[size_t(i) + 1] - powerTable_[size_t(i)]);
+    return powerTable_[size_t(i)] +
+           (f - float(i)) * (powerTable_[size_t(i) + 1] - powerTable_[size_t(i)]);
   }
   int count_ = 0;
   glm::vec3 light_[4], half_[4];  // in gradient space: M^T L, M^T H

@@ -161,15 +161,16 @@ void RegionSelector::select(const SlabView<T>& view, const glm::u32vec3& origin,
         for (uint32_t x = 0; x < nc; ++x) {
           uint32_t sum = 0;
           for (int ch = 0; ch < 8; ++ch)
-            sum += f[((2 * z + (ch >> 2 & 1)) * nf + 2 * y + (ch >> 1 & 1)) * nf + 2 * x + (ch & 1)];
+            sum +=
+                f[((2 * z + (ch >> 2 & 1)) * nf + 2 * y + (ch >> 1 & 1)) * nf + 2 * x + (ch & 1)];
           c[(z * nc + y) * nc + x] = sum;
         }
   }
   descend(regionLog2_, glm::u32vec3(0), out, stats);
 }
 
-void RegionSelector::descend(int k, const glm::u32vec3& cell,
-                             std::vector<format::BlockRecord>& out, SelectionStats& stats) {
+void RegionSelector::descend(int k, const glm::u32vec3& cell, std::vector<format::BlockRecord>& out,
+                             SelectionStats& stats) {
   const uint32_t size = 1u << k;
   const glm::u32vec3 origin = origin_ + cell * size;
   const uint64_t inVolume = voxelsInVolume(origin, size, dims_);
@@ -204,8 +205,7 @@ template void RegionSelector::select<uint8_t>(const SlabView<uint8_t>&, const gl
                                               std::vector<format::BlockRecord>&, SelectionStats&);
 template void RegionSelector::select<uint16_t>(const SlabView<uint16_t>&, const glm::u32vec3&,
                                                const RangeClassifier<uint16_t>&,
-                                               std::vector<format::BlockRecord>&,
-                                               SelectionStats&);
+                                               std::vector<format::BlockRecord>&, SelectionStats&);
 template void RegionSelector::select<int16_t>(const SlabView<int16_t>&, const glm::u32vec3&,
                                               const RangeClassifier<int16_t>&,
                                               std::vector<format::BlockRecord>&, SelectionStats&);

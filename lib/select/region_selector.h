@@ -24,10 +24,9 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
-#include <vector>
-
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
+#include <vector>
 
 #include "format/layout.h"
 #include "lib/select/block_ratios.h"

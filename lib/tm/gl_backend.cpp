@@ -378,7 +378,8 @@ void GlBackend::setClassification(const std::vector<float>& rgba, float lo, floa
   glUniform1f(m.uniform("tfLo"), lo);
   glUniform1f(m.uniform("tfScale"), scale);
   glUniform1f(m.uniform("tfLast"), rgba.size() >= 8 ? last : -1.0f);
-  if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OpenGL transfer-function table failed");
+  if (glGetError() != GL_NO_ERROR)
+    throw std::runtime_error("OpenGL transfer-function table failed");
 }
 
 void GlBackend::setGeometry(const std::vector<float>& vertices,

@@ -19,9 +19,12 @@ enum class TextureFormat { kRgba8, kRgba16, kValue };
 
 inline size_t colourTexelBytes(TextureFormat f) {
   switch (f) {
-    case TextureFormat::kRgba8: return 4;
-    case TextureFormat::kRgba16: return 8;
-    case TextureFormat::kValue: return 4;
+    case TextureFormat::kRgba8:
+      return 4;
+    case TextureFormat::kRgba16:
+      return 8;
+    case TextureFormat::kValue:
+      return 4;
   }
   return 4;
 }

@@ -194,8 +194,8 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
       std::vector<float> rgba;
       rgba.reserve(c.alphaTable().size() * 4);
       for (size_t i = 0; i < c.alphaTable().size(); ++i)
-        rgba.insert(rgba.end(), {c.colourTable()[i].r, c.colourTable()[i].g,
-                                 c.colourTable()[i].b, c.alphaTable()[i]});
+        rgba.insert(rgba.end(), {c.colourTable()[i].r, c.colourTable()[i].g, c.colourTable()[i].b,
+                                 c.alphaTable()[i]});
       m.gl->setClassification(rgba, c.lo(), c.scale(), c.last());
     }
   }

@@ -3,12 +3,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <string>
-
 #include <glm/geometric.hpp>
-#include <glm/trigonometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/matrix.hpp>
+#include <glm/trigonometric.hpp>
+#include <string>
 
 #include "format/error.h"
 
@@ -56,7 +55,7 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   const glm::dvec3 u2 = -std::sin(roll) * right + std::cos(roll) * up;
 
   const glm::dvec3 extent = (glm::dvec3(dims) - 1.0) * spacing;  // voxel centre to centre
-  const glm::dvec3 boxSize = glm::dvec3(dims) * spacing;          // voxel boxes
+  const glm::dvec3 boxSize = glm::dvec3(dims) * spacing;         // voxel boxes
   const glm::dvec3 centre = 0.5 * extent;
   const double diameter = glm::length(boxSize);
   const double pixel = diameter / double(std::min(cam.width, cam.height)) / cam.zoom;
@@ -91,8 +90,7 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   // Samples per ray must fit an int (and a frame in reasonable time): a tiny --step
   // would overflow the conversion below and silently render nothing.
   const double halfSamples = std::ceil(0.5 * diameter / stepWorld);
-  if (!(halfSamples <= double(kMaxHalfSamples)))
-  {
+  if (!(halfSamples <= double(kMaxHalfSamples))) {
     char text[160];
     std::snprintf(text, sizeof(text),
                   "--step %g is too small for this volume (%.3g samples per ray, at most %d); "

@@ -12,11 +12,10 @@
 #pragma once
 
 #include <cstdint>
-#include <optional>
-
 #include <glm/mat3x3.hpp>
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
+#include <optional>
 
 namespace octvol {
 
@@ -31,7 +30,7 @@ struct CameraSpec {
   double zoom = 1.0;         // 1: the volume's bounding sphere fits the smaller image side
   glm::dvec2 pan{0.0, 0.0};  // in pixels, x right, y up
   uint32_t width = 512, height = 512;
-  double step = 1.0;         // sample spacing along rays, in units of the smallest voxel spacing
+  double step = 1.0;  // sample spacing along rays, in units of the smallest voxel spacing
 };
 
 struct ViewGrid {

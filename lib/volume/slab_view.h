@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdint>
-
 #include <glm/vec3.hpp>
 
 namespace octvol {

@@ -7,11 +7,10 @@
 #pragma once
 
 #include <cstdint>
-#include <memory>
-#include <string>
-
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
+#include <memory>
+#include <string>
 
 #include "format/layout.h"
 
@@ -20,12 +19,12 @@ namespace octvol {
 using format::VoxelType;
 
 struct VolumeInfo {
-  glm::u32vec3 dims{0};              // voxels in x, y, z; each >= 1
+  glm::u32vec3 dims{0};  // voxels in x, y, z; each >= 1
   VoxelType type = VoxelType::kUInt8;
-  glm::dvec3 spacing{1.0};           // voxel spacing in x, y, z
-  double sclSlope = 1.0;             // physical = stored * sclSlope + sclInter
+  glm::dvec3 spacing{1.0};  // voxel spacing in x, y, z
+  double sclSlope = 1.0;    // physical = stored * sclSlope + sclInter
   double sclInter = 0.0;
-  std::string description;           // e.g. "NIfTI-1 ch2.nii.gz" for messages and provenance
+  std::string description;  // e.g. "NIfTI-1 ch2.nii.gz" for messages and provenance
 
   uint64_t voxelCount() const { return uint64_t(dims.x) * dims.y * dims.z; }
   uint64_t sliceBytes() const { return uint64_t(dims.x) * dims.y * format::voxelBytes(type); }
@@ -47,7 +46,7 @@ struct RawParams {
   glm::u32vec3 dims{0};
   VoxelType type = VoxelType::kUInt8;
   ByteOrder byteOrder = ByteOrder::kLittle;
-  uint64_t headerBytes = 0;           // bytes to skip at the start of the file
+  uint64_t headerBytes = 0;  // bytes to skip at the start of the file
   glm::dvec3 spacing{1.0};
 };
 

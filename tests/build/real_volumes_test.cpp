@@ -103,9 +103,9 @@ void checkSelection(const format::OctvFile& f, const format::SelectionRecord& s,
                         ? full > 0
                         : double(inVolume - full) / double(inVolume) < double(s.ratio[b.log2Size]);
     if (!ok && ++tooEmpty <= 5)
-      ADD_FAILURE() << "block (" << b.x << ", " << b.y << ", " << b.z << ") size " << size
-                    << ": " << inVolume - full << " of " << inVolume << " voxels empty, r = "
-                    << s.ratio[b.log2Size];
+      ADD_FAILURE() << "block (" << b.x << ", " << b.y << ", " << b.z << ") size " << size << ": "
+                    << inVolume - full << " of " << inVolume
+                    << " voxels empty, r = " << s.ratio[b.log2Size];
   }
   EXPECT_EQ(overlaps, 0u) << "voxels in more than one block";
   EXPECT_EQ(tooEmpty, 0u);
@@ -119,7 +119,8 @@ void checkSelection(const format::OctvFile& f, const format::SelectionRecord& s,
   EXPECT_GT(nonEmptyVoxels, 0u) << "a range that selects nothing tests nothing";
   EXPECT_EQ(s.nonEmptyVoxels, nonEmptyVoxels);
   EXPECT_EQ(s.coveredVoxels, coveredVoxels);
-  for (int k = 0; k < format::kRatioSlots; ++k) EXPECT_EQ(s.blocksPerLog2[k], perLog2[size_t(k)]) << k;
+  for (int k = 0; k < format::kRatioSlots; ++k)
+    EXPECT_EQ(s.blocksPerLog2[k], perLog2[size_t(k)]) << k;
 }
 
 // Converts `source`, exports it, compares with `voxels`, and checks every selection.

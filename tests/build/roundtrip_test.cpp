@@ -21,8 +21,10 @@ std::vector<uint8_t> mixedBytes(const glm::u32vec3& d, size_t voxelBytes, uint64
   std::vector<uint8_t> b = test::randomBytes(n * voxelBytes, seed);
   for (size_t i = 0; i < n; ++i) {
     const size_t x = i % d.x, z = i / (size_t(d.x) * d.y);
-    if (z < d.z / 3) std::memset(&b[i * voxelBytes], 0, voxelBytes);            // background
-    else if (x < d.x / 4) std::memset(&b[i * voxelBytes], 0x11, voxelBytes);    // a constant
+    if (z < d.z / 3)
+      std::memset(&b[i * voxelBytes], 0, voxelBytes);  // background
+    else if (x < d.x / 4)
+      std::memset(&b[i * voxelBytes], 0x11, voxelBytes);  // a constant
   }
   return b;
 }
@@ -42,15 +44,15 @@ void roundTrip(const std::vector<uint8_t>& bytes, const glm::u32vec3& d, VoxelTy
 }
 
 TEST(RoundTrip, EveryTypeAndOddDims) {
-  const glm::u32vec3 shapes[] = {{1, 1, 1}, {5, 3, 7}, {1, 33, 31}, {33, 1, 2},
-                                 {67, 35, 40}, {31, 32, 33}};
+  const glm::u32vec3 shapes[] = {{1, 1, 1},  {5, 3, 7},    {1, 33, 31},
+                                 {33, 1, 2}, {67, 35, 40}, {31, 32, 33}};
   const VoxelType types[] = {VoxelType::kUInt8, VoxelType::kUInt16, VoxelType::kInt16,
                              VoxelType::kFloat32};
   uint64_t seed = 1;
   for (VoxelType t : types)
     for (const glm::u32vec3& d : shapes) {
-      SCOPED_TRACE(testing::Message() << "type " << int(t) << " dims " << d.x << "x" << d.y << "x"
-                                      << d.z);
+      SCOPED_TRACE(testing::Message()
+                   << "type " << int(t) << " dims " << d.x << "x" << d.y << "x" << d.z);
       std::vector<uint8_t> b = mixedBytes(d, format::voxelBytes(t), seed++);
       if (t == VoxelType::kFloat32) {  // random bits hold NaNs; keep them, as empty
         BuildOptions opt;

@@ -668,7 +668,8 @@ TEST_F(FailureCases, OneVoxelThinStructures) {
   finish("tm with the translucent preset: PSNR " + number(method("tm-translucent").psnr) +
          " dB against the reference (36 dB on smooth data): classification before "
          "interpolation on one-voxel structures; post-classified tm (--texture-format value) "
-         "holds at max-abs " + number(method("tm-translucent-post").maxAbs) +
+         "holds at max-abs " +
+         number(method("tm-translucent-post").maxAbs) +
          ", as do rc, rc-brute and tm with a linear transfer function");
 }
 

@@ -9,8 +9,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -82,8 +82,8 @@ void expectVoxelsMatch(const OctvFile& f, Value value) {
               std::remove_cv_t<decltype(want)> got;
               std::memcpy(&got, &brick[((size_t(z) * b + y) * b + x) * vb], sizeof(got));
               if (got != want && ++mismatches <= 5)
-                ADD_FAILURE() << "voxel (" << bx * b + x << ", " << by * b + y << ", "
-                              << bz * b + z << "): " << +got << " != " << +want;
+                ADD_FAILURE() << "voxel (" << bx * b + x << ", " << by * b + y << ", " << bz * b + z
+                              << "): " << +got << " != " << +want;
             }
       }
   EXPECT_EQ(mismatches, 0u);
@@ -112,9 +112,9 @@ void checkNode(const OctvFile& f, uint32_t i, const glm::u32vec3& origin, uint32
         mn = std::min(mn, v);
         mx = std::max(mx, v);
       }
-  const std::string where = "node " + std::to_string(i) + " at (" + std::to_string(origin.x) +
-                            "," + std::to_string(origin.y) + "," + std::to_string(origin.z) +
-                            ") size " + std::to_string(size);
+  const std::string where = "node " + std::to_string(i) + " at (" + std::to_string(origin.x) + "," +
+                            std::to_string(origin.y) + "," + std::to_string(origin.z) + ") size " +
+                            std::to_string(size);
   if (!any) {
     EXPECT_TRUE(n.flags & format::kNodeOutside) << where;
     EXPECT_EQ(n.firstChild, format::kNoChildren) << where;
@@ -214,7 +214,8 @@ void checkSelection(const OctvFile& f, const format::SelectionRecord& s, Value v
   EXPECT_EQ(uncovered, 0u) << "non-empty voxels outside every block";
   EXPECT_EQ(s.nonEmptyVoxels, nonEmptyVoxels);
   EXPECT_EQ(s.coveredVoxels, coveredVoxels);
-  for (int k = 0; k < format::kRatioSlots; ++k) EXPECT_EQ(s.blocksPerLog2[k], perLog2[size_t(k)]) << k;
+  for (int k = 0; k < format::kRatioSlots; ++k)
+    EXPECT_EQ(s.blocksPerLog2[k], perLog2[size_t(k)]) << k;
 }
 
 std::string nameOf(const format::SelectionRecord& s) {
@@ -224,7 +225,8 @@ std::string nameOf(const format::SelectionRecord& s) {
 // The paper's default ratios, as every golden file was made with.
 void expectDefaultRatios(const format::SelectionRecord& s) {
   const float want[format::kRatioSlots] = {0, 0, 1.0f, 0.6f, 0.5f, 0.4f, 0, 0};
-  for (int k = 0; k < format::kRatioSlots; ++k) EXPECT_EQ(s.ratio[k], want[k]) << "size " << (1 << k);
+  for (int k = 0; k < format::kRatioSlots; ++k)
+    EXPECT_EQ(s.ratio[k], want[k]) << "size " << (1 << k);
 }
 
 void expectCommonHeader(const OctvFile& f, const std::string& path, uint16_t minor = 0) {

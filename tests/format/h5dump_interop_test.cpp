@@ -19,7 +19,8 @@ namespace {
 // A volume held in memory, x fastest.
 class MemoryVolume final : public VolumeSource {
  public:
-  MemoryVolume(const glm::u32vec3& dims, std::vector<uint16_t> voxels) : voxels_(std::move(voxels)) {
+  MemoryVolume(const glm::u32vec3& dims, std::vector<uint16_t> voxels)
+      : voxels_(std::move(voxels)) {
     info_.dims = dims;
     info_.type = VoxelType::kUInt16;
     info_.description = "memory volume";
@@ -46,8 +47,8 @@ std::vector<uint16_t> structuredVolume(const glm::u32vec3& d, uint16_t backgroun
     for (uint32_t y = 0; y < d.y; ++y)
       for (uint32_t x = 0; x < d.x; ++x) {
         const size_t i = x + size_t(d.x) * (y + size_t(d.y) * z);
-        const double r = std::sqrt(double((x - 38.0) * (x - 38.0) + (y - 26.0) * (y - 26.0) +
-                                          (z - 62.0) * (z - 62.0)));
+        const double r = std::sqrt(
+            double((x - 38.0) * (x - 38.0) + (y - 26.0) * (y - 26.0) + (z - 62.0) * (z - 62.0)));
         if (x < 30 && z < 30)
           v[i] = uint16_t(noise[2 * i] | noise[2 * i + 1] << 8);
         else if (r < 6)

@@ -50,8 +50,7 @@ class ReaderTest : public testing::Test {
   void rewriteTableChecksum(std::vector<uint8_t>& b, format::TableIndex t) const {
     format::FileHeader h;
     std::memcpy(&h, b.data(), sizeof(h));
-    const format::TableRef* refs[] = {&h.nodes, &h.bricks, &h.selections, &h.blocks,
-                                      &h.provenance};
+    const format::TableRef* refs[] = {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance};
     uint64_t sum = XXH3_64bits(b.data() + refs[t]->offset, refs[t]->bytes);
     std::memcpy(b.data() + offsetof(format::FileHeader, tableChecksums) + 8 * size_t(t), &sum, 8);
     rewriteChecksum(b);

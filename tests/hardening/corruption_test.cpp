@@ -17,9 +17,9 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstring>
-#include <limits>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -482,9 +482,8 @@ std::vector<Hostile> hostileCases(const FileHeader& h0, const std::vector<uint8_
   // (found by fuzz_octv_open: converting 6e151 to uint8 is undefined).
   for (double bg : {6.35676e151, -1.0, 0.5, 1e300, std::numeric_limits<double>::quiet_NaN(),
                     std::numeric_limits<double>::infinity()})
-    c.push_back({"background " + std::to_string(bg), [=](auto& b, FileHeader&) {
-                   put(b, offsetof(FileHeader, background), bg);
-                 }});
+    c.push_back({"background " + std::to_string(bg),
+                 [=](auto& b, FileHeader&) { put(b, offsetof(FileHeader, background), bg); }});
   c.push_back({"voxel type 9",
                [](auto& b, FileHeader&) { put(b, offsetof(FileHeader, voxelType), uint8_t(9)); }});
   c.push_back({"brickLog2 7, dims grown to keep the grid", [](auto& b, FileHeader& h) {

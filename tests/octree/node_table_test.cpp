@@ -44,8 +44,10 @@ void checkTree(const std::vector<T>& v, const glm::u32vec3& d, VoxelType type) {
         for (uint32_t x = it.origin.x; x < std::min(it.origin.x + it.size, d.x); ++x) {
           const float s = float(v[x + size_t(d.x) * (y + size_t(d.y) * z)]);
           ++inVolume;
-          if (std::isnan(s)) ++nans;
-          else mn = std::min(mn, s), mx = std::max(mx, s);
+          if (std::isnan(s))
+            ++nans;
+          else
+            mn = std::min(mn, s), mx = std::max(mx, s);
         }
     if (inVolume == 0) {
       EXPECT_TRUE(n.flags & format::kNodeOutside);
@@ -70,8 +72,8 @@ void checkTree(const std::vector<T>& v, const glm::u32vec3& d, VoxelType type) {
     EXPECT_GT(n.firstChild, it.index);
     const uint32_t h = it.size / 2;
     for (int c = 0; c < 8; ++c)
-      stack.push_back({f->child(it.index, c),
-                       it.origin + glm::u32vec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, h});
+      stack.push_back(
+          {f->child(it.index, c), it.origin + glm::u32vec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, h});
   }
   EXPECT_EQ(visited, nodes.size()) << "nodes unreachable from the root";
 }
@@ -105,8 +107,8 @@ TEST(NodeTable, NonCubicAndNaN) {
 }
 
 TEST(NodeTable, LeafRangeMerge) {
-  LeafRange a{1, 2, 0}, b{-3, 0, 2}, c{std::numeric_limits<float>::infinity(),
-                                      -std::numeric_limits<float>::infinity(), 2};
+  LeafRange a{1, 2, 0}, b{-3, 0, 2},
+      c{std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(), 2};
   LeafRange m = a;
   m.merge(b);
   EXPECT_EQ(m.min, -3);

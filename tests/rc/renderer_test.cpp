@@ -55,7 +55,8 @@ class RendererTest : public testing::Test {
   // Renders every hard view with rc, rc-brute and the reference from `s` (method
   // ignored), with `tweak` applied to each frame: rc must equal rc-brute bit for
   // bit and stay within 1/255 of the reference.
-  void expectPathsAgree(RenderSetup s, uint32_t size, const std::function<void(FrameOptions&)>& tweak) {
+  void expectPathsAgree(RenderSetup s, uint32_t size,
+                        const std::function<void(FrameOptions&)>& tweak) {
     s.method = RcMethod::kTemplate;
     Renderer rc(*file_, s);
     s.method = RcMethod::kBrute;
@@ -136,7 +137,8 @@ TEST_F(RendererTest, ExtractsOnlyTheBlocksAFrameNeeds) {
   const Image first = lazy.render(zoomed, &a);
   const uint64_t all = lazy.setupStats().blocks;
   EXPECT_GT(a.blocksExtracted, 0u);
-  EXPECT_LT(a.blocksExtracted, all / 2) << "a quarter of the view should need a fraction of the blocks";
+  EXPECT_LT(a.blocksExtracted, all / 2)
+      << "a quarter of the view should need a fraction of the blocks";
   FrameOptions whole = zoomed;
   whole.camera.zoom = 1;
   whole.camera.pan = {0, 0};

@@ -32,9 +32,9 @@ TEST(BlockRatios, RejectsWhatBreaksTheRule) {
   EXPECT_THROW(BlockRatios::parse("32:0.7,16:0.5,4:1"), UsageError);  // gap at 8
   EXPECT_THROW(BlockRatios::parse("32:0.7,16:0.5,8:1"), UsageError);  // coarser more lenient
   EXPECT_THROW(BlockRatios::parse("32:0.4,16:0.5,8:0.6,4:0.9"), UsageError);  // smallest < 1
-  EXPECT_THROW(BlockRatios::parse("24:0.5,8:1"), UsageError);     // not a power of two
-  EXPECT_THROW(BlockRatios::parse("128:0.1,64:1"), UsageError);   // beyond 64
-  EXPECT_THROW(BlockRatios::parse("8:1.5"), UsageError);          // ratio beyond 1
+  EXPECT_THROW(BlockRatios::parse("24:0.5,8:1"), UsageError);                 // not a power of two
+  EXPECT_THROW(BlockRatios::parse("128:0.1,64:1"), UsageError);               // beyond 64
+  EXPECT_THROW(BlockRatios::parse("8:1.5"), UsageError);                      // ratio beyond 1
   EXPECT_THROW(BlockRatios::parse("8"), UsageError);
   EXPECT_THROW(BlockRatios::parse("8:1,8:1"), UsageError);
   EXPECT_THROW(BlockRatios::parse(""), UsageError);

@@ -1,5 +1,7 @@
 // Block selection, end to end through octbuild's library call and the reader:
 // every stored selection obeys the rule, on random and structured volumes.
+#include "lib/select/region_selector.h"
+
 #include <gtest/gtest-spi.h>
 #include <gtest/gtest.h>
 
@@ -9,7 +11,6 @@
 
 #include "format/reader.h"
 #include "lib/build/builder.h"
-#include "lib/select/region_selector.h"
 #include "tests/memory_source.h"
 #include "tests/selection_check.h"
 #include "tests/test_util.h"
@@ -53,8 +54,8 @@ void checkAllSelections(const std::vector<T>& v, const glm::u32vec3& d, VoxelTyp
     const format::SelectionRecord& rec = f->selections()[i];
     EXPECT_EQ(rec.lo, ranges[i].lo);
     EXPECT_EQ(rec.hi, ranges[i].hi);
-    test::checkSelection(test::nonEmptyMask(v, d, ranges[i].lo, ranges[i].hi), d,
-                         f->blocks(rec), rec, opt.ratios);
+    test::checkSelection(test::nonEmptyMask(v, d, ranges[i].lo, ranges[i].hi), d, f->blocks(rec),
+                         rec, opt.ratios);
   }
 }
 

@@ -98,9 +98,8 @@ TEST(OctbuildCli, RawUint8RoundTripsWithHeaderSkipped) {
   test::TempDir dir;
   std::vector<uint8_t> file = test::randomBytes(kHeader + kVoxels, 11);
   test::writeFile(dir.file("in.raw"), file);
-  test::RunResult r =
-      octbuild(quoted(dir.file("in.raw")) + " --dims " + kDims + " --type uint8 --header 62 -o " +
-               quoted(dir.file("out.octv")));
+  test::RunResult r = octbuild(quoted(dir.file("in.raw")) + " --dims " + kDims +
+                               " --type uint8 --header 62 -o " + quoted(dir.file("out.octv")));
   ASSERT_EQ(r.exitCode, 0) << r.out;
   r = octbuild("export " + quoted(dir.file("out.octv")) + " -o " + quoted(dir.file("back.raw")));
   ASSERT_EQ(r.exitCode, 0) << r.out;
@@ -113,14 +112,14 @@ TEST(OctbuildCli, BigEndianTypesRoundTripByteForByte) {
     SCOPED_TRACE(type);
     test::TempDir dir;
     const size_t vb = std::string(type) == "float32" ? 4 : 2;
-    std::vector<uint8_t> voxels = vb == 4 ? finiteFloatBytes(kVoxels, 21, true)
-                                          : test::randomBytes(kVoxels * vb, 22);
+    std::vector<uint8_t> voxels =
+        vb == 4 ? finiteFloatBytes(kVoxels, 21, true) : test::randomBytes(kVoxels * vb, 22);
     std::vector<uint8_t> file = test::randomBytes(kHeader, 23);
     file.insert(file.end(), voxels.begin(), voxels.end());
     test::writeFile(dir.file("in.raw"), file);
-    test::RunResult r = octbuild(quoted(dir.file("in.raw")) + " --dims " + kDims + " --type " +
-                                 type + " --endian big --header 62 -q -o " +
-                                 quoted(dir.file("out.octv")));
+    test::RunResult r =
+        octbuild(quoted(dir.file("in.raw")) + " --dims " + kDims + " --type " + type +
+                 " --endian big --header 62 -q -o " + quoted(dir.file("out.octv")));
     ASSERT_EQ(r.exitCode, 0) << r.out;
 
     r = octbuild("export " + quoted(dir.file("out.octv")) + " --endian big -o " +
@@ -142,7 +141,7 @@ TEST(OctbuildCli, BigEndianTypesRoundTripByteForByte) {
 
 struct BadCase {
   const char* what;
-  std::string args;       // after the input path
+  std::string args;  // after the input path
   int exitCode;
   std::vector<std::string> keywords;
 };
@@ -157,28 +156,42 @@ TEST(OctbuildCli, BadInputsFailCleanlyWithAMessage) {
   const std::string o = " -o " + quoted(target.string());
 
   const std::vector<BadCase> cases = {
-      {"size does not match dims x type", quoted(dir.file("short.raw")) + " --dims 37,19,23" + o,
-       2, {std::to_string(kVoxels), std::to_string(kVoxels - 5), "--dims"}},
-      {"size does not match a wider type", good + " --dims 37,19,23 --type uint16" + o, 2,
+      {"size does not match dims x type",
+       quoted(dir.file("short.raw")) + " --dims 37,19,23" + o,
+       2,
+       {std::to_string(kVoxels), std::to_string(kVoxels - 5), "--dims"}},
+      {"size does not match a wider type",
+       good + " --dims 37,19,23 --type uint16" + o,
+       2,
        {std::to_string(2 * kVoxels), std::to_string(kVoxels)}},
       {"unknown type", good + " --dims 37,19,23 --type int7" + o, 1, {"--type", "int7"}},
       {"zero dims", good + " --dims 0,4,4" + o, 1, {"--dims", "0,4,4"}},
-      {"dims overflow", good + " --dims 2147483648,2147483648,2147483648" + o, 2,
+      {"dims overflow",
+       good + " --dims 2147483648,2147483648,2147483648" + o,
+       2,
        {"2147483648", "dimensions"}},
-      {"missing path", quoted(dir.file("nope.raw")) + " --dims 37,19,23" + o, 4,
+      {"missing path",
+       quoted(dir.file("nope.raw")) + " --dims 37,19,23" + o,
+       4,
        {"nope.raw", "cannot open"}},
-      {"a folder as input", quoted(dir.path().string()) + " --dims 37,19,23" + o, 2,
+      {"a folder as input",
+       quoted(dir.path().string()) + " --dims 37,19,23" + o,
+       2,
        {"not a regular file"}},
-      {"range LO > HI", good + " --dims 37,19,23 --range 200:100" + o, 1,
+      {"range LO > HI",
+       good + " --dims 37,19,23 --range 200:100" + o,
+       1,
        {"--range", "200:100", "greater"}},
-      {"ratios not monotone", good + " --dims 37,19,23 --ratios 32:0.7,16:0.5,8:0.6,4:1" + o, 1,
+      {"ratios not monotone",
+       good + " --dims 37,19,23 --ratios 32:0.7,16:0.5,8:0.6,4:1" + o,
+       1,
        {"--ratios", "lenient"}},
-      {"ratios without 8", good + " --dims 37,19,23 --ratios 32:0.7,16:0.5" + o, 1,
-       {"--ratios"}},
-      {"smallest ratio not 1", good + " --dims 37,19,23 --ratios 32:0.4,16:0.5,8:0.6,4:0.9" + o,
-       1, {"--ratios", "ratio 1"}},
-      {"brick not a power of two", good + " --dims 37,19,23 --brick 12" + o, 1,
-       {"--brick", "12"}},
+      {"ratios without 8", good + " --dims 37,19,23 --ratios 32:0.7,16:0.5" + o, 1, {"--ratios"}},
+      {"smallest ratio not 1",
+       good + " --dims 37,19,23 --ratios 32:0.4,16:0.5,8:0.6,4:0.9" + o,
+       1,
+       {"--ratios", "ratio 1"}},
+      {"brick not a power of two", good + " --dims 37,19,23 --brick 12" + o, 1, {"--brick", "12"}},
       {"brick too large", good + " --dims 37,19,23 --brick 256" + o, 1, {"--brick"}},
   };
   for (const BadCase& c : cases) {
@@ -186,7 +199,8 @@ TEST(OctbuildCli, BadInputsFailCleanlyWithAMessage) {
     test::RunResult r = octbuild(c.args);
     EXPECT_EQ(r.exitCode, c.exitCode) << r.out;
     EXPECT_NE(r.out.find("error"), std::string::npos) << r.out;
-    for (const std::string& k : c.keywords) EXPECT_NE(r.out.find(k), std::string::npos) << k << " in: " << r.out;
+    for (const std::string& k : c.keywords)
+      EXPECT_NE(r.out.find(k), std::string::npos) << k << " in: " << r.out;
     expectNothingLeft(target);
   }
 }
@@ -226,8 +240,8 @@ TEST(OctbuildCli, ExistingTargetIsReplacedOnlyWithForce) {
   test::writeFile(dir.file("in.raw"), test::randomBytes(kVoxels, 51));
   const std::vector<uint8_t> old = test::randomBytes(1234, 52);
   test::writeFile(dir.file("v.octv"), old);
-  const std::string cmd = quoted(dir.file("in.raw")) + " --dims 37,19,23 -q -o " +
-                          quoted(dir.file("v.octv"));
+  const std::string cmd =
+      quoted(dir.file("in.raw")) + " --dims 37,19,23 -q -o " + quoted(dir.file("v.octv"));
 
   test::RunResult r = octbuild(cmd);
   EXPECT_EQ(r.exitCode, 4) << r.out;
@@ -330,8 +344,7 @@ TEST(OctbuildCli, ConvertsAHandWrittenNifti) {
   test::TempDir dir;
   std::vector<uint8_t> voxels = test::randomBytes(20 * 21 * 22, 61);
   test::writeFile(dir.file("t.nii"), tinyNifti(20, 21, 22, voxels));
-  test::RunResult r =
-      octbuild(quoted(dir.file("t.nii")) + " -q -o " + quoted(dir.file("t.octv")));
+  test::RunResult r = octbuild(quoted(dir.file("t.nii")) + " -q -o " + quoted(dir.file("t.octv")));
   ASSERT_EQ(r.exitCode, 0) << r.out;
   r = octrender("info " + quoted(dir.file("t.octv")));
   ASSERT_EQ(r.exitCode, 0) << r.out;
@@ -360,8 +373,8 @@ TEST(OctbuildCli, OctrenderInfoRejectsTruncatedCopies) {
   test::TempDir dir;
   const std::vector<uint8_t> good = test::readFile(buildSmallFile(dir));
   ASSERT_GT(good.size(), 4096u);
-  for (size_t n : {size_t(0), size_t(7), size_t(303), size_t(304), size_t(4096),
-                   size_t(4097), good.size() / 2, good.size() - 1}) {
+  for (size_t n : {size_t(0), size_t(7), size_t(303), size_t(304), size_t(4096), size_t(4097),
+                   good.size() / 2, good.size() - 1}) {
     SCOPED_TRACE(n);
     test::writeFile(dir.file("cut.octv"), good.data(), n);
     test::RunResult r = octrender("info " + quoted(dir.file("cut.octv")));

@@ -47,8 +47,10 @@ std::vector<test::RunResult> runConcurrently(const std::vector<std::string>& cmd
       size_t n;
       while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) results[i].out.append(buf.data(), n);
       const int status = pclose(p);
-      if (WIFEXITED(status)) results[i].exitCode = WEXITSTATUS(status);
-      else if (WIFSIGNALED(status)) results[i].exitCode = 128 + WTERMSIG(status);
+      if (WIFEXITED(status))
+        results[i].exitCode = WEXITSTATUS(status);
+      else if (WIFSIGNALED(status))
+        results[i].exitCode = 128 + WTERMSIG(status);
     }
   }
   return results;
@@ -124,8 +126,8 @@ class OctrenderCli : public ::testing::Test {
     return test::run(renderCommand(name, args));
   }
   std::string renderCommand(const std::string& name, const std::string& args) const {
-    return shq(test::tool("octrender")) + " render " + shq(volume_) + " -o " + shq(at(name)) +
-           " " + args;
+    return shq(test::tool("octrender")) + " render " + shq(volume_) + " -o " + shq(at(name)) + " " +
+           args;
   }
   std::string at(const std::string& name) const { return (out_ / name).string(); }
 
@@ -291,9 +293,17 @@ TEST_F(OctrenderCli, BadArgumentsFailCleanlyWithAMessage) {
 
   const std::vector<BadCase> cases = {
       {"unknown selection", v, "selection.png", tiny + " --selection nope", 1, {"nope", "vis"}},
-      {"TF that does not parse", v, "badtf.png", tiny + " --tf " + shq(badTf), 1,
+      {"TF that does not parse",
+       v,
+       "badtf.png",
+       tiny + " --tf " + shq(badTf),
+       1,
        {"bad.tf:3", "lots"}},
-      {"missing TF file", v, "missingtf.png", tiny + " --tf " + shq(tmp_.file("missing.tf")), 4,
+      {"missing TF file",
+       v,
+       "missingtf.png",
+       tiny + " --tf " + shq(tmp_.file("missing.tf")),
+       4,
        {"missing.tf"}},
       {"zero width", v, "zero.png", " --size 0x10", 1, {"--size", "0x10"}},
       {"too large", v, "huge.png", " --size 20000x20000", 1, {"--size", "20000x20000"}},
@@ -301,9 +311,17 @@ TEST_F(OctrenderCli, BadArgumentsFailCleanlyWithAMessage) {
       {"unknown extension", v, "x.jpg", tiny, 1, {"x.jpg", "extension"}},
       {"missing output folder", v, "nodir/a.png", tiny, 4, {"nodir"}},
       {"not an .octv file", noise, "noise.png", tiny, 3, {"noise.octv", "not an octvol file"}},
-      {"--tf and --preset", v, "both.png", tiny + " --tf " + shq(badTf) + " --preset bone", 1,
+      {"--tf and --preset",
+       v,
+       "both.png",
+       tiny + " --tf " + shq(badTf) + " --preset bone",
+       1,
        {"--tf", "--preset"}},
-      {"subvolume outside", v, "subvolume.png", tiny + " --subvolume 100,100,100:200,200,200", 1,
+      {"subvolume outside",
+       v,
+       "subvolume.png",
+       tiny + " --subvolume 100,100,100:200,200,200",
+       1,
        {"--subvolume", "40x36x32"}},
   };
   std::vector<std::string> cmds;
@@ -350,11 +368,13 @@ TEST_F(OctrenderCli, TextureMappingIsTheSameOnAnyThreadCountAndReportsItsError) 
   EXPECT_LE(compareImages(post, readImage(at("all.exr"))).maxAbs, 1e-3);
 
   const std::string json = tmp_.file("tm.json");
-  test::RunResult r = render("tm.png", "--size 48x48 --method tm --texture-memory 0.05 --frames 2 "
-                                       "--stats --stats-json " + shq(json));
+  test::RunResult r = render("tm.png",
+                             "--size 48x48 --method tm --texture-memory 0.05 --frames 2 "
+                             "--stats --stats-json " +
+                                 shq(json));
   ASSERT_EQ(r.exitCode, 0) << r.out;
-  for (const char* word : {"pasting", "binding and blending", "evictions", "against the reference",
-                           "PSNR"})
+  for (const char* word :
+       {"pasting", "binding and blending", "evictions", "against the reference", "PSNR"})
     EXPECT_NE(r.out.find(word), std::string::npos) << word << " in: " << r.out;
   nlohmann::json j = nlohmann::json::parse(test::readFile(json), nullptr, false);
   ASSERT_FALSE(j.is_discarded());
@@ -366,16 +386,28 @@ TEST_F(OctrenderCli, TextureMappingIsTheSameOnAnyThreadCountAndReportsItsError) 
 TEST_F(OctrenderCli, TextureMappingFlagsAreChecked) {
   const std::string tiny = " --size 16x16";
   const std::vector<BadCase> cases = {
-      {"budget for rc", volume_, "a.png", tiny + " --texture-memory 4", 1, {"--texture-memory", "tm"}},
-      {"negative budget", volume_, "b.png", tiny + " --method tm --texture-memory -3", 1,
+      {"budget for rc",
+       volume_,
+       "a.png",
+       tiny + " --texture-memory 4",
+       1,
+       {"--texture-memory", "tm"}},
+      {"negative budget",
+       volume_,
+       "b.png",
+       tiny + " --method tm --texture-memory -3",
+       1,
        {"--texture-memory"}},
-      {"unknown texture format", volume_, "c.png", tiny + " --method tm --texture-format rgba32", 1,
+      {"unknown texture format",
+       volume_,
+       "c.png",
+       tiny + " --method tm --texture-format rgba32",
+       1,
        {"--texture-format", "rgba32"}},
       {"MIP by texture mapping", volume_, "d.png", tiny + " --method tm --mip", 1, {"--mip", "rc"}},
   };
   std::vector<std::string> cmds;
-  for (const BadCase& c : cases)
-    cmds.push_back(renderCommand(c.output, c.args));
+  for (const BadCase& c : cases) cmds.push_back(renderCommand(c.output, c.args));
   const std::vector<test::RunResult> runs = runConcurrently(cmds);
   for (size_t i = 0; i < cases.size(); ++i) {
     SCOPED_TRACE(cases[i].what);
@@ -435,7 +467,11 @@ TEST_F(OctrenderCli, SupersampleFlagIsChecked) {
   const std::vector<BadCase> cases = {
       {"zero", volume_, "a.png", " --size 16x16 --supersample 0", 1, {"--supersample", "1..8"}},
       {"nine", volume_, "b.png", " --size 16x16 --supersample 9", 1, {"--supersample"}},
-      {"too large", volume_, "c.png", " --size 4000x16 --supersample 5", 1,
+      {"too large",
+       volume_,
+       "c.png",
+       " --size 4000x16 --supersample 5",
+       1,
        {"--supersample", "16384"}},
   };
   std::vector<std::string> cmds;
@@ -490,9 +526,17 @@ TEST_F(OctrenderCli, CompareReportsEachFramesErrorAgainstAnImage) {
 TEST_F(OctrenderCli, CompareRefusesAnotherSizeOrAMissingImage) {
   ASSERT_EQ(render("small.png", "--size 20x10 -q").exitCode, 0);
   const std::vector<BadCase> cases = {
-      {"other size", volume_, "a.png", " --size 30x10 --compare " + shq(at("small.png")), 1,
+      {"other size",
+       volume_,
+       "a.png",
+       " --size 30x10 --compare " + shq(at("small.png")),
+       1,
        {"--compare", "20x10", "30x10"}},
-      {"missing", volume_, "b.png", " --size 20x10 --compare " + shq(tmp_.file("none.exr")), 4,
+      {"missing",
+       volume_,
+       "b.png",
+       " --size 20x10 --compare " + shq(tmp_.file("none.exr")),
+       4,
        {"none.exr"}},
   };
   std::vector<std::string> cmds;

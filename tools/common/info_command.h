@@ -1,9 +1,8 @@
 // `info FILE`: the same subcommand in octbuild and octrender.
 #pragma once
 
-#include <string>
-
 #include <CLI/CLI.hpp>
+#include <string>
 
 namespace octvol::tools {
 

@@ -1,6 +1,5 @@
 // octbuild INPUT -o OUT: flags to BuildOptions, one call to buildOctreeVolume().
 #include <sys/resource.h>
-
 #include <tbb/global_control.h>
 
 #include <cstdio>
@@ -67,28 +66,33 @@ nlohmann::json reportJson(const BuildReport& r, const std::string& input, const 
     nlohmann::json bySize = nlohmann::json::object();
     for (int k = format::kRatioSlots - 1; k >= 0; --k)
       if (s.blocksPerLog2[size_t(k)]) bySize[std::to_string(1 << k)] = s.blocksPerLog2[size_t(k)];
-    sels.push_back({{"name", s.name}, {"lo", s.lo}, {"hi", s.hi}, {"blocks", s.blocks},
-                    {"blocks_by_size", bySize}, {"non_empty_voxels", s.nonEmptyVoxels},
+    sels.push_back({{"name", s.name},
+                    {"lo", s.lo},
+                    {"hi", s.hi},
+                    {"blocks", s.blocks},
+                    {"blocks_by_size", bySize},
+                    {"non_empty_voxels", s.nonEmptyVoxels},
                     {"covered_voxels", s.coveredVoxels}});
   }
-  return {{"input", input},
-          {"output", out},
-          {"input_bytes", r.inputBytes},
-          {"file_bytes", r.fileBytes},
-          {"bricks", r.bricks},
-          {"stored_bricks", r.storedBricks},
-          {"nodes", r.nodes},
-          {"nan_voxels", r.nanVoxels},
-          {"threads", tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)},
-          {"seconds",
-           {{"read", r.seconds.read},
-            {"octree", r.seconds.octree},
-            {"select", r.seconds.select},
-            {"compress", r.seconds.compress},
-            {"write", r.seconds.write},
-            {"total", r.seconds.total}}},
-          {"peak_rss_mib", peakRssMiB()},
-          {"selections", sels}};
+  return {
+      {"input", input},
+      {"output", out},
+      {"input_bytes", r.inputBytes},
+      {"file_bytes", r.fileBytes},
+      {"bricks", r.bricks},
+      {"stored_bricks", r.storedBricks},
+      {"nodes", r.nodes},
+      {"nan_voxels", r.nanVoxels},
+      {"threads", tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)},
+      {"seconds",
+       {{"read", r.seconds.read},
+        {"octree", r.seconds.octree},
+        {"select", r.seconds.select},
+        {"compress", r.seconds.compress},
+        {"write", r.seconds.write},
+        {"total", r.seconds.total}}},
+      {"peak_rss_mib", peakRssMiB()},
+      {"selections", sels}};
 }
 
 }  // namespace
@@ -158,9 +162,12 @@ int runBuild(const BuildArgs& a) {
   opt.background = a.background;
   opt.overwrite = a.force;
   opt.commandLine = a.commandLine;
-  if (a.nan == "reject") opt.nan = NanPolicy::kReject;
-  else if (a.nan == "empty") opt.nan = NanPolicy::kEmpty;
-  else throw UsageError("--nan '" + a.nan + "': expected reject or empty");
+  if (a.nan == "reject")
+    opt.nan = NanPolicy::kReject;
+  else if (a.nan == "empty")
+    opt.nan = NanPolicy::kEmpty;
+  else
+    throw UsageError("--nan '" + a.nan + "': expected reject or empty");
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
   if (!a.statsJson.empty()) checkWritable(a.statsJson, "--stats-json");
 
@@ -174,7 +181,8 @@ int runBuild(const BuildArgs& a) {
   if (!type) throw UsageError("--type '" + a.type + "': expected uint8, uint16, int16 or float32");
   raw.type = *type;
   raw.byteOrder = parseByteOrder(a.endian, "--endian");
-  if (a.header < 0) throw UsageError("--header " + std::to_string(a.header) + ": expected 0 or more bytes");
+  if (a.header < 0)
+    throw UsageError("--header " + std::to_string(a.header) + ": expected 0 or more bytes");
   raw.headerBytes = uint64_t(a.header);
   if (!a.spacing.empty()) raw.spacing = parseSpacing(a.spacing);
 
@@ -200,11 +208,11 @@ int runBuild(const BuildArgs& a) {
                   100.0 * double(r.fileBytes) / double(r.inputBytes),
                   double(r.inputBytes) / 1048576.0, info.dims.x, info.dims.y, info.dims.z,
                   format::voxelTypeName(info.type));
-      std::printf("  %.2f s (%.0f MB/s): read %.2f, octree %.2f, select %.2f, compress %.2f, "
-                  "write %.2f; peak RSS %.0f MiB\n",
-                  r.seconds.total, double(r.inputBytes) / 1e6 / r.seconds.total, r.seconds.read,
-                  r.seconds.octree, r.seconds.select, r.seconds.compress, r.seconds.write,
-                  peakRssMiB());
+      std::printf(
+          "  %.2f s (%.0f MB/s): read %.2f, octree %.2f, select %.2f, compress %.2f, "
+          "write %.2f; peak RSS %.0f MiB\n",
+          r.seconds.total, double(r.inputBytes) / 1e6 / r.seconds.total, r.seconds.read,
+          r.seconds.octree, r.seconds.select, r.seconds.compress, r.seconds.write, peakRssMiB());
       for (const SelectionSummary& s : r.selections) {
         std::printf("  selection %s [%g, %g]: %llu blocks (", s.name.c_str(), s.lo, s.hi,
                     (unsigned long long)s.blocks);
@@ -217,7 +225,8 @@ int runBuild(const BuildArgs& a) {
           }
         std::printf(")\n");
       }
-      if (r.nanVoxels) std::printf("  %llu NaN voxels stored as empty\n", (unsigned long long)r.nanVoxels);
+      if (r.nanVoxels)
+        std::printf("  %llu NaN voxels stored as empty\n", (unsigned long long)r.nanVoxels);
     }
   }
   return 0;

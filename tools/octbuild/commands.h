@@ -1,10 +1,9 @@
 // octbuild's subcommands: each fills its arguments from flags and makes one library call.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "lib/build/builder.h"
 #include "lib/build/export.h"

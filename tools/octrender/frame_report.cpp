@@ -72,8 +72,8 @@ void reportDifference(nlohmann::json& record, const std::string& prefix, int fra
   record[prefix + "_max_abs"] = d.maxAbs;
   if (print)
     std::printf(
-        "frame %d against %s: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, largest difference %.4f\n",
-        frame, what.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs);
+        "frame %d against %s: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, largest difference %.4f\n", frame,
+        what.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs);
 }
 
 }  // namespace octvol::tools

@@ -78,8 +78,7 @@ RenderSetup setupFromArgs(const RenderArgs& a, const format::FileHeader& h) {
   if (!(a.textureMemoryMB >= 0) || a.textureMemoryMB > 1e9)
     throw UsageError("--texture-memory must be 0 (unlimited) or a positive number of MB");
   if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8" && a.textureFormat != "value")
-    throw UsageError("--texture-format '" + a.textureFormat +
-                     "': expected rgba8, rgba16 or value");
+    throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8, rgba16 or value");
   if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
   if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
   setup.transferFunction = !a.tf.empty()
