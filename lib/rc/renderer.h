@@ -45,6 +45,9 @@ struct RenderSetup {
   // Only blocks meeting this box (voxel indices, inclusive lo, exclusive hi) are
   // projected, and samples outside it are not taken. Default: the whole volume.
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;
+  // Bytes the brick cache may hold (decompressed bricks and what is derived from
+  // them); 0: the default share of physical memory.
+  uint64_t memoryBudget = 0;
 };
 
 // What may change per frame.

@@ -49,6 +49,7 @@ struct TmSetup {
   std::string selection;  // empty: pick by the transfer function's support
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // as RenderSetup
+  uint64_t memoryBudget = 0;                           // as RenderSetup
   // Budget for resident textures in bytes; 0: unlimited.
   uint64_t textureMemory = 0;
   TextureFormat textureFormat = TextureFormat::kRgba8;
