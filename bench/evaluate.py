@@ -346,7 +346,7 @@ class Eval:
 
         def record(kind, x, j, brick=32):
             rows.append({"study": kind, "x": x, "brick": brick, "bytes_decompressed": j["bytes_decompressed"],
-                         "blocks": sum(fr.get("blocks_extracted", 0) for fr in j["frames"]),
+                         "blocks": sum(fr.get("bricks_loaded", 0) for fr in j["frames"]),
                          "bytes_held": j["bytes_held"],
                          "ms": j["median"]["wall_ms"], "samples": j["median"].get("samples", 0),
                          "peak_rss_mib": j["peak_rss_mib"], "raw_bytes": raw})

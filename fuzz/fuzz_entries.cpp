@@ -24,8 +24,8 @@
 #include "format/layout.h"
 #include "format/reader.h"
 #include "format/version.h"
+#include "lib/blocks/brick_cache.h"
 #include "lib/build/file_info.h"
-#include "lib/rc/block_cache.h"
 #include "lib/rc/renderer.h"
 #include "lib/shade/transfer_function.h"
 #include "lib/volume/volume_source.h"
@@ -132,8 +132,8 @@ uint64_t voxelCount(const format::OctvFile& f) {
   return uint64_t(d.x) * d.y * d.z;
 }
 
-// Voxels a BlockSet holds for `blocks` (edge 2^k + 2 each), counted without
-// overflow whatever the records say.
+// Voxels of `blocks` with a one-voxel apron (edge 2^k + 2 each), counted without
+// overflow whatever the records say: a bound on the bricks they make the cache read.
 uint64_t blockVoxels(std::span<const format::BlockRecord> blocks) {
   uint64_t total = 0;
   for (const format::BlockRecord& b : blocks) {
@@ -181,9 +181,30 @@ void runBlockExtract(Bytes data) {
   for (const format::SelectionRecord& s : f->selections()) {
     const auto blocks = f->blocks(s);
     if (blockVoxels(blocks) > kMaxBlockVoxels) continue;
+    // The bricks the blocks read (a block larger than a brick reads several).
+    std::vector<uint32_t> bricks;
+    const int log2 = f->header().brickLog2;
+    for (const format::BlockRecord& b : blocks) {
+      const uint32_t n = b.log2Size > log2 ? 1u << (b.log2Size - log2) : 1u;
+      const glm::u32vec3 first = glm::u32vec3(b.x, b.y, b.z) >> uint32_t(log2);
+      for (uint32_t z = 0; z < n; ++z)
+        for (uint32_t y = 0; y < n; ++y)
+          for (uint32_t x = 0; x < n; ++x)
+            bricks.push_back(uint32_t(f->brickIndex(first + glm::u32vec3(x, y, z))));
+    }
     for (GradientOperator op :
-         {GradientOperator::kZuckerHummel, GradientOperator::kCentralDifference})
-      BlockSet set(*f, blocks, op, s.lo, s.hi);
+         {GradientOperator::kZuckerHummel, GradientOperator::kCentralDifference}) {
+      // A budget of a few bricks: the batch load, then single loads with eviction.
+      BrickCacheSetup cs;
+      cs.budgetBytes = uint64_t(4) << 20;
+      cs.gradient = op;
+      cs.flagTransparent = true;
+      cs.supportLo = s.lo;
+      cs.supportHi = s.hi;
+      BrickCache cache(*f, cs);
+      cache.prefetch(bricks);
+      for (uint32_t i : bricks) (void)cache.acquire(i).gradients();
+    }
   }
 }
 

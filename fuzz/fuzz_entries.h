@@ -23,7 +23,8 @@ using Bytes = std::span<const uint8_t>;
 
 // .octv bytes: open, walk every table, decode every brick.
 void octvOpen(Bytes data);
-// .octv bytes: open, extract the blocks of every selection (BlockSet).
+// .octv bytes: open, load the bricks (values, aprons, flags, gradients) that the
+// blocks of every selection read, through a small brick cache.
 void blockExtract(Bytes data);
 // .octv bytes: open, render a 16x16 image with the rc and reference paths.
 void render(Bytes data);

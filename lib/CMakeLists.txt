@@ -15,12 +15,16 @@ add_library(octvol_lib STATIC
   shade/gradient.cpp
   shade/lighting.cpp
   shade/transfer_function.cpp
+  shade/classifier.cpp
+  shade/frame_shading.cpp
   view/camera.cpp
-  rc/block_cache.cpp
-  rc/block_order.cpp
+  blocks/brick_cache.cpp
+  blocks/block_scene.cpp
+  blocks/block_order.cpp
+  blocks/clip_box.cpp
   rc/rc_template.cpp
   rc/renderer.cpp
-  rc/sample_grid.cpp)
+)
 target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(octvol_lib PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_lib

@@ -7,7 +7,8 @@
 #include "format/error.h"
 #include "lib/image/downsample.h"
 #include "lib/rc/rc_template.h"
-#include "lib/rc/sample_grid.h"
+#include "lib/shade/classifier.h"
+#include "lib/shade/frame_shading.h"
 
 namespace octvol::samples {
 

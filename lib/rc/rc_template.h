@@ -28,6 +28,7 @@
 #include <vector>
 
 #include "format/layout.h"
+#include "lib/blocks/clip_box.h"
 #include "lib/view/camera.h"
 
 namespace octvol {
@@ -36,26 +37,6 @@ struct KInterval {
   int32_t k0 = 0, k1 = -1;  // inclusive; empty when k0 > k1
   bool empty() const { return k0 > k1; }
 };
-
-// A half-open box [lo, hi) in volume coordinates.
-struct ClipBox {
-  glm::vec3 lo{0}, hi{0};
-  bool contains(const glm::vec3& p) const {
-    return p.x >= lo.x && p.y >= lo.y && p.z >= lo.z && p.x < hi.x && p.y < hi.y && p.z < hi.z;
-  }
-};
-
-// The box of a block, [o - 0.5, o + s - 0.5), intersected with `clip`.
-ClipBox blockBox(const format::BlockRecord& b, const ClipBox& clip);
-
-// The sample box of the voxels [lo, hi) (default: the whole volume) within `dims`.
-// Throws UsageError when the subvolume does not meet the volume.
-ClipBox subvolumeClip(const glm::u32vec3& dims, const std::optional<glm::ivec3>& lo,
-                      const std::optional<glm::ivec3>& hi);
-
-// The blocks whose box meets `clip`, in their order (Section 5's subvolume).
-std::vector<format::BlockRecord> blocksMeeting(std::span<const format::BlockRecord> blocks,
-                                               const ClipBox& clip);
 
 // Shrinks [k0, k1] from both ends to the samples of pixel (i, j) inside `box`. The
 // samples inside a box form one run along a ray, so this gives exactly that run

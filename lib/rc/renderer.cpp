@@ -16,8 +16,10 @@
 #include <glm/vector_relational.hpp>
 
 #include "format/error.h"
+#include "format/voxel_type.h"
+#include "lib/blocks/block_scene.h"
+#include "lib/rc/ray_march.h"
 #include "lib/rc/rc_template.h"
-#include "lib/rc/sample_grid.h"
 
 namespace octvol {
 
@@ -43,7 +45,8 @@ inline uint64_t ticks() {
 
 // One block as this frame projects it.
 struct BlockJob {
-  uint32_t block;    // index into the BlockSet
+  uint32_t block;    // index into the scene's blocks
+  uint32_t brick;    // the brick holding it
   ClipBox box;       // its box, clipped
   PixelRect rect;    // pixels it may cover, clipped to the image
   glm::ivec3 shift;  // template displacement (kTemplate)
@@ -76,90 +79,83 @@ const char* rcMethodName(RcMethod m) {
 
 struct Renderer::Impl {
   const glm::u32vec3 dims;
-  const int rootLog2;
   const glm::dvec3 spacing;
   RenderSetup setup;
-  ClipBox clip;
-  std::unique_ptr<BlockSet> blocks;  // kTemplate, kBrute
-  WholeVolume volume;                // kReference
+  std::unique_ptr<BlockScene> scene;
   // Scratch reused by every frame, one per thread.
   mutable tbb::enumerable_thread_specific<std::vector<PixelSpan>> spanScratch;
 
   Impl(const format::OctvFile& f, RenderSetup s)
       : dims(f.dims()),
-        rootLog2(f.header().rootLog2),
         spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
-        setup(std::move(s)),
-        clip(subvolumeClip(dims, setup.subvolumeLo, setup.subvolumeHi)) {}
+        setup(std::move(s)) {}
 
-  // Composites the tile at (tx, ty) into the image.
+  // Composites the tile at (tx, ty) into the image, reading voxels of type T.
+  template <class T>
   void renderTile(const FrameContext& ctx, const FrameOptions& frame,
                   const std::vector<BlockJob>& jobs, const std::vector<uint32_t>& list, int tx,
                   int ty, Image& image, ThreadSums& sums, std::vector<PixelSpan>& spans) const {
     const ViewGrid& g = *ctx.grid;
+    BrickCache& cache = scene->cache();
     const int x0 = tx * kTile, y0 = ty * kTile;
     const int w = std::min(kTile, int(g.width) - x0), h = std::min(kTile, int(g.height) - y0);
     PixelAccum acc[kTile * kTile];
     int live = w * h;  // pixels not yet opaque
     const bool stopEarly = frame.earlyTermination && !frame.mip;
     auto opaque = [&](const PixelAccum& p) { return stopEarly && p.a >= ctx.opaque; };
-
-    if (setup.method == RcMethod::kReference) {
-      const VolumeFetch fetch{&volume.arrays};
-      uint64_t t = ticks();
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x) {
-          KInterval k = intersectRay(g, x0 + x, y0 + y, clip);
-          trim(g, x0 + x, y0 + y, clip, k);
-          if (!k.empty())
-            sums.samples += march(ctx, fetch, x0 + x, y0 + y, k.k0, k.k1, acc[y * kTile + x]);
-        }
-      sums.sampling += ticks() - t;
-    } else {
-      for (size_t n = 0; n < list.size(); ++n) {
-        if (stopEarly && live == 0) {
-          sums.skipped += list.size() - n;
-          break;
-        }
-        const BlockJob& job = jobs[list[n]];
-        ++sums.projected;
-        // Block projection: which samples of each covered pixel lie in the block.
-        uint64_t t = ticks();
-        spans.clear();
-        const int ia = std::max(job.rect.lo.x, x0), ib = std::min(job.rect.hi.x, x0 + w - 1);
-        const int ja = std::max(job.rect.lo.y, y0), jb = std::min(job.rect.hi.y, y0 + h - 1);
-        auto keep = [&](int i, int j, KInterval k) {
-          trim(g, i, j, job.box, k);
-          if (!k.empty()) spans.push_back({uint16_t(i - x0), uint16_t(j - y0), k});
-        };
-        for (int j = ja; j <= jb; ++j) {
-          const PixelAccum* row = &acc[(j - y0) * kTile];  // pixel i is row[i - x0]
-          if (job.tmpl) {
-            // job.rect lies inside the template's rectangle shifted by job.shift.
-            const RcTemplate::Entry* e = &job.tmpl->at(ia - job.shift.x, j - job.shift.y);
-            for (int i = ia; i <= ib; ++i, ++e) {
-              if (e->span.empty() || opaque(row[i - x0])) continue;
-              if (e->certain)  // hit at every offset: paste, trim the ends
-                keep(i, j, {e->span.k0 + job.shift.z, e->span.k1 + job.shift.z});
-              else  // the rim: the block may or may not be hit here
-                keep(i, j, intersectRay(g, i, j, job.box));
-            }
-          } else {
-            for (int i = ia; i <= ib; ++i)
-              if (!opaque(row[i - x0])) keep(i, j, intersectRay(g, i, j, job.box));
-          }
-        }
-        sums.projection += ticks() - t;
-        // Resampling, shading, compositing.
-        t = ticks();
-        const BlockFetch fetch{&blocks->data(job.block)};
-        for (const PixelSpan& s : spans) {
-          PixelAccum& p = acc[s.y * kTile + s.x];
-          sums.samples += march(ctx, fetch, x0 + s.x, y0 + s.y, s.k.k0, s.k.k1, p);
-          if (opaque(p)) --live;
-        }
-        sums.sampling += ticks() - t;
+    // Consecutive blocks often share a brick: keep it pinned across them.
+    BrickCache::Pin pin;
+    uint32_t pinned = 0;
+    for (size_t n = 0; n < list.size(); ++n) {
+      if (stopEarly && live == 0) {
+        sums.skipped += list.size() - n;
+        break;
       }
+      const BlockJob& job = jobs[list[n]];
+      ++sums.projected;
+      // Block projection: which samples of each covered pixel lie in the block.
+      uint64_t t = ticks();
+      spans.clear();
+      const int ia = std::max(job.rect.lo.x, x0), ib = std::min(job.rect.hi.x, x0 + w - 1);
+      const int ja = std::max(job.rect.lo.y, y0), jb = std::min(job.rect.hi.y, y0 + h - 1);
+      auto keep = [&](int i, int j, KInterval k) {
+        trim(g, i, j, job.box, k);
+        if (!k.empty()) spans.push_back({uint16_t(i - x0), uint16_t(j - y0), k});
+      };
+      for (int j = ja; j <= jb; ++j) {
+        const PixelAccum* row = &acc[(j - y0) * kTile];  // pixel i is row[i - x0]
+        if (job.tmpl) {
+          // job.rect lies inside the template's rectangle shifted by job.shift.
+          const RcTemplate::Entry* e = &job.tmpl->at(ia - job.shift.x, j - job.shift.y);
+          for (int i = ia; i <= ib; ++i, ++e) {
+            if (e->span.empty() || opaque(row[i - x0])) continue;
+            if (e->certain)  // hit at every offset: paste, trim the ends
+              keep(i, j, {e->span.k0 + job.shift.z, e->span.k1 + job.shift.z});
+            else  // the rim: the block may or may not be hit here
+              keep(i, j, intersectRay(g, i, j, job.box));
+          }
+        } else {
+          for (int i = ia; i <= ib; ++i)
+            if (!opaque(row[i - x0])) keep(i, j, intersectRay(g, i, j, job.box));
+        }
+      }
+      sums.projection += ticks() - t;
+      if (spans.empty()) continue;
+      // Resampling, shading, compositing, from the block's brick (loaded here when
+      // the frame's prefetch could not hold it).
+      t = ticks();
+      if (!pin || pinned != job.brick) {
+        pin.reset();
+        pin = cache.acquire(job.brick);
+        pinned = job.brick;
+      }
+      const BrickSampler<T> sampler(pin, cache.gradientUnit());
+      for (const PixelSpan& s : spans) {
+        PixelAccum& p = acc[s.y * kTile + s.x];
+        sums.samples += march(ctx, sampler, x0 + s.x, y0 + s.y, s.k.k0, s.k.k1, p);
+        if (opaque(p)) --live;
+      }
+      sums.sampling += ticks() - t;
     }
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
@@ -181,20 +177,21 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   Impl& m = *impl_;
   const auto start = Clock::now();
   const TransferFunction& tf = m.setup.transferFunction;
-  if (m.setup.method == RcMethod::kReference) {
-    setupStats_.selectionNote = "reference: the whole volume, no octree";
-    setupStats_.openSeconds = since(start);
-    m.volume = loadWholeVolume(file, m.setup.gradient, setupStats_.extract);
-    return;
-  }
-  ChosenSelection chosen = chooseSelection(file, m.setup.selection, tf.supportLo(), tf.supportHi());
-  setupStats_.selectionNote = chosen.note;
-  // Only blocks meeting the subvolume, still in depth-first order.
-  const std::vector<format::BlockRecord> kept = blocksMeeting(chosen.blocks, m.clip);
-  setupStats_.blocks = kept.size();
+  BlockSceneSetup bs;
+  bs.wholeVolume = m.setup.method == RcMethod::kReference;
+  bs.selection = m.setup.selection;
+  bs.supportLo = tf.supportLo();
+  bs.supportHi = tf.supportHi();
+  bs.subvolumeLo = m.setup.subvolumeLo;
+  bs.subvolumeHi = m.setup.subvolumeHi;
+  bs.gradient = m.setup.gradient;
+  bs.memoryBudget = m.setup.memoryBudget;
+  m.scene = std::make_unique<BlockScene>(file, bs);
+  setupStats_.selectionNote = m.scene->note();
+  setupStats_.blocks = m.scene->selectedBlocks();
+  setupStats_.projectedBlocks = m.scene->blocks().size();
+  setupStats_.cache = m.scene->cache().stats();
   setupStats_.openSeconds = since(start);
-  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(),
-                                        tf.supportHi(), BlockSet::Extraction::kOnDemand);
 }
 
 Renderer::~Renderer() = default;
@@ -228,69 +225,75 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   std::vector<BlockJob> jobs;
   std::vector<std::vector<uint32_t>> tileLists(size_t(tilesX) * tilesY);
   std::vector<std::unique_ptr<RcTemplate>> templates(8);
-  if (m.setup.method != RcMethod::kReference) {
-    const BlockSet& set = *m.blocks;
-    std::vector<format::BlockRecord> records(set.size());
-    for (size_t i = 0; i < set.size(); ++i) records[i] = set.record(i);
-    const std::vector<uint32_t> order = frontToBack(records, m.rootLog2, glm::dvec3(grid.ez));
-    if (m.setup.method == RcMethod::kTemplate) {
-      auto t = Clock::now();
-      for (const auto& r : records)
-        if (!templates[r.log2Size])
-          templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
-      st.templateSeconds = since(t);
-      for (const auto& tmpl : templates)
-        if (tmpl) st.templateBytes += tmpl->bytes();
-    }
-    // Each block's footprint (in parallel), then the tiles it reaches, in
-    // front-to-back order.
+  const BlockScene& scene = *m.scene;
+  BrickCache& cache = scene.cache();
+  const CacheStats before = cache.stats();
+  const std::vector<format::BlockRecord>& records = scene.blocks();
+  const std::vector<uint32_t> order = scene.frontToBack(glm::dvec3(grid.ez));
+  // The reference intersects every brick-sized block with every ray (no template).
+  const bool templated = m.setup.method == RcMethod::kTemplate;
+  if (templated) {
     auto t = Clock::now();
-    jobs.resize(order.size());
-    tbb::parallel_for(size_t(0), order.size(), [&](size_t n) {
-      const format::BlockRecord& r = records[order[n]];
-      BlockJob& job = jobs[n];
-      job.block = order[n];
-      job.box = blockBox(r, m.clip);
-      if (m.setup.method == RcMethod::kTemplate) {
-        job.tmpl = templates[r.log2Size].get();
-        job.shift = placeBlock(grid, r);
-        job.rect.lo = glm::max(job.tmpl->rect().lo + glm::ivec2(job.shift), glm::ivec2(0));
-        job.rect.hi = glm::min(job.tmpl->rect().hi + glm::ivec2(job.shift),
-                               glm::ivec2(int(grid.width) - 1, int(grid.height) - 1));
-      } else {
-        job.rect = boxFootprint(grid, job.box);
-      }
-    });
-    st.projectionSeconds += since(t);
-    // Only blocks that reach the image are extracted (once per run).
+    for (const auto& r : records)
+      if (!templates[r.log2Size])
+        templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
+    st.templateSeconds = since(t);
+    for (const auto& tmpl : templates)
+      if (tmpl) st.templateBytes += tmpl->bytes();
+  }
+  // Each block's footprint (in parallel), then the tiles it reaches, in
+  // front-to-back order.
+  auto t = Clock::now();
+  jobs.resize(order.size());
+  tbb::parallel_for(size_t(0), order.size(), [&](size_t n) {
+    const format::BlockRecord& r = records[order[n]];
+    BlockJob& job = jobs[n];
+    job.block = order[n];
+    job.brick = scene.brickOf(order[n]);
+    job.box = blockBox(r, scene.clip());
+    if (templated) {
+      job.tmpl = templates[r.log2Size].get();
+      job.shift = placeBlock(grid, r);
+      job.rect.lo = glm::max(job.tmpl->rect().lo + glm::ivec2(job.shift), glm::ivec2(0));
+      job.rect.hi = glm::min(job.tmpl->rect().hi + glm::ivec2(job.shift),
+                             glm::ivec2(int(grid.width) - 1, int(grid.height) - 1));
+    } else {
+      job.rect = boxFootprint(grid, job.box);
+    }
+  });
+  st.projectionSeconds += since(t);
+  // The bricks of the blocks that reach the image, front to back: as many as the
+  // budget holds are loaded now, in parallel; tiles load the rest when they reach
+  // them.
+  t = Clock::now();
+  {
     std::vector<uint32_t> wanted;
     for (const BlockJob& job : jobs)
-      if (!job.rect.empty() && !m.blocks->extracted(job.block)) wanted.push_back(job.block);
-    const ExtractStats got = m.blocks->extract(wanted);
-    st.extractSeconds = got.seconds;
-    st.blocksExtracted = got.blocks;
-    st.bricksDecompressed = got.bricksDecompressed;
-    st.bytesDecompressed = got.bytesDecompressed;
-    setupStats_.extract = m.blocks->stats();
-    t = Clock::now();
-    for (uint32_t n = 0; n < jobs.size(); ++n) {
-      const BlockJob& job = jobs[n];
-      if (job.rect.empty()) continue;
-      for (int ty = job.rect.lo.y / kTile; ty <= job.rect.hi.y / kTile; ++ty)
-        for (int tx = job.rect.lo.x / kTile; tx <= job.rect.hi.x / kTile; ++tx)
-          tileLists[size_t(ty) * tilesX + tx].push_back(n);
-    }
-    st.projectionSeconds += since(t);
+      if (!job.rect.empty()) wanted.push_back(job.block);
+    cache.prefetch(scene.bricksOf(wanted));
   }
+  const double prefetchSeconds = since(t);
+  t = Clock::now();
+  for (uint32_t n = 0; n < jobs.size(); ++n) {
+    const BlockJob& job = jobs[n];
+    if (job.rect.empty()) continue;
+    for (int ty = job.rect.lo.y / kTile; ty <= job.rect.hi.y / kTile; ++ty)
+      for (int tx = job.rect.lo.x / kTile; tx <= job.rect.hi.x / kTile; ++tx)
+        tileLists[size_t(ty) * tilesX + tx].push_back(n);
+  }
+  st.projectionSeconds += since(t);
 
   if (image.width() != grid.width || image.height() != grid.height)
     image = Image(grid.width, grid.height);  // every pixel is written below
   tbb::combinable<ThreadSums> sums;
   const auto tilesStart = Clock::now();
   const uint64_t ticksStart = ticks();
-  tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
-    m.renderTile(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX, image,
-                 sums.local(), m.spanScratch.local());
+  format::withVoxelType(cache.voxelType(), [&](auto tag) {
+    using T = decltype(tag);
+    tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
+      m.renderTile<T>(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX,
+                      image, sums.local(), m.spanScratch.local());
+    });
   });
   const uint64_t tileTicks = ticks() - ticksStart;
   const double secondsPerTick = tileTicks ? since(tilesStart) / double(tileTicks) : 0.0;
@@ -304,6 +307,16 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   st.threads = int(std::min<size_t>(
       size_t(tbb::this_task_arena::max_concurrency()),
       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+  const CacheStats after = cache.stats();
+  st.prefetchSeconds = prefetchSeconds;
+  st.loadCpuSeconds = after.loadSeconds - before.loadSeconds;
+  st.bricksLoaded = after.bricksLoaded - before.bricksLoaded;
+  st.bricksEvicted = after.bricksEvicted - before.bricksEvicted;
+  st.gradientBricks = after.gradientBricks - before.gradientBricks;
+  st.bricksDecompressed = after.bricksDecompressed - before.bricksDecompressed;
+  st.bytesDecompressed = after.bytesDecompressed - before.bytesDecompressed;
+  st.residentBytes = after.residentBytes;
+  setupStats_.cache = after;
   st.wallSeconds = since(start);
 }
 

@@ -11,9 +11,11 @@
 // threads. A ray stops once opaque, and a tile stops walking blocks once all its
 // pixels are opaque (the block-level early termination the paper lacked).
 //
-// A Renderer owns the extracted blocks (or, for the reference, the whole volume).
-// Blocks are extracted when a frame first needs them (their footprint meets the
-// image) and reused by every later frame; the OctvFile must outlive the Renderer.
+// A Renderer owns its BlockScene and so its brick cache: a frame prefetches the
+// bricks of the blocks whose footprint meets the image (as many as the budget
+// holds), tiles load any others as they reach them, and later frames reuse what is
+// resident. The image does not depend on the budget. The OctvFile must outlive the
+// Renderer.
 #pragma once
 
 #include <memory>
@@ -22,9 +24,8 @@
 #include <vector>
 
 #include "format/reader.h"
+#include "lib/blocks/brick_cache.h"
 #include "lib/image/image.h"
-#include "lib/rc/block_cache.h"
-#include "lib/rc/block_order.h"
 #include "lib/shade/gradient.h"
 #include "lib/shade/lighting.h"
 #include "lib/shade/transfer_function.h"
@@ -71,23 +72,28 @@ struct FrameStats {
   uint64_t samples = 0;
   uint64_t templateBytes = 0;  // RcTemplate entries built this frame (kTemplate)
   int threads = 0;
-  // Blocks this frame needed that no earlier frame had extracted (part of wall).
-  double extractSeconds = 0;
-  uint64_t blocksExtracted = 0, bricksDecompressed = 0, bytesDecompressed = 0;
+  // The brick cache during this frame: the prefetch's wall time (part of wall),
+  // loading and gradient time summed over threads (prefetch, tiles' loads, lazy
+  // gradients), bricks loaded, evicted and given gradients, raw bricks
+  // decompressed for them, and bytes resident after the frame.
+  double prefetchSeconds = 0, loadCpuSeconds = 0;
+  uint64_t bricksLoaded = 0, bricksEvicted = 0, gradientBricks = 0;
+  uint64_t bricksDecompressed = 0, bytesDecompressed = 0;
+  uint64_t residentBytes = 0;
 };
 
 struct SetupStats {
-  double openSeconds = 0;  // choosing the selection
-  // Decompression and extraction so far: the whole volume for the reference at
-  // construction; blocks on demand, as frames need them, for the others.
-  ExtractStats extract;
-  std::string selectionNote;  // which selection, and why
-  uint64_t blocks = 0;
+  double openSeconds = 0;        // choosing the selection
+  CacheStats cache;              // the brick cache so far (budget, resident, loads)
+  std::string selectionNote;     // which selection, and why
+  uint64_t blocks = 0;           // blocks of the selection meeting the subvolume
+  uint64_t projectedBlocks = 0;  // the same, split to brick size: what frames project
 };
 
 class Renderer {
  public:
-  // Chooses the selection and extracts what the method needs. Throws UsageError.
+  // Chooses the selection and makes the block scene (nothing is loaded yet).
+  // Throws UsageError.
   Renderer(const format::OctvFile& file, RenderSetup setup);
   ~Renderer();
   Image render(const FrameOptions& frame, FrameStats* stats = nullptr) const;
@@ -99,7 +105,7 @@ class Renderer {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  mutable SetupStats setupStats_;  // extraction grows as frames need blocks
+  mutable SetupStats setupStats_;  // cache figures grow as frames load bricks
 };
 
 }  // namespace octvol

@@ -61,7 +61,7 @@ class GlBackend {
   // the per-frame uniforms. Every call after it, to read(), belongs to the frame.
   void beginFrame(const SliceUniforms& u);
   // For TextureFormat::kValue: the classification table, 4 floats (r, g, b, alpha
-  // for one step) an entry, and Classifier's lo, scale and last (see sample_grid.h).
+  // for one step) an entry, and Classifier's lo, scale and last (see lib/shade/classifier.h).
   void setClassification(const std::vector<float>& rgba, float lo, float scale, float last);
   // The frame's polygons: vertices of 6 floats (grid x, y, z; texture s, t, r) and
   // triangle-fan indices with 0xffffffff between polygons.

@@ -10,9 +10,10 @@
 #include <glm/vector_relational.hpp>
 
 #include "format/error.h"
-#include "lib/rc/block_order.h"
+#include "format/voxel_type.h"
+#include "lib/blocks/block_scene.h"
 #include "lib/rc/rc_template.h"
-#include "lib/rc/sample_grid.h"
+#include "lib/shade/classifier.h"
 #include "lib/tm/gl_backend.h"
 #include "lib/tm/zplane_template.h"
 
@@ -38,11 +39,9 @@ const char* tmMethodName(TmMethod m) { return m == TmMethod::kTemplate ? "tm" : 
 
 struct TmRenderer::Impl {
   const glm::u32vec3 dims;
-  const int rootLog2;
   const glm::dvec3 spacing;
   TmSetup setup;
-  ClipBox clip;
-  std::unique_ptr<BlockSet> blocks;
+  std::unique_ptr<BlockScene> scene;
   // Host copies of the textures, one per block, made when a frame first draws it.
   std::vector<std::vector<uint8_t>> colour;     // RGBA, 8 or 16 bits per channel
   std::vector<uint32_t> colourGeneration;       // generation each colour[i] was made for
@@ -60,31 +59,48 @@ struct TmRenderer::Impl {
 
   Impl(const format::OctvFile& f, TmSetup s)
       : dims(f.dims()),
-        rootLog2(f.header().rootLog2),
         spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
-        setup(std::move(s)),
-        clip(subvolumeClip(dims, setup.subvolumeLo, setup.subvolumeHi)) {}
+        setup(std::move(s)) {}
 
   glm::ivec3 textureDims(size_t i) const {
-    const int s = 1 << blocks->record(i).log2Size;
+    const int s = 1 << scene->blocks()[i].log2Size;
     return glm::ivec3(setup.borders ? s + 2 : s);
   }
 
-  // The voxels a texture holds: the block's apron array whole, or its interior.
+  // The voxels a texture holds, read from the block's padded brick: the block and
+  // its one-voxel apron (clamped voxels at the volume's edge), or the block alone.
+  // f(n, value, gradient); the gradient only when `gradients` (value per voxel).
   template <class F>
-  void forEachTexel(size_t i, F f) const {
-    const VoxelArrays& a = blocks->data(i);
+  void forEachTexel(size_t i, bool gradients, F f) const {
+    BrickCache& cache = scene->cache();
+    const BrickCache::Pin pin = cache.acquire(scene->brickOf(i));
+    const PaddedBrick& b = pin.brick();
+    const int16_t* grad = gradients ? pin.gradients() : nullptr;
+    const float unit = cache.gradientUnit();
+    const format::BlockRecord& r = scene->blocks()[i];
     const glm::ivec3 d = textureDims(i);
-    const int skip = setup.borders ? 0 : 1;
-    size_t n = 0;
-    for (int z = 0; z < d.z; ++z)
-      for (int y = 0; y < d.y; ++y)
-        for (int x = 0; x < d.x; ++x, ++n) {
-          const size_t v =
-              (size_t(z + skip) * size_t(a.dims.y) + size_t(y + skip)) * size_t(a.dims.x) +
-              size_t(x + skip);
-          f(n, a.voxels[v]);
-        }
+    const glm::ivec3 first = glm::ivec3(r.x, r.y, r.z) - (setup.borders ? 1 : 0);
+    const size_t vs = size_t(b.valueStride()), gs = size_t(b.cellStride());
+    format::withVoxelType(cache.voxelType(), [&](auto tag) {
+      using T = decltype(tag);
+      const T* values = static_cast<const T*>(b.values);
+      size_t n = 0;
+      for (int z = 0; z < d.z; ++z)
+        for (int y = 0; y < d.y; ++y)
+          for (int x = 0; x < d.x; ++x, ++n) {
+            const glm::ivec3 v = first + glm::ivec3(x, y, z);
+            const glm::ivec3 pv = v - (b.origin - 2), pg = v - (b.origin - 1);
+            const float value =
+                float(values[(size_t(pv.z) * vs + size_t(pv.y)) * vs + size_t(pv.x)]);
+            glm::vec3 g(0.0f);
+            if (grad) {
+              const int16_t* q =
+                  grad + ((size_t(pg.z) * gs + size_t(pg.y)) * gs + size_t(pg.x)) * 3;
+              g = glm::vec3(float(q[0]), float(q[1]), float(q[2])) * unit;
+            }
+            f(n, value, g);
+          }
+    });
   }
 
   // Premultiplied RGBA per voxel, alpha corrected for the slice spacing as the
@@ -95,7 +111,7 @@ struct TmRenderer::Impl {
       std::vector<uint8_t>& out = colour[i];
       out.resize(size_t(d.x) * size_t(d.y) * size_t(d.z) * sizeof(float));
       float* values = reinterpret_cast<float*>(out.data());
-      forEachTexel(i, [&](size_t n, const VoxelSample& s) { values[n] = s.value; });
+      forEachTexel(i, false, [&](size_t n, float value, const glm::vec3&) { values[n] = value; });
       colourGeneration[i] = generation;
       return;
     }
@@ -104,9 +120,9 @@ struct TmRenderer::Impl {
     const glm::ivec3 d = textureDims(i);
     std::vector<uint8_t>& out = colour[i];
     out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * colourTexelBytes(setup.textureFormat), 0);
-    forEachTexel(i, [&](size_t n, const VoxelSample& s) {
+    forEachTexel(i, false, [&](size_t n, float value, const glm::vec3&) {
       Classifier::Lookup at;
-      if (!classifier->locate(s.value, at)) return;
+      if (!classifier->locate(value, at)) return;
       const float alpha = classifier->alpha(at);
       if (alpha <= 0.0f) return;
       const glm::vec3 rgb = classifier->colour(at) * alpha;
@@ -128,9 +144,9 @@ struct TmRenderer::Impl {
     const glm::ivec3 d = textureDims(i);
     std::vector<uint16_t>& out = gradient[i];
     out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * 4, 0);
-    forEachTexel(i, [&](size_t n, const VoxelSample& s) {
+    forEachTexel(i, true, [&](size_t n, float, const glm::vec3& g) {
       for (int ch = 0; ch < 3; ++ch)
-        out[n * 4 + size_t(ch)] = glm::packHalf1x16(s.gradient[ch] * gradientScale);
+        out[n * 4 + size_t(ch)] = glm::packHalf1x16(g[ch] * gradientScale);
     });
   }
 };
@@ -140,17 +156,24 @@ TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
   Impl& m = *impl_;
   const auto start = Clock::now();
   const TransferFunction& tf = m.setup.transferFunction;
-  ChosenSelection chosen = chooseSelection(file, m.setup.selection, tf.supportLo(), tf.supportHi());
-  setupStats_.selectionNote = chosen.note;
-  // Only blocks meeting the subvolume, still in depth-first order.
-  const std::vector<format::BlockRecord> kept = blocksMeeting(chosen.blocks, m.clip);
-  setupStats_.blocks = kept.size();
+  BlockSceneSetup bs;
+  bs.selection = m.setup.selection;
+  bs.supportLo = tf.supportLo();
+  bs.supportHi = tf.supportHi();
+  bs.subvolumeLo = m.setup.subvolumeLo;
+  bs.subvolumeHi = m.setup.subvolumeHi;
+  bs.gradient = m.setup.gradient;
+  bs.memoryBudget = m.setup.memoryBudget;
+  m.scene = std::make_unique<BlockScene>(file, bs);
+  setupStats_.selectionNote = m.scene->note();
+  setupStats_.blocks = m.scene->selectedBlocks();
+  setupStats_.projectedBlocks = m.scene->blocks().size();
+  setupStats_.cache = m.scene->cache().stats();
   setupStats_.openSeconds = since(start);
-  m.blocks = std::make_unique<BlockSet>(file, kept, m.setup.gradient, tf.supportLo(),
-                                        tf.supportHi(), BlockSet::Extraction::kOnDemand);
-  m.colour.resize(kept.size());
-  m.colourGeneration.assign(kept.size(), 0);
-  m.gradient.resize(kept.size());
+  const size_t count = m.scene->blocks().size();
+  m.colour.resize(count);
+  m.colourGeneration.assign(count, 0);
+  m.gradient.resize(count);
   const double range =
       std::max({std::abs(file.header().valueMin), std::abs(file.header().valueMax)});
   m.gradientScale = range > 0 && std::isfinite(range) ? float(1.0 / range) : 1.0f;
@@ -202,10 +225,8 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   auto t = Clock::now();
 
   // Back to front: the raycaster's order reversed.
-  const BlockSet& set = *m.blocks;
-  std::vector<format::BlockRecord> records(set.size());
-  for (size_t i = 0; i < set.size(); ++i) records[i] = set.record(i);
-  std::vector<uint32_t> order = frontToBack(records, m.rootLog2, glm::dvec3(grid.ez));
+  const std::vector<format::BlockRecord>& records = m.scene->blocks();
+  std::vector<uint32_t> order = m.scene->frontToBack(glm::dvec3(grid.ez));
   std::reverse(order.begin(), order.end());
 
   const double margin = tmMargin(grid);
@@ -248,7 +269,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     DrawJob job;
     job.block = b;
     job.firstIndex = uint32_t(m.indices.size());
-    job.box = blockBox(r, m.clip);
+    job.box = blockBox(r, m.scene->clip());
     const uint32_t base = uint32_t(m.vertices.size() / 6);
     for (const TmVertex& v : m.polygons.vertices) {
       const glm::dvec3 tc = (v.local - margin + border) / texSize;
@@ -266,22 +287,19 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   }
   st.pastingSeconds = since(t);
 
-  // The blocks drawn that no earlier frame drew: extract, then classify them.
-  std::vector<uint32_t> wanted;
-  for (const DrawJob& job : m.jobs)
-    if (!m.blocks->extracted(job.block)) wanted.push_back(job.block);
-  const ExtractStats got = m.blocks->extract(wanted);
-  st.extractSeconds = got.seconds;
-  st.blocksExtracted = got.blocks;
-  st.bricksDecompressed = got.bricksDecompressed;
-  st.bytesDecompressed = got.bytesDecompressed;
-  setupStats_.extract = m.blocks->stats();
-  t = Clock::now();
+  // The blocks drawn whose textures are missing or stale: their bricks are
+  // prefetched (as many as the budget holds), then they are classified.
+  BrickCache& cache = m.scene->cache();
+  const CacheStats before = cache.stats();
   std::vector<uint32_t> stale;
   for (const DrawJob& job : m.jobs)
     if (m.colourGeneration[job.block] != m.generation ||
         (frame.shading && m.gradient[job.block].empty()))
       stale.push_back(job.block);
+  t = Clock::now();
+  cache.prefetch(m.scene->bricksOf(stale));
+  st.prefetchSeconds = since(t);
+  t = Clock::now();
   tbb::parallel_for(size_t(0), stale.size(), [&](size_t n) {
     const uint32_t b = stale[n];
     if (m.colourGeneration[b] != m.generation) m.classify(b);
@@ -289,6 +307,13 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   });
   st.blocksClassified = stale.size();
   st.classifySeconds = since(t);
+  const CacheStats after = cache.stats();
+  st.bricksLoaded = after.bricksLoaded - before.bricksLoaded;
+  st.bricksEvicted = after.bricksEvicted - before.bricksEvicted;
+  st.bricksDecompressed = after.bricksDecompressed - before.bricksDecompressed;
+  st.bytesDecompressed = after.bytesDecompressed - before.bytesDecompressed;
+  st.cacheResidentBytes = after.residentBytes;
+  setupStats_.cache = after;
 
   t = Clock::now();
   SliceUniforms u;

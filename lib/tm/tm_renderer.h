@@ -7,9 +7,9 @@
 // texture (uploading it if it is not resident, evicting the least recently used
 // ones past the texture-memory budget) and draw its polygons with premultiplied
 // "over" blending. Differences from the paper, all measured by the tests:
-//   - each texture holds the block's voxels and a border of its neighbours' (the
-//     apron BlockSet extracts), so linear filtering at a face sees what the interior
-//     would: no seams;
+//   - each texture holds the block's voxels and a border of its neighbours' (from
+//     the block's padded brick, brick_cache.h), so linear filtering at a face sees what the
+//     interior would: no seams;
 //   - a fragment shader keeps only the samples inside the block's half-open box, so a
 //     sample on a face shared by two blocks is drawn once (see zplane_template.h);
 //   - the polygon planes are the raycaster's sample planes and fragments sit at pixel
@@ -20,8 +20,10 @@
 //
 // Threads: the GL work runs on the calling thread; Mesa's llvmpipe rasterizes with
 // `threads` threads (its image does not depend on how many). A TmRenderer owns its
-// GL context; it must be used from one thread at a time. Blocks are extracted and
-// classified when a frame first draws them; the OctvFile must outlive the TmRenderer.
+// GL context; it must be used from one thread at a time. A block's texture is made
+// from its padded brick (through the scene's brick cache) when a frame first draws
+// it; the host copies of the textures are kept for later frames, outside the
+// cache's budget. The OctvFile must outlive the TmRenderer.
 #pragma once
 
 #include <cstdint>
@@ -31,7 +33,6 @@
 
 #include "format/reader.h"
 #include "lib/image/image.h"
-#include "lib/rc/block_cache.h"
 #include "lib/rc/renderer.h"
 #include "lib/shade/gradient.h"
 #include "lib/shade/transfer_function.h"
@@ -69,8 +70,13 @@ struct TmFrameStats {
   double bindBlendSeconds = 0;  // binding textures, drawing and blending (GL, to glFinish)
   double uploadSeconds = 0;     // texture uploads (part of binding in the paper)
   double classifySeconds = 0;   // classifying block textures not classified yet (or a new step)
-  double extractSeconds = 0;    // extracting blocks no earlier frame needed
-  uint64_t blocksExtracted = 0, bricksDecompressed = 0, bytesDecompressed = 0, blocksClassified = 0;
+  uint64_t blocksClassified = 0;
+  // The brick cache during this frame (as FrameStats): the prefetch's wall time
+  // (the rest of loading is in classifySeconds), bricks loaded and evicted, raw
+  // bricks decompressed for them, and the cache's bytes after the frame.
+  double prefetchSeconds = 0;
+  uint64_t bricksLoaded = 0, bricksEvicted = 0, bricksDecompressed = 0, bytesDecompressed = 0;
+  uint64_t cacheResidentBytes = 0;
   double readbackSeconds = 0;  // the image back from GL
   uint64_t blocksDrawn = 0;
   uint64_t polygons = 0;
@@ -82,7 +88,7 @@ struct TmFrameStats {
 
 class TmRenderer {
  public:
-  // Chooses the selection, extracts the blocks and creates the GL context. Throws
+  // Chooses the selection, makes the block scene and creates the GL context. Throws
   // UsageError for bad settings and std::runtime_error when OSMesa fails.
   TmRenderer(const format::OctvFile& file, TmSetup setup);
   ~TmRenderer();

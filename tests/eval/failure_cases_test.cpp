@@ -44,9 +44,9 @@
 
 #include "format/brick_codec.h"
 #include "format/reader.h"
+#include "lib/blocks/block_order.h"
 #include "lib/build/builder.h"
 #include "lib/image/metrics.h"
-#include "lib/rc/block_order.h"
 #include "lib/rc/renderer.h"
 #include "lib/select/block_ratios.h"
 #include "lib/tm/tm_renderer.h"

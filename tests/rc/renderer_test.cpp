@@ -15,8 +15,8 @@
 #include "format/brick_codec.h"
 #include "format/error.h"
 #include "format/reader.h"
+#include "lib/blocks/block_order.h"
 #include "lib/build/builder.h"
-#include "lib/rc/block_order.h"
 #include "lib/rc/rc_template.h"
 #include "tests/memory_source.h"
 #include "tests/scenes.h"
@@ -40,11 +40,13 @@ std::vector<CameraSpec> hardViews(uint32_t size) { return test::hardViews(size, 
 
 class RendererTest : public testing::Test {
  protected:
-  void build(const glm::u32vec3& d, uint64_t seed, const glm::dvec3& spacing = glm::dvec3(1)) {
+  void build(const glm::u32vec3& d, uint64_t seed, const glm::dvec3& spacing = glm::dvec3(1),
+             int brickLog2 = 5) {
     dims_ = d;
     voxels_ = scene(d, seed);
     test::MemorySource src(voxels_, d, VoxelType::kUInt8);
     BuildOptions opt;
+    opt.brickLog2 = brickLog2;
     opt.ranges = {parseRangeSpec("vis=40:255")};
     path_ = dir_.file("scene.octv");
     opt.overwrite = true;
@@ -124,10 +126,11 @@ TEST_F(RendererTest, NonCubicAnisotropicAndHalfSteps) {
   expectPathsAgree(setup(RcMethod::kTemplate), 72, [](FrameOptions& f) { f.camera.step = 0.5; });
 }
 
-// A frame extracts only the blocks whose footprint meets the image; a later frame
-// extracts what it adds, and the images are those of a renderer holding every block.
-TEST_F(RendererTest, ExtractsOnlyTheBlocksAFrameNeeds) {
-  build({64, 64, 64}, 9);
+// A frame loads only the bricks of the blocks whose footprint meets the image; a
+// later frame loads what it adds, and the images are those of a renderer that
+// loaded everything first.
+TEST_F(RendererTest, LoadsOnlyTheBricksAFrameNeeds) {
+  build({64, 64, 64}, 9, glm::dvec3(1), 3);  // 8^3 bricks: 512 of them
   Renderer lazy(*file_, setup(RcMethod::kTemplate));
   FrameOptions zoomed;
   zoomed.camera.width = zoomed.camera.height = 64;
@@ -135,20 +138,23 @@ TEST_F(RendererTest, ExtractsOnlyTheBlocksAFrameNeeds) {
   zoomed.camera.pan = {12, -6};
   FrameStats a, b;
   const Image first = lazy.render(zoomed, &a);
-  const uint64_t all = lazy.setupStats().blocks;
-  EXPECT_GT(a.blocksExtracted, 0u);
-  EXPECT_LT(a.blocksExtracted, all / 2)
-      << "a quarter of the view should need a fraction of the blocks";
   FrameOptions whole = zoomed;
   whole.camera.zoom = 1;
   whole.camera.pan = {0, 0};
   lazy.render(whole, &b);
-  EXPECT_EQ(a.blocksExtracted + b.blocksExtracted, all);
-  EXPECT_EQ(lazy.setupStats().extract.blocks, all);
-  EXPECT_LT(a.bytesDecompressed, lazy.setupStats().extract.bytesDecompressed);
+  const uint64_t all = lazy.setupStats().cache.bricksLoaded;
+  EXPECT_GT(a.bricksLoaded, 0u);
+  EXPECT_LT(a.bricksLoaded, all / 2)
+      << "a quarter of the view should need a fraction of the bricks";
+  EXPECT_GT(b.bricksLoaded, 0u);
+  EXPECT_EQ(a.bricksLoaded + b.bricksLoaded, all);
+  EXPECT_EQ(lazy.setupStats().cache.bricksEvicted, 0u);
+  EXPECT_EQ(lazy.setupStats().cache.bricksResident, all);
+  EXPECT_LT(a.bytesDecompressed, lazy.setupStats().cache.bytesDecompressed);
   FrameStats again;
   EXPECT_TRUE(identical(lazy.render(zoomed, &again), first));
-  EXPECT_EQ(again.blocksExtracted, 0u);
+  EXPECT_EQ(again.bricksLoaded, 0u);
+  EXPECT_EQ(again.bricksDecompressed, 0u);
   Renderer fresh(*file_, setup(RcMethod::kTemplate));
   fresh.render(whole);
   EXPECT_TRUE(identical(fresh.render(zoomed), first));

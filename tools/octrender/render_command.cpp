@@ -331,12 +331,18 @@ int runRender(const RenderArgs& a) {
   }
   if (print)
     std::printf(
-        "setup: open %.2f ms, selection %.2f ms, extract %.2f ms (%llu bricks, %.1f MiB "
-        "decompressed; %llu blocks, %.1f MiB held%s); peak RSS %.0f MiB\n",
-        1e3 * openSeconds, 1e3 * ss.openSeconds, 1e3 * ss.extract.seconds,
-        (unsigned long long)ss.extract.bricksDecompressed,
-        double(ss.extract.bytesDecompressed) / 1048576.0, (unsigned long long)ss.blocks,
-        double(ss.extract.bytesHeld) / 1048576.0,
+        "setup: open %.2f ms, selection %.2f ms; brick cache: budget %.0f MiB, peak %.1f MiB "
+        "(%.2f bytes per voxel of the volume), %llu bricks loaded, %llu evicted, %llu with "
+        "gradients, %llu raw bricks read (%.1f MiB decompressed), %.2f ms loading (CPU); %llu "
+        "blocks (%llu projected)%s; peak RSS %.0f MiB\n",
+        1e3 * openSeconds, 1e3 * ss.openSeconds, double(ss.cache.budgetBytes) / 1048576.0,
+        double(ss.cache.peakResidentBytes) / 1048576.0,
+        double(ss.cache.peakResidentBytes) / (double(h.dims[0]) * h.dims[1] * h.dims[2]),
+        (unsigned long long)ss.cache.bricksLoaded, (unsigned long long)ss.cache.bricksEvicted,
+        (unsigned long long)ss.cache.gradientBricks,
+        (unsigned long long)ss.cache.bricksDecompressed,
+        double(ss.cache.bytesDecompressed) / 1048576.0, 1e3 * ss.cache.loadSeconds,
+        (unsigned long long)ss.blocks, (unsigned long long)ss.projectedBlocks,
         tm ? (", " + std::to_string(tmr->textureBytes() >> 20) + " MiB of textures").c_str() : "",
         peakRssMiB());
   if (!a.statsJson.empty()) {
@@ -344,11 +350,17 @@ int runRender(const RenderArgs& a) {
                         {"method", a.method},
                         {"selection", ss.selectionNote},
                         {"open_ms", 1e3 * openSeconds},
-                        {"extract_ms", 1e3 * ss.extract.seconds},
-                        {"bricks_decompressed", ss.extract.bricksDecompressed},
-                        {"bytes_decompressed", ss.extract.bytesDecompressed},
+                        {"extract_ms", 1e3 * ss.cache.loadSeconds},
+                        {"bricks_decompressed", ss.cache.bricksDecompressed},
+                        {"bytes_decompressed", ss.cache.bytesDecompressed},
                         {"blocks", ss.blocks},
-                        {"bytes_held", ss.extract.bytesHeld},
+                        {"projected_blocks", ss.projectedBlocks},
+                        {"bytes_held", ss.cache.peakResidentBytes},
+                        {"memory_budget_bytes", ss.cache.budgetBytes},
+                        {"cache_peak_bytes", ss.cache.peakResidentBytes},
+                        {"bricks_loaded", ss.cache.bricksLoaded},
+                        {"bricks_evicted", ss.cache.bricksEvicted},
+                        {"gradient_bricks", ss.cache.gradientBricks},
                         {"peak_rss_mib", peakRssMiB()},
                         {"supersample", n},
                         {"octree_bytes", h.nodes.bytes},

@@ -1,4 +1,4 @@
-#include "lib/rc/block_order.h"
+#include "lib/blocks/block_order.h"
 
 #include <algorithm>
 #include <cmath>

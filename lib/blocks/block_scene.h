@@ -1,0 +1,69 @@
+// What every renderer projects: the blocks of one run, over one brick cache.
+//
+// A BlockScene chooses the stored selection (or derives blocks from the min/max
+// nodes), clips it to the subvolume, splits every block larger than a brick into
+// brick-sized octants (so each block reads one padded brick), and sorts the blocks
+// front to back for a view (block_order.h). The full-volume reference is the same
+// scene with one block per brick covering the whole volume: no selection, no
+// transparency flags, the same data path and the same samples.
+//
+// Ownership: the scene owns its cache; the file must outlive the scene.
+#pragma once
+
+#include <glm/vec3.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "format/layout.h"
+#include "format/reader.h"
+#include "lib/blocks/brick_cache.h"
+#include "lib/blocks/clip_box.h"
+#include "lib/shade/gradient.h"
+
+namespace octvol {
+
+struct BlockSceneSetup {
+  // Every brick of the volume as one block, for the reference (no selection, no
+  // transparency flags); otherwise the selection below.
+  bool wholeVolume = false;
+  std::string selection;  // empty: the one covering [supportLo, supportHi]
+  double supportLo = 0, supportHi = -1;
+  std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels, lo inclusive, hi exclusive
+  GradientOperator gradient = GradientOperator::kZuckerHummel;
+  uint64_t memoryBudget = 0;  // bytes; 0: defaultMemoryBudget()
+};
+
+class BlockScene {
+ public:
+  // Throws UsageError (no such selection, subvolume outside the volume) and
+  // FormatError (a damaged selection).
+  BlockScene(const format::OctvFile& file, const BlockSceneSetup& setup);
+
+  // Depth-first order, each inside one brick.
+  const std::vector<format::BlockRecord>& blocks() const { return blocks_; }
+  uint32_t brickOf(size_t block) const { return bricks_[block]; }
+  // Indices into blocks() in front-to-back order along `direction` (volume space).
+  std::vector<uint32_t> frontToBack(const glm::dvec3& direction) const;
+  // The distinct bricks of `blocks` (indices into blocks()), first use first.
+  std::vector<uint32_t> bricksOf(const std::vector<uint32_t>& blocks) const;
+
+  const ClipBox& clip() const { return clip_; }
+  const std::string& note() const { return note_; }
+  // Blocks as the selection (or derivation) gave them, before splitting.
+  size_t selectedBlocks() const { return selected_; }
+  BrickCache& cache() const { return *cache_; }
+  const format::OctvFile& file() const { return file_; }
+
+ private:
+  const format::OctvFile& file_;
+  ClipBox clip_;
+  std::vector<format::BlockRecord> blocks_;
+  std::vector<uint32_t> bricks_;
+  std::string note_;
+  size_t selected_ = 0;
+  int rootLog2_ = 0;
+  std::unique_ptr<BrickCache> cache_;
+};
+
+}  // namespace octvol

@@ -1,0 +1,518 @@
+#include "lib/blocks/brick_cache.h"
+
+#include <tbb/parallel_for.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <glm/common.hpp>
+#include <glm/vector_relational.hpp>
+#include <limits>
+
+#include "format/error.h"
+#include "format/voxel_type.h"
+
+namespace octvol {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+size_t cube(int n) { return size_t(n) * size_t(n) * size_t(n); }
+
+// Per axis: the padded indices x (0 .. B+3) whose clamped voxel lies in the brick at
+// offset d (-1, 0, 1) from this one, as [lo, hi).
+struct AxisRun {
+  int lo = 0, hi = 0;
+};
+AxisRun runFor(int origin, int edge, int log2, int dim, int brick, int d) {
+  AxisRun r{edge + 4, 0};
+  for (int x = 0; x < edge + 4; ++x) {
+    const int u = std::clamp(origin - 2 + x, 0, dim - 1);
+    if ((u >> log2) == brick + d) {
+      r.lo = std::min(r.lo, x);
+      r.hi = std::max(r.hi, x + 1);
+    }
+  }
+  if (r.lo >= r.hi) r = {0, 0};
+  return r;
+}
+
+}  // namespace
+
+uint64_t defaultMemoryBudget() {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+  if (pages <= 0 || page <= 0) return uint64_t(1) << 30;
+  return uint64_t(pages) * uint64_t(page) / 4;
+}
+
+struct BrickCache::Entry {
+  enum class State { kAbsent, kLoading, kReady };
+  uint32_t index = 0;
+  glm::ivec3 coord{0};
+  State state = State::kAbsent;
+  int pins = 0;
+  uint64_t stamp = 0;  // the prefetch that last wanted it
+  bool inLru = false;
+  std::list<Entry*>::iterator lruAt;
+  std::unique_ptr<std::byte[]> values;
+  std::unique_ptr<uint64_t[]> transparent;
+  std::unique_ptr<int16_t[]> gradientStore;
+  std::atomic<const int16_t*> gradients{nullptr};
+  std::mutex gradientMutex;
+  uint64_t bytes = 0;  // accounted in stats_.residentBytes
+  PaddedBrick view;
+  // During load(): the neighbours at offsets (-1..1)^3 that are resident or in
+  // the same batch (pinned), else null.
+  std::array<Entry*, 27> neighbours{};
+};
+
+BrickCache::Pin& BrickCache::Pin::operator=(Pin&& o) noexcept {
+  if (this != &o) {
+    reset();
+    cache_ = o.cache_;
+    entry_ = o.entry_;
+    o.entry_ = nullptr;
+  }
+  return *this;
+}
+
+void BrickCache::Pin::reset() {
+  if (entry_) cache_->release(entry_);
+  entry_ = nullptr;
+}
+
+const PaddedBrick& BrickCache::Pin::brick() const { return entry_->view; }
+
+const int16_t* BrickCache::Pin::gradients() const {
+  const int16_t* g = entry_->gradients.load(std::memory_order_acquire);
+  if (g) return g;
+  cache_->computeGradients(*entry_);
+  return entry_->gradients.load(std::memory_order_acquire);
+}
+
+BrickCache::BrickCache(const format::OctvFile& file, const BrickCacheSetup& setup)
+    : file_(file), setup_(setup) {
+  dims_ = glm::ivec3(file.dims());
+  grid_ = glm::ivec3(file.brickGrid());
+  log2_ = file.header().brickLog2;
+  edge_ = 1 << log2_;
+  if (setup_.budgetBytes == 0) setup_.budgetBytes = defaultMemoryBudget();
+  stats_.budgetBytes = setup_.budgetBytes;
+  // Either operator's component is a weighted mean of halved differences of two
+  // values, so half the value range bounds it.
+  const double half = 0.5 * (file.header().valueMax - file.header().valueMin);
+  gradientScale_ = std::isfinite(half) && half > 0 ? float(32767.0 / half) : 1.0f;
+  gradientUnit_ = 1.0f / gradientScale_;
+  // A margin keeps float rounding of the interpolation from reaching the support.
+  const double lo = setup_.supportLo, hi = setup_.supportHi;
+  const float margin = float(1e-3 * (1.0 + std::abs(lo) + std::abs(hi)));
+  transparentLo_ = float(lo) - margin;
+  transparentHi_ = float(hi) + margin;
+}
+
+BrickCache::~BrickCache() = default;
+
+uint32_t BrickCache::brickOf(const glm::ivec3& v) const {
+  return uint32_t(file_.brickIndex(glm::u32vec3(v >> log2_)));
+}
+
+uint64_t BrickCache::brickBytes(bool withGradients) const {
+  uint64_t n = cube(edge_ + 4) * format::voxelBytes(file_.voxelType());
+  if (setup_.flagTransparent) n += (cube(edge_ + 2) + 63) / 64 * 8;
+  if (withGradients) n += cube(edge_ + 2) * 3 * sizeof(int16_t);
+  return n;
+}
+
+CacheStats BrickCache::stats() const {
+  std::lock_guard lock(mutex_);
+  CacheStats s = stats_;
+  s.bricksDecompressed = bricksDecompressed_.load();
+  s.bytesDecompressed = bytesDecompressed_.load();
+  s.gradientBricks = gradientBricks_.load();
+  s.loadSeconds = double(loadNanos_.load()) * 1e-9;
+  return s;
+}
+
+bool BrickCache::resident(uint32_t index) const {
+  std::lock_guard lock(mutex_);
+  auto it = entries_.find(index);
+  return it != entries_.end() && it->second->state == Entry::State::kReady;
+}
+
+BrickCache::Entry* BrickCache::entryFor(uint32_t index) {
+  auto& slot = entries_[index];
+  if (!slot) {
+    if (index >= file_.bricks().size())
+      throw FormatError(file_.path() + ": brick " + std::to_string(index) +
+                        " is outside the brick table");
+    slot = std::make_unique<Entry>();
+    slot->index = index;
+    const glm::ivec3 g = grid_;
+    slot->coord = glm::ivec3(int(index % uint32_t(g.x)), int(index / uint32_t(g.x) % uint32_t(g.y)),
+                             int(index / (uint32_t(g.x) * uint32_t(g.y))));
+    OCTVOL_CHECK(file_.brickIndex(glm::u32vec3(slot->coord)) == index);
+  }
+  return slot.get();
+}
+
+void BrickCache::account(int64_t bytes) {
+  stats_.residentBytes = uint64_t(int64_t(stats_.residentBytes) + bytes);
+  stats_.peakResidentBytes = std::max(stats_.peakResidentBytes, stats_.residentBytes);
+}
+
+void BrickCache::evictOver(uint64_t budget) {
+  while (stats_.residentBytes > budget && !lru_.empty()) evictLeastRecent();
+}
+
+void BrickCache::evictLeastRecent() {
+  {
+    Entry* e = lru_.back();
+    lru_.pop_back();
+    e->inLru = false;
+    e->values.reset();
+    e->transparent.reset();
+    e->gradientStore.reset();
+    e->gradients.store(nullptr, std::memory_order_relaxed);
+    e->view = PaddedBrick{};
+    e->state = Entry::State::kAbsent;
+    account(-int64_t(e->bytes));
+    e->bytes = 0;
+    --stats_.bricksResident;
+    ++stats_.bricksEvicted;
+  }
+}
+
+void BrickCache::release(Entry* e) {
+  std::lock_guard lock(mutex_);
+  OCTVOL_CHECK(e->pins > 0);
+  if (--e->pins == 0 && e->state == Entry::State::kReady) {
+    lru_.push_front(e);
+    e->lruAt = lru_.begin();
+    e->inLru = true;
+    evictOver(setup_.budgetBytes);
+  }
+}
+
+void BrickCache::allocate(Entry& e) const {
+  e.values = std::make_unique<std::byte[]>(cube(edge_ + 4) * format::voxelBytes(file_.voxelType()));
+  if (setup_.flagTransparent)
+    e.transparent = std::make_unique<uint64_t[]>((cube(edge_ + 2) + 63) / 64);
+  e.view.origin = e.coord * edge_;
+  e.view.edge = edge_;
+  e.view.values = e.values.get();
+  e.view.transparent = e.transparent.get();
+}
+
+BrickCache::Pin BrickCache::acquire(uint32_t index) {
+  std::unique_lock lock(mutex_);
+  Entry* e = entryFor(index);
+  for (;;) {
+    if (e->state == Entry::State::kReady) {
+      if (e->inLru) {
+        lru_.erase(e->lruAt);
+        e->inLru = false;
+      }
+      ++e->pins;
+      return Pin(this, e);
+    }
+    if (e->state == Entry::State::kLoading) {
+      loaded_.wait(lock);
+      continue;
+    }
+    break;
+  }
+  e->state = Entry::State::kLoading;
+  e->pins = 1;
+  lock.unlock();
+  Entry* batch[1] = {e};
+  try {
+    allocate(*e);
+    load(batch, false);
+  } catch (...) {
+    lock.lock();
+    e->values.reset();
+    e->transparent.reset();
+    e->state = Entry::State::kAbsent;
+    e->pins = 0;
+    loaded_.notify_all();
+    throw;
+  }
+  finishLoading(batch);
+  return Pin(this, e);
+}
+
+void BrickCache::prefetch(std::span<const uint32_t> indices) {
+  std::vector<Entry*> batch;
+  {
+    std::lock_guard lock(mutex_);
+    const uint64_t stamp = ++stamp_, bytes = brickBytes(false);
+    // What this frame wants is kept; what it does not is evicted first.
+    std::vector<Entry*> wanted;
+    for (uint32_t i : indices) {
+      Entry* e = entryFor(i);
+      if (e->stamp == stamp) continue;
+      e->stamp = stamp;
+      wanted.push_back(e);
+      if (e->inLru) {
+        lru_.erase(e->lruAt);
+        lru_.push_front(e);
+        e->lruAt = lru_.begin();
+      }
+    }
+    uint64_t need = 0;
+    for (Entry* e : wanted)
+      if (e->state == Entry::State::kAbsent) {
+        if (need + bytes > setup_.budgetBytes) break;
+        need += bytes;
+        batch.push_back(e);
+      }
+    while (!lru_.empty() && stats_.residentBytes + need > setup_.budgetBytes &&
+           lru_.back()->stamp != stamp)
+      evictLeastRecent();
+    // Keep only what now fits.
+    uint64_t room =
+        setup_.budgetBytes > stats_.residentBytes ? setup_.budgetBytes - stats_.residentBytes : 0;
+    size_t fit = std::min(batch.size(), size_t(room / bytes));
+    batch.resize(fit);
+    for (Entry* e : batch) {
+      e->state = Entry::State::kLoading;
+      e->pins = 1;
+    }
+  }
+  if (batch.empty()) return;
+  try {
+    tbb::parallel_for(size_t(0), batch.size(), [&](size_t n) { allocate(*batch[n]); });
+    load(batch, true);
+  } catch (...) {
+    std::lock_guard lock(mutex_);
+    for (Entry* e : batch) {
+      e->values.reset();
+      e->transparent.reset();
+      e->state = Entry::State::kAbsent;
+      e->pins = 0;
+    }
+    loaded_.notify_all();
+    throw;
+  }
+  finishLoading(batch);
+  for (Entry* e : batch) release(e);
+}
+
+void BrickCache::finishLoading(std::span<Entry* const> batch) {
+  std::lock_guard lock(mutex_);
+  for (Entry* e : batch) {
+    e->state = Entry::State::kReady;
+    e->bytes = brickBytes(false);
+    account(int64_t(e->bytes));
+    ++stats_.bricksResident;
+    ++stats_.bricksLoaded;
+  }
+  evictOver(setup_.budgetBytes);
+  loaded_.notify_all();
+}
+
+namespace {
+
+// Where the voxels of one brick are read from while filling an apron: a padded
+// brick's interior, or a raw brick just decompressed.
+template <class T>
+struct VoxelSource {
+  const T* at = nullptr;  // voxel (0, 0, 0) of the brick
+  size_t sy = 0, sz = 0;
+  T operator()(int x, int y, int z) const {
+    return at[size_t(z) * sz + size_t(y) * sy + size_t(x)];
+  }
+};
+
+}  // namespace
+
+void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
+  const auto start = Clock::now();
+  auto forEach = [&](auto&& f) {
+    if (parallel)
+      tbb::parallel_for(size_t(0), batch.size(), [&](size_t n) { f(*batch[n]); });
+    else
+      for (Entry* e : batch) f(*e);
+  };
+  const int B = edge_, P = B + 4, G = B + 2;
+  const size_t rawBytes = file_.brickBytes();
+  auto countRead = [&](uint32_t index) {
+    bricksDecompressed_.fetch_add(1, std::memory_order_relaxed);
+    if (!(file_.bricks()[index].flags & format::kBrickFill))
+      bytesDecompressed_.fetch_add(rawBytes, std::memory_order_relaxed);
+  };
+
+  format::withVoxelType(file_.voxelType(), [&](auto tag) {
+    using T = decltype(tag);
+    // (1) Each brick's own voxels into its interior.
+    forEach([&](Entry& e) {
+      thread_local std::vector<std::byte> raw;
+      raw.resize(rawBytes);
+      file_.readBrick(e.index, raw.data());
+      countRead(e.index);
+      const T* src = reinterpret_cast<const T*>(raw.data());
+      T* dst = reinterpret_cast<T*>(e.values.get());
+      for (int z = 0; z < B; ++z)
+        for (int y = 0; y < B; ++y)
+          std::memcpy(&dst[(size_t(z + 2) * P + size_t(y + 2)) * P + 2],
+                      &src[(size_t(z) * B + size_t(y)) * B], size_t(B) * sizeof(T));
+    });
+    // Neighbours that can lend their interiors: resident ones and this batch.
+    {
+      std::lock_guard lock(mutex_);
+      for (Entry* e : batch)
+        for (int d = 0; d < 27; ++d) {
+          const glm::ivec3 c = e->coord + glm::ivec3(d % 3 - 1, d / 3 % 3 - 1, d / 9 - 1);
+          e->neighbours[size_t(d)] = nullptr;
+          if (d == 13 || glm::any(glm::lessThan(c, glm::ivec3(0))) ||
+              glm::any(glm::greaterThanEqual(c, grid_)))
+            continue;
+          auto it = entries_.find(uint32_t(file_.brickIndex(glm::u32vec3(c))));
+          if (it == entries_.end()) continue;
+          Entry* n = it->second.get();
+          const bool inBatch = std::find(batch.begin(), batch.end(), n) != batch.end();
+          if (n->state == Entry::State::kReady) {
+            if (n->inLru) {
+              lru_.erase(n->lruAt);
+              n->inLru = false;
+            }
+            ++n->pins;
+            e->neighbours[size_t(d)] = n;
+          } else if (inBatch) {
+            e->neighbours[size_t(d)] = n;
+          }
+        }
+    }
+    auto unpinNeighbours = [&] {
+      for (Entry* e : batch)
+        for (Entry*& n : e->neighbours) {
+          if (n && n->state == Entry::State::kReady) release(n);
+          n = nullptr;
+        }
+    };
+    try {
+      // (2) Aprons, and voxels past the volume's edge, from the clamped voxels'
+      // bricks; (3) the transparency flags.
+      forEach([&](Entry& e) {
+        T* dst = reinterpret_cast<T*>(e.values.get());
+        const glm::ivec3 o = e.coord * B;
+        thread_local std::vector<std::byte> raw;
+        for (int d = 0; d < 27; ++d) {
+          const glm::ivec3 off(d % 3 - 1, d / 3 % 3 - 1, d / 9 - 1);
+          AxisRun r[3];
+          bool empty = false;
+          for (int a = 0; a < 3; ++a) {
+            r[a] = runFor(o[a], B, log2_, dims_[a], e.coord[a], off[a]);
+            empty |= r[a].lo >= r[a].hi;
+          }
+          if (empty) continue;
+          const glm::ivec3 nc = e.coord + off;
+          VoxelSource<T> src;
+          if (d == 13) {
+            src = {dst + (size_t(2) * P + 2) * P + 2, size_t(P), size_t(P) * P};
+          } else if (Entry* n = e.neighbours[size_t(d)]) {
+            src = {reinterpret_cast<const T*>(n->values.get()) + (size_t(2) * P + 2) * P + 2,
+                   size_t(P), size_t(P) * P};
+          } else {
+            const uint32_t index = uint32_t(file_.brickIndex(glm::u32vec3(nc)));
+            raw.resize(rawBytes);
+            file_.readBrick(index, raw.data());
+            countRead(index);
+            src = {reinterpret_cast<const T*>(raw.data()), size_t(B), size_t(B) * B};
+          }
+          const glm::ivec3 no = nc * B;
+          for (int z = r[2].lo; z < r[2].hi; ++z) {
+            const int vz = o.z - 2 + z, uz = std::clamp(vz, 0, dims_.z - 1);
+            for (int y = r[1].lo; y < r[1].hi; ++y) {
+              const int vy = o.y - 2 + y, uy = std::clamp(vy, 0, dims_.y - 1);
+              T* row = &dst[(size_t(z) * P + size_t(y)) * P];
+              for (int x = r[0].lo; x < r[0].hi; ++x) {
+                const int vx = o.x - 2 + x, ux = std::clamp(vx, 0, dims_.x - 1);
+                // The brick's own voxels inside the volume are already in place
+                // (and may be read by a neighbour meanwhile).
+                if (d == 13 && vx == ux && vy == uy && vz == uz) continue;
+                row[x] = src(ux - no.x, uy - no.y, uz - no.z);
+              }
+            }
+          }
+        }
+        if (e.transparent) {
+          uint64_t* bits = e.transparent.get();
+          std::fill_n(bits, (cube(G) + 63) / 64, uint64_t(0));
+          const float lo = transparentLo_, hi = transparentHi_;
+          const size_t sy = size_t(P), sz = size_t(P) * P;
+          for (int z = 0; z < G; ++z)
+            for (int y = 0; y < G; ++y)
+              for (int x = 0; x < G; ++x) {
+                // Cell with low corner at padded voxel (x+1, y+1, z+1).
+                const T* c = &dst[(size_t(z + 1) * P + size_t(y + 1)) * P + size_t(x + 1)];
+                float mn = float(c[0]), mx = mn;
+                for (size_t k : {size_t(1), sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1}) {
+                  mn = std::min(mn, float(c[k]));
+                  mx = std::max(mx, float(c[k]));
+                }
+                // NaN corners compare false and leave the cell marked visible.
+                if (mx < lo || mn > hi) {
+                  const size_t cell = (size_t(z) * G + size_t(y)) * G + size_t(x);
+                  bits[cell >> 6] |= uint64_t(1) << (cell & 63);
+                }
+              }
+        }
+      });
+    } catch (...) {
+      unpinNeighbours();
+      throw;
+    }
+    unpinNeighbours();
+  });
+  loadNanos_.fetch_add(
+      uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count()),
+      std::memory_order_relaxed);
+}
+
+void BrickCache::computeGradients(Entry& e) {
+  std::lock_guard guard(e.gradientMutex);
+  if (e.gradients.load(std::memory_order_acquire)) return;
+  const auto start = Clock::now();
+  const int B = edge_, P = B + 4, G = B + 2;
+  auto store = std::make_unique<int16_t[]>(cube(G) * 3);
+  thread_local std::vector<float> f;
+  f.resize(cube(P));
+  format::withVoxelType(file_.voxelType(), [&](auto tag) {
+    using T = decltype(tag);
+    const T* v = static_cast<const T*>(e.view.values);
+    for (size_t i = 0; i < f.size(); ++i) f[i] = float(v[i]);
+  });
+  const glm::ivec3 o = e.view.origin;
+  const float scale = gradientScale_;
+  for (int z = 0; z < G; ++z)
+    for (int y = 0; y < G; ++y)
+      for (int x = 0; x < G; ++x) {
+        // The gradient of clamp(v): computed where clamp(v) sits in the padded
+        // values, whose own neighbours are all there.
+        const glm::ivec3 u = glm::clamp(o - 1 + glm::ivec3(x, y, z), glm::ivec3(0), dims_ - 1);
+        const glm::ivec3 p = u - (o - 2);
+        const float* c = &f[(size_t(p.z) * P + size_t(p.y)) * P + size_t(p.x)];
+        const glm::vec3 g = gradientAtInterior(c, P, ptrdiff_t(P) * P, setup_.gradient);
+        int16_t* q = &store[((size_t(z) * G + size_t(y)) * G + size_t(x)) * 3];
+        for (int a = 0; a < 3; ++a)
+          q[a] = int16_t(std::lrint(std::clamp(g[a] * scale, -32767.0f, 32767.0f)));
+      }
+  e.gradients.store(store.get(), std::memory_order_release);
+  gradientBricks_.fetch_add(1, std::memory_order_relaxed);
+  loadNanos_.fetch_add(
+      uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count()),
+      std::memory_order_relaxed);
+  std::lock_guard lock(mutex_);
+  const uint64_t extra = cube(G) * 3 * sizeof(int16_t);
+  e.gradientStore = std::move(store);
+  e.bytes += extra;
+  account(int64_t(extra));
+  evictOver(setup_.budgetBytes);
+}
+
+}  // namespace octvol

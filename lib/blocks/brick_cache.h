@@ -1,0 +1,168 @@
+// The renderers' one store of voxels: decompressed bricks in the file's own voxel
+// type, each padded with the apron its samples need, plus what is derived from them,
+// under one byte budget with least-recently-used eviction.
+//
+// Design. A sample at p blends the 8 voxels around it and their gradients; the
+// gradient of a voxel reads its 26 neighbours. A block never straddles a brick (the
+// scene splits larger blocks), and a sample belongs to the brick whose half-open box
+// [o - 0.5, o + B - 0.5) holds it, so the cell of any sample a brick serves has its
+// low corner in o-1 .. o+B-1. A padded brick therefore keeps
+//   values      (B+4)^3, the value of clamp(v) for v in o-2 .. o+B+1 (clamp-to-edge),
+//   gradients   (B+2)^3 x 3 int16, the gradient of clamp(v) for v in o-1 .. o+B,
+//   transparent (B+2)^3 bits, 1 for a cell whose 8 corners all lie outside the
+//               transfer function's support (no sample in it can be visible).
+// Every brick computes a voxel's value and gradient from the same neighbours with
+// the same arithmetic, so two bricks that both hold a voxel in their aprons hold the
+// same bits: an image does not depend on which brick served a sample, hence not on
+// the block layout, the budget or what was evicted.
+//
+// Gradients are quantized to int16 per component with one scale per file (32767
+// for half the value range, the largest component either operator can give), and
+// computed lazily: the first sample of a brick that needs a normal computes them, so
+// a surface view never pays for the bricks behind its surfaces. Transparency flags
+// are made at load time (they need only the values).
+//
+// Loading. A brick's apron comes from its neighbours: from their padded copies when
+// they are resident (their interior is the raw brick), else by decompressing them.
+// prefetch() loads a set in parallel (decompress every member once, then fill
+// aprons from each other), so a frame that fits in the budget decompresses each
+// brick once; acquire() loads one brick on the calling thread, which is how a
+// frame larger than the budget streams (evicting and reloading, never dropping a
+// sample).
+//
+// Ownership and threads: the cache reads from `file`, which must outlive it. All
+// members are thread-safe. A Pin keeps its brick resident (and its pointers valid)
+// until it is destroyed; pinned bricks are never evicted, so the budget can be
+// exceeded by at most one brick per pinning thread.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <glm/vec3.hpp>
+#include <list>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <unordered_map>
+#include <vector>
+
+#include "format/reader.h"
+#include "lib/shade/gradient.h"
+
+namespace octvol {
+
+// A quarter of physical memory (or 1 GiB where it cannot be read).
+uint64_t defaultMemoryBudget();
+
+struct BrickCacheSetup {
+  uint64_t budgetBytes = 0;  // 0: defaultMemoryBudget()
+  GradientOperator gradient = GradientOperator::kZuckerHummel;
+  // Flag the cells transparent for values outside [supportLo, supportHi] (with a
+  // rounding margin); without it no cell is flagged.
+  bool flagTransparent = false;
+  double supportLo = 0, supportHi = -1;
+};
+
+// What a cache has done since it was made.
+struct CacheStats {
+  uint64_t budgetBytes = 0;
+  uint64_t residentBytes = 0, peakResidentBytes = 0;
+  uint64_t bricksResident = 0;
+  uint64_t bricksLoaded = 0;   // padded bricks built (a reload counts again)
+  uint64_t bricksEvicted = 0;  // dropped to stay within the budget
+  uint64_t gradientBricks = 0;
+  // Raw bricks read to build them (own and apron neighbours; fill bricks included),
+  // and the bytes decompressed from stored (non-fill) ones.
+  uint64_t bricksDecompressed = 0, bytesDecompressed = 0;
+  double loadSeconds = 0;  // loading and gradients, summed over threads
+};
+
+// One padded brick as a sampler reads it (layout above, x fastest).
+struct PaddedBrick {
+  glm::ivec3 origin{0};  // volume index of the brick's first voxel
+  int edge = 0;          // B
+  const void* values = nullptr;
+  const uint64_t* transparent = nullptr;  // null: no cell flagged
+  int valueStride() const { return edge + 4; }
+  int cellStride() const { return edge + 2; }
+};
+
+class BrickCache {
+  struct Entry;
+
+ public:
+  BrickCache(const format::OctvFile& file, const BrickCacheSetup& setup);
+  ~BrickCache();
+  BrickCache(const BrickCache&) = delete;
+  BrickCache& operator=(const BrickCache&) = delete;
+
+  // Keeps one brick resident while it lives.
+  class Pin {
+   public:
+    Pin() = default;
+    Pin(Pin&& o) noexcept : cache_(o.cache_), entry_(o.entry_) { o.entry_ = nullptr; }
+    Pin& operator=(Pin&& o) noexcept;
+    ~Pin() { reset(); }
+    void reset();
+    explicit operator bool() const { return entry_ != nullptr; }
+    const PaddedBrick& brick() const;
+    // The brick's gradients ((B+2)^3 x 3, times gradientUnit() in value per voxel),
+    // computed on first use.
+    const int16_t* gradients() const;
+
+   private:
+    friend class BrickCache;
+    Pin(BrickCache* c, Entry* e) : cache_(c), entry_(e) {}
+    BrickCache* cache_ = nullptr;
+    Entry* entry_ = nullptr;
+  };
+
+  // Brick `index` (format::OctvFile::brickIndex), loaded if needed. Throws
+  // FormatError when a brick it reads is damaged.
+  Pin acquire(uint32_t index);
+  // Loads, in parallel, the bricks of `indices` (in their order) that are not
+  // resident, as many as fit in the budget beside what is pinned.
+  void prefetch(std::span<const uint32_t> indices);
+  bool resident(uint32_t index) const;
+
+  // The factor taking stored gradient components to value per voxel.
+  float gradientUnit() const { return gradientUnit_; }
+  format::VoxelType voxelType() const { return file_.voxelType(); }
+  uint32_t brickOf(const glm::ivec3& voxel) const;
+  // Bytes one padded brick holds, without and with its gradients.
+  uint64_t brickBytes(bool withGradients) const;
+  CacheStats stats() const;
+  const format::OctvFile& file() const { return file_; }
+
+ private:
+  Entry* entryFor(uint32_t index);  // under mutex_
+  void allocate(Entry& e) const;
+  // Builds the padded bricks of `batch` (marked loading, storage allocated),
+  // decompressing each once and taking aprons from each other or resident bricks.
+  void load(std::span<Entry* const> batch, bool parallel);
+  void computeGradients(Entry& e);
+  void finishLoading(std::span<Entry* const> batch);
+  void release(Entry* e);
+  void evictOver(uint64_t budget);  // under mutex_
+  void evictLeastRecent();          // under mutex_, lru_ not empty
+  void account(int64_t bytes);      // under mutex_
+
+  const format::OctvFile& file_;
+  BrickCacheSetup setup_;
+  glm::ivec3 dims_, grid_;
+  int edge_, log2_;
+  float gradientScale_, gradientUnit_;
+  float transparentLo_, transparentHi_;
+
+  mutable std::mutex mutex_;
+  std::condition_variable loaded_;
+  std::unordered_map<uint32_t, std::unique_ptr<Entry>> entries_;
+  std::list<Entry*> lru_;  // resident and not pinned, most recent first
+  CacheStats stats_;
+  uint64_t stamp_ = 0;  // counts prefetch() calls
+  std::atomic<uint64_t> bricksDecompressed_{0}, bytesDecompressed_{0}, gradientBricks_{0};
+  std::atomic<uint64_t> loadNanos_{0};
+};
+
+}  // namespace octvol
