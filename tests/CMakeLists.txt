@@ -26,6 +26,7 @@ add_executable(octvol_tests
   shade/transfer_function_test.cpp
   shade/gradient_test.cpp
   shade/lighting_test.cpp
+  blocks/brick_cache_test.cpp
   rc/renderer_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp

@@ -160,6 +160,58 @@ TEST_F(RendererTest, LoadsOnlyTheBricksAFrameNeeds) {
   EXPECT_TRUE(identical(fresh.render(zoomed), first));
 }
 
+// The budget decides what stays resident, never what a pixel gets: with room for
+// almost nothing (every brick loaded, used and evicted again, over and over) every
+// path draws the image it draws with everything resident, bit for bit, on every
+// hard view, shaded and not, across the frames of one run.
+TEST_F(RendererTest, ImageDoesNotDependOnTheMemoryBudget) {
+  build({56, 40, 48}, 21, glm::dvec3(1), 3);
+  for (RcMethod m : {RcMethod::kTemplate, RcMethod::kBrute, RcMethod::kReference}) {
+    RenderSetup big = setup(m), tiny = setup(m);
+    tiny.memoryBudget = 1;
+    const Renderer a(*file_, big), b(*file_, tiny);
+    uint64_t evicted = 0;
+    for (const CameraSpec& c : hardViews(40)) {
+      for (bool shading : {true, false}) {
+        FrameOptions f;
+        f.camera = c;
+        f.shading = shading;
+        FrameStats sb;
+        ASSERT_TRUE(identical(a.render(f), b.render(f, &sb)))
+            << rcMethodName(m) << (shading ? " shaded" : " unshaded") << " direction "
+            << c.direction->x << "," << c.direction->y << "," << c.direction->z;
+        evicted += sb.bricksEvicted;
+      }
+    }
+    EXPECT_GT(evicted, 100u) << rcMethodName(m) << ": the tiny budget should evict all along";
+    EXPECT_EQ(a.setupStats().cache.bricksEvicted, 0u);
+  }
+}
+
+// The brick size changes which brick serves a sample and how blocks are split, not
+// the samples nor their data: files of 8^3, 16^3 and 32^3 bricks render the same.
+TEST_F(RendererTest, ImageDoesNotDependOnTheBrickSize) {
+  std::vector<std::vector<Image>> images;
+  for (int log2 : {5, 4, 3}) {
+    file_.reset();
+    build({61, 45, 38}, 4, glm::dvec3(1), log2);
+    std::vector<Image> these;
+    for (RcMethod m : {RcMethod::kTemplate, RcMethod::kReference}) {
+      const Renderer r(*file_, setup(m));
+      for (const CameraSpec& c : hardViews(48)) {
+        FrameOptions f;
+        f.camera = c;
+        these.push_back(r.render(f));
+      }
+    }
+    images.push_back(std::move(these));
+  }
+  for (size_t k = 1; k < images.size(); ++k)
+    for (size_t i = 0; i < images[0].size(); ++i)
+      ASSERT_TRUE(identical(images[0][i], images[k][i]))
+          << "view " << i << ": bricks of " << (32 >> k) << "^3 against 32^3";
+}
+
 TEST_F(RendererTest, SameImageOnAnyThreadCount) {
   build({48, 48, 48}, 4);
   Renderer rc(*file_, setup(RcMethod::kTemplate));
