@@ -487,21 +487,36 @@ void BrickCache::computeGradients(Entry& e) {
     const T* v = static_cast<const T*>(e.view.values);
     for (size_t i = 0; i < f.size(); ++i) f[i] = float(v[i]);
   });
+  thread_local std::vector<float> gx, gy, gz;
+  gx.resize(f.size());
+  gy.resize(f.size());
+  gz.resize(f.size());
+  gradientsOfCube(f.data(), P, setup_.gradient, gx.data(), gy.data(), gz.data());
+  // Cell voxel v = origin - 1 + (x, y, z) takes the gradient of clamp(v), which sits
+  // at padded voxel clamp(v) - (origin - 2); away from the volume's edge that is
+  // (x + 1, y + 1, z + 1).
   const glm::ivec3 o = e.view.origin;
+  std::vector<int> map[3];
+  for (int a = 0; a < 3; ++a) {
+    map[a].resize(size_t(G));
+    for (int x = 0; x < G; ++x)
+      map[a][size_t(x)] = std::clamp(o[a] - 1 + x, 0, dims_[a] - 1) - (o[a] - 2);
+  }
   const float scale = gradientScale_;
+  auto quantize = [&](float g) {
+    return int16_t(std::lrint(std::clamp(g * scale, -32767.0f, 32767.0f)));
+  };
   for (int z = 0; z < G; ++z)
-    for (int y = 0; y < G; ++y)
-      for (int x = 0; x < G; ++x) {
-        // The gradient of clamp(v): computed where clamp(v) sits in the padded
-        // values, whose own neighbours are all there.
-        const glm::ivec3 u = glm::clamp(o - 1 + glm::ivec3(x, y, z), glm::ivec3(0), dims_ - 1);
-        const glm::ivec3 p = u - (o - 2);
-        const float* c = &f[(size_t(p.z) * P + size_t(p.y)) * P + size_t(p.x)];
-        const glm::vec3 g = gradientAtInterior(c, P, ptrdiff_t(P) * P, setup_.gradient);
-        int16_t* q = &store[((size_t(z) * G + size_t(y)) * G + size_t(x)) * 3];
-        for (int a = 0; a < 3; ++a)
-          q[a] = int16_t(std::lrint(std::clamp(g[a] * scale, -32767.0f, 32767.0f)));
+    for (int y = 0; y < G; ++y) {
+      const size_t row = (size_t(map[2][size_t(z)]) * P + size_t(map[1][size_t(y)])) * P;
+      int16_t* q = &store[(size_t(z) * G + size_t(y)) * G * 3];
+      for (int x = 0; x < G; ++x, q += 3) {
+        const size_t i = row + size_t(map[0][size_t(x)]);
+        q[0] = quantize(gx[i]);
+        q[1] = quantize(gy[i]);
+        q[2] = quantize(gz[i]);
       }
+    }
   e.gradients.store(store.get(), std::memory_order_release);
   gradientBricks_.fetch_add(1, std::memory_order_relaxed);
   loadNanos_.fetch_add(

@@ -2,6 +2,7 @@
 #include "lib/shade/gradient.h"
 
 #include <cmath>
+#include <vector>
 
 #include "format/error.h"
 
@@ -72,6 +73,43 @@ glm::vec3 gradientAtInterior(const float* centre, ptrdiff_t strideY, ptrdiff_t s
       for (int i = 0; i < 3; ++i) n[k][j][i] = row[i - 1];
     }
   return apply(n, op);
+}
+
+void gradientsOfCube(const float* f, int n, GradientOperator op, float* gx, float* gy, float* gz) {
+  const ptrdiff_t size = ptrdiff_t(n) * n * n;
+  const ptrdiff_t stride[3] = {1, n, ptrdiff_t(n) * n};
+  thread_local std::vector<float> d, t, u;
+  d.assign(size_t(size), 0.0f);
+  t.assign(size_t(size), 0.0f);
+  u.assign(size_t(size), 0.0f);
+  float* out[3] = {gx, gy, gz};
+  for (int a = 0; a < 3; ++a) {
+    const ptrdiff_t sa = stride[a], sb = stride[(a + 1) % 3], sc = stride[(a + 2) % 3];
+    float* g = out[a];
+    // d: the pair difference along a.
+    for (ptrdiff_t i = sa; i < size - sa; ++i) d[size_t(i)] = f[i + sa] - f[i - sa];
+    if (op == GradientOperator::kCentralDifference) {
+      for (ptrdiff_t i = 0; i < size; ++i) g[i] = 0.5f * d[size_t(i)];
+    } else {
+      // t: the two edge pairs along b; u: along c; then the four corners as t
+      // shifted along c.
+      for (ptrdiff_t i = sb; i < size - sb; ++i)
+        t[size_t(i)] = d[size_t(i - sb)] + d[size_t(i + sb)];
+      for (ptrdiff_t i = sc; i < size - sc; ++i)
+        u[size_t(i)] = d[size_t(i - sc)] + d[size_t(i + sc)];
+      const ptrdiff_t lo = sb + sc, hi = size - sb - sc;
+      for (ptrdiff_t i = 0; i < size; ++i) g[i] = 0.0f;
+      for (ptrdiff_t i = lo; i < hi; ++i) {
+        const float corners = t[size_t(i - sc)] + t[size_t(i + sc)];
+        g[i] = (d[size_t(i)] + kInvSqrt2 * (t[size_t(i)] + u[size_t(i)]) + kInvSqrt3 * corners) *
+               kZhNorm;
+      }
+    }
+  }
+  // A neighbour holding NaN or Inf gives no direction (as apply()).
+  for (ptrdiff_t i = 0; i < size; ++i)
+    if (!(std::isfinite(gx[i]) && std::isfinite(gy[i]) && std::isfinite(gz[i])))
+      gx[i] = gy[i] = gz[i] = 0.0f;
 }
 
 }  // namespace octvol

@@ -77,7 +77,8 @@ class BrickCacheTest : public testing::Test {
 };
 
 // Every padded value, apron and past-the-edge voxels included, is the clamped voxel;
-// every gradient is the operator's at the clamped voxel, quantized.
+// every gradient is the operator's at the clamped voxel, quantized (to within one
+// step: the cache sums the operator's terms in another order).
 TEST_F(BrickCacheTest, PaddedValuesAndGradientsAreThoseOfTheClampedVoxel) {
   build({37, 21, 19}, 3);
   const FloatGridView grid{values_.data(), dims_};
@@ -107,7 +108,7 @@ TEST_F(BrickCacheTest, PaddedValuesAndGradientsAreThoseOfTheClampedVoxel) {
             const glm::vec3 want = gradientAt(grid, u.x, u.y, u.z, op);
             const int16_t* q = g + ((size_t(z) * G + size_t(y)) * G + size_t(x)) * 3;
             for (int a = 0; a < 3; ++a)
-              ASSERT_NEAR(float(q[a]) * unit, want[a], 0.51f * unit)
+              ASSERT_NEAR(float(q[a]) * unit, want[a], 1.01f * unit)
                   << "brick " << i << " cell voxel " << x << "," << y << "," << z << " axis " << a;
           }
     }
