@@ -27,6 +27,8 @@ add_executable(octvol_tests
   shade/gradient_test.cpp
   shade/lighting_test.cpp
   rc/renderer_test.cpp
+  rc/rc_template_test.cpp
+  view/camera_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp
