@@ -343,6 +343,35 @@ TEST(Camera, RollUpAndScaleAgree) {
   }
 }
 
+// Up is a direction: how long it is does not count, however short or long. A tiny
+// up across the view is not parallel to it (with --direction that would throw) and
+// is not replaced by makeViewGrid's own (with the angles).
+TEST(Camera, UpCountsOnlyByItsDirection) {
+  Random r(8);
+  for (int n = 0; n < 100; ++n) {
+    Case c = randomCase(r);
+    if (n % 2) {
+      c.camera.direction.reset();
+      c.camera.azimuthDeg = r.uniform(-180, 180);
+      c.camera.elevationDeg = r.uniform(-80, 80);
+      const double a = glm::radians(c.camera.azimuthDeg), e = glm::radians(c.camera.elevationDeg);
+      const glm::dvec3 eye(std::sin(a) * std::cos(e), std::cos(a) * std::cos(e), std::sin(e));
+      if (glm::length(glm::cross(eye, glm::normalize(c.camera.up))) < 0.05) c.camera.up = {0, 0, 1};
+    }
+    SCOPED_TRACE(describe(c));
+    const ViewGrid g0 = c.grid();
+    for (double scale : {1e-12, 1e-9, 1e9, 1e12}) {
+      Case scaled = c;
+      scaled.camera.up = scale * c.camera.up;
+      try {
+        expectSameGrid(scaled.grid(), g0, "up times " + std::to_string(scale));
+      } catch (const UsageError& e) {
+        ADD_FAILURE() << "up times " << scale << ": " << e.what();
+      }
+    }
+  }
+}
+
 // ---- depth -------------------------------------------------------------------
 
 // On every ray, however far panned or zoomed out, the samples at kNear and kFar lie
