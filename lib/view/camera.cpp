@@ -40,10 +40,11 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
     const double az = glm::radians(cam.azimuthDeg), el = glm::radians(cam.elevationDeg);
     forward = -glm::dvec3(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el));
   }
+  if (glm::length(cam.up) == 0) throw UsageError("--up must not be the zero vector");
   glm::dvec3 up = cam.up;
   glm::dvec3 right = glm::cross(forward, up);
-  if (glm::length(right) < 1e-9) {
-    if (glm::length(up) == 0) throw UsageError("--up must not be the zero vector");
+  // Up counts by its direction only: parallel means parallel whatever its length.
+  if (glm::length(right) < 1e-9 * glm::length(up)) {
     if (cam.direction) throw UsageError("--direction is parallel to --up; give another --up");
     up = glm::dvec3(0, 1, 0);  // looking straight down or up: any horizontal up will do
     right = glm::cross(forward, up);
