@@ -212,7 +212,7 @@ def prepare(dataset, bindir, work, log):
     return out
 
 
-def render_run(octrender, octv, preset, size, method, args, work, tag):
+def render_run(octrender, octv, preset, size, method, args, work, tag, extra=()):
     img_dir = os.path.join(work, "images")
     os.makedirs(img_dir, exist_ok=True)
     out = os.path.join(img_dir, f"{tag}_{size}_{method}.png")
@@ -221,7 +221,7 @@ def render_run(octrender, octv, preset, size, method, args, work, tag):
            "--size", f"{size}x{size}", "--azimuth", str(args.azimuth),
            "--elevation", str(args.elevation), "--frames", str(args.frames),
            "--orbit", str(args.orbit), "--threads", str(args.threads),
-           "--stats-json", stats, "-q"]
+           "--stats-json", stats, "-q"] + list(extra)
     t = time.time()
     run(cmd)
     elapsed = time.time() - t

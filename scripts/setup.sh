@@ -19,7 +19,7 @@ packages=(
   mricron-data                    # real input: ch2.nii.gz MRI head
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
   python3                         # bench/ scripts
-  python3-matplotlib              # bench/evaluate.py's charts
+  python3-matplotlib              # bench/evaluate.py and cache_bench.py: charts
   clang-14 libclang-rt-14-dev     # the sanitized build and libFuzzer (-fsanitize=fuzzer)
   llvm-14                         # llvm-symbolizer: file and line in sanitizer reports
   clang-format-14                 # the format check scripts/test.sh runs (.clang-format)
