@@ -638,6 +638,7 @@ class Bench:
             import matplotlib
             matplotlib.use("Agg")
             import matplotlib.pyplot as plt
+            from matplotlib import ticker
         except ImportError:
             log("(no chart: matplotlib is missing; apt install python3-matplotlib)")
             return
@@ -661,6 +662,11 @@ class Bench:
             if key == "rss_mib" and dense:
                 ax.plot([p["voxels"] for p in dense], [p["raw_mib"] + 256 for p in dense],
                         color="grey", ls=":", label="target (dense): raw + 256 MiB")
+            if key == "rss_mib":
+                floor = self.header["sides"]["new"].get("rss_floor_mib")
+                if floor:
+                    ax.axhline(floor, color="black", ls=":", lw=0.8,
+                               label=f"RSS of `octrender render --help` (new): {floor:.0f} MiB")
             if key == "wall_s":
                 pts = [p for p in dense if p["new_octbuild_s"]]
                 if pts:
@@ -669,7 +675,10 @@ class Bench:
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xticks([p["voxels"] for p in dense], [f"{p['n']}^3" for p in dense])
-            ax.minorticks_off()
+            ax.xaxis.set_minor_locator(ticker.NullLocator())
+            ax.yaxis.set_major_locator(ticker.LogLocator(subs=(1, 2, 5)))
+            ax.yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+            ax.yaxis.set_minor_locator(ticker.NullLocator())
             ax.set_xlabel("voxels (dense: N^3; sparse: a 2:2:1 box of about as many)")
             ax.set_ylabel(ylabel)
             ax.grid(True, which="both", alpha=0.3)
