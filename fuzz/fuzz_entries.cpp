@@ -221,7 +221,7 @@ void runRender(Bytes data) {
     RenderSetup setup;
     setup.method = method;
     setup.transferFunction = transferFunctionFor(*f);
-    const Renderer renderer(*f, std::move(setup));
+    Renderer renderer(*f, std::move(setup));
     (void)renderer.render(frame);
   }
 }

@@ -22,6 +22,7 @@ add_library(octvol_lib STATIC
   blocks/block_scene.cpp
   blocks/block_order.cpp
   blocks/clip_box.cpp
+  rc/ray_box.cpp
   rc/rc_template.cpp
   rc/renderer.cpp
 )

@@ -11,47 +11,6 @@
 
 namespace octvol {
 
-namespace {
-
-// Float rounding of sample positions is far below this, in volume units.
-constexpr double kSlack = 1e-2;
-
-// Interval of t with lo <= a + t d <= hi per axis, for a ray in double precision.
-bool slab(const glm::dvec3& a, const glm::dvec3& d, const glm::dvec3& lo, const glm::dvec3& hi,
-          double& t0, double& t1) {
-  t0 = -std::numeric_limits<double>::infinity();
-  t1 = std::numeric_limits<double>::infinity();
-  for (int ax = 0; ax < 3; ++ax) {
-    if (d[ax] == 0) {
-      if (a[ax] < lo[ax] || a[ax] > hi[ax]) return false;
-      continue;
-    }
-    double u = (lo[ax] - a[ax]) / d[ax], v = (hi[ax] - a[ax]) / d[ax];
-    if (u > v) std::swap(u, v);
-    t0 = std::max(t0, u);
-    t1 = std::min(t1, v);
-  }
-  return t0 <= t1;
-}
-
-// Pixel rectangle of the box [lo, hi] in grid coordinates relative to `origin`.
-PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dvec3& lo,
-                     const glm::dvec3& hi) {
-  glm::dvec2 mn(std::numeric_limits<double>::infinity()), mx(-mn);
-  for (int c = 0; c < 8; ++c) {
-    const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
-    const glm::dvec3 u = g.gridFromVolume * (corner - origin);
-    mn = glm::min(mn, glm::dvec2(u));
-    mx = glm::max(mx, glm::dvec2(u));
-  }
-  PixelRect r;
-  r.lo = glm::ivec2(glm::floor(mn)) - 1;
-  r.hi = glm::ivec2(glm::ceil(mx)) + 1;
-  return r;
-}
-
-}  // namespace
-
 RcTemplate::RcTemplate(const ViewGrid& g, int log2Size) : log2_(log2Size) {
   const double s = double(1 << log2Size);
   const glm::dvec3 ex(g.ex), ey(g.ey), ez(g.ez);
@@ -80,24 +39,6 @@ RcTemplate::RcTemplate(const ViewGrid& g, int log2Size) : log2_(log2Size) {
 glm::ivec3 placeBlock(const ViewGrid& g, const format::BlockRecord& b) {
   const glm::dvec3 corner = glm::dvec3(b.x, b.y, b.z) - 0.5;
   return glm::ivec3(glm::round(g.gridFromVolume * (corner - g.baseD)));
-}
-
-PixelRect boxFootprint(const ViewGrid& g, const ClipBox& box) {
-  PixelRect r = projectBox(g, g.baseD, glm::dvec3(box.lo), glm::dvec3(box.hi));
-  r.lo = glm::max(r.lo, glm::ivec2(0));
-  r.hi = glm::min(r.hi, glm::ivec2(int(g.width) - 1, int(g.height) - 1));
-  return r;
-}
-
-KInterval intersectRay(const ViewGrid& g, int32_t i, int32_t j, const ClipBox& box) {
-  KInterval k;
-  double t0, t1;
-  const glm::dvec3 a = g.baseD + double(i) * glm::dvec3(g.ex) + double(j) * glm::dvec3(g.ey);
-  if (slab(a, glm::dvec3(g.ez), glm::dvec3(box.lo) - kSlack, glm::dvec3(box.hi) + kSlack, t0, t1)) {
-    k.k0 = int32_t(std::floor(t0));
-    k.k1 = int32_t(std::ceil(t1));
-  }
-  return k;
 }
 
 }  // namespace octvol

@@ -29,28 +29,10 @@
 
 #include "format/layout.h"
 #include "lib/blocks/clip_box.h"
+#include "lib/rc/ray_box.h"
 #include "lib/view/camera.h"
 
 namespace octvol {
-
-struct KInterval {
-  int32_t k0 = 0, k1 = -1;  // inclusive; empty when k0 > k1
-  bool empty() const { return k0 > k1; }
-};
-
-// Shrinks [k0, k1] from both ends to the samples of pixel (i, j) inside `box`. The
-// samples inside a box form one run along a ray, so this gives exactly that run
-// when [k0, k1] contains it.
-inline void trim(const ViewGrid& g, int32_t i, int32_t j, const ClipBox& box, KInterval& s) {
-  const glm::vec3 origin = g.rayOrigin(i, j);
-  while (s.k0 <= s.k1 && !box.contains(origin + float(s.k0) * g.ez)) ++s.k0;
-  while (s.k1 >= s.k0 && !box.contains(origin + float(s.k1) * g.ez)) --s.k1;
-}
-
-struct PixelRect {
-  glm::ivec2 lo{0}, hi{-1};  // inclusive
-  bool empty() const { return lo.x > hi.x || lo.y > hi.y; }
-};
 
 class RcTemplate {
  public:
@@ -77,10 +59,5 @@ class RcTemplate {
 
 // The integer grid displacement (pixel i, pixel j, sample k) of a block's box corner.
 glm::ivec3 placeBlock(const ViewGrid& grid, const format::BlockRecord& b);
-
-// Brute force: the pixels `box` may cover (clipped to the image), and for one pixel
-// a k interval containing every sample of it inside `box` (trim it afterwards).
-PixelRect boxFootprint(const ViewGrid& grid, const ClipBox& box);
-KInterval intersectRay(const ViewGrid& grid, int32_t i, int32_t j, const ClipBox& box);
 
 }  // namespace octvol

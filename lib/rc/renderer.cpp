@@ -196,13 +196,13 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
 
 Renderer::~Renderer() = default;
 
-Image Renderer::render(const FrameOptions& frame, FrameStats* stats) const {
+Image Renderer::render(const FrameOptions& frame, FrameStats* stats) {
   Image image;
   render(frame, image, stats);
   return image;
 }
 
-void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats) const {
+void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats) {
   const Impl& m = *impl_;
   const auto start = Clock::now();
   FrameStats local;

@@ -96,16 +96,17 @@ class Renderer {
   // Throws UsageError.
   Renderer(const format::OctvFile& file, RenderSetup setup);
   ~Renderer();
-  Image render(const FrameOptions& frame, FrameStats* stats = nullptr) const;
+  // A frame loads bricks into the renderer's cache, so it is not const.
+  Image render(const FrameOptions& frame, FrameStats* stats = nullptr);
   // Renders into `image`, reusing its memory when the size matches (a turntable
   // then allocates nothing per frame). Not to be called concurrently on one Renderer.
-  void render(const FrameOptions& frame, Image& image, FrameStats* stats = nullptr) const;
+  void render(const FrameOptions& frame, Image& image, FrameStats* stats = nullptr);
   const SetupStats& setupStats() const { return setupStats_; }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  mutable SetupStats setupStats_;  // cache figures grow as frames load bricks
+  SetupStats setupStats_;  // cache figures grow as frames load bricks
 };
 
 }  // namespace octvol

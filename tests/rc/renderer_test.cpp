@@ -169,7 +169,7 @@ TEST_F(RendererTest, ImageDoesNotDependOnTheMemoryBudget) {
   for (RcMethod m : {RcMethod::kTemplate, RcMethod::kBrute, RcMethod::kReference}) {
     RenderSetup big = setup(m), tiny = setup(m);
     tiny.memoryBudget = 1;
-    const Renderer a(*file_, big), b(*file_, tiny);
+    Renderer a(*file_, big), b(*file_, tiny);
     uint64_t evicted = 0;
     for (const CameraSpec& c : hardViews(40)) {
       for (bool shading : {true, false}) {
@@ -197,7 +197,7 @@ TEST_F(RendererTest, ImageDoesNotDependOnTheBrickSize) {
     build({61, 45, 38}, 4, glm::dvec3(1), log2);
     std::vector<Image> these;
     for (RcMethod m : {RcMethod::kTemplate, RcMethod::kReference}) {
-      const Renderer r(*file_, setup(m));
+      Renderer r(*file_, setup(m));
       for (const CameraSpec& c : hardViews(48)) {
         FrameOptions f;
         f.camera = c;

@@ -190,7 +190,7 @@ class TruthAgainstReference : public testing::Test {
     RenderSetup setup;
     setup.method = RcMethod::kReference;
     setup.transferFunction = o.transferFunction;
-    const Renderer reference(file, setup);
+    Renderer reference(file, setup);
     FrameOptions frame;
     frame.camera = o.camera;
     frame.earlyTermination = false;

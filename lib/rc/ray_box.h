@@ -1,0 +1,53 @@
+// Rays against boxes: which samples of a pixel lie in a half-open box, and which
+// pixels a box may cover. The brute-force twin of the templates (rc_template.h)
+// computes every block's intervals this way, the templates use it at their rim, and
+// the reference uses it for its brick-sized blocks.
+#pragma once
+
+#include <cstdint>
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "lib/blocks/clip_box.h"
+#include "lib/view/camera.h"
+
+namespace octvol {
+
+struct KInterval {
+  int32_t k0 = 0, k1 = -1;  // inclusive; empty when k0 > k1
+  bool empty() const { return k0 > k1; }
+};
+
+// Shrinks [k0, k1] from both ends to the samples of pixel (i, j) inside `box`. The
+// samples inside a box form one run along a ray, so this gives exactly that run
+// when [k0, k1] contains it.
+inline void trim(const ViewGrid& g, int32_t i, int32_t j, const ClipBox& box, KInterval& s) {
+  const glm::vec3 origin = g.rayOrigin(i, j);
+  while (s.k0 <= s.k1 && !box.contains(origin + float(s.k0) * g.ez)) ++s.k0;
+  while (s.k1 >= s.k0 && !box.contains(origin + float(s.k1) * g.ez)) --s.k1;
+}
+
+struct PixelRect {
+  glm::ivec2 lo{0}, hi{-1};  // inclusive
+  bool empty() const { return lo.x > hi.x || lo.y > hi.y; }
+};
+
+// The parameter interval [t0, t1] of the ray a + t d inside the closed box [lo, hi];
+// false when it misses. Double precision.
+bool slab(const glm::dvec3& a, const glm::dvec3& d, const glm::dvec3& lo, const glm::dvec3& hi,
+          double& t0, double& t1);
+
+// Pixel rectangle of the box [lo, hi] in grid coordinates relative to `origin`, one
+// pixel wider on every side (not clipped to the image).
+PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dvec3& lo,
+                     const glm::dvec3& hi);
+
+// Float rounding of sample positions is far below this, in volume units.
+constexpr double kSlack = 1e-2;
+
+// Brute force: the pixels `box` may cover (clipped to the image), and for one pixel
+// a k interval containing every sample of it inside `box` (trim it afterwards).
+PixelRect boxFootprint(const ViewGrid& grid, const ClipBox& box);
+KInterval intersectRay(const ViewGrid& grid, int32_t i, int32_t j, const ClipBox& box);
+
+}  // namespace octvol
