@@ -203,7 +203,11 @@ void runBlockExtract(Bytes data) {
       cs.supportHi = s.hi;
       BrickCache cache(*f, cs);
       cache.prefetch(bricks);
-      for (uint32_t i : bricks) (void)cache.acquire(i).gradients();
+      const uint32_t tiles = uint32_t(cache.tiling().perAxis);
+      for (uint32_t i : bricks) {
+        const BrickCache::Pin pin = cache.acquire(i);
+        for (uint32_t t = 0; t < tiles * tiles * tiles; ++t) (void)pin.gradientTile(t);
+      }
     }
   }
 }

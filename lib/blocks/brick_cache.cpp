@@ -60,8 +60,9 @@ struct BrickCache::Entry {
   std::list<Entry*>::iterator lruAt;
   std::unique_ptr<std::byte[]> values;
   std::unique_ptr<uint64_t[]> transparent;
-  std::unique_ptr<int16_t[]> gradientStore;
-  std::atomic<const int16_t*> gradients{nullptr};
+  // Gradient tiles, made on first use; tiles[t] is null until tile t is.
+  std::unique_ptr<std::atomic<const int16_t*>[]> tiles;
+  std::vector<std::unique_ptr<int16_t[]>> tileStore;
   std::mutex gradientMutex;
   uint64_t bytes = 0;  // accounted in stats_.residentBytes
   PaddedBrick view;
@@ -87,11 +88,22 @@ void BrickCache::Pin::reset() {
 
 const PaddedBrick& BrickCache::Pin::brick() const { return entry_->view; }
 
-const int16_t* BrickCache::Pin::gradients() const {
-  const int16_t* g = entry_->gradients.load(std::memory_order_acquire);
-  if (g) return g;
-  cache_->computeGradients(*entry_);
-  return entry_->gradients.load(std::memory_order_acquire);
+const int16_t* BrickCache::Pin::gradientTile(uint32_t t) const {
+  const int16_t* g = entry_->tiles[t].load(std::memory_order_acquire);
+  return g ? g : cache_->computeTile(*entry_, t);
+}
+
+glm::vec3 BrickCache::Pin::gradientAt(int x, int y, int z) const {
+  const GradientTiling& g = cache_->tiling_;
+  auto at = [&](int c) { return std::min(c, cache_->edge_); };  // voxel B+1: the last tile
+  const uint8_t tx = g.tileOf[size_t(at(x))], ty = g.tileOf[size_t(at(y))],
+                tz = g.tileOf[size_t(at(z))];
+  const int16_t* tile =
+      gradientTile((uint32_t(tz) * uint32_t(g.perAxis) + ty) * uint32_t(g.perAxis) + tx);
+  const size_t lx = size_t(x - g.first[tx]), ly = size_t(y - g.first[ty]),
+               lz = size_t(z - g.first[tz]);
+  const int16_t* q = tile + ((lz * size_t(g.voxels[ty]) + ly) * size_t(g.voxels[tx]) + lx) * 3;
+  return glm::vec3(float(q[0]), float(q[1]), float(q[2])) * cache_->gradientUnit_;
 }
 
 BrickCache::BrickCache(const format::OctvFile& file, const BrickCacheSetup& setup)
@@ -101,6 +113,19 @@ BrickCache::BrickCache(const format::OctvFile& file, const BrickCacheSetup& setu
   log2_ = file.header().brickLog2;
   edge_ = 1 << log2_;
   if (setup_.budgetBytes == 0) setup_.budgetBytes = defaultMemoryBudget();
+  // Cells 0 .. B per axis: tile 0 takes 0 .. 8, tile t > 0 the 8 from 8t + 1.
+  tiling_.perAxis = edge_ / 8;
+  tiling_.tileOf.resize(size_t(edge_) + 1);
+  tiling_.localOf.resize(size_t(edge_) + 1);
+  for (int t = 0; t < tiling_.perAxis; ++t) {
+    const int first = t == 0 ? 0 : 8 * t + 1, cells = t == 0 ? 9 : 8;
+    tiling_.first.push_back(first);
+    tiling_.voxels.push_back(cells + 1);
+    for (int c = first; c < first + cells; ++c) {
+      tiling_.tileOf[size_t(c)] = uint8_t(t);
+      tiling_.localOf[size_t(c)] = uint8_t(c - first);
+    }
+  }
   stats_.budgetBytes = setup_.budgetBytes;
   // Either operator's component is a weighted mean of halved differences of two
   // values, so half the value range bounds it.
@@ -120,11 +145,10 @@ uint32_t BrickCache::brickOf(const glm::ivec3& v) const {
   return uint32_t(file_.brickIndex(glm::u32vec3(v >> log2_)));
 }
 
-uint64_t BrickCache::brickBytes(bool withGradients) const {
+uint64_t BrickCache::brickBytes() const {
   uint64_t n = cube(edge_ + 4) * format::voxelBytes(file_.voxelType());
   if (setup_.flagTransparent) n += (cube(edge_ + 2) + 63) / 64 * 8;
-  if (withGradients) n += cube(edge_ + 2) * 3 * sizeof(int16_t);
-  return n;
+  return n + cube(tiling_.perAxis) * sizeof(std::atomic<const int16_t*>);
 }
 
 CacheStats BrickCache::stats() const {
@@ -132,7 +156,7 @@ CacheStats BrickCache::stats() const {
   CacheStats s = stats_;
   s.bricksDecompressed = bricksDecompressed_.load();
   s.bytesDecompressed = bytesDecompressed_.load();
-  s.gradientBricks = gradientBricks_.load();
+  s.gradientTiles = gradientTiles_.load();
   s.loadSeconds = double(loadNanos_.load()) * 1e-9;
   return s;
 }
@@ -175,8 +199,8 @@ void BrickCache::evictLeastRecent() {
     e->inLru = false;
     e->values.reset();
     e->transparent.reset();
-    e->gradientStore.reset();
-    e->gradients.store(nullptr, std::memory_order_relaxed);
+    e->tiles.reset();
+    e->tileStore.clear();
     e->view = PaddedBrick{};
     e->state = Entry::State::kAbsent;
     account(-int64_t(e->bytes));
@@ -201,6 +225,9 @@ void BrickCache::allocate(Entry& e) const {
   e.values = std::make_unique<std::byte[]>(cube(edge_ + 4) * format::voxelBytes(file_.voxelType()));
   if (setup_.flagTransparent)
     e.transparent = std::make_unique<uint64_t[]>((cube(edge_ + 2) + 63) / 64);
+  const size_t tiles = cube(tiling_.perAxis);
+  e.tiles = std::make_unique<std::atomic<const int16_t*>[]>(tiles);
+  for (size_t t = 0; t < tiles; ++t) e.tiles[t].store(nullptr, std::memory_order_relaxed);
   e.view.origin = e.coord * edge_;
   e.view.edge = edge_;
   e.view.values = e.values.get();
@@ -249,7 +276,7 @@ void BrickCache::prefetch(std::span<const uint32_t> indices) {
   std::vector<Entry*> batch;
   {
     std::lock_guard lock(mutex_);
-    const uint64_t stamp = ++stamp_, bytes = brickBytes(false);
+    const uint64_t stamp = ++stamp_, bytes = brickBytes();
     // What this frame wants is kept; what it does not is evicted first.
     std::vector<Entry*> wanted;
     for (uint32_t i : indices) {
@@ -306,7 +333,7 @@ void BrickCache::finishLoading(std::span<Entry* const> batch) {
   std::lock_guard lock(mutex_);
   for (Entry* e : batch) {
     e->state = Entry::State::kReady;
-    e->bytes = brickBytes(false);
+    e->bytes = brickBytes();
     account(int64_t(e->bytes));
     ++stats_.bricksResident;
     ++stats_.bricksLoaded;
@@ -321,10 +348,11 @@ namespace {
 // brick's interior, or a raw brick just decompressed.
 template <class T>
 struct VoxelSource {
-  const T* at = nullptr;  // voxel (0, 0, 0) of the brick
+  const T* at = nullptr;  // voxel (0, 0, 0) of the brick; null: every voxel is `fill`
   size_t sy = 0, sz = 0;
+  T fill{};
   T operator()(int x, int y, int z) const {
-    return at[size_t(z) * sz + size_t(y) * sy + size_t(x)];
+    return at ? at[size_t(z) * sz + size_t(y) * sy + size_t(x)] : fill;
   }
 };
 
@@ -411,6 +439,11 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
           }
           if (empty) continue;
           const glm::ivec3 nc = e.coord + off;
+          // The brick's own voxels inside the volume are already in place (and may
+          // be read by a neighbour meanwhile): only its out-of-volume part is left.
+          if (d == 13 && glm::all(glm::greaterThan(o, glm::ivec3(0))) &&
+              glm::all(glm::lessThan(o + B, dims_)))
+            continue;
           VoxelSource<T> src;
           if (d == 13) {
             src = {dst + (size_t(2) * P + 2) * P + 2, size_t(P), size_t(P) * P};
@@ -419,10 +452,14 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
                    size_t(P), size_t(P) * P};
           } else {
             const uint32_t index = uint32_t(file_.brickIndex(glm::u32vec3(nc)));
-            raw.resize(rawBytes);
-            file_.readBrick(index, raw.data());
             countRead(index);
-            src = {reinterpret_cast<const T*>(raw.data()), size_t(B), size_t(B) * B};
+            if (file_.bricks()[index].flags & format::kBrickFill) {
+              src.fill = T(file_.header().background);  // representable (checked at open)
+            } else {
+              raw.resize(rawBytes);
+              file_.readBrick(index, raw.data());
+              src = {reinterpret_cast<const T*>(raw.data()), size_t(B), size_t(B) * B};
+            }
           }
           const glm::ivec3 no = nc * B;
           for (int z = r[2].lo; z < r[2].hi; ++z) {
@@ -432,8 +469,6 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
               T* row = &dst[(size_t(z) * P + size_t(y)) * P];
               for (int x = r[0].lo; x < r[0].hi; ++x) {
                 const int vx = o.x - 2 + x, ux = std::clamp(vx, 0, dims_.x - 1);
-                // The brick's own voxels inside the volume are already in place
-                // (and may be read by a neighbour meanwhile).
                 if (d == 13 && vx == ux && vy == uy && vz == uz) continue;
                 row[x] = src(ux - no.x, uy - no.y, uz - no.z);
               }
@@ -441,26 +476,37 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
           }
         }
         if (e.transparent) {
+          // Each cell's corner minimum and maximum, by pairs along x, then y, then
+          // z (cell (x, y, z) has its low corner at padded voxel (x+1, y+1, z+1)).
+          thread_local std::vector<float> mn, mx;
+          const size_t n = size_t(P) * P * P, sy = size_t(P), sz = sy * P;
+          mn.resize(n);
+          mx.resize(n);
+          for (size_t i = 0; i + 1 < n; ++i) {
+            const float a = float(dst[i]), b = float(dst[i + 1]);
+            mn[i] = std::min(a, b);
+            mx[i] = std::max(a, b);
+          }
+          for (size_t i = 0; i + sy < n; ++i) {
+            mn[i] = std::min(mn[i], mn[i + sy]);
+            mx[i] = std::max(mx[i], mx[i + sy]);
+          }
+          for (size_t i = 0; i + sz < n; ++i) {
+            mn[i] = std::min(mn[i], mn[i + sz]);
+            mx[i] = std::max(mx[i], mx[i + sz]);
+          }
           uint64_t* bits = e.transparent.get();
           std::fill_n(bits, (cube(G) + 63) / 64, uint64_t(0));
           const float lo = transparentLo_, hi = transparentHi_;
-          const size_t sy = size_t(P), sz = size_t(P) * P;
+          size_t cell = 0;
           for (int z = 0; z < G; ++z)
-            for (int y = 0; y < G; ++y)
-              for (int x = 0; x < G; ++x) {
-                // Cell with low corner at padded voxel (x+1, y+1, z+1).
-                const T* c = &dst[(size_t(z + 1) * P + size_t(y + 1)) * P + size_t(x + 1)];
-                float mn = float(c[0]), mx = mn;
-                for (size_t k : {size_t(1), sy, sy + 1, sz, sz + 1, sz + sy, sz + sy + 1}) {
-                  mn = std::min(mn, float(c[k]));
-                  mx = std::max(mx, float(c[k]));
-                }
+            for (int y = 0; y < G; ++y) {
+              const size_t row = (size_t(z + 1) * P + size_t(y + 1)) * P + 1;
+              for (int x = 0; x < G; ++x, ++cell)
                 // NaN corners compare false and leave the cell marked visible.
-                if (mx < lo || mn > hi) {
-                  const size_t cell = (size_t(z) * G + size_t(y)) * G + size_t(x);
+                if (mx[row + size_t(x)] < lo || mn[row + size_t(x)] > hi)
                   bits[cell >> 6] |= uint64_t(1) << (cell & 63);
-                }
-              }
+            }
         }
       });
     } catch (...) {
@@ -474,60 +520,85 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
       std::memory_order_relaxed);
 }
 
-void BrickCache::computeGradients(Entry& e) {
+const int16_t* BrickCache::computeTile(Entry& e, uint32_t t) {
   std::lock_guard guard(e.gradientMutex);
-  if (e.gradients.load(std::memory_order_acquire)) return;
+  if (const int16_t* done = e.tiles[t].load(std::memory_order_acquire)) return done;
   const auto start = Clock::now();
-  const int B = edge_, P = B + 4, G = B + 2;
-  auto store = std::make_unique<int16_t[]>(cube(G) * 3);
-  thread_local std::vector<float> f;
-  f.resize(cube(P));
+  const GradientTiling& tl = tiling_;
+  const int n = tl.perAxis;
+  const glm::ivec3 tc(int(t % uint32_t(n)), int(t / uint32_t(n) % uint32_t(n)),
+                      int(t / uint32_t(n * n)));
+  const glm::ivec3 o = e.view.origin;
+  const int P = edge_ + 4;
+  // Cell voxel v (0 .. B+1) takes the gradient of clamp(origin - 1 + v), at cell
+  // voxel map(v): v itself away from the volume's edge. The box of values read: the
+  // mapped voxels of this tile and one more on each side.
+  glm::ivec3 first, count, lo, hi;
+  std::vector<int> map[3];
+  for (int a = 0; a < 3; ++a) {
+    first[a] = tl.first[size_t(tc[a])];
+    count[a] = tl.voxels[size_t(tc[a])];
+    lo[a] = 1 << 30;
+    hi[a] = -1;
+    for (int v = first[a]; v < first[a] + count[a]; ++v) {
+      const int m = std::clamp(o[a] - 1 + v, 0, dims_[a] - 1) - (o[a] - 1);
+      map[a].push_back(m);
+      lo[a] = std::min(lo[a], m);
+      hi[a] = std::max(hi[a], m);
+    }
+  }
+  // Cell voxel m sits at padded voxel m + 1; the box starts one before lo.
+  const glm::ivec3 box = hi - lo + 3;
+  thread_local std::vector<float> f, gx, gy, gz;
+  const size_t size = size_t(box.x) * size_t(box.y) * size_t(box.z);
+  f.resize(size);
+  gx.resize(size);
+  gy.resize(size);
+  gz.resize(size);
   format::withVoxelType(file_.voxelType(), [&](auto tag) {
     using T = decltype(tag);
     const T* v = static_cast<const T*>(e.view.values);
-    for (size_t i = 0; i < f.size(); ++i) f[i] = float(v[i]);
+    size_t k = 0;
+    for (int z = 0; z < box.z; ++z)
+      for (int y = 0; y < box.y; ++y) {
+        const T* row = &v[(size_t(lo.z + z) * P + size_t(lo.y + y)) * P + size_t(lo.x)];
+        for (int x = 0; x < box.x; ++x) f[k++] = float(row[x]);
+      }
   });
-  thread_local std::vector<float> gx, gy, gz;
-  gx.resize(f.size());
-  gy.resize(f.size());
-  gz.resize(f.size());
-  gradientsOfCube(f.data(), P, setup_.gradient, gx.data(), gy.data(), gz.data());
-  // Cell voxel v = origin - 1 + (x, y, z) takes the gradient of clamp(v), which sits
-  // at padded voxel clamp(v) - (origin - 2); away from the volume's edge that is
-  // (x + 1, y + 1, z + 1).
-  const glm::ivec3 o = e.view.origin;
-  std::vector<int> map[3];
-  for (int a = 0; a < 3; ++a) {
-    map[a].resize(size_t(G));
-    for (int x = 0; x < G; ++x)
-      map[a][size_t(x)] = std::clamp(o[a] - 1 + x, 0, dims_[a] - 1) - (o[a] - 2);
-  }
+  gradientsOfBox(f.data(), box, setup_.gradient, gx.data(), gy.data(), gz.data());
   const float scale = gradientScale_;
   auto quantize = [&](float g) {
     return int16_t(std::lrint(std::clamp(g * scale, -32767.0f, 32767.0f)));
   };
-  for (int z = 0; z < G; ++z)
-    for (int y = 0; y < G; ++y) {
-      const size_t row = (size_t(map[2][size_t(z)]) * P + size_t(map[1][size_t(y)])) * P;
-      int16_t* q = &store[(size_t(z) * G + size_t(y)) * G * 3];
-      for (int x = 0; x < G; ++x, q += 3) {
-        const size_t i = row + size_t(map[0][size_t(x)]);
+  auto store = std::make_unique<int16_t[]>(size_t(count.x) * count.y * count.z * 3);
+  int16_t* q = store.get();
+  for (int z = 0; z < count.z; ++z)
+    for (int y = 0; y < count.y; ++y) {
+      const size_t row = (size_t(map[2][size_t(z)] - lo.z + 1) * size_t(box.y) +
+                          size_t(map[1][size_t(y)] - lo.y + 1)) *
+                         size_t(box.x);
+      for (int x = 0; x < count.x; ++x, q += 3) {
+        const size_t i = row + size_t(map[0][size_t(x)] - lo.x + 1);
         q[0] = quantize(gx[i]);
         q[1] = quantize(gy[i]);
         q[2] = quantize(gz[i]);
       }
     }
-  e.gradients.store(store.get(), std::memory_order_release);
-  gradientBricks_.fetch_add(1, std::memory_order_relaxed);
+  const int16_t* result = store.get();
+  const uint64_t extra = uint64_t(count.x) * count.y * count.z * 3 * sizeof(int16_t);
+  gradientTiles_.fetch_add(1, std::memory_order_relaxed);
   loadNanos_.fetch_add(
       uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count()),
       std::memory_order_relaxed);
-  std::lock_guard lock(mutex_);
-  const uint64_t extra = cube(G) * 3 * sizeof(int16_t);
-  e.gradientStore = std::move(store);
-  e.bytes += extra;
-  account(int64_t(extra));
-  evictOver(setup_.budgetBytes);
+  {
+    std::lock_guard lock(mutex_);
+    e.tileStore.push_back(std::move(store));
+    e.bytes += extra;
+    account(int64_t(extra));
+    evictOver(setup_.budgetBytes);
+  }
+  e.tiles[t].store(result, std::memory_order_release);
+  return result;
 }
 
 }  // namespace octvol

@@ -8,7 +8,8 @@
 // [o - 0.5, o + B - 0.5) holds it, so the cell of any sample a brick serves has its
 // low corner in o-1 .. o+B-1. A padded brick therefore keeps
 //   values      (B+4)^3, the value of clamp(v) for v in o-2 .. o+B+1 (clamp-to-edge),
-//   gradients   (B+2)^3 x 3 int16, the gradient of clamp(v) for v in o-1 .. o+B,
+//   gradients   3 int16 per voxel, the gradient of clamp(v) for v in o-1 .. o+B, in
+//               tiles (below),
 //   transparent (B+2)^3 bits, 1 for a cell whose 8 corners all lie outside the
 //               transfer function's support (no sample in it can be visible).
 // Every brick computes a voxel's value and gradient from the same neighbours with
@@ -18,9 +19,12 @@
 //
 // Gradients are quantized to int16 per component with one scale per file (32767
 // for half the value range, the largest component either operator can give), and
-// computed lazily: the first sample of a brick that needs a normal computes them, so
-// a surface view never pays for the bricks behind its surfaces. Transparency flags
-// are made at load time (they need only the values).
+// computed lazily in tiles of 8^3 cells: the first sample in a tile that needs a
+// normal computes the tile's gradients (its cells' corners, (8+1)^3 voxels; the
+// first tile on each axis takes the brick's extra half-cell, 9 cells), so a surface
+// view pays only for the tiles its visible samples fall in, not for whole bricks
+// (on thin vessels a third of the bricks' gradient memory). Transparency flags are
+// made at load time (they need only the values).
 //
 // Loading. A brick's apron comes from its neighbours: from their padded copies when
 // they are resident (their interior is the raw brick), else by decompressing them.
@@ -71,11 +75,27 @@ struct CacheStats {
   uint64_t bricksResident = 0;
   uint64_t bricksLoaded = 0;   // padded bricks built (a reload counts again)
   uint64_t bricksEvicted = 0;  // dropped to stay within the budget
-  uint64_t gradientBricks = 0;
+  uint64_t gradientTiles = 0;  // gradient tiles computed
   // Raw bricks read to build them (own and apron neighbours; fill bricks included),
   // and the bytes decompressed from stored (non-fill) ones.
   uint64_t bricksDecompressed = 0, bytesDecompressed = 0;
   double loadSeconds = 0;  // loading and gradients, summed over threads
+};
+
+// How a brick's cells (0 .. B on each axis, the low corners of the cells its
+// samples use) fall into gradient tiles, the same on each axis and for every brick.
+struct GradientTiling {
+  int perAxis = 0;               // tiles along each axis (B / 8)
+  std::vector<uint8_t> tileOf;   // per cell: its tile
+  std::vector<uint8_t> localOf;  // per cell: its index inside the tile
+  std::vector<int> first;        // per tile: its first cell
+  std::vector<int> voxels;       // per tile: voxels held along the axis (cells + 1)
+  // Tile index of the cell (x, y, z), x fastest.
+  uint32_t tile(int x, int y, int z) const {
+    return (uint32_t(tileOf[size_t(z)]) * uint32_t(perAxis) + tileOf[size_t(y)]) *
+               uint32_t(perAxis) +
+           tileOf[size_t(x)];
+  }
 };
 
 // One padded brick as a sampler reads it (layout above, x fastest).
@@ -107,9 +127,13 @@ class BrickCache {
     void reset();
     explicit operator bool() const { return entry_ != nullptr; }
     const PaddedBrick& brick() const;
-    // The brick's gradients ((B+2)^3 x 3, times gradientUnit() in value per voxel),
-    // computed on first use.
-    const int16_t* gradients() const;
+    // Gradient tile t (GradientTiling::tile), computed on first use: 3 int16 per
+    // voxel, x fastest over voxels[tx] x voxels[ty] x voxels[tz] starting at the
+    // tile's first cell; times gradientUnit() they are value per voxel.
+    const int16_t* gradientTile(uint32_t t) const;
+    // The gradient of cell voxel (x, y, z) (0 .. B+1 on each axis; voxel
+    // origin - 1 + (x, y, z)), dequantized. For code that reads few gradients.
+    glm::vec3 gradientAt(int x, int y, int z) const;
 
    private:
     friend class BrickCache;
@@ -130,8 +154,9 @@ class BrickCache {
   float gradientUnit() const { return gradientUnit_; }
   format::VoxelType voxelType() const { return file_.voxelType(); }
   uint32_t brickOf(const glm::ivec3& voxel) const;
-  // Bytes one padded brick holds, without and with its gradients.
-  uint64_t brickBytes(bool withGradients) const;
+  const GradientTiling& tiling() const { return tiling_; }
+  // Bytes one padded brick holds, without gradients.
+  uint64_t brickBytes() const;
   CacheStats stats() const;
   const format::OctvFile& file() const { return file_; }
 
@@ -141,7 +166,7 @@ class BrickCache {
   // Builds the padded bricks of `batch` (marked loading, storage allocated),
   // decompressing each once and taking aprons from each other or resident bricks.
   void load(std::span<Entry* const> batch, bool parallel);
-  void computeGradients(Entry& e);
+  const int16_t* computeTile(Entry& e, uint32_t t);
   void finishLoading(std::span<Entry* const> batch);
   void release(Entry* e);
   void evictOver(uint64_t budget);  // under mutex_
@@ -152,6 +177,7 @@ class BrickCache {
   BrickCacheSetup setup_;
   glm::ivec3 dims_, grid_;
   int edge_, log2_;
+  GradientTiling tiling_;
   float gradientScale_, gradientUnit_;
   float transparentLo_, transparentHi_;
 
@@ -161,7 +187,7 @@ class BrickCache {
   std::list<Entry*> lru_;  // resident and not pinned, most recent first
   CacheStats stats_;
   uint64_t stamp_ = 0;  // counts prefetch() calls
-  std::atomic<uint64_t> bricksDecompressed_{0}, bytesDecompressed_{0}, gradientBricks_{0};
+  std::atomic<uint64_t> bricksDecompressed_{0}, bytesDecompressed_{0}, gradientTiles_{0};
   std::atomic<uint64_t> loadNanos_{0};
 };
 

@@ -25,13 +25,14 @@ template <class T>
 struct BrickSampler {
   const T* values = nullptr;
   const uint64_t* transparent = nullptr;  // null: no cell known to be transparent
-  const BrickCache::Pin* pin = nullptr;   // gives the gradients on first use
-  mutable const int16_t* gradients = nullptr;
+  const BrickCache::Pin* pin = nullptr;   // gives gradient tiles on first use
+  const GradientTiling* tiling = nullptr;
   glm::ivec3 cellOrigin{0};  // volume index of the low corner of cell 0
   size_t vsy = 0, vsz = 0, gsy = 0, gsz = 0;
   float gradientUnit = 1;
 
-  BrickSampler(const BrickCache::Pin& p, float unit) : pin(&p), gradientUnit(unit) {
+  BrickSampler(const BrickCache::Pin& p, const BrickCache& cache)
+      : pin(&p), tiling(&cache.tiling()), gradientUnit(cache.gradientUnit()) {
     const PaddedBrick& b = p.brick();
     values = static_cast<const T*>(b.values);
     transparent = b.transparent;
@@ -43,19 +44,21 @@ struct BrickSampler {
   }
 
   struct Cell {
-    size_t v, g;  // low corner in the values (stride vsy) and cells (stride gsy)
-    glm::vec3 t;  // offsets inside the cell
+    glm::ivec3 l;  // the low corner, in cells (0 .. B on each axis)
+    size_t v;      // the low corner in the values (stride vsy)
+    glm::vec3 t;   // offsets inside the cell
   };
   Cell cell(const glm::vec3& p) const {
     const glm::vec3 fl = glm::floor(p);
     const glm::ivec3 l = glm::ivec3(fl) - cellOrigin;
-    const size_t g = size_t(l.z) * gsz + size_t(l.y) * gsy + size_t(l.x);
     // Values carry one voxel more of apron on each side than cells.
     const size_t v = size_t(l.z + 1) * vsz + size_t(l.y + 1) * vsy + size_t(l.x + 1);
-    return {v, g, p - fl};
+    return {l, v, p - fl};
   }
   bool transparentCell(const Cell& c) const {
-    return transparent && (transparent[c.g >> 6] >> (c.g & 63) & 1);
+    if (!transparent) return false;
+    const size_t g = size_t(c.l.z) * gsz + size_t(c.l.y) * gsy + size_t(c.l.x);
+    return transparent[g >> 6] >> (g & 63) & 1;
   }
   // Trilinear blend of the corners' values: x first, then y, then z.
   float value(const Cell& c) const {
@@ -67,18 +70,26 @@ struct BrickSampler {
     const float v1 = lerp(lerp(v(z), v(z + 1), c.t.x), lerp(v(z + y), v(z + y + 1), c.t.x), c.t.y);
     return lerp(v0, v1, c.t.z);
   }
-  // The same blend of the corners' gradients, in value per voxel.
+  // The same blend of the corners' gradients, in value per voxel. A cell's corners
+  // all lie in its gradient tile.
   glm::vec3 gradient(const Cell& c) const {
-    if (!gradients) gradients = pin->gradients();
+    const GradientTiling& g = *tiling;
+    const uint8_t tx = g.tileOf[size_t(c.l.x)], ty = g.tileOf[size_t(c.l.y)],
+                  tz = g.tileOf[size_t(c.l.z)];
+    const int16_t* tile =
+        pin->gradientTile((uint32_t(tz) * uint32_t(g.perAxis) + ty) * uint32_t(g.perAxis) + tx);
+    const size_t sy = size_t(g.voxels[tx]), sz = sy * size_t(g.voxels[ty]);
+    const int16_t* d = tile + (size_t(g.localOf[size_t(c.l.z)]) * sz +
+                               size_t(g.localOf[size_t(c.l.y)]) * sy + g.localOf[size_t(c.l.x)]) *
+                                  3;
     auto lerp = [](const glm::vec3& a, const glm::vec3& b, float w) { return a + w * (b - a); };
-    auto g = [&](size_t off) {
-      const int16_t* q = gradients + (c.g + off) * 3;
-      return glm::vec3(float(q[0]), float(q[1]), float(q[2]));
+    auto q = [&](size_t off) {
+      const int16_t* e = d + off * 3;
+      return glm::vec3(float(e[0]), float(e[1]), float(e[2]));
     };
-    const size_t y = gsy, z = gsz;
-    const glm::vec3 g0 = lerp(lerp(g(0), g(1), c.t.x), lerp(g(y), g(y + 1), c.t.x), c.t.y);
+    const glm::vec3 g0 = lerp(lerp(q(0), q(1), c.t.x), lerp(q(sy), q(sy + 1), c.t.x), c.t.y);
     const glm::vec3 g1 =
-        lerp(lerp(g(z), g(z + 1), c.t.x), lerp(g(z + y), g(z + y + 1), c.t.x), c.t.y);
+        lerp(lerp(q(sz), q(sz + 1), c.t.x), lerp(q(sz + sy), q(sz + sy + 1), c.t.x), c.t.y);
     return lerp(g0, g1, c.t.z) * gradientUnit;
   }
 };

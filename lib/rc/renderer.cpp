@@ -149,7 +149,7 @@ struct Renderer::Impl {
         pin = cache.acquire(job.brick);
         pinned = job.brick;
       }
-      const BrickSampler<T> sampler(pin, cache.gradientUnit());
+      const BrickSampler<T> sampler(pin, cache);
       for (const PixelSpan& s : spans) {
         PixelAccum& p = acc[s.y * kTile + s.x];
         sums.samples += march(ctx, sampler, x0 + s.x, y0 + s.y, s.k.k0, s.k.k1, p);
@@ -312,7 +312,7 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   st.loadCpuSeconds = after.loadSeconds - before.loadSeconds;
   st.bricksLoaded = after.bricksLoaded - before.bricksLoaded;
   st.bricksEvicted = after.bricksEvicted - before.bricksEvicted;
-  st.gradientBricks = after.gradientBricks - before.gradientBricks;
+  st.gradientTiles = after.gradientTiles - before.gradientTiles;
   st.bricksDecompressed = after.bricksDecompressed - before.bricksDecompressed;
   st.bytesDecompressed = after.bytesDecompressed - before.bytesDecompressed;
   st.residentBytes = after.residentBytes;

@@ -74,10 +74,10 @@ struct FrameStats {
   int threads = 0;
   // The brick cache during this frame: the prefetch's wall time (part of wall),
   // loading and gradient time summed over threads (prefetch, tiles' loads, lazy
-  // gradients), bricks loaded, evicted and given gradients, raw bricks
+  // gradients), bricks loaded and evicted, gradient tiles computed, raw bricks
   // decompressed for them, and bytes resident after the frame.
   double prefetchSeconds = 0, loadCpuSeconds = 0;
-  uint64_t bricksLoaded = 0, bricksEvicted = 0, gradientBricks = 0;
+  uint64_t bricksLoaded = 0, bricksEvicted = 0, gradientTiles = 0;
   uint64_t bricksDecompressed = 0, bytesDecompressed = 0;
   uint64_t residentBytes = 0;
 };

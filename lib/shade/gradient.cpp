@@ -75,9 +75,10 @@ glm::vec3 gradientAtInterior(const float* centre, ptrdiff_t strideY, ptrdiff_t s
   return apply(n, op);
 }
 
-void gradientsOfCube(const float* f, int n, GradientOperator op, float* gx, float* gy, float* gz) {
-  const ptrdiff_t size = ptrdiff_t(n) * n * n;
-  const ptrdiff_t stride[3] = {1, n, ptrdiff_t(n) * n};
+void gradientsOfBox(const float* f, const glm::ivec3& n, GradientOperator op, float* gx, float* gy,
+                    float* gz) {
+  const ptrdiff_t size = ptrdiff_t(n.x) * n.y * n.z;
+  const ptrdiff_t stride[3] = {1, n.x, ptrdiff_t(n.x) * n.y};
   thread_local std::vector<float> d, t, u;
   d.assign(size_t(size), 0.0f);
   t.assign(size_t(size), 0.0f);

@@ -47,14 +47,15 @@ glm::vec3 gradientAt(const FloatGridView& grid, int x, int y, int z, GradientOpe
 glm::vec3 gradientAtInterior(const float* centre, ptrdiff_t strideY, ptrdiff_t strideZ,
                              GradientOperator op);
 
-// The operator at every voxel of a cube of edge n (x fastest) at once, as sums of
-// shifted differences (separable passes the compiler vectorizes, some 20 times
-// faster than gradientAtInterior() per voxel). Output arrays have the cube's
-// layout; only voxels 1 .. n-2 on every axis are meaningful (the others read
+// The operator at every voxel of a box of n.x x n.y x n.z values (x fastest) at
+// once, as sums of shifted differences (separable passes the compiler vectorizes,
+// many times faster than gradientAtInterior() per voxel). Output arrays have the
+// box's layout; only voxels 1 .. n-2 on every axis are meaningful (the others read
 // across rows). Equal to gradientAtInterior() up to float rounding of the sums'
-// order; non-finite results are the zero gradient, as there.
-void gradientsOfCube(const float* values, int n, GradientOperator op, float* gx, float* gy,
-                     float* gz);
+// order, and the same bits for the same neighbourhood wherever it sits in a box;
+// non-finite results are the zero gradient, as there.
+void gradientsOfBox(const float* values, const glm::ivec3& n, GradientOperator op, float* gx,
+                    float* gy, float* gz);
 
 // Inline: the gradient operators call it 6 to 54 times per sample.
 inline float FloatGridView::at(int x, int y, int z) const {

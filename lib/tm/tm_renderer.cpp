@@ -75,12 +75,10 @@ struct TmRenderer::Impl {
     BrickCache& cache = scene->cache();
     const BrickCache::Pin pin = cache.acquire(scene->brickOf(i));
     const PaddedBrick& b = pin.brick();
-    const int16_t* grad = gradients ? pin.gradients() : nullptr;
-    const float unit = cache.gradientUnit();
     const format::BlockRecord& r = scene->blocks()[i];
     const glm::ivec3 d = textureDims(i);
     const glm::ivec3 first = glm::ivec3(r.x, r.y, r.z) - (setup.borders ? 1 : 0);
-    const size_t vs = size_t(b.valueStride()), gs = size_t(b.cellStride());
+    const size_t vs = size_t(b.valueStride());
     format::withVoxelType(cache.voxelType(), [&](auto tag) {
       using T = decltype(tag);
       const T* values = static_cast<const T*>(b.values);
@@ -92,12 +90,7 @@ struct TmRenderer::Impl {
             const glm::ivec3 pv = v - (b.origin - 2), pg = v - (b.origin - 1);
             const float value =
                 float(values[(size_t(pv.z) * vs + size_t(pv.y)) * vs + size_t(pv.x)]);
-            glm::vec3 g(0.0f);
-            if (grad) {
-              const int16_t* q =
-                  grad + ((size_t(pg.z) * gs + size_t(pg.y)) * gs + size_t(pg.x)) * 3;
-              g = glm::vec3(float(q[0]), float(q[1]), float(q[2])) * unit;
-            }
+            const glm::vec3 g = gradients ? pin.gradientAt(pg.x, pg.y, pg.z) : glm::vec3(0.0f);
             f(n, value, g);
           }
     });

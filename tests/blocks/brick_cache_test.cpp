@@ -79,40 +79,42 @@ class BrickCacheTest : public testing::Test {
 // Every padded value, apron and past-the-edge voxels included, is the clamped voxel;
 // every gradient is the operator's at the clamped voxel, quantized (to within one
 // step: the cache sums the operator's terms in another order).
+// Bricks of 8^3 (one gradient tile) and 16^3 (8 tiles, some cut by the volume's edge).
 TEST_F(BrickCacheTest, PaddedValuesAndGradientsAreThoseOfTheClampedVoxel) {
-  build({37, 21, 19}, 3);
-  const FloatGridView grid{values_.data(), dims_};
-  for (GradientOperator op :
-       {GradientOperator::kZuckerHummel, GradientOperator::kCentralDifference}) {
-    BrickCacheSetup cs;
-    cs.gradient = op;
-    BrickCache cache(*file_, cs);
-    cache.prefetch(allBricks());
-    const float unit = cache.gradientUnit();
-    for (uint32_t i : allBricks()) {
-      const BrickCache::Pin pin = cache.acquire(i);
-      const PaddedBrick& b = pin.brick();
-      ASSERT_EQ(b.edge, 8);
-      const int P = b.valueStride(), G = b.cellStride();
-      for (int z = 0; z < P; ++z)
-        for (int y = 0; y < P; ++y)
-          for (int x = 0; x < P; ++x)
-            ASSERT_EQ(padded<uint16_t>(b, {x, y, z}), voxel(b.origin - 2 + glm::ivec3(x, y, z)))
-                << "brick " << i << " padded voxel " << x << "," << y << "," << z;
-      const int16_t* g = pin.gradients();
-      for (int z = 0; z < G; ++z)
-        for (int y = 0; y < G; ++y)
-          for (int x = 0; x < G; ++x) {
-            const glm::ivec3 u =
-                glm::clamp(b.origin - 1 + glm::ivec3(x, y, z), glm::ivec3(0), dims_ - 1);
-            const glm::vec3 want = gradientAt(grid, u.x, u.y, u.z, op);
-            const int16_t* q = g + ((size_t(z) * G + size_t(y)) * G + size_t(x)) * 3;
-            for (int a = 0; a < 3; ++a)
-              ASSERT_NEAR(float(q[a]) * unit, want[a], 1.01f * unit)
-                  << "brick " << i << " cell voxel " << x << "," << y << "," << z << " axis " << a;
-          }
+  for (int log2 : {3, 4})
+    for (GradientOperator op :
+         {GradientOperator::kZuckerHummel, GradientOperator::kCentralDifference}) {
+      file_.reset();
+      build({37, 21, 19}, log2);
+      const FloatGridView grid{values_.data(), dims_};
+      BrickCacheSetup cs;
+      cs.gradient = op;
+      BrickCache cache(*file_, cs);
+      cache.prefetch(allBricks());
+      const float unit = cache.gradientUnit();
+      for (uint32_t i : allBricks()) {
+        const BrickCache::Pin pin = cache.acquire(i);
+        const PaddedBrick& b = pin.brick();
+        ASSERT_EQ(b.edge, 1 << log2);
+        const int P = b.valueStride(), G = b.cellStride();
+        for (int z = 0; z < P; ++z)
+          for (int y = 0; y < P; ++y)
+            for (int x = 0; x < P; ++x)
+              ASSERT_EQ(padded<uint16_t>(b, {x, y, z}), voxel(b.origin - 2 + glm::ivec3(x, y, z)))
+                  << "brick " << i << " padded voxel " << x << "," << y << "," << z;
+        for (int z = 0; z < G; ++z)
+          for (int y = 0; y < G; ++y)
+            for (int x = 0; x < G; ++x) {
+              const glm::ivec3 u =
+                  glm::clamp(b.origin - 1 + glm::ivec3(x, y, z), glm::ivec3(0), dims_ - 1);
+              const glm::vec3 want = gradientAt(grid, u.x, u.y, u.z, op);
+              const glm::vec3 got = pin.gradientAt(x, y, z);
+              for (int a = 0; a < 3; ++a)
+                ASSERT_NEAR(got[a], want[a], 1.01f * unit) << "brick " << i << " cell voxel " << x
+                                                           << "," << y << "," << z << " axis " << a;
+            }
+      }
     }
-  }
 }
 
 // A cell is flagged exactly when its 8 corners all lie on one side of the support (beyond
@@ -161,7 +163,7 @@ TEST_F(BrickCacheTest, TransparencyBitsMarkExactlyTheCellsOutsideTheSupport) {
 TEST_F(BrickCacheTest, EvictsTheLeastRecentlyUsedUnpinnedBrick) {
   build({32, 32, 32}, 3);
   BrickCacheSetup probe;
-  const uint64_t bytes = BrickCache(*file_, probe).brickBytes(false);
+  const uint64_t bytes = BrickCache(*file_, probe).brickBytes();
   BrickCacheSetup cs;
   cs.budgetBytes = 3 * bytes;
   BrickCache cache(*file_, cs);
@@ -184,10 +186,10 @@ TEST_F(BrickCacheTest, EvictsTheLeastRecentlyUsedUnpinnedBrick) {
   }
   EXPECT_LE(cache.stats().residentBytes, 3 * bytes);
   EXPECT_LE(cache.stats().peakResidentBytes, 4 * bytes);
-  // Gradients count in the same budget.
-  (void)cache.acquire(7).gradients();
+  // Gradient tiles count in the same budget.
+  (void)cache.acquire(7).gradientTile(0);
   EXPECT_LE(cache.stats().residentBytes, 3 * bytes);
-  EXPECT_EQ(cache.stats().gradientBricks, 1u);
+  EXPECT_EQ(cache.stats().gradientTiles, 1u);
 }
 
 // prefetch() loads what fits in the budget, front of the list first; bricks built one
@@ -197,7 +199,7 @@ TEST_F(BrickCacheTest, PrefetchFillsTheBudgetAndSingleLoadsAgreeWithBatches) {
   BrickCache all(*file_, BrickCacheSetup{});
   all.prefetch(allBricks());
   EXPECT_EQ(all.stats().bricksLoaded, allBricks().size());
-  const uint64_t bytes = all.brickBytes(false);
+  const uint64_t bytes = all.brickBytes();
   BrickCacheSetup cs;
   cs.budgetBytes = 4 * bytes;
   BrickCache small(*file_, cs);
@@ -211,9 +213,12 @@ TEST_F(BrickCacheTest, PrefetchFillsTheBudgetAndSingleLoadsAgreeWithBatches) {
     const size_t n = size_t(a.brick().valueStride());
     ASSERT_EQ(std::memcmp(a.brick().values, b.brick().values, n * n * n * sizeof(uint16_t)), 0)
         << "brick " << i;
-    const size_t g = size_t(a.brick().cellStride());
-    ASSERT_EQ(std::memcmp(a.gradients(), b.gradients(), g * g * g * 3 * sizeof(int16_t)), 0)
-        << "brick " << i;
+    const int g = a.brick().cellStride();
+    for (int z = 0; z < g; ++z)
+      for (int y = 0; y < g; ++y)
+        for (int x = 0; x < g; ++x)
+          ASSERT_EQ(a.gradientAt(x, y, z), b.gradientAt(x, y, z))
+              << "brick " << i << " voxel " << x << "," << y << "," << z;
   }
   EXPECT_GT(small.stats().bricksEvicted, 0u);
 }
@@ -238,7 +243,7 @@ TEST_F(BrickCacheTest, DamagedBrickIsAFormatErrorAndTheCacheRecovers) {
   const glm::u32vec3 g = file_->brickGrid();
   const glm::u32vec3 vc(victim % g.x, victim / g.x % g.y, victim / (g.x * g.y));
   const glm::u32vec3 far(vc.x >= 2 ? 0 : g.x - 1, vc.y >= 2 ? 0 : g.y - 1, vc.z >= 2 ? 0 : g.z - 1);
-  EXPECT_NO_THROW((void)cache.acquire(uint32_t(file_->brickIndex(far))).gradients());
+  EXPECT_NO_THROW((void)cache.acquire(uint32_t(file_->brickIndex(far))).gradientAt(1, 1, 1));
   std::vector<uint32_t> list = {uint32_t(victim)};
   EXPECT_THROW(cache.prefetch(list), FormatError);
   EXPECT_FALSE(cache.resident(uint32_t(victim)));

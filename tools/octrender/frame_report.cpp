@@ -21,7 +21,7 @@ nlohmann::json frameJson(const FrameStats& st) {
           {"load_cpu_ms", 1e3 * st.loadCpuSeconds},
           {"bricks_loaded", st.bricksLoaded},
           {"bricks_evicted", st.bricksEvicted},
-          {"gradient_bricks", st.gradientBricks},
+          {"gradient_tiles", st.gradientTiles},
           {"bricks_decompressed", st.bricksDecompressed},
           {"bytes_decompressed", st.bytesDecompressed},
           {"cache_resident_bytes", st.residentBytes}};
@@ -56,11 +56,11 @@ void printFrame(int f, const FrameStats& st) {
   std::printf(
       "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
       "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples; bricks: "
-      "%llu loaded (prefetch %.2f ms), %llu evicted, %llu given gradients, %.1f MiB resident\n",
+      "%llu loaded (prefetch %.2f ms), %llu evicted, %llu gradient tiles made, %.1f MiB resident\n",
       f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
       1e3 * st.samplingSeconds, st.threads, ull(st.blocksProjected), ull(st.blocksSkipped),
       ull(st.samples), ull(st.bricksLoaded), 1e3 * st.prefetchSeconds, ull(st.bricksEvicted),
-      ull(st.gradientBricks), double(st.residentBytes) / 1048576.0);
+      ull(st.gradientTiles), double(st.residentBytes) / 1048576.0);
 }
 
 void printFrame(int f, const TmFrameStats& st) {

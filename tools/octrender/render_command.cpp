@@ -332,15 +332,14 @@ int runRender(const RenderArgs& a) {
   if (print)
     std::printf(
         "setup: open %.2f ms, selection %.2f ms; brick cache: budget %.0f MiB, peak %.1f MiB "
-        "(%.2f bytes per voxel of the volume), %llu bricks loaded, %llu evicted, %llu with "
-        "gradients, %llu raw bricks read (%.1f MiB decompressed), %.2f ms loading (CPU); %llu "
+        "(%.2f bytes per voxel of the volume), %llu bricks loaded, %llu evicted, %llu gradient "
+        "tiles, %llu raw bricks read (%.1f MiB decompressed), %.2f ms loading (CPU); %llu "
         "blocks (%llu projected)%s; peak RSS %.0f MiB\n",
         1e3 * openSeconds, 1e3 * ss.openSeconds, double(ss.cache.budgetBytes) / 1048576.0,
         double(ss.cache.peakResidentBytes) / 1048576.0,
         double(ss.cache.peakResidentBytes) / (double(h.dims[0]) * h.dims[1] * h.dims[2]),
         (unsigned long long)ss.cache.bricksLoaded, (unsigned long long)ss.cache.bricksEvicted,
-        (unsigned long long)ss.cache.gradientBricks,
-        (unsigned long long)ss.cache.bricksDecompressed,
+        (unsigned long long)ss.cache.gradientTiles, (unsigned long long)ss.cache.bricksDecompressed,
         double(ss.cache.bytesDecompressed) / 1048576.0, 1e3 * ss.cache.loadSeconds,
         (unsigned long long)ss.blocks, (unsigned long long)ss.projectedBlocks,
         tm ? (", " + std::to_string(tmr->textureBytes() >> 20) + " MiB of textures").c_str() : "",
@@ -360,7 +359,7 @@ int runRender(const RenderArgs& a) {
                         {"cache_peak_bytes", ss.cache.peakResidentBytes},
                         {"bricks_loaded", ss.cache.bricksLoaded},
                         {"bricks_evicted", ss.cache.bricksEvicted},
-                        {"gradient_bricks", ss.cache.gradientBricks},
+                        {"gradient_tiles", ss.cache.gradientTiles},
                         {"peak_rss_mib", peakRssMiB()},
                         {"supersample", n},
                         {"octree_bytes", h.nodes.bytes},
