@@ -20,7 +20,9 @@ add_library(octvol_lib STATIC
   rc/block_order.cpp
   rc/rc_template.cpp
   rc/renderer.cpp
-  rc/sample_grid.cpp)
+  rc/sample_grid.cpp
+  util/peak_rss.cpp
+  util/text_file.cpp)
 target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(octvol_lib PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_lib
@@ -39,3 +41,15 @@ add_library(octvol_tm STATIC
   tm/zplane_template.cpp)
 target_include_directories(octvol_tm PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_tm PUBLIC octvol_lib PRIVATE octvol_warnings PkgConfig::OSMESA)
+
+# lib/render/: a whole render run (the frame loop, supersampling, comparisons, the
+# report) over either renderer, so it links both; GL stays private to octvol_tm.
+add_library(octvol_render STATIC
+  render/frame_report.cpp
+  render/render_console.cpp
+  render/render_job.cpp
+  render/render_options.cpp
+  render/supersample.cpp)
+target_include_directories(octvol_render PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(octvol_render PUBLIC octvol_lib
+  PRIVATE octvol_tm octvol_warnings nlohmann_json::nlohmann_json TBB::tbb)

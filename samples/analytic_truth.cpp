@@ -8,6 +8,7 @@
 #include "lib/image/downsample.h"
 #include "lib/rc/rc_template.h"
 #include "lib/rc/sample_grid.h"
+#include "lib/render/supersample.h"
 
 namespace octvol::samples {
 
@@ -62,11 +63,7 @@ Image renderMarschnerLobbTruth(const TruthOptions& o) {
                      "; only marschner-lobb has one");
   if (o.supersample < 1 || o.supersample > 8) throw UsageError("--supersample must lie in 1..8");
   const glm::u32vec3 dims = o.volume.dims;
-  CameraSpec camera = o.camera;
-  const uint32_t n = uint32_t(o.supersample);
-  camera.width *= n;
-  camera.height *= n;
-  camera.pan *= double(n);
+  const CameraSpec camera = supersampledCamera(o.camera, o.supersample);
   const glm::dvec3 spacing(1.0);
   const ViewGrid grid = makeViewGrid(camera, dims, spacing);
   const Classifier classify(o.transferFunction, camera.step);

@@ -1,9 +1,9 @@
 // octsample: writes one of the synthetic volumes (samples/generators.h) to a raw or
 // NIfTI-1 file, streaming it slab by slab so any size fits in memory. The file is
-// written under a temporary name and renamed at the end, so a failure never leaves
-// a partial OUT behind.
+// written through format::AtomicOutput (a temporary beside OUT, renamed at the end)
+// and the tools' signal handlers remove that temporary, so neither a failure nor an
+// interrupt leaves a partial OUT behind.
 #include <fcntl.h>
-#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
@@ -11,14 +11,16 @@
 #include <algorithm>
 #include <array>
 #include <cerrno>
-#include <charconv>
-#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <future>
 #include <string>
 #include <vector>
 
+#include "common/number_list.h"
+#include "common/progress_bar.h"
+#include "common/tool_main.h"
+#include "format/atomic_output.h"
 #include "format/error.h"
 #include "samples/generators.h"
 #include "samples/octsample_commands.h"
@@ -45,28 +47,6 @@ OutputFormat outputFormatFor(const std::string& path) {
   if (endsWith(".nii.gz")) return OutputFormat::kNiftiGz;
   throw UsageError("-o " + path + ": the name must end in .raw, .nii or .nii.gz");
 }
-
-}  // namespace
-
-glm::u32vec3 octvol::samples::parseDims(const std::string& text) {
-  glm::u32vec3 dims(0);
-  const char* p = text.data();
-  const char* end = text.data() + text.size();
-  for (int a = 0; a < 3; ++a) {
-    uint64_t v = 0;
-    const auto [next, ec] = std::from_chars(p, end, v);
-    const bool sepOk = a == 2 ? next == end : (next != end && (*next == ',' || *next == 'x'));
-    if (ec != std::errc() || !sepOk || v == 0 || v > (uint64_t(1) << 31)) {
-      throw UsageError("--dims " + text +
-                       ": expected three whole numbers X,Y,Z, each in [1, 2^31]");
-    }
-    dims[a] = uint32_t(v);
-    p = next + 1;
-  }
-  return dims;
-}
-
-namespace {
 
 // ---- NIfTI-1 header ----------------------------------------------------------------
 
@@ -111,61 +91,41 @@ std::array<char, 352> niftiHeader(const SampleSpec& spec) {
 
 // ---- Output file -------------------------------------------------------------------
 
-// The temporary file a signal handler removes if Ctrl-C or a kill stops us, so an
-// interrupted run leaves nothing behind either. Set while such a file exists.
-volatile std::sig_atomic_t tmpFileExists = 0;
-char tmpFilePath[4096];
-
-extern "C" void removeTmpFileAndDie(int sig) {
-  if (tmpFileExists) unlink(tmpFilePath);
-  std::signal(sig, SIG_DFL);
-  std::raise(sig);
-}
-
-// A file written under OUT.tmp-XXXXXX and renamed to OUT by commit(); dropped
-// without commit (an error), the temporary file is removed.
+// A file written under a temporary name (format::AtomicOutput) and renamed to its
+// path by commit(); dropped without commit (an error), the temporary is removed.
 class OutputFile {
  public:
-  OutputFile(const std::string& path, bool gzip) : path_(path), tmpPath_(path + ".tmp-XXXXXX") {
-    fd_ = mkstemp(tmpPath_.data());
-    if (fd_ < 0) fail("cannot create a file next to " + path_, errno);
-    if (tmpPath_.size() < sizeof tmpFilePath) {
-      std::memcpy(tmpFilePath, tmpPath_.c_str(), tmpPath_.size() + 1);
-      tmpFileExists = 1;
-      for (int sig : {SIGINT, SIGTERM, SIGHUP}) std::signal(sig, removeTmpFileAndDie);
-    }
-    // mkstemp makes the file private; give it the permissions a plain create would.
-    const mode_t mask = umask(0);
-    umask(mask);
-    fchmod(fd_, 0666 & ~mask);
+  OutputFile(const std::string& path, bool gzip) : atomic_(path, /*overwrite=*/true) {
+    const std::string& tmp = atomic_.tempPath();
+    fd_ = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd_ < 0) fail("cannot create " + tmp, errno);
     if (gzip) {
       gz_ = gzdopen(fd_, "wb");
       if (!gz_) {
         const int err = errno;
-        discard();
-        fail("cannot start a gzip stream in " + tmpPath_, err);
+        close();
+        fail("cannot start a gzip stream in " + tmp, err);
       }
       gzbuffer(gz_, 1u << 20);
     }
   }
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
-  ~OutputFile() {
-    if (!committed_) discard();
-  }
+  ~OutputFile() { close(); }
 
   void write(const void* data, size_t bytes) {
     const char* p = static_cast<const char*>(data);
     while (bytes > 0) {
       const size_t chunk = std::min<size_t>(bytes, size_t(1) << 30);
       if (gz_) {
-        if (gzwrite(gz_, p, unsigned(chunk)) != int(chunk)) failGzip("cannot write " + tmpPath_);
+        if (gzwrite(gz_, p, unsigned(chunk)) != int(chunk))
+          failGzip("cannot write " + atomic_.tempPath());
         p += chunk;
         bytes -= chunk;
       } else {
         const ssize_t n = ::write(fd_, p, chunk);
         if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) fail("cannot write " + tmpPath_, n < 0 ? errno : ENOSPC);
+        if (n <= 0) fail("cannot write " + atomic_.tempPath(), n < 0 ? errno : ENOSPC);
         p += n;
         bytes -= size_t(n);
       }
@@ -174,28 +134,22 @@ class OutputFile {
 
   void commit() {
     errno = 0;
-    const int rc = gz_ ? gzclose(gz_) : close(fd_);
+    const int rc = gz_ ? gzclose(gz_) : ::close(fd_);
     gz_ = nullptr;
     fd_ = -1;
-    if (rc != 0) fail("cannot finish " + tmpPath_, errno);
-    if (std::rename(tmpPath_.c_str(), path_.c_str()) != 0) {
-      fail("cannot rename " + tmpPath_ + " to " + path_, errno);
-    }
-    committed_ = true;
-    tmpFileExists = 0;
+    if (rc != 0) fail("cannot finish " + atomic_.tempPath(), errno);
+    atomic_.commit();
   }
 
  private:
-  void discard() {
+  void close() {
     if (gz_) {
       gzclose(gz_);
     } else if (fd_ >= 0) {
-      close(fd_);
+      ::close(fd_);
     }
     gz_ = nullptr;
     fd_ = -1;
-    unlink(tmpPath_.c_str());
-    tmpFileExists = 0;
   }
 
   [[noreturn]] static void fail(const std::string& what, int err) {
@@ -208,10 +162,9 @@ class OutputFile {
     throw IoError(what + ": " + message);
   }
 
-  std::string path_, tmpPath_;
+  format::AtomicOutput atomic_;  // removes the temporary unless committed
   int fd_ = -1;
   gzFile gz_ = nullptr;
-  bool committed_ = false;
 };
 
 // ---- Writing -------------------------------------------------------------------------
@@ -233,8 +186,7 @@ void writeSample(const Options& options) {
   std::vector<char> slabs[2];
   for (std::vector<char>& s : slabs) s.resize(spec.sliceBytes() * slabSlices);
   std::future<void> writing;  // after `out`, so it is waited for before out closes
-  const bool progress = !options.quiet && isatty(STDERR_FILENO);
-  int shown = -1;
+  tools::ProgressBar bar("octsample " + options.output, !options.quiet);
   for (uint32_t z = 0, i = 0; z < spec.dims.z; z += slabSlices, ++i) {
     const uint32_t nz = std::min(slabSlices, spec.dims.z - z);
     char* slab = slabs[i % 2].data();
@@ -242,20 +194,17 @@ void writeSample(const Options& options) {
     if (writing.valid()) writing.get();  // the other slab is free again; rethrows
     const size_t bytes = spec.sliceBytes() * nz;
     writing = std::async(std::launch::async, [&out, slab, bytes] { out.write(slab, bytes); });
-    const int percent = int(uint64_t(z + nz) * 100 / spec.dims.z);
-    if (progress && percent != shown) {
-      std::fprintf(stderr, "\roctsample: %3d%%", percent);
-      shown = percent;
-    }
+    bar.update(double(z + nz) / spec.dims.z);
   }
   if (writing.valid()) writing.get();
   out.commit();
-  if (progress) std::fprintf(stderr, "\r               \r");
+  bar.finish();
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  tools::removeOutputsOnSignal();
   if (argc > 1 && std::string_view(argv[1]) == "truth") return runTruth(argc - 1, argv + 1);
   CLI::App app{
       "Writes a synthetic volume as a raw or NIfTI-1 file.\n"
@@ -295,7 +244,7 @@ int main(int argc, char** argv) {
                        "'; expected knot, vessels, marschner-lobb (ml) or demo");
     }
     options.spec = defaultSpec(*kind);
-    if (!dimsText.empty()) options.spec.dims = parseDims(dimsText);
+    if (!dimsText.empty()) options.spec.dims = tools::parseDims(dimsText);
     options.spec.float32 = float32;
     options.spec.seed = seed;
     writeSample(options);

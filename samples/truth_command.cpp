@@ -1,11 +1,10 @@
 // octsample truth: flags to TruthOptions, one render, one image out.
 #include <CLI/CLI.hpp>
-#include <cmath>
 #include <cstdio>
-#include <sstream>
 #include <string>
 #include <vector>
 
+#include "common/number_list.h"
 #include "format/error.h"
 #include "lib/image/image.h"
 #include "samples/analytic_truth.h"
@@ -22,21 +21,6 @@ struct TruthArgs {
   bool noShading = false, quiet = false;
 };
 
-// "WxH", each side a whole number in 1..16384.
-void parseSize(const std::string& text, CameraSpec& camera) {
-  std::string s = text;
-  for (char& c : s)
-    if (c == 'x' || c == ',') c = ' ';
-  std::istringstream is(s);
-  double w = 0, h = 0;
-  std::string rest;
-  if (!(is >> w >> h) || (is >> rest) || w != std::floor(w) || h != std::floor(h) || w < 1 ||
-      h < 1 || w > 16384 || h > 16384)
-    throw UsageError("--size '" + text + "': expected WxH, each a whole number in 1..16384");
-  camera.width = uint32_t(w);
-  camera.height = uint32_t(h);
-}
-
 TruthOptions optionsFrom(const TruthArgs& a) {
   TruthOptions o;
   const auto kind = parseSampleKind(a.kind);
@@ -45,7 +29,7 @@ TruthOptions optionsFrom(const TruthArgs& a) {
   if (*kind != SampleKind::kMarschnerLobb)
     throw UsageError(std::string("no analytic truth for ") + sampleKindName(*kind) +
                      "; only marschner-lobb (ml) has one");
-  if (!a.dims.empty()) o.volume.dims = parseDims(a.dims);
+  if (!a.dims.empty()) o.volume.dims = tools::parseDims(a.dims);
   if (a.type != "uint8" && a.type != "float32")
     throw UsageError("--type '" + a.type + "': expected uint8 or float32");
   o.volume.float32 = a.type == "float32";
@@ -58,7 +42,9 @@ TruthOptions optionsFrom(const TruthArgs& a) {
     o.transferFunction =
         TransferFunction::preset(a.preset.empty() ? "surface" : a.preset, range.lo, range.hi);
   }
-  parseSize(a.size, o.camera);
+  const glm::u32vec2 size = tools::parseImageSize(a.size);
+  o.camera.width = size.x;
+  o.camera.height = size.y;
   if (uint64_t(o.camera.width) * uint64_t(a.supersample) > 16384 ||
       uint64_t(o.camera.height) * uint64_t(a.supersample) > 16384)
     throw UsageError("--size '" + a.size + "' times --supersample exceeds 16384 pixels a side");

@@ -27,6 +27,7 @@ add_executable(octvol_tests
   shade/gradient_test.cpp
   shade/lighting_test.cpp
   rc/renderer_test.cpp
+  render/render_job_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp
@@ -38,7 +39,7 @@ add_executable(octvol_tests
   hardening/bad_cli_test.cpp
   fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_samples octvol_fuzz_entries octvol_warnings
+target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_render octvol_samples octvol_fuzz_entries octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
 target_compile_definitions(octvol_tests PRIVATE
   OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin"

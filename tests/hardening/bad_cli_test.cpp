@@ -146,6 +146,8 @@ TEST(BadCommandLines, EveryFlagFailsWithItsCodeNamesItselfAndLeavesNothing) {
       {"--frames 0", "--frames", render({"--frames", "0"}), png, 1},
       {"--orbit inf", "--orbit", render({"--frames", "2", "--orbit", "inf"}), out + "/x_0000.png", 1},
       {"--threads negative", "--threads", render({"--threads", "-1"}), png, 1},
+      {"--memory zero", "--memory", render({"--memory", "0"}), png, 1},
+      {"--memory inf", "--memory", render({"--memory", "inf"}), png, 1},
       {"--stats-json under a file", "--stats-json", render({"--stats-json", "/etc/passwd/s.json"}), png, 4},
       {"--stats-json no folder", "--stats-json", render({"--stats-json", out + "/no/s.json"}), png, 4},
       {"info: no file", "file", {"info"}, "", 1},

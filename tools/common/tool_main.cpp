@@ -18,10 +18,14 @@ void onSignal(int sig) {
 }
 }  // namespace
 
-int runTool(const char* tool, const std::function<int()>& body) {
+void removeOutputsOnSignal() {
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   std::signal(SIGHUP, onSignal);
+}
+
+int runTool(const char* tool, const std::function<int()>& body) {
+  removeOutputsOnSignal();
   auto fail = [tool](int code, const char* what) {
     std::fprintf(stderr, "%s: error: %s\n", tool, what);
     return code;

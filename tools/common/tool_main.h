@@ -21,8 +21,13 @@ inline constexpr const char* kExitCodeHelp =
     "3 damaged or unknown .octv file, 4 I/O error, 5 internal error.";
 
 // Runs body; turns octvol's exceptions into "<tool>: error: <message>" and the exit
-// code above. Installs SIGINT/SIGTERM handlers that remove pending temporaries.
+// code above. Installs the handlers of removeOutputsOnSignal().
 int runTool(const char* tool, const std::function<int()>& body);
+
+// Installs SIGINT, SIGTERM and SIGHUP handlers that remove every pending temporary
+// (format::AtomicOutput) and then end the process by the same signal, so that an
+// interrupted run leaves no partial output behind.
+void removeOutputsOnSignal();
 
 // The command line as one string, for provenance.
 std::string joinArgs(int argc, char** argv);

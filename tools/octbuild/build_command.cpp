@@ -1,63 +1,35 @@
 // octbuild INPUT -o OUT: flags to BuildOptions, one call to buildOctreeVolume().
-#include <sys/resource.h>
 #include <tbb/global_control.h>
 
 #include <cstdio>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
+#include "common/number_list.h"
 #include "common/progress_bar.h"
-#include "common/text_output.h"
 #include "format/error.h"
 #include "format/voxel_type.h"
+#include "lib/util/peak_rss.h"
+#include "lib/util/text_file.h"
 #include "octbuild/commands.h"
 
 namespace octvol::tools {
 
 namespace {
 
-// "181x217x181" or "181,217,181".
-glm::u32vec3 parseDims(const std::string& text) {
-  std::string s = text;
-  for (char& c : s)
-    if (c == 'x' || c == 'X' || c == ',') c = ' ';
-  std::istringstream is(s);
-  long long v[3];
-  std::string rest;
-  if (!(is >> v[0] >> v[1] >> v[2]) || (is >> rest))
-    throw UsageError("--dims '" + text + "': expected X,Y,Z (e.g. 128,128,84 or 128x128x84)");
-  for (long long d : v)
-    if (d <= 0 || d > (1ll << 31))
-      throw UsageError("--dims '" + text + "': each dimension must lie in 1..2^31");
-  return {uint32_t(v[0]), uint32_t(v[1]), uint32_t(v[2])};
-}
-
 glm::dvec3 parseSpacing(const std::string& text) {
-  std::string s = text;
-  for (char& c : s)
-    if (c == 'x' || c == ',') c = ' ';
-  std::istringstream is(s);
-  double v[3];
-  std::string rest;
-  if (!(is >> v[0] >> v[1] >> v[2]) || (is >> rest))
+  const auto v = readRealList(text);
+  if (!v || v->size() != 3)
     throw UsageError("--spacing '" + text + "': expected X,Y,Z (e.g. 0.7,0.7,1.25)");
-  for (double d : v)
-    if (!(d > 0) || !std::isfinite(d))
+  for (double d : *v)
+    if (!(d > 0))
       throw UsageError("--spacing '" + text + "': each spacing must be a positive number");
-  return {v[0], v[1], v[2]};
+  return {(*v)[0], (*v)[1], (*v)[2]};
 }
 
 int log2Exact(int v, const char* flag) {
   for (int k = 0; k < 31; ++k)
     if ((1 << k) == v) return k;
   throw UsageError(std::string(flag) + " " + std::to_string(v) + " is not a power of two");
-}
-
-double peakRssMiB() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return double(ru.ru_maxrss) / 1024.0;
 }
 
 nlohmann::json reportJson(const BuildReport& r, const std::string& input, const std::string& out) {

@@ -1,115 +1,65 @@
-// octrender render: one call to build a Renderer, one render() per frame.
+// octrender render: flags to RenderOptions, one call to renderFrames().
 #include "octrender/render_command.h"
 
-#include <sys/resource.h>
-#include <tbb/global_control.h>
-
+#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
-#include <nlohmann/json.hpp>
-#include <sstream>
 
-#include "common/text_output.h"
+#include "common/number_list.h"
+#include "common/progress_bar.h"
 #include "format/error.h"
-#include "format/reader.h"
-#include "lib/image/downsample.h"
-#include "lib/image/image.h"
-#include "lib/image/metrics.h"
-#include "lib/rc/renderer.h"
-#include "lib/tm/tm_renderer.h"
-#include "octrender/frame_report.h"
+#include "lib/render/render_job.h"
 
 namespace octvol::tools {
 
 namespace {
 
-std::vector<double> parseNumbers(const std::string& text, size_t n, const std::string& flag) {
-  std::string s = text;
-  for (char& c : s)
-    if (c == ',' || c == 'x' || c == ':') c = ' ';
-  std::istringstream is(s);
-  std::vector<double> v;
-  double d;
-  while (is >> d) v.push_back(d);
-  std::string rest;
-  is.clear();
-  if (v.size() != n || (is >> rest))
-    throw UsageError(flag + " '" + text + "': expected " + std::to_string(n) + " numbers");
-  for (double x : v)
-    if (!std::isfinite(x)) throw UsageError(flag + " '" + text + "': numbers must be finite");
-  return v;
-}
-
-// "out.png" -> "out_0003.png" for frame 3 of several.
-std::string framePath(const std::string& output, int frame, int frames) {
-  if (frames == 1) return output;
-  std::filesystem::path p(output);
-  char num[16];
-  std::snprintf(num, sizeof(num), "_%04d", frame);
-  return (p.parent_path() / (p.stem().string() + num + p.extension().string())).string();
-}
-
-double peakRssMiB() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return double(ru.ru_maxrss) / 1024.0;
-}
-
-bool isTextureMapping(const RenderArgs& a) { return a.method == "tm" || a.method == "tm-brute"; }
-
-// The flags that choose the renderer and what it draws; for tm, the raycaster's
-// setup that TmSetup copies. Throws UsageError.
-RenderSetup setupFromArgs(const RenderArgs& a, const format::FileHeader& h) {
-  RenderSetup setup;
-  const bool tm = isTextureMapping(a);
-  if (a.method == "rc" || tm)
-    setup.method = RcMethod::kTemplate;
-  else if (a.method == "rc-brute")
-    setup.method = RcMethod::kBrute;
-  else if (a.method == "reference")
-    setup.method = RcMethod::kReference;
-  else
+// The flags that choose the renderer and what it draws. Throws UsageError.
+void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
+  const std::optional<RenderMethod> method = renderMethodNamed(a.method);
+  if (!method)
     throw UsageError("--method '" + a.method +
                      "': expected rc, rc-brute, reference, tm or tm-brute");
+  o.method = *method;
+  const bool tm = isTextureMapping(o.method);
   if (!tm && (a.textureMemoryMB != 0 || a.textureFormat != "rgba8"))
     throw UsageError("--texture-memory and --texture-format apply to --method tm or tm-brute only");
   if (!(a.textureMemoryMB >= 0) || a.textureMemoryMB > 1e9)
     throw UsageError("--texture-memory must be 0 (unlimited) or a positive number of MB");
-  if (a.textureFormat != "rgba16" && a.textureFormat != "rgba8" && a.textureFormat != "value")
+  o.textureMemoryMB = a.textureMemoryMB;
+  if (a.textureFormat == "rgba8")
+    o.textureFormat = TextureFormat::kRgba8;
+  else if (a.textureFormat == "rgba16")
+    o.textureFormat = TextureFormat::kRgba16;
+  else if (a.textureFormat == "value")
+    o.textureFormat = TextureFormat::kValue;
+  else
     throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8, rgba16 or value");
   if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
   if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
-  setup.transferFunction = !a.tf.empty()
-                               ? TransferFunction::load(a.tf)
-                               : TransferFunction::preset(a.preset.empty() ? "surface" : a.preset,
-                                                          h.valueMin, h.valueMax);
-  setup.selection = a.selection;
+  o.transferFunctionFile = a.tf;
+  if (!a.preset.empty()) o.preset = a.preset;
+  o.selection = a.selection;
   if (a.gradient == "zh")
-    setup.gradient = GradientOperator::kZuckerHummel;
+    o.gradient = GradientOperator::kZuckerHummel;
   else if (a.gradient == "central")
-    setup.gradient = GradientOperator::kCentralDifference;
+    o.gradient = GradientOperator::kCentralDifference;
   else
     throw UsageError("--gradient '" + a.gradient + "': expected zh or central");
   if (!a.subvolume.empty()) {
     const auto v = parseNumbers(a.subvolume, 6, "--subvolume");
-    setup.subvolumeLo = glm::ivec3(int(v[0]), int(v[1]), int(v[2]));
-    setup.subvolumeHi = glm::ivec3(int(v[3]), int(v[4]), int(v[5]));
+    o.subvolumeLo = glm::ivec3(int(v[0]), int(v[1]), int(v[2]));
+    o.subvolumeHi = glm::ivec3(int(v[3]), int(v[4]), int(v[5]));
   }
-  return setup;
+  if (a.memoryMB) o.memoryMB = *a.memoryMB;
 }
 
 // The view and frame flags, at the output size (before --supersample).
 FrameOptions frameFromArgs(const RenderArgs& a) {
   FrameOptions frame;
-  const auto size = parseNumbers(a.size, 2, "--size");
-  if (size[0] != std::floor(size[0]) || size[1] != std::floor(size[1]))
-    throw UsageError("--size '" + a.size + "': width and height must be whole numbers");
-  if (size[0] < 1 || size[1] < 1 || size[0] > 16384 || size[1] > 16384)
-    throw UsageError("--size '" + a.size + "': each side must lie in 1..16384");
-  frame.camera.width = uint32_t(size[0]);
-  frame.camera.height = uint32_t(size[1]);
+  const glm::u32vec2 size = parseImageSize(a.size);
+  frame.camera.width = size.x;
+  frame.camera.height = size.y;
   frame.camera.azimuthDeg = a.azimuth;
   frame.camera.elevationDeg = a.elevation;
   frame.camera.rollDeg = a.roll;
@@ -135,30 +85,49 @@ FrameOptions frameFromArgs(const RenderArgs& a) {
   return frame;
 }
 
-// The texture mapper's setup: the raycaster's choices plus the texture flags.
-TmSetup tmSetupFrom(const RenderArgs& a, const RenderSetup& setup) {
-  TmSetup ts;
-  ts.method = a.method == "tm" ? TmMethod::kTemplate : TmMethod::kBrute;
-  ts.transferFunction = setup.transferFunction;
-  ts.selection = setup.selection;
-  ts.gradient = setup.gradient;
-  ts.subvolumeLo = setup.subvolumeLo;
-  ts.subvolumeHi = setup.subvolumeHi;
-  ts.textureMemory = uint64_t(a.textureMemoryMB * 1048576.0);
-  ts.textureFormat = a.textureFormat == "rgba8"    ? TextureFormat::kRgba8
-                     : a.textureFormat == "rgba16" ? TextureFormat::kRgba16
-                                                   : TextureFormat::kValue;
-  ts.threads = a.threads;
-  return ts;
+RenderOptions optionsFromArgs(const RenderArgs& a) {
+  if (a.frames < 1 || a.frames > 100000) throw UsageError("--frames must lie in 1..100000");
+  if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
+  if (a.supersample < 1 || a.supersample > 8) throw UsageError("--supersample must lie in 1..8");
+  if (a.memoryMB && !(*a.memoryMB > 0 && *a.memoryMB <= 1e9))
+    throw UsageError("--memory must be a positive number of MiB, at most 1e9");
+  RenderOptions o;
+  o.file = a.file;
+  o.output = a.output;
+  setupFromArgs(a, o);
+  o.frame = frameFromArgs(a);
+  const int n = a.supersample;
+  if (o.frame.camera.width * n > 16384 || o.frame.camera.height * n > 16384)
+    throw UsageError("--size '" + a.size + "' times --supersample " + std::to_string(n) +
+                     " exceeds 16384 pixels a side");
+  o.frames = a.frames;
+  o.orbitDeg = a.orbit;
+  o.supersample = n;
+  o.compare = a.compare;
+  o.compareReference = a.compareReference;
+  o.stats = a.stats;
+  o.statsJson = a.statsJson;
+  o.threads = a.threads;
+  o.quiet = a.quiet;
+  return o;
 }
 
-void checkImageExtension(const std::string& output) {
-  std::string e;
-  for (char c : std::filesystem::path(output).extension().string())
-    e += char(std::tolower(static_cast<unsigned char>(c)));
-  if (e != ".png" && e != ".tif" && e != ".tiff" && e != ".exr")
-    throw UsageError("-o " + output + ": the extension must be .png, .tif, .tiff or .exr");
-}
+// On a terminal, once a run has taken a second: frames done of N, and while the
+// first frame loads its data, that it does.
+class FrameProgressBar final : public RenderProgress {
+ public:
+  FrameProgressBar(const std::string& output, bool enabled)
+      : bar_("octrender " + output, enabled, std::chrono::seconds(1)) {}
+  void framesDone(int done, int total) override {
+    bar_.update(double(done) / total,
+                done == 0 ? std::string("loading data")
+                          : std::to_string(done) + " of " + std::to_string(total) + " frames");
+  }
+  void stepAside() override { bar_.clear(); }
+
+ private:
+  ProgressBar bar_;
+};
 
 }  // namespace
 
@@ -208,6 +177,10 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                   "tm: texture memory budget in MB, least recently used blocks evicted\n"
                   "(default 0: unlimited)")
       ->capture_default_str();
+  cmd->add_option("--memory", a.memoryMB,
+                  "brick cache budget in MiB: decompressed bricks and their gradients are kept\n"
+                  "up to this, least recently used evicted; default: a share of physical\n"
+                  "memory (printed by --stats)");
   cmd->add_option("--texture-format", a.textureFormat,
                   "tm: rgba8 or rgba16, classified colours interpolated (the paper's\n"
                   "pre-classification; rgba16 has finer opacities), or value: voxel values\n"
@@ -235,129 +208,13 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
 }
 
 int runRender(const RenderArgs& a) {
-  if (a.frames < 1 || a.frames > 100000) throw UsageError("--frames must lie in 1..100000");
-  if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
-  if (a.supersample < 1 || a.supersample > 8) throw UsageError("--supersample must lie in 1..8");
-  // Paths written at the end are checked now, so that a bad one costs no rendering.
-  if (!a.statsJson.empty()) checkWritable(a.statsJson, "--stats-json");
-  std::unique_ptr<tbb::global_control> threads;
-  if (a.threads > 0)
-    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                    size_t(a.threads));
-  const auto t0 = std::chrono::steady_clock::now();
-  auto file = format::OctvFile::open(a.file);
-  const double openSeconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  const format::FileHeader& h = file->header();
-  const RenderSetup setup = setupFromArgs(a, h);
-  const bool tm = isTextureMapping(a);
-  FrameOptions frame = frameFromArgs(a);
-  // Supersampling: N times the pixels over the same view; makeViewGrid shrinks the
-  // pixel by N, so the N x N sub-pixel centres average to the output pixel's centre.
-  const int n = a.supersample;
-  if (frame.camera.width * n > 16384 || frame.camera.height * n > 16384)
-    throw UsageError("--size '" + a.size + "' times --supersample " + std::to_string(n) +
-                     " exceeds 16384 pixels a side");
-  Image compareTo;
-  if (!a.compare.empty()) {
-    compareTo = readImage(a.compare);
-    if (compareTo.width() != frame.camera.width || compareTo.height() != frame.camera.height)
-      throw UsageError("--compare " + a.compare + " is " + std::to_string(compareTo.width()) + "x" +
-                       std::to_string(compareTo.height()) + " but the frames are " +
-                       std::to_string(frame.camera.width) + "x" +
-                       std::to_string(frame.camera.height) + " (--size)");
-  }
-  frame.camera.width *= uint32_t(n);
-  frame.camera.height *= uint32_t(n);
-  frame.camera.pan *= double(n);
-  // Checked before the (possibly long) setup.
-  checkImageExtension(a.output);
-
-  // One of two renderers; the frame loop below is the same for both.
-  std::unique_ptr<Renderer> rc;
-  std::unique_ptr<TmRenderer> tmr;
-  if (tm) {
-    tmr = std::make_unique<TmRenderer>(*file, tmSetupFrom(a, setup));
-  } else {
-    rc = std::make_unique<Renderer>(*file, setup);
-  }
-  const SetupStats& ss = tm ? tmr->setupStats() : rc->setupStats();
-  if (!a.quiet && (a.stats || ss.selectionNote.find("derived") != std::string::npos))
-    std::fprintf(stderr, "octrender: %s\n", ss.selectionNote.c_str());
-  // The accuracy yardstick: the whole-volume raycaster with the same settings.
-  std::unique_ptr<Renderer> reference;
-  if (a.compareReference || (tm && a.stats)) {
-    RenderSetup rs = setup;
-    rs.method = RcMethod::kReference;
-    reference = std::make_unique<Renderer>(*file, rs);
-  }
-  const bool print = a.stats && !a.quiet;
-
-  nlohmann::json frames = nlohmann::json::array();
-  Image img, truth, rendered;  // rendered: the supersampled frame before downsampling
-  uint64_t templateBytes = 0;
-  for (int f = 0; f < a.frames; ++f) {
-    FrameOptions fr = frame;
-    fr.camera.azimuthDeg = a.azimuth + a.orbit * f / a.frames;
-    nlohmann::json j;
-    if (tm) {
-      TmFrameStats st;
-      tmr->render(fr, n > 1 ? rendered : img, &st);
-      templateBytes = st.templateBytes;
-      j = frameJson(st);
-      if (print) printFrame(f, st);
-    } else {
-      FrameStats st;
-      rc->render(fr, n > 1 ? rendered : img, &st);
-      templateBytes = st.templateBytes;
-      j = frameJson(st);
-      if (print) printFrame(f, st);
-    }
-    if (n > 1) img = downsample(rendered, n);
-    writeImage(img, framePath(a.output, f, a.frames));
-    if (reference) {
-      // The truth marches every ray to its end, as texture mapping does.
-      FrameOptions all = fr;
-      all.earlyTermination = false;
-      reference->render(all, n > 1 ? rendered : truth);
-      if (n > 1) truth = downsample(rendered, n);
-      reportDifference(j, "reference", f, "the reference raycaster", compareImages(img, truth),
-                       !a.quiet && (a.stats || a.compareReference));
-    }
-    if (!a.compare.empty())
-      reportDifference(j, "compare", f, a.compare, compareImages(img, compareTo), !a.quiet);
-    frames.push_back(j);
-  }
-  if (print)
-    std::printf(
-        "setup: open %.2f ms, selection %.2f ms, extract %.2f ms (%llu bricks, %.1f MiB "
-        "decompressed; %llu blocks, %.1f MiB held%s); peak RSS %.0f MiB\n",
-        1e3 * openSeconds, 1e3 * ss.openSeconds, 1e3 * ss.extract.seconds,
-        (unsigned long long)ss.extract.bricksDecompressed,
-        double(ss.extract.bytesDecompressed) / 1048576.0, (unsigned long long)ss.blocks,
-        double(ss.extract.bytesHeld) / 1048576.0,
-        tm ? (", " + std::to_string(tmr->textureBytes() >> 20) + " MiB of textures").c_str() : "",
-        peakRssMiB());
-  if (!a.statsJson.empty()) {
-    nlohmann::json j = {{"file", a.file},
-                        {"method", a.method},
-                        {"selection", ss.selectionNote},
-                        {"open_ms", 1e3 * openSeconds},
-                        {"extract_ms", 1e3 * ss.extract.seconds},
-                        {"bricks_decompressed", ss.extract.bricksDecompressed},
-                        {"bytes_decompressed", ss.extract.bytesDecompressed},
-                        {"blocks", ss.blocks},
-                        {"bytes_held", ss.extract.bytesHeld},
-                        {"peak_rss_mib", peakRssMiB()},
-                        {"supersample", n},
-                        {"octree_bytes", h.nodes.bytes},
-                        {"image_bytes", uint64_t(frame.camera.width) * frame.camera.height * 16},
-                        {"template_bytes", templateBytes},
-                        {"frames", frames}};
-    if (tm) j["texture_bytes"] = tmr->textureBytes();
-    writeTextAtomically(a.statsJson, j.dump(2) + "\n");
-  }
+  const RenderOptions options = optionsFromArgs(a);
+  FrameProgressBar progress(a.output, !a.quiet);
+  RenderConsole console;
+  console.out = stdout;
+  console.note = [](const std::string& s) { std::fprintf(stderr, "octrender: %s\n", s.c_str()); };
+  console.progress = &progress;
+  renderFrames(options, console);
   return 0;
 }
 

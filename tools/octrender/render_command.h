@@ -1,7 +1,8 @@
-// octrender render FILE -o IMAGE: flags to RenderSetup/FrameOptions, frames out.
+// octrender render FILE -o IMAGE: flags to RenderOptions, one call to renderFrames().
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,7 @@ struct RenderArgs {
   std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba8";
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
   double textureMemoryMB = 0;
+  std::optional<double> memoryMB;  // --memory; unset: the default budget
   int frames = 1, threads = 0;
   int supersample = 1;  // render at N times the size, then box-filter down
   std::string compare;  // an image to measure each frame against

@@ -1,12 +1,11 @@
-#include "common/text_output.h"
+#include "lib/util/text_file.h"
 
-#include <cstdio>
 #include <fstream>
 
 #include "format/atomic_output.h"
 #include "format/error.h"
 
-namespace octvol::tools {
+namespace octvol {
 
 void checkWritable(const std::string& path, const std::string& flag) {
   try {
@@ -26,4 +25,4 @@ void writeTextAtomically(const std::string& path, const std::string& text) {
   out.commit();
 }
 
-}  // namespace octvol::tools
+}  // namespace octvol

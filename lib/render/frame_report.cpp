@@ -1,0 +1,142 @@
+#include "lib/render/frame_report.h"
+
+#include <cmath>
+
+#include "lib/util/peak_rss.h"
+
+namespace octvol {
+
+namespace {
+
+using ull = unsigned long long;
+
+// ---- One frame's record ----------------------------------------------------------
+
+nlohmann::json frameJson(const FrameStats& st) {
+  return {{"wall_ms", 1e3 * st.wallSeconds},
+          {"template_ms", 1e3 * st.templateSeconds},
+          {"projection_cpu_ms", 1e3 * st.projectionSeconds},
+          {"sampling_cpu_ms", 1e3 * st.samplingSeconds},
+          {"blocks_projected", st.blocksProjected},
+          {"blocks_skipped_opaque", st.blocksSkipped},
+          {"samples", st.samples},
+          {"template_bytes", st.templateBytes},
+          {"threads", st.threads},
+          {"extract_ms", 1e3 * st.extractSeconds},
+          {"blocks_extracted", st.blocksExtracted},
+          {"bytes_decompressed", st.bytesDecompressed}};
+}
+
+nlohmann::json frameJson(const TmFrameStats& st) {
+  return {{"wall_ms", 1e3 * st.wallSeconds},
+          {"template_ms", 1e3 * st.templateSeconds},
+          {"pasting_ms", 1e3 * st.pastingSeconds},
+          {"bind_blend_ms", 1e3 * st.bindBlendSeconds},
+          {"upload_ms", 1e3 * st.uploadSeconds},
+          {"classify_ms", 1e3 * st.classifySeconds},
+          {"readback_ms", 1e3 * st.readbackSeconds},
+          {"blocks_drawn", st.blocksDrawn},
+          {"polygons", st.polygons},
+          {"vertices", st.vertices},
+          {"binds", st.binds},
+          {"uploads", st.uploads},
+          {"evictions", st.evictions},
+          {"resident_bytes", st.residentBytes},
+          {"template_bytes", st.templateBytes},
+          {"extract_ms", 1e3 * st.extractSeconds},
+          {"blocks_extracted", st.blocksExtracted},
+          {"bytes_decompressed", st.bytesDecompressed},
+          {"blocks_classified", st.blocksClassified}};
+}
+
+void printFrame(const RenderConsole& console, int f, const FrameStats& st) {
+  console.print(
+      "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
+      "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples\n",
+      f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
+      1e3 * st.samplingSeconds, st.threads, ull(st.blocksProjected), ull(st.blocksSkipped),
+      ull(st.samples));
+}
+
+void printFrame(const RenderConsole& console, int f, const TmFrameStats& st) {
+  console.print(
+      "frame %d: %.2f ms wall; template %.3f ms, pasting %.2f ms, binding and blending %.2f "
+      "ms, upload %.2f ms, classification %.2f ms, readback %.2f ms; %llu blocks, %llu "
+      "polygons; %llu binds, %llu uploads, %llu evictions, %.1f MiB resident\n",
+      f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.pastingSeconds,
+      1e3 * st.bindBlendSeconds, 1e3 * st.uploadSeconds, 1e3 * st.classifySeconds,
+      1e3 * st.readbackSeconds, ull(st.blocksDrawn), ull(st.polygons), ull(st.binds),
+      ull(st.uploads), ull(st.evictions), double(st.residentBytes) / 1048576.0);
+}
+
+}  // namespace
+
+// ---- The run ---------------------------------------------------------------------
+
+std::optional<std::string> selectionRemark(const SetupStats& setup, bool stats) {
+  if (stats || setup.selectionNote.find("derived") != std::string::npos) return setup.selectionNote;
+  return std::nullopt;
+}
+
+FrameReport::FrameReport(const RenderConsole& console, bool printFrames)
+    : console_(console), printFrames_(printFrames) {}
+
+void FrameReport::addFrame(int frame, const FrameStats& stats) {
+  frame_ = frame;
+  templateBytes_ = stats.templateBytes;
+  frames_.push_back(frameJson(stats));
+  if (printFrames_) printFrame(console_, frame, stats);
+}
+
+void FrameReport::addFrame(int frame, const TmFrameStats& stats) {
+  frame_ = frame;
+  templateBytes_ = stats.templateBytes;
+  frames_.push_back(frameJson(stats));
+  if (printFrames_) printFrame(console_, frame, stats);
+}
+
+void FrameReport::addDifference(const std::string& prefix, const std::string& what,
+                                const ImageDifference& d, bool print) {
+  nlohmann::json& record = frames_.back();
+  record[prefix + "_rmse"] = d.rmse;
+  record[prefix + "_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
+  record[prefix + "_ssim"] = d.ssim;
+  record[prefix + "_max_abs"] = d.maxAbs;
+  if (print)
+    console_.print(
+        "frame %d against %s: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, largest difference %.4f\n",
+        frame_, what.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs);
+}
+
+void FrameReport::printSetup(const RunFigures& run, const SetupStats& ss) const {
+  const std::string textures =
+      run.textureBytes ? ", " + std::to_string(*run.textureBytes >> 20) + " MiB of textures" : "";
+  console_.print(
+      "setup: open %.2f ms, selection %.2f ms, extract %.2f ms (%llu bricks, %.1f MiB "
+      "decompressed; %llu blocks, %.1f MiB held%s); peak RSS %.0f MiB\n",
+      1e3 * run.openSeconds, 1e3 * ss.openSeconds, 1e3 * ss.extract.seconds,
+      ull(ss.extract.bricksDecompressed), double(ss.extract.bytesDecompressed) / 1048576.0,
+      ull(ss.blocks), double(ss.extract.bytesHeld) / 1048576.0, textures.c_str(), peakRssMiB());
+}
+
+nlohmann::json FrameReport::json(const RunFigures& run, const SetupStats& ss) const {
+  nlohmann::json j = {{"file", run.file},
+                      {"method", run.method},
+                      {"selection", ss.selectionNote},
+                      {"open_ms", 1e3 * run.openSeconds},
+                      {"extract_ms", 1e3 * ss.extract.seconds},
+                      {"bricks_decompressed", ss.extract.bricksDecompressed},
+                      {"bytes_decompressed", ss.extract.bytesDecompressed},
+                      {"blocks", ss.blocks},
+                      {"bytes_held", ss.extract.bytesHeld},
+                      {"peak_rss_mib", peakRssMiB()},
+                      {"supersample", run.supersample},
+                      {"octree_bytes", run.octreeBytes},
+                      {"image_bytes", run.imageBytes},
+                      {"template_bytes", templateBytes_},
+                      {"frames", frames_}};
+  if (run.textureBytes) j["texture_bytes"] = *run.textureBytes;
+  return j;
+}
+
+}  // namespace octvol

@@ -1,0 +1,62 @@
+// A render run's report: one record per frame (its --stats line printed as it
+// comes), the comparisons against images, and the summary at the end (the setup
+// line and the stats JSON). Every read of the renderers' statistics (SetupStats,
+// FrameStats, TmFrameStats) is in frame_report.cpp, so that a change to those
+// structs is a change to one file.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "lib/image/metrics.h"
+#include "lib/rc/renderer.h"
+#include "lib/render/render_console.h"
+#include "lib/tm/tm_renderer.h"
+
+namespace octvol {
+
+// The summary's figures that do not come from the renderer's statistics.
+struct RunFigures {
+  std::string file;
+  std::string method;                    // renderMethodName()
+  double openSeconds = 0;                // opening the .octv file
+  int supersample = 1;                   // the factor
+  uint64_t octreeBytes = 0;              // the node table
+  uint64_t imageBytes = 0;               // the float image rendered into (the supersampled one)
+  std::optional<uint64_t> textureBytes;  // texture mapping: classified texture data held
+};
+
+// The remark on the selection a renderer took, when there is one to make: always
+// with `stats`, else only when the selection was derived (none stored fits).
+std::optional<std::string> selectionRemark(const SetupStats& setup, bool stats);
+
+class FrameReport {
+ public:
+  // With `printFrames`, each frame's --stats line goes to `console` (which must
+  // outlive the report).
+  FrameReport(const RenderConsole& console, bool printFrames);
+
+  // Starts the record of frame `frame`.
+  void addFrame(int frame, const FrameStats& stats);
+  void addFrame(int frame, const TmFrameStats& stats);
+  // Adds <prefix>_rmse, _psnr_db (999 for identical images), _ssim and _max_abs to
+  // the last frame's record, and, when `print`, prints "frame N against <what>: ...".
+  void addDifference(const std::string& prefix, const std::string& what, const ImageDifference& d,
+                     bool print);
+
+  // The "setup: ..." line: opening, selection and extraction, peak memory.
+  void printSetup(const RunFigures& run, const SetupStats& setup) const;
+  // The stats JSON: the run's figures, the setup's, and every frame's record.
+  nlohmann::json json(const RunFigures& run, const SetupStats& setup) const;
+
+ private:
+  const RenderConsole& console_;
+  bool printFrames_;
+  int frame_ = -1;  // the last frame added
+  nlohmann::json frames_ = nlohmann::json::array();
+  uint64_t templateBytes_ = 0;  // the last frame's
+};
+
+}  // namespace octvol

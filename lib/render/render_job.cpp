@@ -1,0 +1,172 @@
+#include "lib/render/render_job.h"
+
+#include <tbb/global_control.h>
+
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "format/error.h"
+#include "format/reader.h"
+#include "lib/image/downsample.h"
+#include "lib/image/image.h"
+#include "lib/image/metrics.h"
+#include "lib/rc/renderer.h"
+#include "lib/render/frame_report.h"
+#include "lib/render/supersample.h"
+#include "lib/tm/tm_renderer.h"
+#include "lib/util/text_file.h"
+
+namespace octvol {
+
+namespace {
+
+// "out.png" -> "out_0003.png" for frame 3 of several.
+std::string framePath(const std::string& output, int frame, int frames) {
+  if (frames == 1) return output;
+  std::filesystem::path p(output);
+  char num[16];
+  std::snprintf(num, sizeof(num), "_%04d", frame);
+  return (p.parent_path() / (p.stem().string() + num + p.extension().string())).string();
+}
+
+void checkImageExtension(const std::string& output) {
+  std::string e;
+  for (char c : std::filesystem::path(output).extension().string())
+    e += char(std::tolower(static_cast<unsigned char>(c)));
+  if (e != ".png" && e != ".tif" && e != ".tiff" && e != ".exr")
+    throw UsageError("-o " + output + ": the extension must be .png, .tif, .tiff or .exr");
+}
+
+// The raycaster's setup; for texture mapping, the choices TmSetup copies. Loads the
+// transfer function (a preset spans the file's value range).
+RenderSetup renderSetup(const RenderOptions& o, const format::FileHeader& h) {
+  RenderSetup setup;
+  setup.method = o.method == RenderMethod::kRcBrute     ? RcMethod::kBrute
+                 : o.method == RenderMethod::kReference ? RcMethod::kReference
+                                                        : RcMethod::kTemplate;
+  setup.transferFunction = !o.transferFunctionFile.empty()
+                               ? TransferFunction::load(o.transferFunctionFile)
+                               : TransferFunction::preset(o.preset, h.valueMin, h.valueMax);
+  setup.selection = o.selection;
+  setup.gradient = o.gradient;
+  setup.subvolumeLo = o.subvolumeLo;
+  setup.subvolumeHi = o.subvolumeHi;
+  setup.memoryBudget = uint64_t(o.memoryMB * 1048576.0);
+  return setup;
+}
+
+// The texture mapper's setup: the raycaster's choices plus the texture options.
+TmSetup tmSetup(const RenderOptions& o, const RenderSetup& setup) {
+  TmSetup ts;
+  ts.method = o.method == RenderMethod::kTm ? TmMethod::kTemplate : TmMethod::kBrute;
+  ts.transferFunction = setup.transferFunction;
+  ts.selection = setup.selection;
+  ts.gradient = setup.gradient;
+  ts.subvolumeLo = setup.subvolumeLo;
+  ts.subvolumeHi = setup.subvolumeHi;
+  ts.memoryBudget = setup.memoryBudget;
+  ts.textureMemory = uint64_t(o.textureMemoryMB * 1048576.0);
+  ts.textureFormat = o.textureFormat;
+  ts.threads = o.threads;
+  return ts;
+}
+
+}  // namespace
+
+void renderFrames(const RenderOptions& o, const RenderConsole& console) {
+  OCTVOL_CHECK(o.frames >= 1 && o.supersample >= 1 && o.supersample <= 8);
+  // Paths written at the end are checked now, so that a bad one costs no rendering.
+  if (!o.statsJson.empty()) checkWritable(o.statsJson, "--stats-json");
+  if (console.progress) console.progress->framesDone(0, o.frames);
+  std::unique_ptr<tbb::global_control> threads;
+  if (o.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                    size_t(o.threads));
+  const auto t0 = std::chrono::steady_clock::now();
+  auto file = format::OctvFile::open(o.file);
+  const double openSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const format::FileHeader& h = file->header();
+  const RenderSetup setup = renderSetup(o, h);
+  const bool tm = isTextureMapping(o.method);
+  Image compareTo;
+  if (!o.compare.empty()) {
+    const CameraSpec& c = o.frame.camera;
+    compareTo = readImage(o.compare);
+    if (compareTo.width() != c.width || compareTo.height() != c.height)
+      throw UsageError("--compare " + o.compare + " is " + std::to_string(compareTo.width()) + "x" +
+                       std::to_string(compareTo.height()) + " but the frames are " +
+                       std::to_string(c.width) + "x" + std::to_string(c.height) + " (--size)");
+  }
+  const int n = o.supersample;
+  FrameOptions frame = o.frame;
+  frame.camera = supersampledCamera(o.frame.camera, n);
+  // Checked before the (possibly long) setup.
+  checkImageExtension(o.output);
+
+  // One of two renderers; the frame loop below is the same for both.
+  std::unique_ptr<Renderer> rc;
+  std::unique_ptr<TmRenderer> tmr;
+  if (tm) {
+    tmr = std::make_unique<TmRenderer>(*file, tmSetup(o, setup));
+  } else {
+    rc = std::make_unique<Renderer>(*file, setup);
+  }
+  const SetupStats& ss = tm ? tmr->setupStats() : rc->setupStats();
+  if (!o.quiet)
+    if (const auto remark = selectionRemark(ss, o.stats)) console.tell(*remark);
+  // The accuracy yardstick: the whole-volume raycaster with the same settings.
+  std::unique_ptr<Renderer> reference;
+  if (o.compareReference || (tm && o.stats)) {
+    RenderSetup rs = setup;
+    rs.method = RcMethod::kReference;
+    reference = std::make_unique<Renderer>(*file, rs);
+  }
+
+  FrameReport report(console, o.stats && !o.quiet);
+  Image img, truth, rendered;  // rendered: the supersampled frame before downsampling
+  for (int f = 0; f < o.frames; ++f) {
+    FrameOptions fr = frame;
+    fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
+    if (tm) {
+      TmFrameStats st;
+      tmr->render(fr, n > 1 ? rendered : img, &st);
+      report.addFrame(f, st);
+    } else {
+      FrameStats st;
+      rc->render(fr, n > 1 ? rendered : img, &st);
+      report.addFrame(f, st);
+    }
+    if (n > 1) img = downsample(rendered, n);
+    writeImage(img, framePath(o.output, f, o.frames));
+    if (reference) {
+      // The truth marches every ray to its end, as texture mapping does.
+      FrameOptions all = fr;
+      all.earlyTermination = false;
+      reference->render(all, n > 1 ? rendered : truth);
+      if (n > 1) truth = downsample(rendered, n);
+      report.addDifference("reference", "the reference raycaster", compareImages(img, truth),
+                           !o.quiet && (o.stats || o.compareReference));
+    }
+    if (!o.compare.empty())
+      report.addDifference("compare", o.compare, compareImages(img, compareTo), !o.quiet);
+    if (console.progress) console.progress->framesDone(f + 1, o.frames);
+  }
+
+  RunFigures run;
+  run.file = o.file;
+  run.method = renderMethodName(o.method);
+  run.openSeconds = openSeconds;
+  run.supersample = n;
+  run.octreeBytes = h.nodes.bytes;
+  run.imageBytes = uint64_t(frame.camera.width) * frame.camera.height * 16;
+  if (tm) run.textureBytes = tmr->textureBytes();
+  if (o.stats && !o.quiet) report.printSetup(run, ss);
+  if (!o.statsJson.empty()) writeTextAtomically(o.statsJson, report.json(run, ss).dump(2) + "\n");
+}
+
+}  // namespace octvol

@@ -1,0 +1,22 @@
+// A render run from start to end: open the .octv file, build one renderer (the
+// raycaster or the texture mapper) and, when a frame is measured against it, the
+// reference raycaster; then render each frame of the turntable (supersampled and
+// box-filtered down when asked), write its image, measure it, and report.
+//
+// Everything that can fail on a path or a file is tried before the first frame:
+// the stats JSON's folder, the .octv file, the transfer function, the --compare
+// image and the output's extension, so a bad one costs no rendering.
+#pragma once
+
+#include "lib/render/render_console.h"
+#include "lib/render/render_options.h"
+
+namespace octvol {
+
+// Runs `options`, reporting on `console`. Expects the ranges RenderOptions states
+// (frames, supersample) to hold. Throws UsageError, IoError or FormatError (the
+// message names the file or the flag), InputError, or std::runtime_error when
+// OSMesa fails.
+void renderFrames(const RenderOptions& options, const RenderConsole& console = {});
+
+}  // namespace octvol

@@ -1,0 +1,65 @@
+// What one render run does, typed: everything `octrender render`'s flags say,
+// without their spelling. tools/octrender fills one from the command line and
+// checks its flags; tests build one directly. renderFrames() (render_job.h) runs it.
+#pragma once
+
+#include <cstdint>
+#include <glm/vec3.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "lib/rc/renderer.h"
+#include "lib/tm/texture_format.h"
+
+namespace octvol {
+
+// The five renderers: the raycaster's three paths (lib/rc/renderer.h) and the texture
+// mapper's two (lib/tm/tm_renderer.h).
+enum class RenderMethod { kRc, kRcBrute, kReference, kTm, kTmBrute };
+
+// "rc", "rc-brute", "reference", "tm", "tm-brute" (as the stats JSON records them).
+const char* renderMethodName(RenderMethod method);
+// The method of that name; nullopt for any other text.
+std::optional<RenderMethod> renderMethodNamed(std::string_view name);
+bool isTextureMapping(RenderMethod method);
+
+struct RenderOptions {
+  std::string file;    // the .octv file
+  std::string output;  // .png, .tif, .tiff or .exr; a turntable writes OUT_0000.EXT, ...
+  RenderMethod method = RenderMethod::kRc;
+
+  // What is drawn. The transfer function comes from `transferFunctionFile` when it is
+  // set, else it is `preset` over the file's value range.
+  std::string transferFunctionFile;
+  std::string preset = "surface";
+  std::string selection;  // empty: the one covering the transfer function
+  GradientOperator gradient = GradientOperator::kZuckerHummel;
+  std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels; lo inclusive, hi exclusive
+  // Brick cache budget in MiB (RenderSetup::memoryBudget); 0: a share of physical memory.
+  double memoryMB = 0;
+  // Texture mapping only: the resident texture budget in MiB (0: unlimited), and what
+  // a texel holds.
+  double textureMemoryMB = 0;
+  TextureFormat textureFormat = TextureFormat::kRgba8;
+
+  // The first frame at the output size (camera, lighting, shading, MIP, early
+  // termination). A turntable of `frames` frames turns the azimuth by orbitDeg * f /
+  // frames; supersampling renders `supersample` times the width and height and
+  // box-filters each frame down.
+  FrameOptions frame;
+  int frames = 1;  // 1..100000
+  double orbitDeg = 360;
+  int supersample = 1;  // 1..8, and the supersampled size at most 16384 a side
+
+  // Measurement: each frame against an image of the output size, and against the
+  // reference raycaster (which --stats implies for texture mapping).
+  std::string compare;  // empty: none
+  bool compareReference = false;
+  bool stats = false;     // print the time split and counts of each frame and the setup
+  std::string statsJson;  // write the statistics here as JSON; empty: none
+  int threads = 0;        // worker threads; 0: every core
+  bool quiet = false;     // print nothing (errors are the caller's)
+};
+
+}  // namespace octvol

@@ -1,0 +1,156 @@
+// renderFrames() from a RenderOptions built in the test, without the command line:
+// each frame of a supersampled turntable is the renderer's own downsampled image,
+// the report and the progress arrive on the console the caller passed, and a bad
+// path fails before anything is rendered or written.
+#include "lib/render/render_job.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <utility>
+#include <vector>
+
+#include "format/error.h"
+#include "format/reader.h"
+#include "lib/build/builder.h"
+#include "lib/image/downsample.h"
+#include "lib/image/image.h"
+#include "lib/render/supersample.h"
+#include "tests/memory_source.h"
+#include "tests/scenes.h"
+#include "tests/test_util.h"
+
+namespace octvol {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Records what renderFrames() reports, and how often it asked the display to step
+// aside for a line.
+struct ProgressLog : RenderProgress {
+  std::vector<std::pair<int, int>> done;
+  int stepAsides = 0;
+  void framesDone(int d, int total) override { done.emplace_back(d, total); }
+  void stepAside() override { ++stepAsides; }
+};
+
+std::string readAll(std::FILE* f) {
+  std::string text;
+  std::rewind(f);
+  char buf[4096];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, f)) > 0;) text.append(buf, n);
+  return text;
+}
+
+class RenderJob : public testing::Test {
+ protected:
+  void SetUp() override {
+    const glm::u32vec3 dims(40, 36, 32);
+    const std::vector<uint8_t> voxels = test::blobs(dims, 7, {.count = 4, .minRadius = 3});
+    test::MemorySource src(voxels, dims, VoxelType::kUInt8);
+    BuildOptions opt;
+    opt.ranges = {parseRangeSpec("vis=40:255")};
+    buildOctreeVolume(src, dir_.file("v.octv"), opt);
+    fs::create_directory(dir_.path() / "out");
+  }
+  std::string out(const std::string& name) const { return (dir_.path() / "out" / name).string(); }
+
+  test::TempDir dir_;
+};
+
+TEST_F(RenderJob, FramesAreTheRenderersDownsampledImagesAndTheReportComesToTheConsole) {
+  RenderOptions o;
+  o.file = dir_.file("v.octv");
+  o.output = out("t.exr");
+  o.frame.camera.width = 24;
+  o.frame.camera.height = 20;
+  o.frame.camera.pan = glm::dvec2(1.5, -2);
+  o.frames = 3;
+  o.orbitDeg = 90;
+  o.supersample = 2;
+  o.stats = true;
+  o.statsJson = dir_.file("s.json");
+  std::FILE* lines = std::tmpfile();
+  ASSERT_NE(lines, nullptr);
+  ProgressLog progress;
+  std::vector<std::string> notes;
+  RenderConsole console;
+  console.out = lines;
+  console.note = [&notes](const std::string& s) { notes.push_back(s); };
+  console.progress = &progress;
+  renderFrames(o, console);
+  const std::string text = readAll(lines);
+  std::fclose(lines);
+
+  auto file = format::OctvFile::open(o.file);
+  RenderSetup setup;
+  setup.transferFunction =
+      TransferFunction::preset("surface", file->header().valueMin, file->header().valueMax);
+  const Renderer renderer(*file, setup);
+  for (int f = 0; f < 3; ++f) {
+    SCOPED_TRACE(f);
+    FrameOptions frame = o.frame;
+    frame.camera = supersampledCamera(o.frame.camera, 2);
+    frame.camera.azimuthDeg = o.frame.camera.azimuthDeg + 30.0 * f;
+    const Image want = downsample(renderer.render(frame), 2);
+    char name[32];
+    std::snprintf(name, sizeof name, "t_%04d.exr", f);
+    EXPECT_EQ(readImage(out(name)).data(), want.data());
+    EXPECT_NE(text.find("frame " + std::to_string(f) + ": "), std::string::npos) << text;
+  }
+  EXPECT_NE(text.find("setup: open"), std::string::npos) << text;
+  ASSERT_EQ(notes.size(), 1u);  // --stats names the selection
+  EXPECT_NE(notes[0].find("vis"), std::string::npos) << notes[0];
+  EXPECT_EQ(progress.done, (std::vector<std::pair<int, int>>{{0, 3}, {1, 3}, {2, 3}, {3, 3}}));
+  EXPECT_GE(progress.stepAsides, 5) << "before the note, three frame lines and the setup line";
+
+  const nlohmann::json j = nlohmann::json::parse(test::readFile(o.statsJson));
+  EXPECT_EQ(j["method"], "rc");
+  EXPECT_EQ(j["supersample"], 2);
+  EXPECT_EQ(j["image_bytes"], 48 * 40 * 16);
+  ASSERT_EQ(j["frames"].size(), 3u);
+  EXPECT_GT(j["frames"][2]["samples"].get<double>(), 0.0);
+}
+
+TEST_F(RenderJob, QuietPrintsNothingAndABadPathFailsBeforeAnyFrame) {
+  RenderOptions o;
+  o.file = dir_.file("v.octv");
+  o.output = out("q.png");
+  o.frame.camera.width = o.frame.camera.height = 16;
+  o.stats = true;
+  o.quiet = true;
+  std::FILE* lines = std::tmpfile();
+  ASSERT_NE(lines, nullptr);
+  int notes = 0;
+  RenderConsole console;
+  console.out = lines;
+  console.note = [&notes](const std::string&) { ++notes; };
+  renderFrames(o, console);
+  EXPECT_EQ(readAll(lines), "");
+  std::fclose(lines);
+  EXPECT_EQ(notes, 0);
+  EXPECT_TRUE(fs::exists(out("q.png")));
+
+  ProgressLog progress;
+  console.progress = &progress;
+  RenderOptions bad = o;
+  bad.output = out("b.png");
+  bad.statsJson = dir_.file("missing/s.json");
+  EXPECT_THROW(renderFrames(bad, console), IoError);
+  bad.statsJson.clear();
+  bad.output = out("b.jpg");
+  EXPECT_THROW(renderFrames(bad, console), UsageError);
+  bad.output = out("b.png");
+  bad.compare = dir_.file("none.exr");
+  EXPECT_THROW(renderFrames(bad, console), IoError);
+  for (const auto& [done, total] : progress.done) EXPECT_EQ(done, 0) << "a frame was rendered";
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(dir_.path() / "out"))
+    left.push_back(e.path().filename().string());
+  EXPECT_EQ(left, std::vector<std::string>{"q.png"}) << "no image, no temporary";
+}
+
+}  // namespace
+}  // namespace octvol
