@@ -56,6 +56,7 @@ struct BrickCache::Entry {
   State state = State::kAbsent;
   int pins = 0;
   uint64_t stamp = 0;  // the prefetch that last wanted it
+  uint64_t batch = 0;  // the load() that last built it
   bool inLru = false;
   std::list<Entry*>::iterator lruAt;
   std::unique_ptr<std::byte[]> values;
@@ -154,6 +155,8 @@ uint64_t BrickCache::brickBytes() const {
 CacheStats BrickCache::stats() const {
   std::lock_guard lock(mutex_);
   CacheStats s = stats_;
+  s.residentBytes += pendingBytes_.load(std::memory_order_relaxed);
+  s.peakResidentBytes = std::max(s.peakResidentBytes, s.residentBytes);
   s.bricksDecompressed = bricksDecompressed_.load();
   s.bytesDecompressed = bytesDecompressed_.load();
   s.gradientTiles = gradientTiles_.load();
@@ -184,6 +187,7 @@ BrickCache::Entry* BrickCache::entryFor(uint32_t index) {
 }
 
 void BrickCache::account(int64_t bytes) {
+  bytes += int64_t(pendingBytes_.exchange(0, std::memory_order_relaxed));
   stats_.residentBytes = uint64_t(int64_t(stats_.residentBytes) + bytes);
   stats_.peakResidentBytes = std::max(stats_.peakResidentBytes, stats_.residentBytes);
 }
@@ -213,6 +217,7 @@ void BrickCache::evictLeastRecent() {
 void BrickCache::release(Entry* e) {
   std::lock_guard lock(mutex_);
   OCTVOL_CHECK(e->pins > 0);
+  account(0);  // tiles made meanwhile
   if (--e->pins == 0 && e->state == Entry::State::kReady) {
     lru_.push_front(e);
     e->lruAt = lru_.begin();
@@ -232,6 +237,7 @@ void BrickCache::allocate(Entry& e) const {
   e.view.edge = edge_;
   e.view.values = e.values.get();
   e.view.transparent = e.transparent.get();
+  e.view.tiles = e.tiles.get();
 }
 
 BrickCache::Pin BrickCache::acquire(uint32_t index) {
@@ -263,6 +269,7 @@ BrickCache::Pin BrickCache::acquire(uint32_t index) {
     lock.lock();
     e->values.reset();
     e->transparent.reset();
+    e->tiles.reset();
     e->state = Entry::State::kAbsent;
     e->pins = 0;
     loaded_.notify_all();
@@ -319,6 +326,7 @@ void BrickCache::prefetch(std::span<const uint32_t> indices) {
     for (Entry* e : batch) {
       e->values.reset();
       e->transparent.reset();
+      e->tiles.reset();
       e->state = Entry::State::kAbsent;
       e->pins = 0;
     }
@@ -392,6 +400,8 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
     // Neighbours that can lend their interiors: resident ones and this batch.
     {
       std::lock_guard lock(mutex_);
+      const uint64_t batchId = ++batches_;
+      for (Entry* e : batch) e->batch = batchId;
       for (Entry* e : batch)
         for (int d = 0; d < 27; ++d) {
           const glm::ivec3 c = e->coord + glm::ivec3(d % 3 - 1, d / 3 % 3 - 1, d / 9 - 1);
@@ -402,7 +412,7 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
           auto it = entries_.find(uint32_t(file_.brickIndex(glm::u32vec3(c))));
           if (it == entries_.end()) continue;
           Entry* n = it->second.get();
-          const bool inBatch = std::find(batch.begin(), batch.end(), n) != batch.end();
+          const bool inBatch = n->state == Entry::State::kLoading && n->batch == batchId;
           if (n->state == Entry::State::kReady) {
             if (n->inLru) {
               lru_.erase(n->lruAt);
@@ -462,15 +472,26 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
             }
           }
           const glm::ivec3 no = nc * B;
+          // The source x of each padded x of the run (clamped, in the source brick).
+          int sx[132 + 4];
+          for (int x = r[0].lo; x < r[0].hi; ++x)
+            sx[x] = std::clamp(o.x - 2 + x, 0, dims_.x - 1) - no.x;
           for (int z = r[2].lo; z < r[2].hi; ++z) {
             const int vz = o.z - 2 + z, uz = std::clamp(vz, 0, dims_.z - 1);
             for (int y = r[1].lo; y < r[1].hi; ++y) {
               const int vy = o.y - 2 + y, uy = std::clamp(vy, 0, dims_.y - 1);
-              T* row = &dst[(size_t(z) * P + size_t(y)) * P];
+              T* __restrict row = &dst[(size_t(z) * P + size_t(y)) * P];
+              if (!src.at) {
+                std::fill(row + r[0].lo, row + r[0].hi, src.fill);
+                continue;
+              }
+              const T* __restrict from =
+                  src.at + size_t(uz - no.z) * src.sz + size_t(uy - no.y) * src.sy;
+              const bool rowInside = vz == uz && vy == uy;
               for (int x = r[0].lo; x < r[0].hi; ++x) {
-                const int vx = o.x - 2 + x, ux = std::clamp(vx, 0, dims_.x - 1);
-                if (d == 13 && vx == ux && vy == uy && vz == uz) continue;
-                row[x] = src(ux - no.x, uy - no.y, uz - no.z);
+                // The brick's own voxels inside the volume are already in place.
+                if (d == 13 && rowInside && o.x - 2 + x == sx[x] + no.x) continue;
+                row[x] = from[sx[x]];
               }
             }
           }
@@ -478,14 +499,20 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
         if (e.transparent) {
           // Each cell's corner minimum and maximum, by pairs along x, then y, then
           // z (cell (x, y, z) has its low corner at padded voxel (x+1, y+1, z+1)).
-          thread_local std::vector<float> mn, mx;
+          // In the voxel type: min and max are exact in it, and narrow types go
+          // many to a vector instruction.
+          thread_local std::vector<T> mnStore, mxStore;
           const size_t n = size_t(P) * P * P, sy = size_t(P), sz = sy * P;
-          mn.resize(n);
-          mx.resize(n);
+          mnStore.resize(n);
+          mxStore.resize(n);
+          // Plain restrict pointers: through the vectors, every byte store could
+          // alias their own data pointers, and nothing would vectorize.
+          T* __restrict mn = mnStore.data();
+          T* __restrict mx = mxStore.data();
+          const T* __restrict v = dst;
           for (size_t i = 0; i + 1 < n; ++i) {
-            const float a = float(dst[i]), b = float(dst[i + 1]);
-            mn[i] = std::min(a, b);
-            mx[i] = std::max(a, b);
+            mn[i] = std::min(v[i], v[i + 1]);
+            mx[i] = std::max(v[i], v[i + 1]);
           }
           for (size_t i = 0; i + sy < n; ++i) {
             mn[i] = std::min(mn[i], mn[i + sy]);
@@ -495,17 +522,23 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
             mn[i] = std::min(mn[i], mn[i + sz]);
             mx[i] = std::max(mx[i], mx[i + sz]);
           }
+          // A flag per padded voxel (vectorized), then the cells' bits packed.
+          thread_local std::vector<uint8_t> flagStore;
+          flagStore.resize(n);
+          uint8_t* __restrict flag = flagStore.data();
+          const float lo = transparentLo_, hi = transparentHi_;
+          // (A NaN corner makes every value in the cell NaN, which no transfer
+          // function shows: flagged or not, no pixel changes.)
+          for (size_t i = 0; i < n; ++i)
+            flag[i] = uint8_t((float(mx[i]) < lo) | (float(mn[i]) > hi));
           uint64_t* bits = e.transparent.get();
           std::fill_n(bits, (cube(G) + 63) / 64, uint64_t(0));
-          const float lo = transparentLo_, hi = transparentHi_;
           size_t cell = 0;
           for (int z = 0; z < G; ++z)
             for (int y = 0; y < G; ++y) {
-              const size_t row = (size_t(z + 1) * P + size_t(y + 1)) * P + 1;
+              const uint8_t* row = &flag[(size_t(z + 1) * P + size_t(y + 1)) * P + 1];
               for (int x = 0; x < G; ++x, ++cell)
-                // NaN corners compare false and leave the cell marked visible.
-                if (mx[row + size_t(x)] < lo || mn[row + size_t(x)] > hi)
-                  bits[cell >> 6] |= uint64_t(1) << (cell & 63);
+                bits[cell >> 6] |= uint64_t(row[x]) << (cell & 63);
             }
         }
       });
@@ -534,12 +567,13 @@ const int16_t* BrickCache::computeTile(Entry& e, uint32_t t) {
   // voxel map(v): v itself away from the volume's edge. The box of values read: the
   // mapped voxels of this tile and one more on each side.
   glm::ivec3 first, count, lo, hi;
-  std::vector<int> map[3];
+  thread_local std::vector<int> map[3];
   for (int a = 0; a < 3; ++a) {
     first[a] = tl.first[size_t(tc[a])];
     count[a] = tl.voxels[size_t(tc[a])];
     lo[a] = 1 << 30;
     hi[a] = -1;
+    map[a].clear();
     for (int v = first[a]; v < first[a] + count[a]; ++v) {
       const int m = std::clamp(o[a] - 1 + v, 0, dims_[a] - 1) - (o[a] - 1);
       map[a].push_back(m);
@@ -567,8 +601,10 @@ const int16_t* BrickCache::computeTile(Entry& e, uint32_t t) {
   });
   gradientsOfBox(f.data(), box, setup_.gradient, gx.data(), gy.data(), gz.data());
   const float scale = gradientScale_;
+  // Rounded half away from zero (no libm call in the loop).
   auto quantize = [&](float g) {
-    return int16_t(std::lrint(std::clamp(g * scale, -32767.0f, 32767.0f)));
+    const float q = std::clamp(g * scale, -32767.0f, 32767.0f);
+    return int16_t(q >= 0.0f ? q + 0.5f : q - 0.5f);
   };
   auto store = std::make_unique<int16_t[]>(size_t(count.x) * count.y * count.z * 3);
   int16_t* q = store.get();
@@ -590,13 +626,11 @@ const int16_t* BrickCache::computeTile(Entry& e, uint32_t t) {
   loadNanos_.fetch_add(
       uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count()),
       std::memory_order_relaxed);
-  {
-    std::lock_guard lock(mutex_);
-    e.tileStore.push_back(std::move(store));
-    e.bytes += extra;
-    account(int64_t(extra));
-    evictOver(setup_.budgetBytes);
-  }
+  // The brick is pinned (so not evicted meanwhile): its bytes grow here and reach
+  // the budget's account when the cache next takes its lock (no lock per tile).
+  e.tileStore.push_back(std::move(store));
+  e.bytes += extra;
+  pendingBytes_.fetch_add(extra, std::memory_order_relaxed);
   e.tiles[t].store(result, std::memory_order_release);
   return result;
 }

@@ -104,6 +104,9 @@ struct PaddedBrick {
   int edge = 0;          // B
   const void* values = nullptr;
   const uint64_t* transparent = nullptr;  // null: no cell flagged
+  // Gradient tiles made so far (GradientTiling::tile indexes them); null entries are
+  // made by Pin::gradientTile().
+  const std::atomic<const int16_t*>* tiles = nullptr;
   int valueStride() const { return edge + 4; }
   int cellStride() const { return edge + 2; }
 };
@@ -186,9 +189,11 @@ class BrickCache {
   std::unordered_map<uint32_t, std::unique_ptr<Entry>> entries_;
   std::list<Entry*> lru_;  // resident and not pinned, most recent first
   CacheStats stats_;
-  uint64_t stamp_ = 0;  // counts prefetch() calls
+  uint64_t stamp_ = 0;    // counts prefetch() calls
+  uint64_t batches_ = 0;  // counts load() calls
   std::atomic<uint64_t> bricksDecompressed_{0}, bytesDecompressed_{0}, gradientTiles_{0};
   std::atomic<uint64_t> loadNanos_{0};
+  std::atomic<uint64_t> pendingBytes_{0};  // tiles' bytes not yet in stats_
 };
 
 }  // namespace octvol

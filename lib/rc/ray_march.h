@@ -25,7 +25,8 @@ template <class T>
 struct BrickSampler {
   const T* values = nullptr;
   const uint64_t* transparent = nullptr;  // null: no cell known to be transparent
-  const BrickCache::Pin* pin = nullptr;   // gives gradient tiles on first use
+  const std::atomic<const int16_t*>* tiles = nullptr;
+  const BrickCache::Pin* pin = nullptr;  // makes gradient tiles on first use
   const GradientTiling* tiling = nullptr;
   glm::ivec3 cellOrigin{0};  // volume index of the low corner of cell 0
   size_t vsy = 0, vsz = 0, gsy = 0, gsz = 0;
@@ -36,6 +37,7 @@ struct BrickSampler {
     const PaddedBrick& b = p.brick();
     values = static_cast<const T*>(b.values);
     transparent = b.transparent;
+    tiles = b.tiles;
     cellOrigin = b.origin - 1;
     vsy = size_t(b.valueStride());
     vsz = vsy * vsy;
@@ -76,8 +78,9 @@ struct BrickSampler {
     const GradientTiling& g = *tiling;
     const uint8_t tx = g.tileOf[size_t(c.l.x)], ty = g.tileOf[size_t(c.l.y)],
                   tz = g.tileOf[size_t(c.l.z)];
-    const int16_t* tile =
-        pin->gradientTile((uint32_t(tz) * uint32_t(g.perAxis) + ty) * uint32_t(g.perAxis) + tx);
+    const uint32_t index = (uint32_t(tz) * uint32_t(g.perAxis) + ty) * uint32_t(g.perAxis) + tx;
+    const int16_t* tile = tiles[index].load(std::memory_order_acquire);
+    if (!tile) tile = pin->gradientTile(index);  // the first visible sample in it
     const size_t sy = size_t(g.voxels[tx]), sz = sy * size_t(g.voxels[ty]);
     const int16_t* d = tile + (size_t(g.localOf[size_t(c.l.z)]) * sz +
                                size_t(g.localOf[size_t(c.l.y)]) * sy + g.localOf[size_t(c.l.x)]) *

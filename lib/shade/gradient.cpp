@@ -1,6 +1,7 @@
 // Central differences and the Zucker-Hummel 3D edge operator (see gradient.h).
 #include "lib/shade/gradient.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -80,9 +81,19 @@ void gradientsOfBox(const float* f, const glm::ivec3& n, GradientOperator op, fl
   const ptrdiff_t size = ptrdiff_t(n.x) * n.y * n.z;
   const ptrdiff_t stride[3] = {1, n.x, ptrdiff_t(n.x) * n.y};
   thread_local std::vector<float> d, t, u;
-  d.assign(size_t(size), 0.0f);
-  t.assign(size_t(size), 0.0f);
-  u.assign(size_t(size), 0.0f);
+  d.resize(size_t(size));
+  t.resize(size_t(size));
+  u.resize(size_t(size));
+  // The passes leave a few elements at each end unwritten (they would read past the
+  // box); they only feed outputs on the box's faces, which mean nothing, but must
+  // not be indeterminate.
+  const ptrdiff_t edge = std::min<ptrdiff_t>(size, 2 * (1 + n.x + ptrdiff_t(n.x) * n.y));
+  std::fill(d.begin(), d.begin() + edge, 0.0f);
+  std::fill(t.begin(), t.begin() + edge, 0.0f);
+  std::fill(u.begin(), u.begin() + edge, 0.0f);
+  std::fill(d.end() - edge, d.end(), 0.0f);
+  std::fill(t.end() - edge, t.end(), 0.0f);
+  std::fill(u.end() - edge, u.end(), 0.0f);
   float* out[3] = {gx, gy, gz};
   for (int a = 0; a < 3; ++a) {
     const ptrdiff_t sa = stride[a], sb = stride[(a + 1) % 3], sc = stride[(a + 2) % 3];
@@ -99,7 +110,8 @@ void gradientsOfBox(const float* f, const glm::ivec3& n, GradientOperator op, fl
       for (ptrdiff_t i = sc; i < size - sc; ++i)
         u[size_t(i)] = d[size_t(i - sc)] + d[size_t(i + sc)];
       const ptrdiff_t lo = sb + sc, hi = size - sb - sc;
-      for (ptrdiff_t i = 0; i < size; ++i) g[i] = 0.0f;
+      std::fill(g, g + std::min(lo, size), 0.0f);
+      std::fill(g + std::max(hi, lo), g + size, 0.0f);
       for (ptrdiff_t i = lo; i < hi; ++i) {
         const float corners = t[size_t(i - sc)] + t[size_t(i + sc)];
         g[i] = (d[size_t(i)] + kInvSqrt2 * (t[size_t(i)] + u[size_t(i)]) + kInvSqrt3 * corners) *
