@@ -34,6 +34,21 @@ struct BlockSceneSetup {
   uint64_t memoryBudget = 0;  // bytes; 0: defaultMemoryBudget()
 };
 
+// The scene of a renderer's setup (RenderSetup, TmSetup: any struct with these
+// fields), rendering its transfer function from a selection.
+template <class RendererSetup>
+BlockSceneSetup sceneSetupFor(const RendererSetup& s) {
+  BlockSceneSetup bs;
+  bs.selection = s.selection;
+  bs.supportLo = s.transferFunction.supportLo();
+  bs.supportHi = s.transferFunction.supportHi();
+  bs.subvolumeLo = s.subvolumeLo;
+  bs.subvolumeHi = s.subvolumeHi;
+  bs.gradient = s.gradient;
+  bs.memoryBudget = s.memoryBudget;
+  return bs;
+}
+
 class BlockScene {
  public:
   // Throws UsageError (no such selection, subvolume outside the volume) and

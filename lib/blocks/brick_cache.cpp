@@ -266,13 +266,8 @@ BrickCache::Pin BrickCache::acquire(uint32_t index) {
     allocate(*e);
     load(batch, false);
   } catch (...) {
-    lock.lock();
-    e->values.reset();
-    e->transparent.reset();
-    e->tiles.reset();
-    e->state = Entry::State::kAbsent;
-    e->pins = 0;
-    loaded_.notify_all();
+    lock.unlock();
+    abandon(batch);
     throw;
   }
   finishLoading(batch);
@@ -322,19 +317,23 @@ void BrickCache::prefetch(std::span<const uint32_t> indices) {
     tbb::parallel_for(size_t(0), batch.size(), [&](size_t n) { allocate(*batch[n]); });
     load(batch, true);
   } catch (...) {
-    std::lock_guard lock(mutex_);
-    for (Entry* e : batch) {
-      e->values.reset();
-      e->transparent.reset();
-      e->tiles.reset();
-      e->state = Entry::State::kAbsent;
-      e->pins = 0;
-    }
-    loaded_.notify_all();
+    abandon(batch);
     throw;
   }
   finishLoading(batch);
   for (Entry* e : batch) release(e);
+}
+
+void BrickCache::abandon(std::span<Entry* const> batch) {
+  std::lock_guard lock(mutex_);
+  for (Entry* e : batch) {
+    e->values.reset();
+    e->transparent.reset();
+    e->tiles.reset();
+    e->state = Entry::State::kAbsent;
+    e->pins = 0;
+  }
+  loaded_.notify_all();
 }
 
 void BrickCache::finishLoading(std::span<Entry* const> batch) {
@@ -566,7 +565,7 @@ const int16_t* BrickCache::computeTile(Entry& e, uint32_t t) {
   // Cell voxel v (0 .. B+1) takes the gradient of clamp(origin - 1 + v), at cell
   // voxel map(v): v itself away from the volume's edge. The box of values read: the
   // mapped voxels of this tile and one more on each side.
-  glm::ivec3 first, count, lo, hi;
+  glm::ivec3 first(0), count(0), lo(0), hi(0);
   thread_local std::vector<int> map[3];
   for (int a = 0; a < 3; ++a) {
     first[a] = tl.first[size_t(tc[a])];
@@ -606,7 +605,9 @@ const int16_t* BrickCache::computeTile(Entry& e, uint32_t t) {
     const float q = std::clamp(g * scale, -32767.0f, 32767.0f);
     return int16_t(q >= 0.0f ? q + 0.5f : q - 0.5f);
   };
-  auto store = std::make_unique<int16_t[]>(size_t(count.x) * count.y * count.z * 3);
+  // One int16 of padding: a sampler reads a corner's 3 components as 4.
+  auto store = std::make_unique<int16_t[]>(size_t(count.x) * count.y * count.z * 3 + 1);
+  store[size_t(count.x) * count.y * count.z * 3] = 0;
   int16_t* q = store.get();
   for (int z = 0; z < count.z; ++z)
     for (int y = 0; y < count.y; ++y) {
@@ -621,7 +622,7 @@ const int16_t* BrickCache::computeTile(Entry& e, uint32_t t) {
       }
     }
   const int16_t* result = store.get();
-  const uint64_t extra = uint64_t(count.x) * count.y * count.z * 3 * sizeof(int16_t);
+  const uint64_t extra = (uint64_t(count.x) * count.y * count.z * 3 + 1) * sizeof(int16_t);
   gradientTiles_.fetch_add(1, std::memory_order_relaxed);
   loadNanos_.fetch_add(
       uint64_t(std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - start).count()),

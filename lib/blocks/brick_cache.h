@@ -171,6 +171,8 @@ class BrickCache {
   void load(std::span<Entry* const> batch, bool parallel);
   const int16_t* computeTile(Entry& e, uint32_t t);
   void finishLoading(std::span<Entry* const> batch);
+  // A load that failed: the batch is absent again (and waiters are woken).
+  void abandon(std::span<Entry* const> batch);
   void release(Entry* e);
   void evictOver(uint64_t budget);  // under mutex_
   void evictLeastRecent();          // under mutex_, lru_ not empty

@@ -11,6 +11,9 @@
 #include <cstdint>
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #include "lib/blocks/brick_cache.h"
 #include "lib/shade/classifier.h"
@@ -50,20 +53,20 @@ struct BrickSampler {
     size_t v;      // the low corner in the values (stride vsy)
     glm::vec3 t;   // offsets inside the cell
   };
-  Cell cell(const glm::vec3& p) const {
+  [[gnu::always_inline]] Cell cell(const glm::vec3& p) const {
     const glm::vec3 fl = glm::floor(p);
     const glm::ivec3 l = glm::ivec3(fl) - cellOrigin;
     // Values carry one voxel more of apron on each side than cells.
     const size_t v = size_t(l.z + 1) * vsz + size_t(l.y + 1) * vsy + size_t(l.x + 1);
     return {l, v, p - fl};
   }
-  bool transparentCell(const Cell& c) const {
+  [[gnu::always_inline]] bool transparentCell(const Cell& c) const {
     if (!transparent) return false;
     const size_t g = size_t(c.l.z) * gsz + size_t(c.l.y) * gsy + size_t(c.l.x);
     return transparent[g >> 6] >> (g & 63) & 1;
   }
   // Trilinear blend of the corners' values: x first, then y, then z.
-  float value(const Cell& c) const {
+  [[gnu::always_inline]] float value(const Cell& c) const {
     auto lerp = [](float a, float b, float w) { return a + w * (b - a); };
     const T* d = values + c.v;
     auto v = [&](size_t off) { return float(d[off]); };
@@ -74,7 +77,7 @@ struct BrickSampler {
   }
   // The same blend of the corners' gradients, in value per voxel. A cell's corners
   // all lie in its gradient tile.
-  glm::vec3 gradient(const Cell& c) const {
+  [[gnu::always_inline]] glm::vec3 gradient(const Cell& c) const {
     const GradientTiling& g = *tiling;
     const uint8_t tx = g.tileOf[size_t(c.l.x)], ty = g.tileOf[size_t(c.l.y)],
                   tz = g.tileOf[size_t(c.l.z)];
@@ -85,6 +88,24 @@ struct BrickSampler {
     const int16_t* d = tile + (size_t(g.localOf[size_t(c.l.z)]) * sz +
                                size_t(g.localOf[size_t(c.l.y)]) * sy + g.localOf[size_t(c.l.x)]) *
                                   3;
+#if defined(__SSE2__)
+    // The three components of a corner in one vector (the fourth lane reads the next
+    // voxel's x, or the tile's padding, and is dropped): the same a + w (b - a) in
+    // each lane as the scalar blend below, so the same bits.
+    auto q = [&](size_t off) {
+      const __m128i v = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(d + off * 3));
+      return _mm_cvtepi32_ps(_mm_srai_epi32(_mm_unpacklo_epi16(v, v), 16));
+    };
+    auto lerp = [](__m128 a, __m128 b, __m128 w) {
+      return _mm_add_ps(a, _mm_mul_ps(w, _mm_sub_ps(b, a)));
+    };
+    const __m128 wx = _mm_set1_ps(c.t.x), wy = _mm_set1_ps(c.t.y), wz = _mm_set1_ps(c.t.z);
+    const __m128 g0 = lerp(lerp(q(0), q(1), wx), lerp(q(sy), q(sy + 1), wx), wy);
+    const __m128 g1 = lerp(lerp(q(sz), q(sz + 1), wx), lerp(q(sz + sy), q(sz + sy + 1), wx), wy);
+    alignas(16) float out[4];
+    _mm_store_ps(out, _mm_mul_ps(lerp(g0, g1, wz), _mm_set1_ps(gradientUnit)));
+    return glm::vec3(out[0], out[1], out[2]);
+#else
     auto lerp = [](const glm::vec3& a, const glm::vec3& b, float w) { return a + w * (b - a); };
     auto q = [&](size_t off) {
       const int16_t* e = d + off * 3;
@@ -94,6 +115,7 @@ struct BrickSampler {
     const glm::vec3 g1 =
         lerp(lerp(q(sz), q(sz + 1), c.t.x), lerp(q(sz + sy), q(sz + sy + 1), c.t.x), c.t.y);
     return lerp(g0, g1, c.t.z) * gradientUnit;
+#endif
   }
 };
 
@@ -114,9 +136,11 @@ struct PixelAccum {
 
 // Takes samples k0..k1 of pixel (i, j) from `f` and composites them into px.
 // Returns the number of samples taken.
+// Always inlined (as everything it calls per sample): GCC's inliner otherwise leaves
+// the per-sample calls out of line once the tile loop around it grows (20% slower).
 template <class Sampler>
-inline uint32_t march(const FrameContext& ctx, const Sampler& f, int32_t i, int32_t j, int32_t k0,
-                      int32_t k1, PixelAccum& px) {
+[[gnu::always_inline]] inline uint32_t march(const FrameContext& ctx, const Sampler& f, int32_t i,
+                                             int32_t j, int32_t k0, int32_t k1, PixelAccum& px) {
   const ViewGrid& g = *ctx.grid;
   const glm::vec3 origin = g.rayOrigin(i, j);
   uint32_t taken = 0;

@@ -23,7 +23,7 @@ class Classifier {
     int i;
     float t;
   };
-  bool locate(float v, Lookup& at) const {
+  [[gnu::always_inline]] bool locate(float v, Lookup& at) const {
     const float x = (v - lo_) * scale_;
     if (!(x >= 0.0f) || x > last_) return false;
     at.i = std::min(int(x), int(last_) - 1);
@@ -32,11 +32,11 @@ class Classifier {
   }
   // Alpha for one step, from a table of its own (4 bytes an entry), so that
   // transparent samples never touch the colours.
-  float alpha(const Lookup& at) const {
+  [[gnu::always_inline]] float alpha(const Lookup& at) const {
     const float a = alpha_[size_t(at.i)], b = alpha_[size_t(at.i) + 1];
     return a + at.t * (b - a);
   }
-  glm::vec3 colour(const Lookup& at) const {
+  [[gnu::always_inline]] glm::vec3 colour(const Lookup& at) const {
     const glm::vec3& a = rgb_[size_t(at.i)];
     const glm::vec3& b = rgb_[size_t(at.i) + 1];
     return a + at.t * (b - a);

@@ -24,7 +24,9 @@ class FrameShading {
   // and a sample needs only the gradient's length in world units.
   FrameShading(const Lighting& lighting, const glm::vec3& towardsViewer,
                const glm::mat3& viewFromGradient, const glm::vec3& inverseSpacing);
-  glm::vec3 apply(const glm::vec3& rgb, const glm::vec3& gradient, float depth) const {
+  // Always inlined: it runs once per visible sample, inside the march loop.
+  [[gnu::always_inline]] glm::vec3 apply(const glm::vec3& rgb, const glm::vec3& gradient,
+                                         float depth) const {
     const float cue = 1.0f - depthCue_ * depth;
     const glm::vec3 world = gradient * inverseSpacing_;
     const float len2 = glm::dot(world, world);
@@ -41,7 +43,7 @@ class FrameShading {
 
  private:
   static constexpr int kPowerEntries = 2048;
-  float power(float x) const {
+  [[gnu::always_inline]] float power(float x) const {
     if (!(x > 0.0f)) return powerTable_[0];  // also NaN, from dot products that overflowed
     const float f = std::min(x, 1.0f) * float(kPowerEntries);
     const int i = std::min(int(f), kPowerEntries - 1);

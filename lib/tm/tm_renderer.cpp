@@ -148,15 +148,7 @@ TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
     : impl_(std::make_unique<Impl>(file, std::move(setup))) {
   Impl& m = *impl_;
   const auto start = Clock::now();
-  const TransferFunction& tf = m.setup.transferFunction;
-  BlockSceneSetup bs;
-  bs.selection = m.setup.selection;
-  bs.supportLo = tf.supportLo();
-  bs.supportHi = tf.supportHi();
-  bs.subvolumeLo = m.setup.subvolumeLo;
-  bs.subvolumeHi = m.setup.subvolumeHi;
-  bs.gradient = m.setup.gradient;
-  bs.memoryBudget = m.setup.memoryBudget;
+  const BlockSceneSetup bs = sceneSetupFor(m.setup);
   m.scene = std::make_unique<BlockScene>(file, bs);
   setupStats_.selectionNote = m.scene->note();
   setupStats_.blocks = m.scene->selectedBlocks();
