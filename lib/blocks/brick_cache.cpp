@@ -266,8 +266,7 @@ BrickCache::Pin BrickCache::acquire(uint32_t index) {
     allocate(*e);
     load(batch, false);
   } catch (...) {
-    lock.unlock();
-    abandon(batch);
+    abandon(batch);  // (the lock was given up before loading)
     throw;
   }
   finishLoading(batch);
