@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 
@@ -35,6 +36,14 @@ MappedFile::MappedFile(const std::string& path) : path_(path) {
 
 MappedFile::~MappedFile() {
   if (data_) munmap(const_cast<uint8_t*>(data_), size_);
+}
+
+void MappedFile::release(uint64_t offset, uint64_t bytes) const {
+  if (!data_ || offset >= size_ || bytes == 0) return;
+  const uint64_t page = uint64_t(sysconf(_SC_PAGESIZE));
+  const uint64_t lo = offset / page * page, hi = std::min(size_, offset + bytes);
+  // A private read-only mapping: dropped pages are read back from the file.
+  madvise(const_cast<uint8_t*>(data_) + lo, size_t(hi - lo), MADV_DONTNEED);
 }
 
 }  // namespace octvol::format

@@ -21,6 +21,10 @@ class MappedFile {
   const uint8_t* data() const { return data_; }
   uint64_t size() const { return size_; }
   const std::string& path() const { return path_; }
+  // Gives the pages of [offset, offset + bytes) back to the page cache: they leave
+  // this process's resident set and are read again (from the cache, or the disk)
+  // if touched. Advice only; nothing changes for readers.
+  void release(uint64_t offset, uint64_t bytes) const;
 
  private:
   std::string path_;

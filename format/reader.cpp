@@ -127,6 +127,15 @@ void OctvFile::validate() {
                       " entries, dims need " + std::to_string(h.brickGrid[0]) + " x " +
                       std::to_string(h.brickGrid[1]) + " x " + std::to_string(h.brickGrid[2]));
   validateNodes();
+  // Checking read every table once; the pages go back to the page cache (a large
+  // volume's node table is hundreds of MiB) and come back where they are used.
+  releaseTables();
+}
+
+void OctvFile::releaseTables() const {
+  const FileHeader& h = header_;
+  for (const TableRef* ref : {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance})
+    map_.release(ref->offset, ref->bytes);
 }
 
 // Breadth-first storage means the parents, in index order, own the consecutive groups
@@ -221,6 +230,12 @@ const SelectionRecord* OctvFile::findSelection(std::string_view name) const {
 uint64_t OctvFile::brickIndex(const glm::u32vec3& brick) const {
   glm::u32vec3 g = brickGrid();
   return brick.x + uint64_t(g.x) * (brick.y + uint64_t(g.y) * brick.z);
+}
+
+void OctvFile::releaseBrick(uint64_t i) const {
+  if (i >= bricks_.size()) return;
+  const BrickRef& r = bricks_[i];
+  if (!(r.flags & kBrickFill)) map_.release(r.offset, r.bytes);
 }
 
 void OctvFile::readBrick(uint64_t i, void* dst) const {

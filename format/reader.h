@@ -51,6 +51,13 @@ class OctvFile {
   // the background without touching the file. Throws FormatError naming the brick
   // when its checksum, size or frame is wrong.
   void readBrick(uint64_t i, void* dst) const;
+  // Lets the mapped pages of brick i's frame leave the resident set (a reader that
+  // keeps decompressed bricks of its own, like the renderers' cache, needs them no
+  // more). Harmless for any later read.
+  void releaseBrick(uint64_t i) const;
+  // The same for the tables (open() does it after checking them; a reader that has
+  // walked a large table once, as deriving blocks from the nodes does, may again).
+  void releaseTables() const;
 
   // Index of child c (0..7) of node i, or kNoChildren; throws FormatError when the
   // stored index points backwards or past the table (so no traversal can loop).

@@ -8,7 +8,6 @@
 #include <sstream>
 
 #include "format/error.h"
-#include "format/morton.h"
 
 namespace octvol {
 
@@ -45,9 +44,9 @@ void visit(std::span<const format::BlockRecord> blocks, size_t first, size_t las
   }
 }
 
-// Blocks of leaf size covering every voxel the selection rule could call non-empty
-// for [lo, hi]: a leaf qualifies when it or one of its 26 neighbours has a value in
-// the range, or the range of the 27 straddles it. Conservative, from nodes only.
+// Blocks covering every voxel the selection rule could call non-empty for [lo, hi]:
+// a leaf qualifies when it or one of its 26 neighbours has a value in the range, or
+// the range of the 27 straddles it. Conservative, from nodes only.
 std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, double lo,
                                                  double hi) {
   const int leafLog2 = file.header().leafLog2;
@@ -86,7 +85,7 @@ std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, d
           mx[i] = std::max(mx[i], node.max);
         }
   }
-  std::vector<format::BlockRecord> out;
+  std::vector<uint8_t> qualifies(mn.size(), 0);
   for (int z = 0; z < n.z; ++z)
     for (int y = 0; y < n.y; ++y)
       for (int x = 0; x < n.x; ++x) {
@@ -100,18 +99,41 @@ std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, d
               a = std::min(a, mn[i]);
               b = std::max(b, mx[i]);
             }
-        if (a <= hi && b >= lo) {
-          format::BlockRecord r{};
-          r.x = uint32_t(x) * leaf;
-          r.y = uint32_t(y) * leaf;
-          r.z = uint32_t(z) * leaf;
-          r.log2Size = uint8_t(leafLog2);
-          out.push_back(r);
-        }
+        qualifies[(size_t(z) * n.y + y) * n.x + x] = a <= hi && b >= lo;
       }
-  // Depth-first order = ascending Morton key of the corners.
-  auto key = [](const format::BlockRecord& b) { return format::mortonKey(b.x, b.y, b.z); };
-  std::sort(out.begin(), out.end(), [&](const auto& a, const auto& b) { return key(a) < key(b); });
+  // The qualifying leaves in depth-first order, eight of them merged into their
+  // parent wherever all eight qualify (up to the brick size: the renderers split
+  // larger blocks again), so a dense volume gives bricks, not millions of leaves.
+  std::vector<format::BlockRecord> out;
+  const int maxMerge = file.header().brickLog2 - leafLog2;
+  auto leafBlock = [&](const glm::ivec3& l, int k) {
+    format::BlockRecord r{};
+    r.x = uint32_t(l.x) * leaf;
+    r.y = uint32_t(l.y) * leaf;
+    r.z = uint32_t(l.z) * leaf;
+    r.log2Size = uint8_t(leafLog2 + k);
+    return r;
+  };
+  // Appends the blocks of the octant of 2^k leaves at l; true when it is one whole
+  // block of that size.
+  auto visitOctant = [&](auto&& self, const glm::ivec3& l, int k) -> bool {
+    if (l.x >= n.x || l.y >= n.y || l.z >= n.z) return false;
+    if (k == 0) {
+      if (!qualifies[(size_t(l.z) * n.y + l.y) * n.x + l.x]) return false;
+      out.push_back(leafBlock(l, 0));
+      return true;
+    }
+    const int h = 1 << (k - 1);
+    const size_t first = out.size();
+    bool whole = true;
+    for (int c = 0; c < 8; ++c)
+      whole &= self(self, l + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, k - 1);
+    if (!whole || k > maxMerge) return false;
+    out.resize(first);
+    out.push_back(leafBlock(l, k));
+    return true;
+  };
+  visitOctant(visitOctant, glm::ivec3(0), file.header().rootLog2 - leafLog2);
   return out;
 }
 
@@ -170,6 +192,7 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
     c.derived = true;
     os << "no stored selection covers the transfer function's support [" << lo << ", " << hi
        << "]: derived " << c.blocks.size() << " blocks of " << (1 << file.header().leafLog2)
+       << "^3 to " << (1 << std::max(file.header().brickLog2, file.header().leafLog2))
        << "^3 from the min/max nodes (store one with octbuild --range " << lo << ":" << hi << ")";
   }
   c.note = os.str();

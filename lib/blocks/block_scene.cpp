@@ -68,6 +68,9 @@ BlockScene::BlockScene(const format::OctvFile& file, const BlockSceneSetup& setu
     ChosenSelection c = chooseSelection(file, setup.selection, setup.supportLo, setup.supportHi);
     chosen = std::move(c.blocks);
     note_ = std::move(c.note);
+    // The scene keeps its own blocks; what choosing read of the tables (all the nodes,
+    // when it derived them) need not stay resident.
+    file.releaseTables();
   }
   std::vector<format::BlockRecord> split;
   split.reserve(chosen.size());

@@ -1,5 +1,6 @@
 #include "lib/blocks/brick_cache.h"
 
+#include <sys/mman.h>
 #include <tbb/parallel_for.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <glm/common.hpp>
 #include <glm/vector_relational.hpp>
 #include <limits>
+#include <new>
 
 #include "format/error.h"
 #include "format/voxel_type.h"
@@ -49,6 +51,36 @@ uint64_t defaultMemoryBudget() {
   return uint64_t(pages) * uint64_t(page) / 4;
 }
 
+// Pages of their own for the bricks' values: freed, they go back to the system at
+// once, so a cache that evicts and reloads all along does not leave the heap as
+// large as everything it ever held (as malloc's arenas did: +190 MiB measured).
+class PageBuffer {
+ public:
+  PageBuffer() = default;
+  explicit PageBuffer(size_t bytes) : bytes_(bytes) {
+    void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) throw std::bad_alloc();
+    data_ = static_cast<std::byte*>(p);
+  }
+  PageBuffer(PageBuffer&& o) noexcept : data_(o.data_), bytes_(o.bytes_) { o.data_ = nullptr; }
+  PageBuffer& operator=(PageBuffer&& o) noexcept {
+    std::swap(data_, o.data_);
+    std::swap(bytes_, o.bytes_);
+    return *this;
+  }
+  ~PageBuffer() { reset(); }
+  void reset() {
+    if (data_) munmap(data_, bytes_);
+    data_ = nullptr;
+  }
+  std::byte* get() const { return data_; }
+  explicit operator bool() const { return data_ != nullptr; }
+
+ private:
+  std::byte* data_ = nullptr;
+  size_t bytes_ = 0;
+};
+
 struct BrickCache::Entry {
   enum class State { kAbsent, kLoading, kReady };
   uint32_t index = 0;
@@ -59,7 +91,7 @@ struct BrickCache::Entry {
   uint64_t batch = 0;  // the load() that last built it
   bool inLru = false;
   std::list<Entry*>::iterator lruAt;
-  std::unique_ptr<std::byte[]> values;
+  PageBuffer values;
   std::unique_ptr<uint64_t[]> transparent;
   // Gradient tiles, made on first use; tiles[t] is null until tile t is.
   std::unique_ptr<std::atomic<const int16_t*>[]> tiles;
@@ -147,7 +179,9 @@ uint32_t BrickCache::brickOf(const glm::ivec3& v) const {
 }
 
 uint64_t BrickCache::brickBytes() const {
-  uint64_t n = cube(edge_ + 4) * format::voxelBytes(file_.voxelType());
+  // Values take whole pages (PageBuffer).
+  const uint64_t page = uint64_t(sysconf(_SC_PAGESIZE));
+  uint64_t n = (cube(edge_ + 4) * format::voxelBytes(file_.voxelType()) + page - 1) / page * page;
   if (setup_.flagTransparent) n += (cube(edge_ + 2) + 63) / 64 * 8;
   return n + cube(tiling_.perAxis) * sizeof(std::atomic<const int16_t*>);
 }
@@ -227,7 +261,7 @@ void BrickCache::release(Entry* e) {
 }
 
 void BrickCache::allocate(Entry& e) const {
-  e.values = std::make_unique<std::byte[]>(cube(edge_ + 4) * format::voxelBytes(file_.voxelType()));
+  e.values = PageBuffer(cube(edge_ + 4) * format::voxelBytes(file_.voxelType()));
   if (setup_.flagTransparent)
     e.transparent = std::make_unique<uint64_t[]>((cube(edge_ + 2) + 63) / 64);
   const size_t tiles = cube(tiling_.perAxis);
@@ -387,6 +421,7 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
       thread_local std::vector<std::byte> raw;
       raw.resize(rawBytes);
       file_.readBrick(e.index, raw.data());
+      file_.releaseBrick(e.index);  // the cache holds it now, not the mapping
       countRead(e.index);
       const T* src = reinterpret_cast<const T*>(raw.data());
       T* dst = reinterpret_cast<T*>(e.values.get());
@@ -466,6 +501,7 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
             } else {
               raw.resize(rawBytes);
               file_.readBrick(index, raw.data());
+              file_.releaseBrick(index);
               src = {reinterpret_cast<const T*>(raw.data()), size_t(B), size_t(B) * B};
             }
           }

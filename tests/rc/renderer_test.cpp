@@ -275,6 +275,19 @@ TEST_F(RendererTest, DerivedSelectionWhenNoneCovers) {
   s.transferFunction = TransferFunction::preset("ramp", 0, 255);  // support from 0: none covers
   Renderer r(*file_, s);
   EXPECT_NE(r.setupStats().selectionNote.find("derived"), std::string::npos);
+  // Every leaf qualifies: whole octants are merged up to the brick size (32^3), and
+  // the blocks still cover the 5^3 leaves exactly once.
+  const ChosenSelection c = chooseSelection(*file_, "", 0, 255);
+  uint64_t covered = 0;
+  bool merged = false;
+  for (const format::BlockRecord& b : c.blocks) {
+    covered += uint64_t(1) << (3 * b.log2Size);
+    merged |= b.log2Size == 5;
+    EXPECT_LE(b.log2Size, 5);
+  }
+  EXPECT_TRUE(merged);
+  EXPECT_LT(c.blocks.size(), 125u);
+  EXPECT_EQ(covered, 125u * 512u);
   s.method = RcMethod::kReference;
   Renderer ref(*file_, s);
   FrameOptions f;
