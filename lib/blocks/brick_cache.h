@@ -10,8 +10,8 @@
 //   values      (B+4)^3, the value of clamp(v) for v in o-2 .. o+B+1 (clamp-to-edge),
 //   gradients   3 int16 per voxel, the gradient of clamp(v) for v in o-1 .. o+B, in
 //               tiles (below),
-//   transparent (B+2)^3 bits, 1 for a cell whose 8 corners all lie outside the
-//               transfer function's support (no sample in it can be visible).
+//   transparent (B+2)^3 bits, 1 for a cell whose 8 corners all lie on one side of
+//               the transfer function's support (no sample in it can be visible).
 // Every brick computes a voxel's value and gradient from the same neighbours with
 // the same arithmetic, so two bricks that both hold a voxel in their aprons hold the
 // same bits: an image does not depend on which brick served a sample, hence not on
@@ -27,7 +27,8 @@
 // made at load time (they need only the values).
 //
 // Loading. A brick's apron comes from its neighbours: from their padded copies when
-// they are resident (their interior is the raw brick), else by decompressing them.
+// they are resident (their interior is the raw brick), from the background when
+// they are fill bricks, else by decompressing them.
 // prefetch() loads a set in parallel (decompress every member once, then fill
 // aprons from each other), so a frame that fits in the budget decompresses each
 // brick once; acquire() loads one brick on the calling thread, which is how a
