@@ -81,6 +81,19 @@ struct CacheStats {
   // and the bytes decompressed from stored (non-fill) ones.
   uint64_t bricksDecompressed = 0, bytesDecompressed = 0;
   double loadSeconds = 0;  // loading and gradients, summed over threads
+
+  // What was done since `before` (the counters' differences), with the budget and
+  // the bytes resident as they are now: one frame's figures.
+  CacheStats since(const CacheStats& before) const {
+    CacheStats d = *this;
+    d.bricksLoaded -= before.bricksLoaded;
+    d.bricksEvicted -= before.bricksEvicted;
+    d.gradientTiles -= before.gradientTiles;
+    d.bricksDecompressed -= before.bricksDecompressed;
+    d.bytesDecompressed -= before.bytesDecompressed;
+    d.loadSeconds -= before.loadSeconds;
+    return d;
+  }
 };
 
 // How a brick's cells (0 .. B on each axis, the low corners of the cells its

@@ -301,13 +301,7 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
   const CacheStats after = cache.stats();
   st.prefetchSeconds = prefetchSeconds;
-  st.loadCpuSeconds = after.loadSeconds - before.loadSeconds;
-  st.bricksLoaded = after.bricksLoaded - before.bricksLoaded;
-  st.bricksEvicted = after.bricksEvicted - before.bricksEvicted;
-  st.gradientTiles = after.gradientTiles - before.gradientTiles;
-  st.bricksDecompressed = after.bricksDecompressed - before.bricksDecompressed;
-  st.bytesDecompressed = after.bytesDecompressed - before.bytesDecompressed;
-  st.residentBytes = after.residentBytes;
+  st.cache = after.since(before);
   setupStats_.cache = after;
   st.wallSeconds = since(start);
 }

@@ -1,7 +1,7 @@
 // octrender's raycaster: one frame = blocks sorted for the view, templates (or
 // intersections) giving each block's samples, and one shared sample loop.
 //
-// Three paths take exactly the same samples (see sample_grid.h):
+// Three paths take exactly the same samples (see ray_march.h):
 //   kTemplate   paste one template per block size, trim at the block's faces;
 //   kBrute      intersect every block's box with every ray it may cover;
 //   kReference  march every ray through the whole volume, no octree.
@@ -73,13 +73,11 @@ struct FrameStats {
   uint64_t templateBytes = 0;  // RcTemplate entries built this frame (kTemplate)
   int threads = 0;
   // The brick cache during this frame: the prefetch's wall time (part of wall),
-  // loading and gradient time summed over threads (prefetch, tiles' loads, lazy
-  // gradients), bricks loaded and evicted, gradient tiles computed, raw bricks
-  // decompressed for them, and bytes resident after the frame.
-  double prefetchSeconds = 0, loadCpuSeconds = 0;
-  uint64_t bricksLoaded = 0, bricksEvicted = 0, gradientTiles = 0;
-  uint64_t bricksDecompressed = 0, bytesDecompressed = 0;
-  uint64_t residentBytes = 0;
+  // and what the cache did (CacheStats::since: loads, evictions, gradient tiles,
+  // raw bricks decompressed, loading and gradient time summed over threads) with
+  // the bytes resident after the frame.
+  double prefetchSeconds = 0;
+  CacheStats cache;
 };
 
 struct SetupStats {

@@ -23,13 +23,13 @@ nlohmann::json frameJson(const FrameStats& st) {
           {"template_bytes", st.templateBytes},
           {"threads", st.threads},
           {"prefetch_ms", 1e3 * st.prefetchSeconds},
-          {"load_cpu_ms", 1e3 * st.loadCpuSeconds},
-          {"bricks_loaded", st.bricksLoaded},
-          {"bricks_evicted", st.bricksEvicted},
-          {"gradient_tiles", st.gradientTiles},
-          {"bricks_decompressed", st.bricksDecompressed},
-          {"bytes_decompressed", st.bytesDecompressed},
-          {"cache_resident_bytes", st.residentBytes}};
+          {"load_cpu_ms", 1e3 * st.cache.loadSeconds},
+          {"bricks_loaded", st.cache.bricksLoaded},
+          {"bricks_evicted", st.cache.bricksEvicted},
+          {"gradient_tiles", st.cache.gradientTiles},
+          {"bricks_decompressed", st.cache.bricksDecompressed},
+          {"bytes_decompressed", st.cache.bytesDecompressed},
+          {"cache_resident_bytes", st.cache.residentBytes}};
 }
 
 nlohmann::json frameJson(const TmFrameStats& st) {
@@ -49,11 +49,11 @@ nlohmann::json frameJson(const TmFrameStats& st) {
           {"resident_bytes", st.residentBytes},
           {"template_bytes", st.templateBytes},
           {"prefetch_ms", 1e3 * st.prefetchSeconds},
-          {"bricks_loaded", st.bricksLoaded},
-          {"bricks_evicted", st.bricksEvicted},
-          {"bricks_decompressed", st.bricksDecompressed},
-          {"bytes_decompressed", st.bytesDecompressed},
-          {"cache_resident_bytes", st.cacheResidentBytes},
+          {"bricks_loaded", st.cache.bricksLoaded},
+          {"bricks_evicted", st.cache.bricksEvicted},
+          {"bricks_decompressed", st.cache.bricksDecompressed},
+          {"bytes_decompressed", st.cache.bytesDecompressed},
+          {"cache_resident_bytes", st.cache.residentBytes},
           {"blocks_classified", st.blocksClassified}};
 }
 
@@ -65,8 +65,9 @@ void printFrame(const RenderConsole& console, int f, const FrameStats& st) {
       "resident\n",
       f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
       1e3 * st.samplingSeconds, st.threads, ull(st.blocksProjected), ull(st.blocksSkipped),
-      ull(st.samples), ull(st.bricksLoaded), 1e3 * st.prefetchSeconds, ull(st.bricksEvicted),
-      ull(st.gradientTiles), double(st.residentBytes) / 1048576.0);
+      ull(st.samples), ull(st.cache.bricksLoaded), 1e3 * st.prefetchSeconds,
+      ull(st.cache.bricksEvicted), ull(st.cache.gradientTiles),
+      double(st.cache.residentBytes) / 1048576.0);
 }
 
 void printFrame(const RenderConsole& console, int f, const TmFrameStats& st) {

@@ -293,11 +293,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   st.blocksClassified = stale.size();
   st.classifySeconds = since(t);
   const CacheStats after = cache.stats();
-  st.bricksLoaded = after.bricksLoaded - before.bricksLoaded;
-  st.bricksEvicted = after.bricksEvicted - before.bricksEvicted;
-  st.bricksDecompressed = after.bricksDecompressed - before.bricksDecompressed;
-  st.bytesDecompressed = after.bytesDecompressed - before.bytesDecompressed;
-  st.cacheResidentBytes = after.residentBytes;
+  st.cache = after.since(before);
   setupStats_.cache = after;
 
   t = Clock::now();

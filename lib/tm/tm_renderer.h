@@ -72,11 +72,9 @@ struct TmFrameStats {
   double classifySeconds = 0;   // classifying block textures not classified yet (or a new step)
   uint64_t blocksClassified = 0;
   // The brick cache during this frame (as FrameStats): the prefetch's wall time
-  // (the rest of loading is in classifySeconds), bricks loaded and evicted, raw
-  // bricks decompressed for them, and the cache's bytes after the frame.
+  // (the rest of loading is in classifySeconds) and what the cache did.
   double prefetchSeconds = 0;
-  uint64_t bricksLoaded = 0, bricksEvicted = 0, bricksDecompressed = 0, bytesDecompressed = 0;
-  uint64_t cacheResidentBytes = 0;
+  CacheStats cache;
   double readbackSeconds = 0;  // the image back from GL
   uint64_t blocksDrawn = 0;
   uint64_t polygons = 0;

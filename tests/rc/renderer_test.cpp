@@ -143,18 +143,18 @@ TEST_F(RendererTest, LoadsOnlyTheBricksAFrameNeeds) {
   whole.camera.pan = {0, 0};
   lazy.render(whole, &b);
   const uint64_t all = lazy.setupStats().cache.bricksLoaded;
-  EXPECT_GT(a.bricksLoaded, 0u);
-  EXPECT_LT(a.bricksLoaded, all / 2)
+  EXPECT_GT(a.cache.bricksLoaded, 0u);
+  EXPECT_LT(a.cache.bricksLoaded, all / 2)
       << "a quarter of the view should need a fraction of the bricks";
-  EXPECT_GT(b.bricksLoaded, 0u);
-  EXPECT_EQ(a.bricksLoaded + b.bricksLoaded, all);
+  EXPECT_GT(b.cache.bricksLoaded, 0u);
+  EXPECT_EQ(a.cache.bricksLoaded + b.cache.bricksLoaded, all);
   EXPECT_EQ(lazy.setupStats().cache.bricksEvicted, 0u);
   EXPECT_EQ(lazy.setupStats().cache.bricksResident, all);
-  EXPECT_LT(a.bytesDecompressed, lazy.setupStats().cache.bytesDecompressed);
+  EXPECT_LT(a.cache.bytesDecompressed, lazy.setupStats().cache.bytesDecompressed);
   FrameStats again;
   EXPECT_TRUE(identical(lazy.render(zoomed, &again), first));
-  EXPECT_EQ(again.bricksLoaded, 0u);
-  EXPECT_EQ(again.bricksDecompressed, 0u);
+  EXPECT_EQ(again.cache.bricksLoaded, 0u);
+  EXPECT_EQ(again.cache.bricksDecompressed, 0u);
   Renderer fresh(*file_, setup(RcMethod::kTemplate));
   fresh.render(whole);
   EXPECT_TRUE(identical(fresh.render(zoomed), first));
@@ -180,7 +180,7 @@ TEST_F(RendererTest, ImageDoesNotDependOnTheMemoryBudget) {
         ASSERT_TRUE(identical(a.render(f), b.render(f, &sb)))
             << rcMethodName(m) << (shading ? " shaded" : " unshaded") << " direction "
             << c.direction->x << "," << c.direction->y << "," << c.direction->z;
-        evicted += sb.bricksEvicted;
+        evicted += sb.cache.bricksEvicted;
       }
     }
     EXPECT_GT(evicted, 100u) << rcMethodName(m) << ": the tiny budget should evict all along";
