@@ -25,6 +25,7 @@ add_library(octvol_lib STATIC
   rc/ray_box.cpp
   rc/rc_template.cpp
   rc/renderer.cpp
+  rc/sparse_rays.cpp
   util/peak_rss.cpp
   util/text_file.cpp)
 target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})

@@ -29,6 +29,7 @@ add_executable(octvol_tests
   blocks/brick_cache_test.cpp
   rc/renderer_test.cpp
   rc/rc_template_test.cpp
+  rc/sparse_rays_test.cpp
   view/camera_test.cpp
   render/render_job_test.cpp
   tm/zplane_template_test.cpp

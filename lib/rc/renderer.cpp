@@ -20,6 +20,7 @@
 #include "lib/blocks/block_scene.h"
 #include "lib/rc/ray_march.h"
 #include "lib/rc/rc_template.h"
+#include "lib/rc/sparse_rays.h"
 
 namespace octvol {
 
@@ -60,10 +61,22 @@ struct PixelSpan {
 
 struct ThreadSums {
   uint64_t projection = 0, sampling = 0;  // ticks()
-  uint64_t projected = 0, skipped = 0, samples = 0;
+  uint64_t projected = 0, skipped = 0, samples = 0, rays = 0;
 };
 
 }  // namespace
+
+void RayDensity::validate() const {
+  if (!(spacing >= 0) || !std::isfinite(spacing))
+    throw UsageError("the ray spacing must be a finite number of pixels >= 0 (0: auto)");
+  if (!(refine >= 0) || !std::isfinite(refine))
+    throw UsageError("the refinement threshold must be a finite number >= 0");
+}
+
+double RayDensity::pixels(const ViewGrid& grid) const {
+  const double s = spacing > 0 ? spacing : grid.pixelsPerVoxel;
+  return std::max(1.0, s);
+}
 
 const char* rcMethodName(RcMethod m) {
   switch (m) {
@@ -84,24 +97,44 @@ struct Renderer::Impl {
   std::unique_ptr<BlockScene> scene;
   // Scratch reused by every frame, one per thread.
   mutable tbb::enumerable_thread_specific<std::vector<PixelSpan>> spanScratch;
+  // A sparse frame's rays and its mask of pixels cast again, reused by later frames.
+  Image sparseImage;
+  std::vector<uint8_t> sparseMask;
 
   Impl(const format::OctvFile& f, RenderSetup s)
       : dims(f.dims()),
         spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
         setup(std::move(s)) {}
 
-  // Composites the tile at (tx, ty) into the image, reading voxels of type T.
+  // Composites the tile at (tx, ty) into the image, reading voxels of type T. With a
+  // mask, only the pixels it marks cast rays and are written.
   template <class T>
   void renderTile(const FrameContext& ctx, const FrameOptions& frame,
                   const std::vector<BlockJob>& jobs, const std::vector<uint32_t>& list, int tx,
-                  int ty, Image& image, ThreadSums& sums, std::vector<PixelSpan>& spans) const {
+                  int ty, const uint8_t* mask, Image& image, ThreadSums& sums,
+                  std::vector<PixelSpan>& spans) const {
     const ViewGrid& g = *ctx.grid;
     BrickCache& cache = scene->cache();
     const int x0 = tx * kTile, y0 = ty * kTile;
     const int w = std::min(kTile, int(g.width) - x0), h = std::min(kTile, int(g.height) - y0);
+    auto cast = [&](int x, int y) {
+      return !mask || mask[size_t(y0 + y) * g.width + size_t(x0 + x)];
+    };
     PixelAccum acc[kTile * kTile];
-    int live = w * h;  // pixels not yet opaque
+    bool skip[kTile * kTile];  // pixels this pass does not cast
+    int live = 0;              // pixels cast and not yet opaque
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        skip[y * kTile + x] = !cast(x, y);
+        live += !skip[y * kTile + x];
+      }
+    if (live == 0) return;
+    sums.rays += uint64_t(live);
     const bool stopEarly = frame.earlyTermination && !frame.mip;
+    auto done = [&](int x, int y) {
+      const int n = y * kTile + x;
+      return skip[n] || (stopEarly && acc[n].a >= ctx.opaque);
+    };
     auto opaque = [&](const PixelAccum& p) { return stopEarly && p.a >= ctx.opaque; };
     // Consecutive blocks often share a brick: keep it pinned across them.
     BrickCache::Pin pin;
@@ -123,12 +156,11 @@ struct Renderer::Impl {
         if (!k.empty()) spans.push_back({uint16_t(i - x0), uint16_t(j - y0), k});
       };
       for (int j = ja; j <= jb; ++j) {
-        const PixelAccum* row = &acc[(j - y0) * kTile];  // pixel i is row[i - x0]
         if (job.tmpl) {
           // job.rect lies inside the template's rectangle shifted by job.shift.
           const RcTemplate::Entry* e = &job.tmpl->at(ia - job.shift.x, j - job.shift.y);
           for (int i = ia; i <= ib; ++i, ++e) {
-            if (e->span.empty() || opaque(row[i - x0])) continue;
+            if (e->span.empty() || done(i - x0, j - y0)) continue;
             if (e->certain)  // hit at every offset: paste, trim the ends
               keep(i, j, {e->span.k0 + job.shift.z, e->span.k1 + job.shift.z});
             else  // the rim: the block may or may not be hit here
@@ -136,7 +168,7 @@ struct Renderer::Impl {
           }
         } else {
           for (int i = ia; i <= ib; ++i)
-            if (!opaque(row[i - x0])) keep(i, j, intersectRay(g, i, j, job.box));
+            if (!done(i - x0, j - y0)) keep(i, j, intersectRay(g, i, j, job.box));
         }
       }
       sums.projection += ticks() - t;
@@ -159,6 +191,7 @@ struct Renderer::Impl {
     }
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
+        if (skip[y * kTile + x]) continue;
         const PixelAccum& p = acc[y * kTile + x];
         float* out = image.pixel(uint32_t(x0 + x), uint32_t(y0 + y));
         if (frame.mip) {
@@ -169,6 +202,99 @@ struct Renderer::Impl {
           out[0] = p.r, out[1] = p.g, out[2] = p.b, out[3] = p.a;
         }
       }
+  }
+
+  // One pass of a frame over ctx.grid: templates, footprints, the prefetch, the
+  // tiles. With a mask (one byte per pixel), only marked pixels cast rays and are
+  // written. Adds its times and counts to `st`.
+  void renderPass(const FrameContext& ctx, const FrameOptions& frame, const uint8_t* mask,
+                  Image& image, FrameStats& st) const {
+    const ViewGrid& grid = *ctx.grid;
+    const int tilesX = int(grid.width + kTile - 1) / kTile,
+              tilesY = int(grid.height + kTile - 1) / kTile;
+    std::vector<BlockJob> jobs;
+    std::vector<std::vector<uint32_t>> tileLists(size_t(tilesX) * tilesY);
+    std::vector<std::unique_ptr<RcTemplate>> templates(8);
+    BrickCache& cache = scene->cache();
+    const std::vector<format::BlockRecord>& records = scene->blocks();
+    const std::vector<uint32_t> order = scene->frontToBack(glm::dvec3(grid.ez));
+    // The reference intersects every brick-sized block with every ray (no template).
+    const bool templated = setup.method == RcMethod::kTemplate;
+    if (templated) {
+      auto t = Clock::now();
+      for (const auto& r : records)
+        if (!templates[r.log2Size])
+          templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
+      st.templateSeconds += since(t);
+      for (const auto& tmpl : templates)
+        if (tmpl) st.templateBytes += tmpl->bytes();
+    }
+    // Each block's footprint (in parallel), then the tiles it reaches, in
+    // front-to-back order.
+    auto t = Clock::now();
+    jobs.resize(order.size());
+    tbb::parallel_for(size_t(0), order.size(), [&](size_t n) {
+      const format::BlockRecord& r = records[order[n]];
+      BlockJob& job = jobs[n];
+      job.block = order[n];
+      job.brick = scene->brickOf(order[n]);
+      job.box = blockBox(r, scene->clip());
+      if (templated) {
+        job.tmpl = templates[r.log2Size].get();
+        job.shift = placeBlock(grid, r);
+        job.rect.lo = glm::max(job.tmpl->rect().lo + glm::ivec2(job.shift), glm::ivec2(0));
+        job.rect.hi = glm::min(job.tmpl->rect().hi + glm::ivec2(job.shift),
+                               glm::ivec2(int(grid.width) - 1, int(grid.height) - 1));
+      } else {
+        job.rect = boxFootprint(grid, job.box);
+      }
+    });
+    st.projectionSeconds += since(t);
+    // The bricks of the blocks that reach the image, front to back: as many as the
+    // budget holds are loaded now, in parallel; tiles load the rest when they reach
+    // them.
+    t = Clock::now();
+    {
+      std::vector<uint32_t> wanted;
+      for (const BlockJob& job : jobs)
+        if (!job.rect.empty()) wanted.push_back(job.block);
+      cache.prefetch(scene->bricksOf(wanted));
+    }
+    st.prefetchSeconds += since(t);
+    t = Clock::now();
+    for (uint32_t n = 0; n < jobs.size(); ++n) {
+      const BlockJob& job = jobs[n];
+      if (job.rect.empty()) continue;
+      for (int ty = job.rect.lo.y / kTile; ty <= job.rect.hi.y / kTile; ++ty)
+        for (int tx = job.rect.lo.x / kTile; tx <= job.rect.hi.x / kTile; ++tx)
+          tileLists[size_t(ty) * tilesX + tx].push_back(n);
+    }
+    st.projectionSeconds += since(t);
+
+    if (image.width() != grid.width || image.height() != grid.height) {
+      OCTVOL_CHECK(!mask);                     // a masked pass fills in an image of its own size
+      image = Image(grid.width, grid.height);  // every pixel is written below
+    }
+    tbb::combinable<ThreadSums> sums;
+    const auto tilesStart = Clock::now();
+    const uint64_t ticksStart = ticks();
+    format::withVoxelType(cache.voxelType(), [&](auto tag) {
+      using T = decltype(tag);
+      tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
+        renderTile<T>(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX, mask,
+                      image, sums.local(), spanScratch.local());
+      });
+    });
+    const uint64_t tileTicks = ticks() - ticksStart;
+    const double secondsPerTick = tileTicks ? since(tilesStart) / double(tileTicks) : 0.0;
+    sums.combine_each([&](const ThreadSums& s) {
+      st.projectionSeconds += double(s.projection) * secondsPerTick;
+      st.samplingSeconds += double(s.sampling) * secondsPerTick;
+      st.blocksProjected += s.projected;
+      st.blocksSkipped += s.skipped;
+      st.samples += s.samples;
+      st.pixelRays += s.rays;
+    });
   }
 };
 
@@ -195,11 +321,12 @@ Image Renderer::render(const FrameOptions& frame, FrameStats* stats) {
 }
 
 void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats) {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   const auto start = Clock::now();
   FrameStats local;
   FrameStats& st = stats ? *stats : local;
   st = FrameStats{};
+  frame.rays.validate();
   const ViewGrid grid = makeViewGrid(frame.camera, m.dims, m.spacing);
   const Classifier classify(m.setup.transferFunction, frame.camera.step);
   FrameContext ctx;
@@ -211,96 +338,33 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   ctx.shading = frame.shading ? &shading : nullptr;
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;
-
-  const int tilesX = int(grid.width + kTile - 1) / kTile,
-            tilesY = int(grid.height + kTile - 1) / kTile;
-  std::vector<BlockJob> jobs;
-  std::vector<std::vector<uint32_t>> tileLists(size_t(tilesX) * tilesY);
-  std::vector<std::unique_ptr<RcTemplate>> templates(8);
-  const BlockScene& scene = *m.scene;
-  BrickCache& cache = scene.cache();
+  BrickCache& cache = m.scene->cache();
   const CacheStats before = cache.stats();
-  const std::vector<format::BlockRecord>& records = scene.blocks();
-  const std::vector<uint32_t> order = scene.frontToBack(glm::dvec3(grid.ez));
-  // The reference intersects every brick-sized block with every ray (no template).
-  const bool templated = m.setup.method == RcMethod::kTemplate;
-  if (templated) {
-    auto t = Clock::now();
-    for (const auto& r : records)
-      if (!templates[r.log2Size])
-        templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
-    st.templateSeconds = since(t);
-    for (const auto& tmpl : templates)
-      if (tmpl) st.templateBytes += tmpl->bytes();
-  }
-  // Each block's footprint (in parallel), then the tiles it reaches, in
-  // front-to-back order.
-  auto t = Clock::now();
-  jobs.resize(order.size());
-  tbb::parallel_for(size_t(0), order.size(), [&](size_t n) {
-    const format::BlockRecord& r = records[order[n]];
-    BlockJob& job = jobs[n];
-    job.block = order[n];
-    job.brick = scene.brickOf(order[n]);
-    job.box = blockBox(r, scene.clip());
-    if (templated) {
-      job.tmpl = templates[r.log2Size].get();
-      job.shift = placeBlock(grid, r);
-      job.rect.lo = glm::max(job.tmpl->rect().lo + glm::ivec2(job.shift), glm::ivec2(0));
-      job.rect.hi = glm::min(job.tmpl->rect().hi + glm::ivec2(job.shift),
-                             glm::ivec2(int(grid.width) - 1, int(grid.height) - 1));
-    } else {
-      job.rect = boxFootprint(grid, job.box);
-    }
-  });
-  st.projectionSeconds += since(t);
-  // The bricks of the blocks that reach the image, front to back: as many as the
-  // budget holds are loaded now, in parallel; tiles load the rest when they reach
-  // them.
-  t = Clock::now();
-  {
-    std::vector<uint32_t> wanted;
-    for (const BlockJob& job : jobs)
-      if (!job.rect.empty()) wanted.push_back(job.block);
-    cache.prefetch(scene.bricksOf(wanted));
-  }
-  const double prefetchSeconds = since(t);
-  t = Clock::now();
-  for (uint32_t n = 0; n < jobs.size(); ++n) {
-    const BlockJob& job = jobs[n];
-    if (job.rect.empty()) continue;
-    for (int ty = job.rect.lo.y / kTile; ty <= job.rect.hi.y / kTile; ++ty)
-      for (int tx = job.rect.lo.x / kTile; tx <= job.rect.hi.x / kTile; ++tx)
-        tileLists[size_t(ty) * tilesX + tx].push_back(n);
-  }
-  st.projectionSeconds += since(t);
 
-  if (image.width() != grid.width || image.height() != grid.height)
-    image = Image(grid.width, grid.height);  // every pixel is written below
-  tbb::combinable<ThreadSums> sums;
-  const auto tilesStart = Clock::now();
-  const uint64_t ticksStart = ticks();
-  format::withVoxelType(cache.voxelType(), [&](auto tag) {
-    using T = decltype(tag);
-    tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
-      m.renderTile<T>(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX,
-                      image, sums.local(), m.spanScratch.local());
-    });
-  });
-  const uint64_t tileTicks = ticks() - ticksStart;
-  const double secondsPerTick = tileTicks ? since(tilesStart) / double(tileTicks) : 0.0;
-  sums.combine_each([&](const ThreadSums& s) {
-    st.projectionSeconds += double(s.projection) * secondsPerTick;
-    st.samplingSeconds += double(s.sampling) * secondsPerTick;
-    st.blocksProjected += s.projected;
-    st.blocksSkipped += s.skipped;
-    st.samples += s.samples;
-  });
+  st.raySpacing = frame.rays.pixels(grid);
+  if (st.raySpacing > 1) {
+    // The sparse rays (same view, same samples along each), then the pixels whose
+    // four rays disagree, each on its own ray of the full grid.
+    const ViewGrid sparse = sparserGrid(grid, st.raySpacing);
+    FrameContext sparseCtx = ctx;
+    sparseCtx.grid = &sparse;
+    Image& rays = m.sparseImage;
+    m.renderPass(sparseCtx, frame, nullptr, rays, st);
+    st.sparseRays = st.pixelRays;
+    st.pixelRays = 0;
+    std::vector<uint8_t>& mask = m.sparseMask;
+    const auto t = Clock::now();
+    const uint64_t marked = blendSparseRays(rays, st.raySpacing, frame.rays.refine, grid.width,
+                                            grid.height, image, mask);
+    st.blendSeconds = since(t);
+    if (marked > 0) m.renderPass(ctx, frame, mask.data(), image, st);
+  } else {
+    m.renderPass(ctx, frame, nullptr, image, st);
+  }
   st.threads = int(std::min<size_t>(
       size_t(tbb::this_task_arena::max_concurrency()),
       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
   const CacheStats after = cache.stats();
-  st.prefetchSeconds = prefetchSeconds;
   st.cache = after.since(before);
   setupStats_.cache = after;
   st.wallSeconds = since(start);

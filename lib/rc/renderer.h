@@ -51,6 +51,25 @@ struct RenderSetup {
   uint64_t memoryBudget = 0;
 };
 
+// How many rays a frame casts. Where pixels are smaller than the data's voxels, one
+// ray per pixel models more than the data holds: rays `spacing` pixels apart, with
+// each pixel blended bilinearly from the four rays around it, give nearly the same
+// picture. Where those four rays disagree by more than `refine` (any channel of the
+// premultiplied RGBA), the pixel casts its own ray, exactly the ray a frame at
+// spacing 1 casts there: silhouettes and fine edges keep full resolution. A feature
+// narrower than the spacing that no sparse ray meets is missed, as it is by any
+// renderer sampling at that density; spacing 0 keeps rays at least as dense as the
+// data's voxels (a ray meets every voxel's trilinear support).
+struct RayDensity {
+  double spacing = 1;  // pixels between rays; 1: one per pixel; 0: the data's voxel (>= 1)
+  float refine = 2.0f / 255.0f;
+
+  // Throws UsageError for a negative or non-finite spacing or refine.
+  void validate() const;
+  // The spacing a frame on `grid` uses (spacing, or for 0 the projected voxel size).
+  double pixels(const ViewGrid& grid) const;
+};
+
 // What may change per frame.
 struct FrameOptions {
   CameraSpec camera;
@@ -58,6 +77,7 @@ struct FrameOptions {
   bool shading = true;
   bool mip = false;              // maximum intensity projection instead of compositing
   bool earlyTermination = true;  // per ray and per tile
+  RayDensity rays;
 };
 
 // The paper's Table 1 split, and what else a frame did. Phase times are summed over
@@ -71,6 +91,11 @@ struct FrameStats {
   uint64_t blocksSkipped = 0;    // block-tile pairs skipped because the tile was opaque
   uint64_t samples = 0;
   uint64_t templateBytes = 0;  // RcTemplate entries built this frame (kTemplate)
+  // Rays: the pixels between them (RayDensity::pixels), how many the sparse grid
+  // cast, and how many pixels cast their own (every pixel at spacing 1).
+  double raySpacing = 1;
+  uint64_t sparseRays = 0, pixelRays = 0;
+  double blendSeconds = 0;  // pixels blended from the sparse rays (part of wall)
   int threads = 0;
   // The brick cache during this frame: the prefetch's wall time (part of wall),
   // and what the cache did (CacheStats::since: loads, evictions, gradient tiles,

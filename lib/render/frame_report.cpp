@@ -20,6 +20,10 @@ nlohmann::json frameJson(const FrameStats& st) {
           {"blocks_projected", st.blocksProjected},
           {"blocks_skipped_opaque", st.blocksSkipped},
           {"samples", st.samples},
+          {"ray_spacing", st.raySpacing},
+          {"sparse_rays", st.sparseRays},
+          {"pixel_rays", st.pixelRays},
+          {"blend_ms", 1e3 * st.blendSeconds},
           {"template_bytes", st.templateBytes},
           {"threads", st.threads},
           {"prefetch_ms", 1e3 * st.prefetchSeconds},
@@ -60,14 +64,14 @@ nlohmann::json frameJson(const TmFrameStats& st) {
 void printFrame(const RenderConsole& console, int f, const FrameStats& st) {
   console.print(
       "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
-      "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples; bricks: "
-      "%llu loaded (prefetch %.2f ms), %llu evicted, %llu gradient tiles made, %.1f MiB "
-      "resident\n",
+      "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples; rays: "
+      "%llu sparse (%.2f pixels apart), %llu per pixel; bricks: %llu loaded (prefetch %.2f "
+      "ms), %llu evicted, %llu gradient tiles made, %.1f MiB resident\n",
       f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
       1e3 * st.samplingSeconds, st.threads, ull(st.blocksProjected), ull(st.blocksSkipped),
-      ull(st.samples), ull(st.cache.bricksLoaded), 1e3 * st.prefetchSeconds,
-      ull(st.cache.bricksEvicted), ull(st.cache.gradientTiles),
-      double(st.cache.residentBytes) / 1048576.0);
+      ull(st.samples), ull(st.sparseRays), st.raySpacing, ull(st.pixelRays),
+      ull(st.cache.bricksLoaded), 1e3 * st.prefetchSeconds, ull(st.cache.bricksEvicted),
+      ull(st.cache.gradientTiles), double(st.cache.residentBytes) / 1048576.0);
 }
 
 void printFrame(const RenderConsole& console, int f, const TmFrameStats& st) {

@@ -148,6 +148,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
       // The truth marches every ray to its end, as texture mapping does.
       FrameOptions all = fr;
       all.earlyTermination = false;
+      all.rays = RayDensity{};  // and one ray per pixel
       reference->render(all, n > 1 ? rendered : truth);
       if (n > 1) truth = downsample(rendered, n);
       report.addDifference("reference", "the reference raycaster", compareImages(img, truth),

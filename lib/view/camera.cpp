@@ -81,6 +81,7 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   // Placement works from the float vectors the samples use, so it agrees with them.
   g.gridFromVolume = glm::inverse(glm::dmat3(glm::dvec3(g.ex), glm::dvec3(g.ey), glm::dvec3(g.ez)));
   g.stepWorld = float(stepWorld);
+  g.pixelsPerVoxel = minSpacing / pixel;
   // View space for shading: x right, y up, z forward. A gradient in value per voxel
   // becomes value per world unit by dividing by the spacing.
   const glm::dmat3 viewFromWorld = glm::transpose(glm::dmat3(r2, u2, forward));
@@ -102,6 +103,19 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   const int reach = int(halfSamples) + 2;
   g.kNear = -reach;
   g.kFar = reach;
+  return g;
+}
+
+ViewGrid sparserGrid(const ViewGrid& grid, double pixels) {
+  OCTVOL_CHECK(pixels > 1 && std::isfinite(pixels));
+  ViewGrid g = grid;
+  auto rays = [&](uint32_t side) { return uint32_t(std::floor(double(side - 1) / pixels)) + 2; };
+  g.width = rays(grid.width);
+  g.height = rays(grid.height);
+  g.ex = glm::vec3(glm::dvec3(grid.ex) * pixels);
+  g.ey = glm::vec3(glm::dvec3(grid.ey) * pixels);
+  g.gridFromVolume = glm::inverse(glm::dmat3(glm::dvec3(g.ex), glm::dvec3(g.ey), glm::dvec3(g.ez)));
+  g.pixelsPerVoxel = grid.pixelsPerVoxel / pixels;
   return g;
 }
 

@@ -42,6 +42,7 @@ struct ViewGrid {
   glm::mat3 viewFromVolumeGradient{1.0};   // a gradient per voxel into view space, per world unit
   float stepWorld = 1.0f;                  // world length of one step
   int kNear = 0, kFar = 0;                 // k range spanning the volume's bounding sphere
+  double pixelsPerVoxel = 1;               // the smallest voxel side over the pixel side
 
   // Evaluated as (base + i ex + j ey) + k ez, left to right: rayOrigin() is the
   // bracket, so a loop over k may hoist it and still get the same bits.
@@ -56,5 +57,11 @@ struct ViewGrid {
 // more than 2^23 samples, or a direction parallel to `up`.
 ViewGrid makeViewGrid(const CameraSpec& camera, const glm::u32vec3& dims,
                       const glm::dvec3& spacing);
+
+// The grid of the same view whose rays lie `pixels` (> 1) pixels apart: ray (0, 0) is
+// pixel (0, 0)'s, ray (a, b) passes through pixel (a pixels, b pixels) of `grid`,
+// and its size is the least that reaches past the last pixel on each axis, so that
+// every pixel of `grid` lies between four of its rays. Same depth steps (k) as `grid`.
+ViewGrid sparserGrid(const ViewGrid& grid, double pixels);
 
 }  // namespace octvol

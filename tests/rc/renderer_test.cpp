@@ -17,6 +17,7 @@
 #include "format/reader.h"
 #include "lib/blocks/block_order.h"
 #include "lib/build/builder.h"
+#include "lib/image/metrics.h"
 #include "lib/rc/rc_template.h"
 #include "tests/memory_source.h"
 #include "tests/scenes.h"
@@ -314,6 +315,93 @@ TEST_F(RendererTest, ReusedImageGivesTheSameFrame) {
   const Image fresh = rc.render(f);
   rc.render(f, reused);
   EXPECT_TRUE(identical(fresh, reused));
+}
+
+// Rays sparser than pixels: every path casts the same sparse rays and refines the
+// same pixels, so rc and rc-brute stay bit-identical; without refinement each pixel
+// is a blend of rays that agree with the reference's within 1/255, so the blend does.
+TEST_F(RendererTest, SparseRaysKeepThePathsInAgreement) {
+  build({45, 38, 52}, 6);
+  Renderer rc(*file_, setup(RcMethod::kTemplate)), brute(*file_, setup(RcMethod::kBrute)),
+      ref(*file_, setup(RcMethod::kReference));
+  for (const CameraSpec& c : hardViews(150)) {
+    FrameOptions f;
+    f.camera = c;
+    f.rays.spacing = 2.5;
+    FrameStats st;
+    const Image a = rc.render(f, &st);
+    EXPECT_GT(st.sparseRays, 0u);
+    EXPECT_TRUE(identical(a, brute.render(f)));
+    f.rays.refine = 1e30f;
+    EXPECT_LE(maxDifference(rc.render(f), ref.render(f)), 1.0f / 255.0f + 1e-6f);
+  }
+}
+
+// auto spacing is the projected voxel: where a pixel is larger than a voxel it casts
+// one ray per pixel, and the image is that of spacing 1.
+TEST_F(RendererTest, SparseRaysAutoIsOneRayPerPixelWherePixelsExceedVoxels) {
+  build({48, 48, 48}, 7);
+  Renderer rc(*file_, setup(RcMethod::kTemplate));
+  FrameOptions exact, autoRays;
+  exact.camera.width = exact.camera.height = 60;  // 48 sqrt(3) voxels over 60 pixels
+  autoRays = exact;
+  autoRays.rays.spacing = 0;
+  FrameStats st;
+  const Image a = rc.render(autoRays, &st);
+  EXPECT_EQ(st.raySpacing, 1.0);
+  EXPECT_EQ(st.sparseRays, 0u);
+  EXPECT_EQ(st.pixelRays, 60u * 60u);
+  EXPECT_TRUE(identical(a, rc.render(exact)));
+}
+
+// Where pixels are smaller than voxels, auto casts about one ray per projected voxel;
+// refinement casts more where rays disagree and brings the image closer to one ray
+// per pixel. Neither depends on the thread count or the memory budget.
+TEST_F(RendererTest, SparseRaysCastFewerRaysAndRefineWhereTheyDisagree) {
+  build({48, 48, 48}, 8);
+  Renderer rc(*file_, setup(RcMethod::kTemplate));
+  RenderSetup tiny = setup(RcMethod::kTemplate);
+  tiny.memoryBudget = 1;
+  Renderer small(*file_, tiny);
+  FrameOptions f;
+  f.camera.width = f.camera.height = 250;  // about 3 pixels a voxel
+  f.camera.azimuthDeg = 23;
+  const Image exact = rc.render(f);
+  f.rays.spacing = 0;
+  f.rays.refine = 1e30f;
+  FrameStats coarse, refined;
+  const Image blended = rc.render(f, &coarse);
+  f.rays.refine = 2.0f / 255.0f;
+  const Image sharp = rc.render(f, &refined);
+  EXPECT_GT(coarse.raySpacing, 2.5);
+  EXPECT_LT(coarse.raySpacing, 3.5);
+  EXPECT_EQ(coarse.pixelRays, 0u);
+  EXPECT_LT(coarse.sparseRays, 250u * 250u / 6);
+  EXPECT_GT(refined.pixelRays, 0u);
+  EXPECT_LT(refined.pixelRays, 250u * 250u / 2);
+  const ImageDifference b = compareImages(blended, exact), s = compareImages(sharp, exact);
+  EXPECT_LT(s.rmse, b.rmse);
+  EXPECT_LT(s.rmse, 0.01);
+  EXPECT_LT(b.rmse, 0.05);
+  EXPECT_TRUE(identical(sharp, small.render(f))) << "depends on the memory budget";
+  {
+    tbb::global_control g(tbb::global_control::max_allowed_parallelism, 1);
+    EXPECT_TRUE(identical(sharp, rc.render(f))) << "depends on the thread count";
+  }
+}
+
+TEST_F(RendererTest, SparseRaysRefuseBadSettings) {
+  build({20, 20, 20}, 9);
+  Renderer rc(*file_, setup(RcMethod::kTemplate));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 32;
+  f.rays.spacing = -1;
+  EXPECT_THROW(rc.render(f), UsageError);
+  f.rays.spacing = std::nan("");
+  EXPECT_THROW(rc.render(f), UsageError);
+  f.rays.spacing = 2;
+  f.rays.refine = -0.5f;
+  EXPECT_THROW(rc.render(f), UsageError);
 }
 
 TEST(BlockOrder, FrontToBackIsAVisibilityOrder) {

@@ -36,6 +36,8 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
   else
     throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8, rgba16 or value");
   if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
+  if (tm && a.raySpacing != "1")
+    throw UsageError("--ray-spacing applies to the raycaster (rc, rc-brute, reference) only");
   if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
   o.transferFunctionFile = a.tf;
   if (!a.preset.empty()) o.preset = a.preset;
@@ -82,6 +84,17 @@ FrameOptions frameFromArgs(const RenderArgs& a) {
   frame.mip = a.mip;
   frame.earlyTermination = !a.noEarlyTermination;
   frame.lighting.depthCue = float(a.depthCue);
+  if (a.raySpacing == "auto") {
+    frame.rays.spacing = 0;
+  } else {
+    const auto v = parseNumbers(a.raySpacing, 1, "--ray-spacing");
+    if (!(v[0] >= 1 && v[0] <= 64))
+      throw UsageError("--ray-spacing must be auto or a number of pixels in 1..64");
+    frame.rays.spacing = v[0];
+  }
+  if (!(a.refine >= 0 && a.refine <= 255))
+    throw UsageError("--refine must lie in 0..255 (a difference in 1/255 units)");
+  frame.rays.refine = float(a.refine / 255.0);
   return frame;
 }
 
@@ -166,6 +179,15 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                   "render only voxels x0,y0,z0:x1,y1,z1 (lo inclusive, hi exclusive)");
   cmd->add_option("--gradient", a.gradient, "zh (Zucker-Hummel) or central")->capture_default_str();
   cmd->add_option("--depth-cue", a.depthCue, "darken with depth, 0..1")->capture_default_str();
+  cmd->add_option("--ray-spacing", a.raySpacing,
+                  "pixels between cast rays: 1 (one per pixel, exact), auto (the data's projected "
+                  "voxel size), or a number; pixels between rays are blended from the four around "
+                  "them, or cast their own ray where those differ by more than --refine")
+      ->capture_default_str();
+  cmd->add_option("--refine", a.refine,
+                  "with --ray-spacing: a pixel casts its own ray where its four rays differ by "
+                  "more than this, in 1/255 (0: wherever they differ at all)")
+      ->capture_default_str();
   cmd->add_flag("--no-shading", a.noShading, "classify only, no lighting");
   cmd->add_flag("--mip", a.mip, "maximum intensity projection");
   cmd->add_flag("--no-early-termination", a.noEarlyTermination, "march every ray to its end");
