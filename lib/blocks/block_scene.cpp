@@ -89,6 +89,8 @@ BlockScene::BlockScene(const format::OctvFile& file, const BlockSceneSetup& setu
   cs.flagTransparent = !setup.wholeVolume;
   cs.supportLo = setup.supportLo;
   cs.supportHi = setup.supportHi;
+  cs.zeroBelow = setup.zeroBelow;
+  cs.zeroAbove = setup.zeroAbove;
   cache_ = std::make_unique<BrickCache>(file, cs);
 }
 

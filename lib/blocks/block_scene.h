@@ -19,6 +19,7 @@
 #include "format/reader.h"
 #include "lib/blocks/brick_cache.h"
 #include "lib/blocks/clip_box.h"
+#include "lib/shade/classifier.h"
 #include "lib/shade/gradient.h"
 
 namespace octvol {
@@ -29,6 +30,9 @@ struct BlockSceneSetup {
   bool wholeVolume = false;
   std::string selection;  // empty: the one covering [supportLo, supportHi]
   double supportLo = 0, supportHi = -1;
+  // Values that classify to alpha 0 beyond the support's ends (BrickCacheSetup).
+  float zeroBelow = -std::numeric_limits<float>::infinity();
+  float zeroAbove = std::numeric_limits<float>::infinity();
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels, lo inclusive, hi exclusive
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   uint64_t memoryBudget = 0;  // bytes; 0: defaultMemoryBudget()
@@ -42,6 +46,9 @@ BlockSceneSetup sceneSetupFor(const RendererSetup& s) {
   bs.selection = s.selection;
   bs.supportLo = s.transferFunction.supportLo();
   bs.supportHi = s.transferFunction.supportHi();
+  const Classifier unitStep(s.transferFunction, 1.0);
+  bs.zeroBelow = unitStep.zeroBelow();
+  bs.zeroAbove = unitStep.zeroAbove();
   bs.subvolumeLo = s.subvolumeLo;
   bs.subvolumeHi = s.subvolumeHi;
   bs.gradient = s.gradient;

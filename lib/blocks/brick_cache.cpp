@@ -25,6 +25,13 @@ using Clock = std::chrono::steady_clock;
 
 size_t cube(int n) { return size_t(n) * size_t(n) * size_t(n); }
 
+// 64-bit words of a brick's cell flags ((B+2)^3 bits), and of its region flags.
+size_t cellWords(int edge) { return (cube(edge + 2) + 63) / 64; }
+size_t regionWords(int edge) {
+  const int r = (edge + 2 + PaddedBrick::kRegionCells - 1) / PaddedBrick::kRegionCells;
+  return (cube(r) + 63) / 64;
+}
+
 // Per axis: the padded indices x (0 .. B+3) whose clamped voxel lies in the brick at
 // offset d (-1, 0, 1) from this one, as [lo, hi).
 struct AxisRun {
@@ -178,11 +185,13 @@ uint32_t BrickCache::brickOf(const glm::ivec3& v) const {
   return uint32_t(file_.brickIndex(glm::u32vec3(v >> log2_)));
 }
 
+size_t BrickCache::transparentWords() const { return cellWords(edge_) + regionWords(edge_); }
+
 uint64_t BrickCache::brickBytes() const {
   // Values take whole pages (PageBuffer).
   const uint64_t page = uint64_t(sysconf(_SC_PAGESIZE));
   uint64_t n = (cube(edge_ + 4) * format::voxelBytes(file_.voxelType()) + page - 1) / page * page;
-  if (setup_.flagTransparent) n += (cube(edge_ + 2) + 63) / 64 * 8;
+  if (setup_.flagTransparent) n += transparentWords() * 8;
   return n + cube(tiling_.perAxis) * sizeof(std::atomic<const int16_t*>);
 }
 
@@ -262,8 +271,7 @@ void BrickCache::release(Entry* e) {
 
 void BrickCache::allocate(Entry& e) const {
   e.values = PageBuffer(cube(edge_ + 4) * format::voxelBytes(file_.voxelType()));
-  if (setup_.flagTransparent)
-    e.transparent = std::make_unique<uint64_t[]>((cube(edge_ + 2) + 63) / 64);
+  if (setup_.flagTransparent) e.transparent = std::make_unique<uint64_t[]>(transparentWords());
   const size_t tiles = cube(tiling_.perAxis);
   e.tiles = std::make_unique<std::atomic<const int16_t*>[]>(tiles);
   for (size_t t = 0; t < tiles; ++t) e.tiles[t].store(nullptr, std::memory_order_relaxed);
@@ -271,6 +279,7 @@ void BrickCache::allocate(Entry& e) const {
   e.view.edge = edge_;
   e.view.values = e.values.get();
   e.view.transparent = e.transparent.get();
+  if (e.transparent) e.view.transparentRegions = e.transparent.get() + cellWords(edge_);
   e.view.tiles = e.tiles.get();
 }
 
@@ -563,16 +572,30 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
           const float lo = transparentLo_, hi = transparentHi_;
           // (A NaN corner makes every value in the cell NaN, which no transfer
           // function shows: flagged or not, no pixel changes.)
-          for (size_t i = 0; i < n; ++i)
-            flag[i] = uint8_t((float(mx[i]) < lo) | (float(mn[i]) > hi));
+          const float zeroBelow = setup_.zeroBelow, zeroAbove = setup_.zeroAbove;
+          for (size_t i = 0; i < n; ++i) {
+            const float a = float(mn[i]), b = float(mx[i]);
+            flag[i] = uint8_t((b < lo) | (a > hi) |
+                              ((mn[i] == mx[i]) & ((a <= zeroBelow) | (a >= zeroAbove))));
+          }
           uint64_t* bits = e.transparent.get();
-          std::fill_n(bits, (cube(G) + 63) / 64, uint64_t(0));
+          std::fill_n(bits, transparentWords(), uint64_t(0));
+          // Regions start all transparent; any visible cell clears its region's bit.
+          const int R = e.view.regionStride(), K = PaddedBrick::kRegionCells;
+          uint64_t* regions = bits + cellWords(edge_);
+          for (size_t r = 0; r < cube(R); ++r) regions[r >> 6] |= uint64_t(1) << (r & 63);
           size_t cell = 0;
           for (int z = 0; z < G; ++z)
             for (int y = 0; y < G; ++y) {
               const uint8_t* row = &flag[(size_t(z + 1) * P + size_t(y + 1)) * P + 1];
-              for (int x = 0; x < G; ++x, ++cell)
+              const size_t regionRow = (size_t(z / K) * size_t(R) + size_t(y / K)) * size_t(R);
+              for (int x = 0; x < G; ++x, ++cell) {
                 bits[cell >> 6] |= uint64_t(row[x]) << (cell & 63);
+                if (!row[x]) {
+                  const size_t r = regionRow + size_t(x / K);
+                  regions[r >> 6] &= ~(uint64_t(1) << (r & 63));
+                }
+              }
             }
         }
       });

@@ -11,7 +11,10 @@
 //   gradients   3 int16 per voxel, the gradient of clamp(v) for v in o-1 .. o+B, in
 //               tiles (below),
 //   transparent (B+2)^3 bits, 1 for a cell whose 8 corners all lie on one side of
-//               the transfer function's support (no sample in it can be visible).
+//               the transfer function's support, or all hold one value that
+//               classifies to alpha 0 (no sample in it can be visible),
+//               and a bit per region of 4^3 cells, 1 when all its cells are
+//               transparent (a ray crosses such a region without sampling it).
 // Every brick computes a voxel's value and gradient from the same neighbours with
 // the same arithmetic, so two bricks that both hold a voxel in their aprons hold the
 // same bits: an image does not depend on which brick served a sample, hence not on
@@ -45,6 +48,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <glm/vec3.hpp>
+#include <limits>
 #include <list>
 #include <memory>
 #include <mutex>
@@ -67,6 +71,11 @@ struct BrickCacheSetup {
   // rounding margin); without it no cell is flagged.
   bool flagTransparent = false;
   double supportLo = 0, supportHi = -1;
+  // And the cells whose 8 corners hold one value v with v <= zeroBelow or v >=
+  // zeroAbove (Classifier::zeroBelow/zeroAbove): every sample in them is exactly v,
+  // which classifies to alpha 0 (the background at the end of a ramp).
+  float zeroBelow = -std::numeric_limits<float>::infinity();
+  float zeroAbove = std::numeric_limits<float>::infinity();
 };
 
 // What a cache has done since it was made.
@@ -118,11 +127,16 @@ struct PaddedBrick {
   int edge = 0;          // B
   const void* values = nullptr;
   const uint64_t* transparent = nullptr;  // null: no cell flagged
+  // With `transparent`: per region of kRegionCells^3 cells (x fastest, regionStride()
+  // a side), 1 when every cell of it that the brick has is transparent.
+  const uint64_t* transparentRegions = nullptr;
+  static constexpr int kRegionCells = 4;
   // Gradient tiles made so far (GradientTiling::tile indexes them); null entries are
   // made by Pin::gradientTile().
   const std::atomic<const int16_t*>* tiles = nullptr;
   int valueStride() const { return edge + 4; }
   int cellStride() const { return edge + 2; }
+  int regionStride() const { return (edge + 2 + kRegionCells - 1) / kRegionCells; }
 };
 
 class BrickCache {
@@ -178,6 +192,7 @@ class BrickCache {
   const format::OctvFile& file() const { return file_; }
 
  private:
+  size_t transparentWords() const;  // cell and region flags of one brick
   Entry* entryFor(uint32_t index);  // under mutex_
   void allocate(Entry& e) const;
   // Builds the padded bricks of `batch` (marked loading, storage allocated),

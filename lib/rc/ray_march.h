@@ -28,11 +28,12 @@ template <class T>
 struct BrickSampler {
   const T* values = nullptr;
   const uint64_t* transparent = nullptr;  // null: no cell known to be transparent
+  const uint64_t* regions = nullptr;      // with transparent: regions of 4^3 cells
   const std::atomic<const int16_t*>* tiles = nullptr;
   const BrickCache::Pin* pin = nullptr;  // makes gradient tiles on first use
   const GradientTiling* tiling = nullptr;
   glm::ivec3 cellOrigin{0};  // volume index of the low corner of cell 0
-  size_t vsy = 0, vsz = 0, gsy = 0, gsz = 0;
+  size_t vsy = 0, vsz = 0, gsy = 0, gsz = 0, rsy = 0;
   float gradientUnit = 1;
 
   BrickSampler(const BrickCache::Pin& p, const BrickCache& cache)
@@ -40,6 +41,8 @@ struct BrickSampler {
     const PaddedBrick& b = p.brick();
     values = static_cast<const T*>(b.values);
     transparent = b.transparent;
+    regions = b.transparentRegions;
+    rsy = size_t(b.regionStride());
     tiles = b.tiles;
     cellOrigin = b.origin - 1;
     vsy = size_t(b.valueStride());
@@ -64,6 +67,18 @@ struct BrickSampler {
     if (!transparent) return false;
     const size_t g = size_t(c.l.z) * gsz + size_t(c.l.y) * gsy + size_t(c.l.x);
     return transparent[g >> 6] >> (g & 63) & 1;
+  }
+  // With transparentCell(c): whether every cell of c's region is transparent too.
+  [[gnu::always_inline]] bool transparentRegion(const Cell& c) const {
+    constexpr int K = PaddedBrick::kRegionCells;
+    const size_t r = (size_t(c.l.z / K) * rsy + size_t(c.l.y / K)) * rsy + size_t(c.l.x / K);
+    return regions[r >> 6] >> (r & 63) & 1;
+  }
+  // The low corner of c's region, in volume positions (cell l spans positions
+  // [cellOrigin + l, cellOrigin + l + 1) on each axis).
+  [[gnu::always_inline]] glm::vec3 regionLo(const Cell& c) const {
+    constexpr int K = PaddedBrick::kRegionCells;
+    return glm::vec3(cellOrigin + c.l / K * K);
   }
   // Trilinear blend of the corners' values: x first, then y, then z.
   [[gnu::always_inline]] float value(const Cell& c) const {
@@ -126,6 +141,27 @@ struct FrameContext {
   const FrameShading* shading = nullptr;  // null: classify only
   bool mip = false;
   float opaque = 0.99f;  // a ray stops once its opacity reaches this (1 disables)
+
+  // Skipping transparent regions: how many steps after the sample at `p` surely lie
+  // in the box [lo, lo + K) that holds p. Exact arithmetic would allow every step
+  // before the exit; a margin of half a step plus 0.01 voxel keeps the float
+  // positions of the samples skipped inside.
+  void prepareSkips() {
+    const glm::vec3 ez = grid->ez;
+    for (int a = 0; a < 3; ++a) inverseEz[a] = ez[a] != 0.0f ? 1.0f / ez[a] : 0.0f;
+    skipMargin = 0.5f + 0.01f / glm::length(ez);
+  }
+  [[gnu::always_inline]] int32_t stepsInside(const glm::vec3& p, const glm::vec3& lo) const {
+    constexpr float K = float(PaddedBrick::kRegionCells);
+    float t = 1e30f;
+    for (int a = 0; a < 3; ++a) {
+      if (inverseEz[a] > 0.0f) t = std::min(t, (lo[a] + K - p[a]) * inverseEz[a]);
+      if (inverseEz[a] < 0.0f) t = std::min(t, (lo[a] - p[a]) * inverseEz[a]);
+    }
+    return int32_t(std::max(t - skipMargin, 0.0f));
+  }
+  glm::vec3 inverseEz{0.0f};
+  float skipMargin = 1e30f;  // until prepareSkips(): never skip
 };
 
 // A pixel being composited front to back (premultiplied colour). For MIP, `a` holds
@@ -156,11 +192,16 @@ template <class Sampler>
   const float depthScale = 1.0f / float(g.kFar - g.kNear);
   for (int32_t k = k0; k <= k1; ++k) {
     if (px.a >= ctx.opaque) break;
-    const auto cell = f.cell(origin + float(k) * g.ez);
+    const glm::vec3 p = origin + float(k) * g.ez;
+    const auto cell = f.cell(p);
     ++taken;
     // A cell known to be transparent gives alpha 0 whatever the weights: skipping
-    // it changes no pixel (the reference, which has no such flags, takes it).
-    if (f.transparentCell(cell)) continue;
+    // it changes no pixel (the reference, which has no such flags, takes it). In a
+    // region of such cells, so do the samples after it up to the region's far side.
+    if (f.transparentCell(cell)) {
+      if (f.transparentRegion(cell)) k += ctx.stepsInside(p, f.regionLo(cell));
+      continue;
+    }
     Classifier::Lookup at;
     if (!ctx.classify->locate(f.value(cell), at)) continue;
     const float alpha = ctx.classify->alpha(at);

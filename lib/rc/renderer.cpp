@@ -338,6 +338,7 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   ctx.shading = frame.shading ? &shading : nullptr;
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;
+  ctx.prepareSkips();
   BrickCache& cache = m.scene->cache();
   const CacheStats before = cache.stats();
 

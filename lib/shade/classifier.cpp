@@ -21,6 +21,29 @@ Classifier::Classifier(const TransferFunction& tf, double step, int entries) {
   lo_ = float(lo);
   scale_ = float(double(entries - 1) / span);
   last_ = float(entries - 1);
+  findZeroEnds();
+}
+
+void Classifier::findZeroEnds() {
+  const float inf = std::numeric_limits<float>::infinity();
+  size_t first = 0, last = alpha_.size();
+  while (first < alpha_.size() && !(alpha_[first] > 0.0f)) ++first;
+  if (first == alpha_.size()) {  // no entry is visible: no value is
+    zeroBelow_ = inf;
+    zeroAbove_ = -inf;
+    return;
+  }
+  while (!(alpha_[last - 1] > 0.0f)) --last;
+  // A guess from the entry before the first visible one (after the last), then
+  // float steps outwards until locate() and alpha() agree that it is 0 there; x in
+  // locate() is monotonic in v, so every value further out is 0 too.
+  auto walk = [&](float v, float towards) {
+    for (int n = 0; n < 4096 && std::isfinite(v); ++n, v = std::nextafter(v, towards))
+      if (zeroAt(v)) return v;
+    return towards;
+  };
+  zeroBelow_ = walk(lo_ + float(first) / scale_ - 1.0f / scale_, -inf);
+  zeroAbove_ = walk(lo_ + float(last) / scale_, inf);
 }
 
 }  // namespace octvol

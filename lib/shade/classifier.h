@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <glm/vec3.hpp>
+#include <limits>
 #include <vector>
 
 #include "lib/shade/transfer_function.h"
@@ -42,6 +43,13 @@ class Classifier {
     return a + at.t * (b - a);
   }
 
+  // Values v <= zeroBelow() and v >= zeroAbove() classify to alpha 0 exactly (locate()
+  // fails, or blends two entries of alpha 0), in this table's float arithmetic and
+  // whatever the step (a corrected 0 is 0). -inf / +inf where no value below / above
+  // the support is known to be transparent in that way.
+  float zeroBelow() const { return zeroBelow_; }
+  float zeroAbove() const { return zeroAbove_; }
+
   // The table itself, for a renderer that classifies elsewhere (TM's shader): entry
   // x = (v - lo()) * scale() is visible for 0 <= x <= last(); last() < 0 means nothing is.
   float lo() const { return lo_; }
@@ -51,7 +59,14 @@ class Classifier {
   const std::vector<glm::vec3>& colourTable() const { return rgb_; }
 
  private:
+  bool zeroAt(float v) const {
+    Lookup at;
+    return !locate(v, at) || alpha(at) == 0.0f;
+  }
+  void findZeroEnds();
   float lo_ = 0, scale_ = 0, last_ = 0;
+  float zeroBelow_ = -std::numeric_limits<float>::infinity();
+  float zeroAbove_ = std::numeric_limits<float>::infinity();
   std::vector<float> alpha_;
   std::vector<glm::vec3> rgb_;
 };
