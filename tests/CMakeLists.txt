@@ -24,6 +24,7 @@ add_executable(octvol_tests
   image/metrics_test.cpp
   image/downsample_test.cpp
   shade/transfer_function_test.cpp
+  shade/classifier_test.cpp
   shade/gradient_test.cpp
   shade/lighting_test.cpp
   blocks/brick_cache_test.cpp

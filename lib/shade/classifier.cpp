@@ -7,6 +7,8 @@ namespace octvol {
 Classifier::Classifier(const TransferFunction& tf, double step, int entries) {
   if (!(tf.supportLo() <= tf.supportHi()) || entries < 2) {
     last_ = -1;  // nothing is ever visible
+    zeroBelow_ = std::numeric_limits<float>::infinity();
+    zeroAbove_ = -std::numeric_limits<float>::infinity();
     return;
   }
   const double lo = tf.supportLo(), hi = tf.supportHi();

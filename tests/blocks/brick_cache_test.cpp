@@ -157,6 +157,47 @@ TEST_F(BrickCacheTest, TransparencyBitsMarkExactlyTheCellsOutsideTheSupport) {
   EXPECT_EQ(plain.acquire(0).brick().transparent, nullptr);
 }
 
+// A cell whose 8 corners hold one value at or below zeroBelow (a ramp's background)
+// is flagged though the value lies in the support; a cell mixing it with others is
+// not. A region's bit is set exactly when every cell of it the brick has is flagged.
+TEST_F(BrickCacheTest, UniformCellsOfATransparentValueAndTheirRegionsAreFlagged) {
+  build({29, 17, 23}, 4, VoxelType::kUInt8);
+  BrickCacheSetup cs;
+  cs.flagTransparent = true;
+  cs.supportLo = 0;
+  cs.supportHi = 255;
+  cs.zeroBelow = 0;
+  BrickCache cache(*file_, cs);
+  size_t flagged = 0, regionsFlagged = 0;
+  for (uint32_t i : allBricks()) {
+    const BrickCache::Pin pin = cache.acquire(i);
+    const PaddedBrick& b = pin.brick();
+    ASSERT_NE(b.transparentRegions, nullptr);
+    const int G = b.cellStride(), R = b.regionStride(), K = PaddedBrick::kRegionCells;
+    std::vector<bool> regionAll(size_t(R) * R * R, true);
+    for (int z = 0; z < G; ++z)
+      for (int y = 0; y < G; ++y)
+        for (int x = 0; x < G; ++x) {
+          const glm::ivec3 lo = b.origin - 1 + glm::ivec3(x, y, z);
+          bool allZero = true;
+          for (int c = 0; c < 8; ++c)
+            allZero &= voxel(lo + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1)) == 0.0f;
+          const size_t cell = (size_t(z) * G + size_t(y)) * G + size_t(x);
+          const bool bit = b.transparent[cell >> 6] >> (cell & 63) & 1;
+          ASSERT_EQ(bit, allZero) << "brick " << i << " cell " << x << "," << y << "," << z;
+          flagged += bit;
+          if (!bit) regionAll[(size_t(z / K) * R + size_t(y / K)) * R + size_t(x / K)] = false;
+        }
+    for (size_t r = 0; r < regionAll.size(); ++r) {
+      const bool bit = b.transparentRegions[r >> 6] >> (r & 63) & 1;
+      ASSERT_EQ(bit, bool(regionAll[r])) << "brick " << i << " region " << r;
+      regionsFlagged += bit;
+    }
+  }
+  EXPECT_GT(flagged, 0u);  // the zero corner of the volume
+  EXPECT_GT(regionsFlagged, 0u);
+}
+
 // With room for three bricks, a fourth evicts the least recently used one that is not
 // pinned; a pinned brick survives any number of loads; the budget holds throughout
 // (beside the pinned brick).
