@@ -317,6 +317,25 @@ TEST_F(RendererTest, ReusedImageGivesTheSameFrame) {
   EXPECT_TRUE(identical(fresh, reused));
 }
 
+// A ramp over the value range is visible everywhere but at its lowest value, the
+// background: rays skip the cells and regions of background (they are flagged though
+// the value lies in the support) and the images still agree with the reference,
+// which flags nothing; at half steps too, where a region holds more samples.
+TEST_F(RendererTest, RampBackgroundSkippedWithoutChangingAPixel) {
+  build({45, 38, 52}, 10);
+  RenderSetup s = setup(RcMethod::kTemplate);
+  s.transferFunction = TransferFunction::preset("ramp", 0, 255);
+  Renderer rc(*file_, s);
+  s.method = RcMethod::kReference;
+  Renderer ref(*file_, s);
+  FrameOptions f;
+  f.camera.width = f.camera.height = 96;
+  FrameStats skipped, all;
+  EXPECT_LE(maxDifference(rc.render(f, &skipped), ref.render(f, &all)), 1.0f / 255.0f);
+  EXPECT_LT(skipped.samples, all.samples * 3 / 4) << "the background should be skipped";
+  expectPathsAgree(s, 80, [](FrameOptions& fr) { fr.camera.step = 0.5; });
+}
+
 // Rays sparser than pixels: every path casts the same sparse rays and refines the
 // same pixels, so rc and rc-brute stay bit-identical; without refinement each pixel
 // is a blend of rays that agree with the reference's within 1/255, so the blend does.
