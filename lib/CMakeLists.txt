@@ -47,13 +47,15 @@ target_include_directories(octvol_tm PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_tm PUBLIC octvol_lib PRIVATE octvol_warnings PkgConfig::OSMESA)
 
 # lib/render/: a whole render run (the frame loop, supersampling, comparisons, the
-# report) over either renderer, so it links both; GL stays private to octvol_tm.
+# report, the writer thread) over either renderer, so it links both; GL stays
+# private to octvol_tm.
 add_library(octvol_render STATIC
   render/frame_report.cpp
+  render/frame_writer.cpp
   render/render_console.cpp
   render/render_job.cpp
   render/render_options.cpp
   render/supersample.cpp)
 target_include_directories(octvol_render PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_render PUBLIC octvol_lib
-  PRIVATE octvol_tm octvol_warnings nlohmann_json::nlohmann_json TBB::tbb)
+  PRIVATE octvol_tm octvol_warnings nlohmann_json::nlohmann_json TBB::tbb Threads::Threads)

@@ -31,6 +31,7 @@ add_executable(octvol_tests
   rc/rc_template_test.cpp
   view/camera_test.cpp
   render/render_job_test.cpp
+  render/frame_writer_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp

@@ -30,17 +30,22 @@ namespace {
 struct OutputFormat {
   const char* oiioName;  // the OIIO plugin, so the extension-less temporary still works
   bool eightBit;         // 8-bit straight alpha (PNG/TIFF) vs float premultiplied (EXR)
+  // OpenImageIO's PNG writer reports a short write (a full disk, a file size limit)
+  // only in its error message, returning true; its TIFF writer leaves a harmless
+  // message (Exif data) after every close. So the message counts for PNG only.
+  bool failsInMessage;
 };
 
 constexpr const char* kSupportedExtensions = ".png, .tif, .tiff, .exr";
+constexpr int kPngFilterUp = 0x20;  // libpng's PNG_FILTER_UP, for "png:filter"
 
 OutputFormat outputFormatFor(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return char(std::tolower(c)); });
-  if (ext == ".png") return {"png", true};
-  if (ext == ".tif" || ext == ".tiff") return {"tiff", true};
-  if (ext == ".exr") return {"openexr", false};
+  if (ext == ".png") return {"png", true, true};
+  if (ext == ".tif" || ext == ".tiff") return {"tiff", true, false};
+  if (ext == ".exr") return {"openexr", false, false};
   throw UsageError("cannot write image " + path + ": unknown extension \"" + ext +
                    "\"; use one of " + kSupportedExtensions);
 }
@@ -52,20 +57,14 @@ uint8_t toByte(float v) {
   return static_cast<uint8_t>(v * 255.0f + 0.5f);
 }
 
-// The pixels as they go to the file: flattened over the background when asked
-// (then opaque, so alpha is dropped), else RGBA.
-std::vector<float> outputPixels(const Image& image, const WriteOptions& options, int& channels) {
+// The pixels composited over the background, opaque RGB: what --flatten writes.
+std::vector<float> flattenedPixels(const Image& image, const float background[3]) {
   const std::vector<float>& src = image.data();
   const size_t count = size_t(image.width()) * image.height();
-  if (!options.flatten) {
-    channels = 4;
-    return src;
-  }
-  channels = 3;
   std::vector<float> out(count * 3);
   for (size_t i = 0; i < count; ++i) {
     const float* p = &src[i * 4];
-    for (int c = 0; c < 3; ++c) out[i * 3 + c] = p[c] + (1.0f - p[3]) * options.background[c];
+    for (int c = 0; c < 3; ++c) out[i * 3 + c] = p[c] + (1.0f - p[3]) * background[c];
   }
   return out;
 }
@@ -88,6 +87,12 @@ std::vector<uint8_t> toStraightBytes(const std::vector<float>& pixels, int chann
   return out;
 }
 
+// OpenImageIO repeats a failed write's message for every buffer it could not write.
+std::string firstLine(const std::string& text) {
+  const size_t end = text.find('\n');
+  return end == std::string::npos ? text : text.substr(0, end);
+}
+
 std::string softwareTag() {
   return std::string("octvol ") + octvolVersion() + " (" + octvolGitRevision() + ")";
 }
@@ -108,14 +113,24 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
     return IoError("cannot write image " + path + " (via " + atomic.tempPath() + "): " + why);
   };
 
-  int channels = 4;
-  const std::vector<float> pixels = outputPixels(image, options, channels);
+  // The pixels as they go to the file: flattened (then opaque, alpha dropped), else
+  // the image's own RGBA, not copied.
+  const int channels = options.flatten ? 3 : 4;
+  const std::vector<float> flattened =
+      options.flatten ? flattenedPixels(image, options.background) : std::vector<float>();
+  const std::vector<float>& pixels = options.flatten ? flattened : image.data();
   OIIO::ImageSpec spec(int(image.width()), int(image.height()), channels,
                        format.eightBit ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT);
   spec.attribute("Software", softwareTag());
-  // zlib level 3 instead of 6: a 24-frame 512x512 ch2 turntable took 1.70 s
-  // instead of 2.09 s for files 6% larger; turntables write many frames.
-  spec.attribute("png:compressionLevel", 3);
+  // zlib level 2 with every row filtered "up" instead of level 3 with libpng's
+  // adaptive choice among the five filters (OpenImageIO's default is level 6): half
+  // the encoding CPU for files 2-5% larger. 24-frame 512x512 ch2 turntables, CPU ms
+  // per frame and bytes per frame, adaptive level 3 -> up level 2: surface 13.0 ->
+  // 6.1 ms, 149.9 -> 154.0 KB; translucent 13.7 -> 6.4 ms, 164.7 -> 172.3 KB; bone
+  // 12.3 -> 6.9 ms, 183.4 -> 187.0 KB. (Level 6: 27-31 ms. No filter: slower than
+  // "up" and 40% larger on translucent.) Turntables write many frames.
+  spec.attribute("png:compressionLevel", 2);
+  spec.attribute("png:filter", kPngFilterUp);
   if (format.eightBit && channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
 
   std::unique_ptr<OIIO::ImageOutput> out = OIIO::ImageOutput::create(format.oiioName);
@@ -130,12 +145,14 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
   } else {
     ok = out->write_image(OIIO::TypeDesc::FLOAT, pixels.data());
   }
-  if (!ok) {
-    const std::string why = out->geterror();
+  // A file cut short must not be committed.
+  if (!ok || (format.failsInMessage && out->has_error())) {
+    const std::string why = firstLine(out->geterror());
     out->close();
     throw fail(why);
   }
-  if (!out->close()) throw fail(out->geterror());
+  if (!out->close() || (format.failsInMessage && out->has_error()))
+    throw fail(firstLine(out->geterror()));
   out.reset();
   atomic.commit();
 }

@@ -96,6 +96,7 @@ FrameReport::FrameReport(const RenderConsole& console, bool printFrames)
 void FrameReport::addFrame(int frame, const FrameStats& stats) {
   frame_ = frame;
   templateBytes_ = stats.templateBytes;
+  renderSeconds_ += stats.wallSeconds;
   frames_.push_back(frameJson(stats));
   if (printFrames_) printFrame(console_, frame, stats);
 }
@@ -103,6 +104,7 @@ void FrameReport::addFrame(int frame, const FrameStats& stats) {
 void FrameReport::addFrame(int frame, const TmFrameStats& stats) {
   frame_ = frame;
   templateBytes_ = stats.templateBytes;
+  renderSeconds_ += stats.wallSeconds;
   frames_.push_back(frameJson(stats));
   if (printFrames_) printFrame(console_, frame, stats);
 }
@@ -120,6 +122,14 @@ void FrameReport::addDifference(const std::string& prefix, const std::string& wh
         frame_, what.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs);
 }
 
+void FrameReport::addWriteTimes(int frame, double writeSeconds, double writeCpuSeconds,
+                                double waitSeconds) {
+  nlohmann::json& record = frames_.at(size_t(frame));
+  record["write_ms"] = 1e3 * writeSeconds;
+  record["write_cpu_ms"] = 1e3 * writeCpuSeconds;
+  record["write_wait_ms"] = 1e3 * waitSeconds;
+}
+
 void FrameReport::printSetup(const RunFigures& run, const SetupStats& ss) const {
   const std::string textures =
       run.textureBytes ? ", " + std::to_string(*run.textureBytes >> 20) + " MiB of textures" : "";
@@ -135,6 +145,15 @@ void FrameReport::printSetup(const RunFigures& run, const SetupStats& ss) const 
       ull(c.bricksEvicted), ull(c.gradientTiles), ull(c.bricksDecompressed),
       double(c.bytesDecompressed) / 1048576.0, 1e3 * c.loadSeconds, ull(ss.blocks),
       ull(ss.projectedBlocks), textures.c_str(), peakRssMiB());
+}
+
+void FrameReport::printWriting(const RunFigures& run, int frames) const {
+  console_.print(
+      "frames: %d in %.2f ms wall, %.2f ms of it rendering; files written on their own thread "
+      "in %.2f ms wall, %.2f ms CPU (%.2f ms a frame); the render loop waited %.2f ms for it\n",
+      frames, 1e3 * run.framesSeconds, 1e3 * renderSeconds_, 1e3 * run.writeSeconds,
+      1e3 * run.writeCpuSeconds, frames ? 1e3 * run.writeCpuSeconds / frames : 0.0,
+      1e3 * run.writeWaitSeconds);
 }
 
 nlohmann::json FrameReport::json(const RunFigures& run, const SetupStats& ss) const {
@@ -159,6 +178,10 @@ nlohmann::json FrameReport::json(const RunFigures& run, const SetupStats& ss) co
                       {"octree_bytes", run.octreeBytes},
                       {"image_bytes", run.imageBytes},
                       {"template_bytes", templateBytes_},
+                      {"frames_wall_ms", 1e3 * run.framesSeconds},
+                      {"write_ms", 1e3 * run.writeSeconds},
+                      {"write_cpu_ms", 1e3 * run.writeCpuSeconds},
+                      {"write_wait_ms", 1e3 * run.writeWaitSeconds},
                       {"frames", frames_}};
   if (run.textureBytes) j["texture_bytes"] = *run.textureBytes;
   return j;

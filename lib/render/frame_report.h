@@ -1,8 +1,8 @@
 // A render run's report: one record per frame (its --stats line printed as it
-// comes), the comparisons against images, and the summary at the end (the setup
-// line and the stats JSON). Every read of the renderers' statistics (SetupStats,
-// FrameStats, TmFrameStats) is in frame_report.cpp, so that a change to those
-// structs is a change to one file.
+// comes), the comparisons against images, the writer thread's times, and the summary
+// at the end (the setup and frames lines and the stats JSON). Every read of the renderers'
+// statistics (SetupStats, FrameStats, TmFrameStats) is in frame_report.cpp, so that a change to
+// those structs is a change to one file.
 #pragma once
 
 #include <cstdint>
@@ -27,6 +27,11 @@ struct RunFigures {
   uint64_t voxels = 0;                   // of the volume
   uint64_t imageBytes = 0;               // the float image rendered into (the supersampled one)
   std::optional<uint64_t> textureBytes;  // texture mapping: classified texture data held
+  // The frame loop, wall: from the first frame's render to the last frame's file.
+  double framesSeconds = 0;
+  double writeSeconds = 0;      // the writer thread's wall time, every frame's file
+  double writeCpuSeconds = 0;   // its CPU time
+  double writeWaitSeconds = 0;  // the render loop's, waiting on the writer (last frames too)
 };
 
 // The remark on the selection a renderer took, when there is one to make: always
@@ -46,9 +51,15 @@ class FrameReport {
   // the last frame's record, and, when `print`, prints "frame N against <what>: ...".
   void addDifference(const std::string& prefix, const std::string& what, const ImageDifference& d,
                      bool print);
+  // Adds write_ms and write_cpu_ms (the writer thread's wall and CPU time on frame
+  // `frame`'s file) and write_wait_ms (the render loop's wait before handing the frame
+  // over) to its record.
+  void addWriteTimes(int frame, double writeSeconds, double writeCpuSeconds, double waitSeconds);
 
   // The "setup: ..." line: opening, selection and extraction, peak memory.
   void printSetup(const RunFigures& run, const SetupStats& setup) const;
+  // The "frames: ..." line: the frame loop's wall time against rendering and writing.
+  void printWriting(const RunFigures& run, int frames) const;
   // The stats JSON: the run's figures, the setup's, and every frame's record.
   nlohmann::json json(const RunFigures& run, const SetupStats& setup) const;
 
@@ -58,6 +69,7 @@ class FrameReport {
   int frame_ = -1;  // the last frame added
   nlohmann::json frames_ = nlohmann::json::array();
   uint64_t templateBytes_ = 0;  // the last frame's
+  double renderSeconds_ = 0;    // every frame's wall time, summed
 };
 
 }  // namespace octvol

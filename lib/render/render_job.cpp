@@ -15,6 +15,7 @@
 #include "lib/image/metrics.h"
 #include "lib/rc/renderer.h"
 #include "lib/render/frame_report.h"
+#include "lib/render/frame_writer.h"
 #include "lib/render/supersample.h"
 #include "lib/tm/tm_renderer.h"
 #include "lib/util/text_file.h"
@@ -22,6 +23,10 @@
 namespace octvol {
 
 namespace {
+
+// Frames handed to the writer and not yet written: one is written while the next
+// renders (measured in bench/turntable_bench.py).
+constexpr int kFramesInFlight = 1;
 
 // "out.png" -> "out_0003.png" for frame 3 of several.
 std::string framePath(const std::string& output, int frame, int frames) {
@@ -129,7 +134,16 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   }
 
   FrameReport report(console, o.stats && !o.quiet);
+  // Frame f's file is encoded and written on the writer's thread while frame f+1
+  // renders; the progress display hears of a frame once its file is complete.
+  FrameWriter writer(kFramesInFlight);
+  int reported = 0;
+  auto reportWritten = [&](int written) {
+    while (console.progress && reported < written)
+      console.progress->framesDone(++reported, o.frames);
+  };
   Image img, truth, rendered;  // rendered: the supersampled frame before downsampling
+  const auto framesStart = std::chrono::steady_clock::now();
   for (int f = 0; f < o.frames; ++f) {
     FrameOptions fr = frame;
     fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
@@ -143,7 +157,6 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
       report.addFrame(f, st);
     }
     if (n > 1) img = downsample(rendered, n);
-    writeImage(img, framePath(o.output, f, o.frames));
     if (reference) {
       // The truth marches every ray to its end, as texture mapping does.
       FrameOptions all = fr;
@@ -155,8 +168,14 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
     }
     if (!o.compare.empty())
       report.addDifference("compare", o.compare, compareImages(img, compareTo), !o.quiet);
-    if (console.progress) console.progress->framesDone(f + 1, o.frames);
+    // Compared above, before the writer takes the image (it gives back a buffer to reuse).
+    writer.write(img, framePath(o.output, f, o.frames));
+    reportWritten(writer.framesWritten());
   }
+  writer.finish();
+  const double framesSeconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - framesStart).count();
+  reportWritten(o.frames);
 
   RunFigures run;
   run.file = o.file;
@@ -167,7 +186,20 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   run.voxels = uint64_t(h.dims[0]) * h.dims[1] * h.dims[2];
   run.imageBytes = uint64_t(frame.camera.width) * frame.camera.height * 16;
   if (tm) run.textureBytes = tmr->textureBytes();
-  if (o.stats && !o.quiet) report.printSetup(run, ss);
+  run.framesSeconds = framesSeconds;
+  run.writeWaitSeconds = writer.drainSeconds();
+  const std::vector<FrameWriter::FrameTimes> times = writer.times();
+  for (size_t f = 0; f < times.size(); ++f) {
+    report.addWriteTimes(int(f), times[f].writeSeconds, times[f].writeCpuSeconds,
+                         times[f].waitSeconds);
+    run.writeSeconds += times[f].writeSeconds;
+    run.writeCpuSeconds += times[f].writeCpuSeconds;
+    run.writeWaitSeconds += times[f].waitSeconds;
+  }
+  if (o.stats && !o.quiet) {
+    report.printSetup(run, ss);
+    report.printWriting(run, o.frames);
+  }
   if (!o.statsJson.empty()) writeTextAtomically(o.statsJson, report.json(run, ss).dump(2) + "\n");
 }
 

@@ -1,7 +1,8 @@
 // A render run from start to end: open the .octv file, build one renderer (the
 // raycaster or the texture mapper) and, when a frame is measured against it, the
 // reference raycaster; then render each frame of the turntable (supersampled and
-// box-filtered down when asked), write its image, measure it, and report.
+// box-filtered down when asked), measure it, hand its image to the writer thread
+// (lib/render/frame_writer.h: frame n is written while frame n+1 renders), and report.
 //
 // Everything that can fail on a path or a file is tried before the first frame:
 // the stats JSON's folder, the .octv file, the transfer function, the --compare
@@ -16,7 +17,9 @@ namespace octvol {
 // Runs `options`, reporting on `console`. Expects the ranges RenderOptions states
 // (frames, supersample) to hold. Throws UsageError, IoError or FormatError (the
 // message names the file or the flag), InputError, or std::runtime_error when
-// OSMesa fails.
+// OSMesa fails. A frame's write error is thrown as it was when frames were written
+// in the loop (after the frames before it are complete, with no later frame written),
+// though frame n's error may arrive once frame n+1 has rendered.
 void renderFrames(const RenderOptions& options, const RenderConsole& console = {});
 
 }  // namespace octvol

@@ -1,14 +1,20 @@
 // renderFrames() from a RenderOptions built in the test, without the command line:
 // each frame of a supersampled turntable is the renderer's own downsampled image,
 // the report and the progress arrive on the console the caller passed, and a bad
-// path fails before anything is rendered or written.
+// path fails before anything is rendered or written. The frames' files, written on
+// the writer's thread, are those of single-frame runs; a frame that cannot be
+// written, or an error in the frame loop, ends the run with that error, the frames
+// before it complete and no temporary left.
 #include "lib/render/render_job.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -35,6 +41,23 @@ struct ProgressLog : RenderProgress {
   void framesDone(int d, int total) override { done.emplace_back(d, total); }
   void stepAside() override { ++stepAsides; }
 };
+
+// A display that fails once told `at` frames are written: an error in the frame
+// loop while the writer has frames in hand.
+struct FailingProgress : RenderProgress {
+  int failAt;
+  explicit FailingProgress(int written) : failAt(written) {}
+  void framesDone(int d, int) override {
+    if (d == failAt) throw std::runtime_error("the display failed");
+  }
+};
+
+std::vector<std::string> entries(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
 
 std::string readAll(std::FILE* f) {
   std::string text;
@@ -150,6 +173,86 @@ TEST_F(RenderJob, QuietPrintsNothingAndABadPathFailsBeforeAnyFrame) {
   for (const auto& e : fs::directory_iterator(dir_.path() / "out"))
     left.push_back(e.path().filename().string());
   EXPECT_EQ(left, std::vector<std::string>{"q.png"}) << "no image, no temporary";
+}
+
+// A turntable's files are byte for byte those of one-frame runs at the same azimuths.
+TEST_F(RenderJob, TurntableFilesAreThoseOfSingleFrameRuns) {
+  RenderOptions o;
+  o.file = dir_.file("v.octv");
+  o.output = out("t.png");
+  o.frame.camera.width = 40;
+  o.frame.camera.height = 32;
+  o.frames = 5;
+  o.orbitDeg = 360;
+  o.statsJson = dir_.file("s.json");
+  renderFrames(o);
+  const nlohmann::json j = nlohmann::json::parse(test::readFile(o.statsJson));
+  ASSERT_EQ(j["frames"].size(), 5u);
+  for (const nlohmann::json& f : j["frames"]) {
+    EXPECT_GT(f["wall_ms"].get<double>(), 0.0);
+    EXPECT_GT(f["write_ms"].get<double>(), 0.0);
+    EXPECT_GE(f["write_wait_ms"].get<double>(), 0.0);
+  }
+  EXPECT_GE(j["frames_wall_ms"].get<double>(), j["write_wait_ms"].get<double>());
+
+  for (int f = 0; f < 5; ++f) {
+    SCOPED_TRACE(f);
+    RenderOptions one = o;
+    one.frames = 1;
+    one.frame.camera.azimuthDeg = o.frame.camera.azimuthDeg + 72.0 * f;
+    one.output = out("one.png");
+    one.statsJson.clear();
+    renderFrames(one);
+    char name[32];
+    std::snprintf(name, sizeof name, "t_%04d.png", f);
+    EXPECT_EQ(test::readFile(out(name)), test::readFile(out("one.png")));
+  }
+}
+
+// Frame 2's path is a folder: the run throws the IoError the synchronous loop threw,
+// after frames 0 and 1 are complete, with no later frame, temporary or stats file.
+TEST_F(RenderJob, AFrameThatCannotBeWrittenEndsTheRunWithItsErrorAndNoTemporary) {
+  fs::create_directory(out("t_0002.png"));
+  RenderOptions o;
+  o.file = dir_.file("v.octv");
+  o.output = out("t.png");
+  o.frame.camera.width = o.frame.camera.height = 24;
+  o.frames = 6;
+  o.statsJson = dir_.file("s.json");
+  ProgressLog progress;
+  RenderConsole console;
+  console.progress = &progress;
+  try {
+    renderFrames(o, console);
+    ADD_FAILURE() << "no error";
+  } catch (const IoError& e) {
+    EXPECT_NE(std::string(e.what()).find("t_0002.png"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(entries(dir_.path() / "out"),
+            (std::vector<std::string>{"t_0000.png", "t_0001.png", "t_0002.png"}));
+  EXPECT_TRUE(fs::is_directory(out("t_0002.png")));
+  EXPECT_FALSE(fs::exists(o.statsJson));
+  ASSERT_FALSE(progress.done.empty());
+  EXPECT_EQ(progress.done.back(), std::make_pair(2, 6)) << "frames written before the error";
+}
+
+// An error in the frame loop (here the progress display's) while the writer holds a
+// frame: renderFrames() returns with that error once the frames handed over are
+// written; nothing waits forever and nothing is half-written.
+TEST_F(RenderJob, AnErrorInTheFrameLoopEndsTheRunOnceTheWriterHasFinished) {
+  RenderOptions o;
+  o.file = dir_.file("v.octv");
+  o.output = out("t.png");
+  o.frame.camera.width = o.frame.camera.height = 24;
+  o.frames = 6;
+  FailingProgress progress(1);
+  RenderConsole console;
+  console.progress = &progress;
+  EXPECT_THROW(renderFrames(o, console), std::runtime_error);
+  // Handing frame 1 over waits for frame 0's file, so the display hears of it then.
+  EXPECT_EQ(entries(dir_.path() / "out"), (std::vector<std::string>{"t_0000.png", "t_0001.png"}));
+  for (const char* name : {"t_0000.png", "t_0001.png"})
+    EXPECT_EQ(readImage(out(name)).width(), 24u) << name;
 }
 
 }  // namespace

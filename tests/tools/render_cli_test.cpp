@@ -195,13 +195,29 @@ TEST_F(OctrenderCli, TurntableWritesOneNumberedFilePerFrameOfTheGivenSize) {
   EXPECT_NE(test::readFile(at("turn_0000.png")), test::readFile(at("turn_0001.png")));
 }
 
+// A frame after the first that cannot be written (its path is a folder) ends the run
+// as the synchronous loop did: the I/O exit code, a message naming the frame, the
+// frames before it complete, nothing after it, no temporary, no stats file.
+TEST_F(OctrenderCli, ATurntableFrameThatCannotBeWrittenFailsWithTheIoExitCode) {
+  fs::create_directory(out_ / "turn_0002.png");
+  const std::string stats = tmp_.file("s.json");
+  test::RunResult r = render("turn.png", "--frames 5 --size 24x16 --stats-json " + shq(stats));
+  EXPECT_EQ(r.exitCode, 4) << r.out;
+  EXPECT_NE(r.out.find("turn_0002.png"), std::string::npos) << r.out;
+  EXPECT_EQ(entries(out_),
+            (std::set<std::string>{"turn_0000.png", "turn_0001.png", "turn_0002.png"}));
+  for (const char* f : {"turn_0000.png", "turn_0001.png"})
+    EXPECT_EQ(pngSize(at(f)), std::make_pair(24u, 16u)) << f;
+  EXPECT_FALSE(fs::exists(stats));
+}
+
 // ---- Statistics ----
 
 TEST_F(OctrenderCli, StatsPrintTheTimeSplitAndWriteJson) {
   const std::string json = tmp_.file("s.json");
   test::RunResult r = render("s.png", "--size 48x48 --stats --stats-json " + shq(json));
   ASSERT_EQ(r.exitCode, 0) << r.out;
-  for (const char* word : {"template", "projection", "sampling"})
+  for (const char* word : {"template", "projection", "sampling", "frames: 1 in"})
     EXPECT_NE(r.out.find(word), std::string::npos) << word << " in: " << r.out;
 
   nlohmann::json j = nlohmann::json::parse(test::readFile(json), nullptr, false);
@@ -213,6 +229,10 @@ TEST_F(OctrenderCli, StatsPrintTheTimeSplitAndWriteJson) {
   EXPECT_GT(f["wall_ms"].get<double>(), 0.0);
   ASSERT_TRUE(f["samples"].is_number()) << f.dump();
   EXPECT_GT(f["samples"].get<double>(), 0.0);
+  // The file's, on the writer thread, apart from the frame's wall time.
+  ASSERT_TRUE(f["write_ms"].is_number()) << f.dump();
+  EXPECT_GT(f["write_ms"].get<double>(), 0.0);
+  EXPECT_GE(j["frames_wall_ms"].get<double>(), j["write_ms"].get<double>());
   EXPECT_EQ(j["method"], "rc");
   EXPECT_EQ(entries(out_), (std::set<std::string>{"s.png"}));
 }
