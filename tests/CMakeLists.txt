@@ -33,6 +33,7 @@ add_executable(octvol_tests
   rc/sparse_rays_test.cpp
   view/camera_test.cpp
   render/render_job_test.cpp
+  render/frame_writer_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp
