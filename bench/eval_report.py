@@ -33,9 +33,10 @@ PAPER_T3 = [  # dataset, dims, raw MB, octree MB, total MB, blocks, octree s, se
 ]
 
 MARKERS = {"rc": "o", "rc-brute": "s", "reference": "^", "tm": "D", "tm-brute": "v", "tm-post": "P",
-           "volpack": "*"}
+           "volpack": "*", "vtk-gpu": "X", "vtk-cpu": "x"}
 COLOURS = {"rc": "tab:blue", "rc-brute": "tab:cyan", "reference": "tab:green", "tm": "tab:red",
-           "tm-brute": "tab:orange", "tm-post": "tab:brown", "volpack": "tab:purple"}
+           "tm-brute": "tab:orange", "tm-post": "tab:brown", "volpack": "tab:purple",
+           "vtk-gpu": "tab:olive", "vtk-cpu": "tab:gray"}
 
 
 def pareto(points):
@@ -180,6 +181,11 @@ def write(ev):
              "vessels, whose ramp from 0 would select the whole 214-million-voxel box) with the "
              "same view, the ramp opacity over the same range, grey colour and matching lights "
              "(bench/volpack/vp_render.c says what differs); it is compared in RGB over black. "
+             "vtk-gpu and vtk-cpu are VTK 9's GPU raycast mapper (on the same llvmpipe as tm) and "
+             "its fixed-point CPU raycast mapper (VTK's default threads), with the same view, the "
+             "presets' colours and opacities, the same opacity correction per step and the four "
+             "lights as far as VTK's shading allows (bench/vtk_render.py says what differs), "
+             "for the cases read from raw voxels, also compared in RGB over black. "
              "tm-post is tm with `--texture-format value`: the textures hold voxel values and the "
              "shader classifies each interpolated value with the raycaster's table "
              "(post-classification), where tm classifies voxels into RGBA textures first, as the "

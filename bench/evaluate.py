@@ -11,8 +11,9 @@ One command writes, into --out (default bench/results/eval-YYYYmmdd-HHMMSS):
 Sections:
   1. Time against error. Per case (dataset and transfer function) and image size,
      each method (rc, rc-brute, reference, tm, tm-brute, tm-post: tm with
-     --texture-format value, and VolPack's shear-warp
-     for the ramp cases) at sampling steps 0.5, 1 and 2: median wall time per frame
+     --texture-format value, VolPack's shear-warp for the ramp cases, and VTK's
+     GPU and CPU raycast mappers, bench/vtk_render.py, for the cases read from raw
+     voxels) at sampling steps 0.5, 1 and 2: median wall time per frame
      (the same view repeated, frame 0 a warm-up) against the error from the ground
      truth, with the Pareto frontier. Ground truth: the reference raycaster at step
      1/8 with 4x4 supersampled pixels and no early termination; for Marschner-Lobb,
@@ -44,6 +45,7 @@ import time
 
 CH2 = "/usr/share/mricron/templates/ch2.nii.gz"
 BRAINSMALL = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
+VTK_PYTHON = "/usr/bin/python3"  # Debian's, with python3-vtk9 (not a pyenv's python3)
 METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute", "tm-post")
 # Methods that are octrender flags rather than a --method name.
 METHOD_FLAGS = {"tm-post": ["--method", "tm", "--texture-format", "value"]}
@@ -197,6 +199,7 @@ class Eval:
             cases = [c for c in cases if c[0] in ("ch2-surface", "brainsmall-ramp", "ml-ramp")]
             sizes = {}
         volpack = self.compile_volpack()
+        vtk = self.find_vtk()
         rows = []
         for case, ds, preset, shading in cases:
             d = self.dataset(ds)
@@ -214,6 +217,11 @@ class Eval:
                                      "max_abs": m["compare_max_abs"], "command": j["command"]})
                 if volpack and "ramp" in case and "raw" in d:
                     rows.append(self.volpack_point(volpack, d, case, size, truth, shading))
+                if vtk and "raw" in d:
+                    for mapper in ("gpu", "cpu"):
+                        for step in STEPS:
+                            rows.append(self.vtk_point(vtk, mapper, d, case, preset, size, step,
+                                                       truth, shading))
                 self.log(f"chart 1: {case} {size} done")
         self.write_csv("time_vs_error.csv", rows)
         self.c1 = rows
@@ -241,6 +249,35 @@ class Eval:
         # quantity (the ramp's colour is grey), so compare RGB only.
         c = self.compare(pgm, truth, rgb=True)
         return {"case": case, "size": size, "method": "volpack", "step": float("nan"),
+                "ms": j["frame_ms_median"], "rmse": c["rmse"], "psnr_db": c["psnr_db"],
+                "ssim": c["ssim"], "max_abs": c["max_abs"], "command": " ".join(cmd)}
+
+    def find_vtk(self):
+        script = os.path.join(self.root, "bench", "vtk_render.py")
+        probe = subprocess.run([VTK_PYTHON, "-c", "import vtkmodules.vtkRenderingVolumeOpenGL2"],
+                               capture_output=True) if os.path.exists(VTK_PYTHON) else None
+        if not probe or probe.returncode != 0:
+            self.log("VTK skipped: needs python3-vtk9 (scripts/setup.sh installs it)")
+            return None
+        if not os.environ.get("DISPLAY") and not shutil.which("Xvfb"):
+            self.log("VTK skipped: needs a DISPLAY or Xvfb (xvfb) for its offscreen GLX context")
+            return None
+        return [VTK_PYTHON, script]
+
+    def vtk_point(self, vtk, mapper, d, case, preset, size, step, truth, shading):
+        inf = d["info"]
+        lo, hi = inf["value_range"]
+        png = os.path.join(self.images, f"c1_{case}_{size}_vtk-{mapper}_s{step:g}.png")
+        cmd = vtk + ["--input", d["raw"], "--dims", ",".join(map(str, inf["dims"])), "--type",
+                     inf["voxel_type"], "--header", str(d["header"]), "--spacing",
+                     ",".join(f"{s:g}" for s in inf["spacing"]), "--lo", f"{lo:g}", "--hi", f"{hi:g}",
+                     "--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
+                     "--mapper", mapper, "--runs", str(max(3, self.args.frames - 1)), "--warmup", "1",
+                     "-o", png] + VIEW + ([] if shading else ["--no-shading"])
+        j = json.loads(run(cmd, capture_output=True, text=True).stdout)
+        # RGB over black, as VolPack's.
+        c = self.compare(png, truth, rgb=True)
+        return {"case": case, "size": size, "method": f"vtk-{mapper}", "step": step,
                 "ms": j["frame_ms_median"], "rmse": c["rmse"], "psnr_db": c["psnr_db"],
                 "ssim": c["ssim"], "max_abs": c["max_abs"], "command": " ".join(cmd)}
 

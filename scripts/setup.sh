@@ -20,6 +20,8 @@ packages=(
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
   python3                         # bench/ scripts
   python3-matplotlib              # bench/evaluate.py and cache_bench.py: charts
+  python3-vtk9                    # VTK's volume mappers, a peer raced in bench/ only (vtk_render.py)
+  xvfb                            # an X display for VTK's offscreen GLX context (Debian's VTK has no OSMesa/EGL)
   clang-14 libclang-rt-14-dev     # the sanitized build and libFuzzer (-fsanitize=fuzzer)
   llvm-14                         # llvm-symbolizer: file and line in sanitizer reports
   clang-format-14                 # the format check scripts/test.sh runs (.clang-format)
