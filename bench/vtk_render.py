@@ -49,12 +49,14 @@ the viewer, 0.6, and three fills, 0.25, tilted 40 degrees to upper left, upper
 right and below); each light's ambient colour is 1/1.35 so that the ambient term
 sums to 0.15 over the lights. What differs:
   - gpu (VTK 9.1's shader for several directional lights): the ambient term is
-    0.15 white, not 0.15 x the sample's colour; the specular term is that of the
-    last light only (the shader assigns where it should add), so the key light is
-    listed last and the fills give no highlights; gradients are central
-    differences of the interpolated texture (octrender: Zucker-Hummel), and a
-    zero gradient is left unlit (octrender: ambient + diffuse); rays stop at
-    opacity 1 - 1/255 (octrender: 0.99).
+    0.15 white, not 0.15 x the sample's colour (closer to the truth than no
+    ambient on ch2 surface and translucent, farther on ramp, whose grey is dark);
+    the specular term is the last light's only (the shader assigns where it
+    should add), so the key light is listed last and the fills give no
+    highlights; gradients are central differences of the interpolated texture
+    (octrender: Zucker-Hummel), and a zero gradient gets the ambient term only
+    (octrender: ambient + diffuse); rays stop at opacity 1 - 1/255 (octrender:
+    0.99).
   - cpu: gradients are central differences encoded into quantised directions
     (vtkRecursiveSphereDirectionEncoder) and magnitudes; two-sided lighting flips
     a normal facing away from the viewer and then counts N.L > 0 only (octrender:
@@ -337,7 +339,6 @@ def main():
         mapper.SetRequestedRenderModeToDefault()
         mapper.SetAutoAdjustSampleDistances(0)
         mapper.SetSampleDistance(sample_distance)
-        mapper.SetInteractiveUpdateRate(1e-6)
     mapper.SetInputData(image)
     volume = vtkVolume()
     volume.SetMapper(mapper)
