@@ -172,10 +172,12 @@ class Eval:
                    "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}", "--supersample",
                    str(TRUTH_SUPERSAMPLE), "--preset", preset] + VIEW + shade
         else:
+            # Lit by the formula itself, not rc's default table over normals.
             cmd = [self.octrender, "render", d["octv"], "-o", path, "--method", "reference",
                    "--preset", preset, "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}",
                    "--supersample", str(TRUTH_SUPERSAMPLE), "--no-early-termination",
-                   "--threads", str(self.args.threads), "-q"] + VIEW + shade
+                   "--threads", str(self.args.threads), "-q"] + VIEW + \
+                  (["--exact-shading"] if shading else shade)
         run(cmd)
         self.log(f"truth {case} {size}: {time.time() - t:.1f} s")
         return path

@@ -7,7 +7,8 @@
 // volume of the given dims and spacing 1 (same pixels, same sample positions), over
 // the same box [-0.5, dims - 0.5) and the same k range per ray; classifies with the
 // same Classifier (table and alpha correction for the step) and a transfer function
-// over the same stored-value scale; and shades with the same FrameShading. The
+// over the same stored-value scale; and shades with the same FrameShading, by the
+// formula (octrender's default, a table over normals, adds its own small error). The
 // differences are the point: the value at a sample is valueScale * f(map(p)) in
 // double, not a blend of rounded voxels, and the gradient is f's exact gradient
 // carried into voxel units by the chain rule (d map / dv = 2 / (n - 1) per axis,

@@ -26,6 +26,7 @@ add_executable(octvol_tests
   shade/transfer_function_test.cpp
   shade/gradient_test.cpp
   shade/lighting_test.cpp
+  shade/frame_shading_test.cpp
   blocks/brick_cache_test.cpp
   rc/renderer_test.cpp
   rc/rc_template_test.cpp

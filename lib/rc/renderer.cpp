@@ -205,10 +205,16 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   FrameContext ctx;
   ctx.grid = &grid;
   ctx.classify = &classify;
-  if (frame.shading) frame.lighting.validate();
-  const FrameShading shading(frame.lighting, grid.towardsViewer, grid.viewFromVolumeGradient,
-                             glm::vec3(1.0 / m.spacing));
-  ctx.shading = frame.shading ? &shading : nullptr;
+  std::optional<FrameShading> shading;
+  if (frame.shading) {
+    frame.lighting.validate();
+    const auto t = Clock::now();
+    shading.emplace(frame.lighting, grid.towardsViewer, grid.viewFromVolumeGradient,
+                    glm::vec3(1.0 / m.spacing),
+                    frame.exactShading ? ShadingEvaluation::kExact : ShadingEvaluation::kTable);
+    st.shadingSeconds = since(t);
+    ctx.shading = &*shading;
+  }
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;
 

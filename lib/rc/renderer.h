@@ -56,6 +56,11 @@ struct FrameOptions {
   CameraSpec camera;
   Lighting lighting = Lighting::paperDefault();
   bool shading = true;
+  // Shade each sample by the Phong formula itself instead of reading its highlights
+  // from the frame's table over normals (lib/shade/frame_shading.h): frames 9-13%
+  // slower, colours within 3e-4 with the paper's lights. Every raycasting path
+  // shades the same way either way.
+  bool exactShading = false;
   bool mip = false;              // maximum intensity projection instead of compositing
   bool earlyTermination = true;  // per ray and per tile
 };
@@ -65,6 +70,7 @@ struct FrameOptions {
 struct FrameStats {
   double wallSeconds = 0;
   double templateSeconds = 0;    // building templates (kTemplate)
+  double shadingSeconds = 0;     // preparing the lighting: the power and normal tables
   double projectionSeconds = 0;  // pasting or intersecting: each block's per-pixel intervals
   double samplingSeconds = 0;    // resampling, shading, compositing
   uint64_t blocksProjected = 0;  // block-tile pairs walked

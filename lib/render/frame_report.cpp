@@ -15,6 +15,7 @@ using ull = unsigned long long;
 nlohmann::json frameJson(const FrameStats& st) {
   return {{"wall_ms", 1e3 * st.wallSeconds},
           {"template_ms", 1e3 * st.templateSeconds},
+          {"shading_ms", 1e3 * st.shadingSeconds},
           {"projection_cpu_ms", 1e3 * st.projectionSeconds},
           {"sampling_cpu_ms", 1e3 * st.samplingSeconds},
           {"blocks_projected", st.blocksProjected},
@@ -59,13 +60,13 @@ nlohmann::json frameJson(const TmFrameStats& st) {
 
 void printFrame(const RenderConsole& console, int f, const FrameStats& st) {
   console.print(
-      "frame %d: %.2f ms wall; template %.2f ms, projection %.2f ms, sampling %.2f ms (CPU, "
-      "%d threads); %llu block-tiles projected, %llu skipped opaque; %llu samples; bricks: "
-      "%llu loaded (prefetch %.2f ms), %llu evicted, %llu gradient tiles made, %.1f MiB "
-      "resident\n",
-      f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.projectionSeconds,
-      1e3 * st.samplingSeconds, st.threads, ull(st.blocksProjected), ull(st.blocksSkipped),
-      ull(st.samples), ull(st.cache.bricksLoaded), 1e3 * st.prefetchSeconds,
+      "frame %d: %.2f ms wall; template %.2f ms, shading tables %.3f ms, projection %.2f ms, "
+      "sampling %.2f ms (CPU, %d threads); %llu block-tiles projected, %llu skipped opaque; "
+      "%llu samples; bricks: %llu loaded (prefetch %.2f ms), %llu evicted, %llu gradient "
+      "tiles made, %.1f MiB resident\n",
+      f, 1e3 * st.wallSeconds, 1e3 * st.templateSeconds, 1e3 * st.shadingSeconds,
+      1e3 * st.projectionSeconds, 1e3 * st.samplingSeconds, st.threads, ull(st.blocksProjected),
+      ull(st.blocksSkipped), ull(st.samples), ull(st.cache.bricksLoaded), 1e3 * st.prefetchSeconds,
       ull(st.cache.bricksEvicted), ull(st.cache.gradientTiles),
       double(st.cache.residentBytes) / 1048576.0);
 }

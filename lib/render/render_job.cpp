@@ -145,9 +145,11 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
     if (n > 1) img = downsample(rendered, n);
     writeImage(img, framePath(o.output, f, o.frames));
     if (reference) {
-      // The truth marches every ray to its end, as texture mapping does.
+      // The truth marches every ray to its end, as texture mapping does, and for
+      // texture mapping (which shades by the formula in its shader) shades exactly.
       FrameOptions all = fr;
       all.earlyTermination = false;
+      if (tm) all.exactShading = true;
       reference->render(all, n > 1 ? rendered : truth);
       if (n > 1) truth = downsample(rendered, n);
       report.addDifference("reference", "the reference raycaster", compareImages(img, truth),

@@ -295,6 +295,7 @@ class FailureCases : public testing::Test {
       f.camera = c;
       f.shading = plan.tmShading;
       f.earlyTermination = false;  // TM composites every slice; so must the reference
+      f.exactShading = true;       // and lights by the formula, not rc's normal table
       const Image ref = tmRef.render(f), a = tm.render(f), b = tmBrute.render(f);
       checkEmpty("reference", ref);
       checkEmpty(tmName, a);

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <functional>
@@ -301,6 +303,31 @@ TEST_F(RendererTest, MaximumIntensityProjectionAgrees) {
   RenderSetup s = setup(RcMethod::kTemplate);
   s.transferFunction = TransferFunction::preset("ramp", 40, 255);  // the stored range
   expectPathsAgree(s, 64, [](FrameOptions& f) { f.mip = true; });
+}
+
+// Shaded by the frame's table over normals (the default) or exactly, the three paths
+// take and shade the same samples; the two evaluations differ, by at most the
+// table's error (lib/shade/frame_shading.h), here through compositing and depth cueing.
+TEST_F(RendererTest, EveryPathShadesByTheSameTableOrExactly) {
+  build({44, 40, 38}, 4, glm::dvec3(1.0, 0.7, 1.6));
+  EXPECT_FALSE(FrameOptions{}.exactShading) << "the table is the default";
+  for (bool exact : {false, true})
+    expectPathsAgree(setup(RcMethod::kTemplate), 80, [exact](FrameOptions& f) {
+      f.exactShading = exact;
+      f.lighting.depthCue = 0.3f;
+    });
+  Renderer rc(*file_, setup(RcMethod::kTemplate));
+  float worst = 0;
+  for (const CameraSpec& c : hardViews(80)) {
+    FrameOptions f;
+    f.camera = c;
+    const Image table = rc.render(f);
+    f.exactShading = true;
+    worst = std::max(worst, maxDifference(table, rc.render(f)));
+  }
+  std::printf("rc shaded by the table vs exactly: max difference %.2e\n", double(worst));
+  EXPECT_GT(worst, 0.0f);
+  EXPECT_LE(worst, 1.0f / 255.0f);
 }
 
 TEST_F(RendererTest, ReusedImageGivesTheSameFrame) {

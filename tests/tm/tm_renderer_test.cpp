@@ -120,6 +120,7 @@ TEST_F(TmRendererTest, ShadedStaysCloseToTheReference) {
   f.camera.azimuthDeg = 41;
   f.lighting.depthCue = 0.3f;
   f.earlyTermination = false;
+  f.exactShading = true;  // the shader lights by the formula; so does the reference here
   const ImageDifference d = compareImages(tm.render(f), ref.render(f));
   // Shading the interpolated classified colour (TM) against classifying the
   // interpolated value (RC) adds the normal's filtering to the difference.
@@ -251,6 +252,7 @@ TEST_F(TmRendererTest, PostClassifiedDrawsTheReferenceImage) {
         f.camera = c;
         f.shading = shading;
         f.earlyTermination = false;
+        f.exactShading = true;  // the shader lights by the formula, not rc's normal table
         const Image truth = ref.render(f);
         const ImageDifference d = compareImages(tmPost.render(f), truth);
         EXPECT_LE(d.maxAbs, kMaxPostClassifiedDifference)
@@ -276,6 +278,7 @@ TEST_F(TmRendererTest, PostClassifiedTexturesSurviveANewStep) {
   FrameOptions f;
   f.camera.width = f.camera.height = 64;
   f.earlyTermination = false;
+  f.exactShading = true;
   TmFrameStats st;
   tmPost.render(f, &st);
   tmPre.render(f);

@@ -201,7 +201,7 @@ TEST_F(OctrenderCli, StatsPrintTheTimeSplitAndWriteJson) {
   const std::string json = tmp_.file("s.json");
   test::RunResult r = render("s.png", "--size 48x48 --stats --stats-json " + shq(json));
   ASSERT_EQ(r.exitCode, 0) << r.out;
-  for (const char* word : {"template", "projection", "sampling"})
+  for (const char* word : {"template", "shading tables", "projection", "sampling"})
     EXPECT_NE(r.out.find(word), std::string::npos) << word << " in: " << r.out;
 
   nlohmann::json j = nlohmann::json::parse(test::readFile(json), nullptr, false);
@@ -213,6 +213,8 @@ TEST_F(OctrenderCli, StatsPrintTheTimeSplitAndWriteJson) {
   EXPECT_GT(f["wall_ms"].get<double>(), 0.0);
   ASSERT_TRUE(f["samples"].is_number()) << f.dump();
   EXPECT_GT(f["samples"].get<double>(), 0.0);
+  ASSERT_TRUE(f["shading_ms"].is_number()) << f.dump();
+  EXPECT_GT(f["shading_ms"].get<double>(), 0.0);
   EXPECT_EQ(j["method"], "rc");
   EXPECT_EQ(entries(out_), (std::set<std::string>{"s.png"}));
 }
@@ -243,6 +245,23 @@ TEST_F(OctrenderCli, MethodsAgreeAndRcMatchesRcBruteAndOneThreadByteForByte) {
   EXPECT_GT(coveredFraction(rc), 0.02);
   EXPECT_GT(coveredFraction(ref), 0.02);
   EXPECT_GT(compareImages(rc, ref).psnr, 25.0);
+}
+
+// --exact-shading reaches every raycasting path: rc and rc-brute still agree bit for
+// bit, and the image moves from the table's by less than 1/255.
+TEST_F(OctrenderCli, ExactShadingKeepsThePathsIdenticalAndMovesLittle) {
+  const std::string view = "--size 80x60 --azimuth 75 --elevation -30 --depth-cue 0.2 -q";
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("table.exr", view + " --method rc"),
+      renderCommand("rc.exr", view + " --method rc --exact-shading"),
+      renderCommand("rc-brute.exr", view + " --method rc-brute --exact-shading"),
+  });
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  const Image exact = readImage(at("rc.exr"));
+  EXPECT_EQ(exact.data(), readImage(at("rc-brute.exr")).data()) << "rc and rc-brute differ";
+  const ImageDifference d = compareImages(readImage(at("table.exr")), exact);
+  EXPECT_GT(d.maxAbs, 0.0);
+  EXPECT_LE(d.maxAbs, 1.0 / 255);
 }
 
 // ---- Transfer-function files ----
@@ -405,6 +424,12 @@ TEST_F(OctrenderCli, TextureMappingFlagsAreChecked) {
        1,
        {"--texture-format", "rgba32"}},
       {"MIP by texture mapping", volume_, "d.png", tiny + " --method tm --mip", 1, {"--mip", "rc"}},
+      {"exact shading by texture mapping",
+       volume_,
+       "e.png",
+       tiny + " --method tm --exact-shading",
+       1,
+       {"--exact-shading", "rc"}},
   };
   std::vector<std::string> cmds;
   for (const BadCase& c : cases) cmds.push_back(renderCommand(c.output, c.args));

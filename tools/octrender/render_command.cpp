@@ -36,6 +36,10 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
   else
     throw UsageError("--texture-format '" + a.textureFormat + "': expected rgba8, rgba16 or value");
   if (tm && a.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
+  if (tm && a.exactShading)
+    throw UsageError(
+        "--exact-shading applies to the raycaster (rc, rc-brute, reference); tm always shades "
+        "by the formula, in its shader");
   if (!a.tf.empty() && !a.preset.empty()) throw UsageError("give --tf or --preset, not both");
   o.transferFunctionFile = a.tf;
   if (!a.preset.empty()) o.preset = a.preset;
@@ -79,6 +83,7 @@ FrameOptions frameFromArgs(const RenderArgs& a) {
   frame.camera.zoom = a.zoom;
   frame.camera.step = a.step;
   frame.shading = !a.noShading;
+  frame.exactShading = a.exactShading;
   frame.mip = a.mip;
   frame.earlyTermination = !a.noEarlyTermination;
   frame.lighting.depthCue = float(a.depthCue);
@@ -167,6 +172,11 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_option("--gradient", a.gradient, "zh (Zucker-Hummel) or central")->capture_default_str();
   cmd->add_option("--depth-cue", a.depthCue, "darken with depth, 0..1")->capture_default_str();
   cmd->add_flag("--no-shading", a.noShading, "classify only, no lighting");
+  cmd->add_flag("--exact-shading", a.exactShading,
+                "rc, rc-brute, reference: light each sample by the Phong formula itself,\n"
+                "as earlier versions did, instead of reading its highlights from the\n"
+                "frame's table over normals (the default: 9-13% faster, colours within\n"
+                "3e-4)");
   cmd->add_flag("--mip", a.mip, "maximum intensity projection");
   cmd->add_flag("--no-early-termination", a.noEarlyTermination, "march every ray to its end");
   cmd->add_option("--frames", a.frames, "render a turntable of N frames (OUT_0000.png, ...)")

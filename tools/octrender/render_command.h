@@ -17,7 +17,8 @@ struct RenderArgs {
   int frames = 1, threads = 0;
   int supersample = 1;  // render at N times the size, then box-filter down
   std::string compare;  // an image to measure each frame against
-  bool noShading = false, mip = false, noEarlyTermination = false, stats = false, quiet = false;
+  bool noShading = false, exactShading = false, mip = false, noEarlyTermination = false,
+       stats = false, quiet = false;
   bool compareReference = false;
 };
 
