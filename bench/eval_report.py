@@ -33,10 +33,11 @@ PAPER_T3 = [  # dataset, dims, raw MB, octree MB, total MB, blocks, octree s, se
 ]
 
 MARKERS = {"rc": "o", "rc-brute": "s", "reference": "^", "tm": "D", "tm-brute": "v", "tm-post": "P",
-           "volpack": "*", "vtk-gpu": "X", "vtk-cpu": "x"}
+           "volpack": "*", "vtk-gpu": "X", "vtk-cpu": "x", "rc-sparse": "p", "rc-blend": "h"}
 COLOURS = {"rc": "tab:blue", "rc-brute": "tab:cyan", "reference": "tab:green", "tm": "tab:red",
            "tm-brute": "tab:orange", "tm-post": "tab:brown", "volpack": "tab:purple",
-           "vtk-gpu": "tab:olive", "vtk-cpu": "tab:gray"}
+           "vtk-gpu": "tab:olive", "vtk-cpu": "tab:gray", "rc-sparse": "tab:pink",
+           "rc-blend": "black"}
 
 
 def pareto(points):
@@ -186,6 +187,10 @@ def write(ev):
              "presets' colours and opacities, the same opacity correction per step and the four "
              "lights as far as VTK's shading allows (bench/vtk_render.py says what differs), "
              "for the cases read from raw voxels, also compared in RGB over black. "
+             "rc-sparse is rc with `--ray-spacing auto`: rays one projected voxel apart (one per "
+             "pixel where pixels exceed voxels), pixels between blended bilinearly, and pixels "
+             "whose four rays differ by more than 2/255 cast on their own; rc-blend is the same "
+             "without that refinement (`--refine 255`). "
              "tm-post is tm with `--texture-format value`: the textures hold voxel values and the "
              "shader classifies each interpolated value with the raycaster's table "
              "(post-classification), where tm classifies voxels into RGBA textures first, as the "

@@ -46,9 +46,13 @@ import time
 CH2 = "/usr/share/mricron/templates/ch2.nii.gz"
 BRAINSMALL = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
 VTK_PYTHON = "/usr/bin/python3"  # Debian's, with python3-vtk9 (not a pyenv's python3)
-METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute", "tm-post")
-# Methods that are octrender flags rather than a --method name.
-METHOD_FLAGS = {"tm-post": ["--method", "tm", "--texture-format", "value"]}
+METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute", "tm-post", "rc-sparse", "rc-blend")
+# Methods that are octrender flags rather than a --method name: tm classifying per
+# fragment; rc with rays one projected voxel apart, refined where neighbours differ by
+# more than 2/255 (the default --refine), or not refined at all.
+METHOD_FLAGS = {"tm-post": ["--method", "tm", "--texture-format", "value"],
+                "rc-sparse": ["--method", "rc", "--ray-spacing", "auto"],
+                "rc-blend": ["--method", "rc", "--ray-spacing", "auto", "--refine", "255"]}
 STEPS = (0.5, 1.0, 2.0)
 VIEW = ["--azimuth", "30", "--elevation", "20"]
 TRUTH_STEP, TRUTH_SUPERSAMPLE = 0.125, 4
