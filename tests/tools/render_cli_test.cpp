@@ -362,6 +362,20 @@ TEST_F(OctrenderCli, BadArgumentsFailCleanlyWithAMessage) {
        tiny + " --subvolume 100,100,100:200,200,200",
        1,
        {"--subvolume", "40x36x32"}},
+      {"rays denser than pixels", v, "rays.png", tiny + " --ray-spacing 0.5", 1, {"--ray-spacing"}},
+      {"ray spacing not a number",
+       v,
+       "rays2.png",
+       tiny + " --ray-spacing fast",
+       1,
+       {"--ray-spacing", "fast"}},
+      {"negative refinement", v, "refine.png", tiny + " --refine -1", 1, {"--refine"}},
+      {"sparse rays by texture mapping",
+       v,
+       "tmrays.png",
+       tiny + " --method tm --ray-spacing 2",
+       1,
+       {"--ray-spacing", "raycaster"}},
   };
   std::vector<std::string> cmds;
   for (const BadCase& c : cases)
@@ -468,6 +482,32 @@ TEST_F(OctrenderCli, TextureMappingFlagsAreChecked) {
 nlohmann::json readJson(const std::string& path) {
   const std::vector<uint8_t> bytes = test::readFile(path);
   return nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
+}
+
+// --ray-spacing: the sparse rays and the pixels cast again are in the stats; rc and
+// rc-brute cast the same rays; refinement 0 ... 255 moves the image little on a
+// 40x36x32 volume drawn at 160x160 (3 pixels a voxel).
+TEST_F(OctrenderCli, SparseRaysReachEveryRaycastingPathAndTheStats) {
+  const std::string view = "--size 160x160 --azimuth 40 --elevation 15 -q";
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("one.exr", view),
+      renderCommand("rc.exr", view + " --ray-spacing auto --stats-json " + shq(at("rc.json"))),
+      renderCommand("rc-brute.exr", view + " --method rc-brute --ray-spacing auto"),
+      renderCommand("blend.exr", view + " --ray-spacing auto --refine 255"),
+  });
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  const Image rc = readImage(at("rc.exr"));
+  EXPECT_EQ(rc.data(), readImage(at("rc-brute.exr")).data()) << "rc and rc-brute differ";
+  const nlohmann::json f = readJson(at("rc.json"))["frames"][0];
+  EXPECT_GT(f["ray_spacing"].get<double>(), 2.0);
+  EXPECT_GT(f["sparse_rays"].get<uint64_t>(), 0u);
+  EXPECT_LT(f["sparse_rays"].get<uint64_t>(), 160u * 160u / 4);
+  EXPECT_GT(f["pixel_rays"].get<uint64_t>(), 0u);
+  const Image one = readImage(at("one.exr"));
+  const ImageDifference refined = compareImages(rc, one),
+                        blended = compareImages(readImage(at("blend.exr")), one);
+  EXPECT_LE(refined.rmse, blended.rmse);
+  EXPECT_LT(blended.rmse, 0.05);
 }
 
 // --supersample N renders N*W x N*H with the same camera and box-filters it: exactly
