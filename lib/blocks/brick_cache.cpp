@@ -185,7 +185,7 @@ uint32_t BrickCache::brickOf(const glm::ivec3& v) const {
   return uint32_t(file_.brickIndex(glm::u32vec3(v >> log2_)));
 }
 
-size_t BrickCache::transparentWords() const { return cellWords(edge_) + regionWords(edge_); }
+size_t BrickCache::transparentWords() const { return 2 * cellWords(edge_) + regionWords(edge_); }
 
 uint64_t BrickCache::brickBytes() const {
   // Values take whole pages (PageBuffer).
@@ -279,7 +279,10 @@ void BrickCache::allocate(Entry& e) const {
   e.view.edge = edge_;
   e.view.values = e.values.get();
   e.view.transparent = e.transparent.get();
-  if (e.transparent) e.view.transparentRegions = e.transparent.get() + cellWords(edge_);
+  if (e.transparent) {
+    e.view.cellInTransparentRegion = e.transparent.get() + cellWords(edge_);
+    e.view.transparentRegions = e.transparent.get() + 2 * cellWords(edge_);
+  }
   e.view.tiles = e.tiles.get();
 }
 
@@ -582,7 +585,7 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
           std::fill_n(bits, transparentWords(), uint64_t(0));
           // Regions start all transparent; any visible cell clears its region's bit.
           const int R = e.view.regionStride(), K = PaddedBrick::kRegionCells;
-          uint64_t* regions = bits + cellWords(edge_);
+          uint64_t* regions = bits + 2 * cellWords(edge_);
           for (size_t r = 0; r < cube(R); ++r) regions[r >> 6] |= uint64_t(1) << (r & 63);
           size_t cell = 0;
           for (int z = 0; z < G; ++z)
@@ -595,6 +598,18 @@ void BrickCache::load(std::span<Entry* const> batch, bool parallel) {
                   const size_t r = regionRow + size_t(x / K);
                   regions[r >> 6] &= ~(uint64_t(1) << (r & 63));
                 }
+              }
+            }
+          // Each cell's copy of its region's bit, where a ray reads it (one test at
+          // the cell's own index, no region arithmetic per sample).
+          uint64_t* inRegion = bits + cellWords(edge_);
+          cell = 0;
+          for (int z = 0; z < G; ++z)
+            for (int y = 0; y < G; ++y) {
+              const size_t regionRow = (size_t(z / K) * size_t(R) + size_t(y / K)) * size_t(R);
+              for (int x = 0; x < G; ++x, ++cell) {
+                const size_t r = regionRow + size_t(x / K);
+                inRegion[cell >> 6] |= (regions[r >> 6] >> (r & 63) & 1) << (cell & 63);
               }
             }
         }

@@ -13,8 +13,9 @@
 //   transparent (B+2)^3 bits, 1 for a cell whose 8 corners all lie on one side of
 //               the transfer function's support, or all hold one value that
 //               classifies to alpha 0 (no sample in it can be visible),
-//               and a bit per region of 4^3 cells, 1 when all its cells are
-//               transparent (a ray crosses such a region without sampling it).
+//               and a bit per region of 8^3 cells, 1 when all its cells are
+//               transparent (a ray crosses such a region without sampling it),
+//               copied to each of its cells.
 // Every brick computes a voxel's value and gradient from the same neighbours with
 // the same arithmetic, so two bricks that both hold a voxel in their aprons hold the
 // same bits: an image does not depend on which brick served a sample, hence not on
@@ -128,9 +129,11 @@ struct PaddedBrick {
   const void* values = nullptr;
   const uint64_t* transparent = nullptr;  // null: no cell flagged
   // With `transparent`: per region of kRegionCells^3 cells (x fastest, regionStride()
-  // a side), 1 when every cell of it that the brick has is transparent.
+  // a side), 1 when every cell of it that the brick has is transparent; and per cell
+  // (as `transparent`), its region's bit.
   const uint64_t* transparentRegions = nullptr;
-  static constexpr int kRegionCells = 4;
+  const uint64_t* cellInTransparentRegion = nullptr;
+  static constexpr int kRegionCells = 8;
   // Gradient tiles made so far (GradientTiling::tile indexes them); null entries are
   // made by Pin::gradientTile().
   const std::atomic<const int16_t*>* tiles = nullptr;

@@ -28,12 +28,12 @@ template <class T>
 struct BrickSampler {
   const T* values = nullptr;
   const uint64_t* transparent = nullptr;  // null: no cell known to be transparent
-  const uint64_t* regions = nullptr;      // with transparent: regions of 4^3 cells
+  const uint64_t* inRegion = nullptr;     // per cell: its region is all transparent
   const std::atomic<const int16_t*>* tiles = nullptr;
   const BrickCache::Pin* pin = nullptr;  // makes gradient tiles on first use
   const GradientTiling* tiling = nullptr;
   glm::ivec3 cellOrigin{0};  // volume index of the low corner of cell 0
-  size_t vsy = 0, vsz = 0, gsy = 0, gsz = 0, rsy = 0;
+  size_t vsy = 0, vsz = 0, gsy = 0, gsz = 0;
   float gradientUnit = 1;
 
   BrickSampler(const BrickCache::Pin& p, const BrickCache& cache)
@@ -41,8 +41,7 @@ struct BrickSampler {
     const PaddedBrick& b = p.brick();
     values = static_cast<const T*>(b.values);
     transparent = b.transparent;
-    regions = b.transparentRegions;
-    rsy = size_t(b.regionStride());
+    inRegion = b.cellInTransparentRegion;
     tiles = b.tiles;
     cellOrigin = b.origin - 1;
     vsy = size_t(b.valueStride());
@@ -70,9 +69,8 @@ struct BrickSampler {
   }
   // With transparentCell(c): whether every cell of c's region is transparent too.
   [[gnu::always_inline]] bool transparentRegion(const Cell& c) const {
-    constexpr int K = PaddedBrick::kRegionCells;
-    const size_t r = (size_t(c.l.z / K) * rsy + size_t(c.l.y / K)) * rsy + size_t(c.l.x / K);
-    return regions[r >> 6] >> (r & 63) & 1;
+    const size_t g = size_t(c.l.z) * gsz + size_t(c.l.y) * gsy + size_t(c.l.x);
+    return inRegion[g >> 6] >> (g & 63) & 1;
   }
   // The low corner of c's region, in volume positions (cell l spans positions
   // [cellOrigin + l, cellOrigin + l + 1) on each axis).
@@ -190,6 +188,7 @@ template <class Sampler>
     return taken;
   }
   const float depthScale = 1.0f / float(g.kFar - g.kNear);
+  int32_t clear = 0;  // transparent samples in a row
   for (int32_t k = k0; k <= k1; ++k) {
     if (px.a >= ctx.opaque) break;
     const glm::vec3 p = origin + float(k) * g.ez;
@@ -197,11 +196,17 @@ template <class Sampler>
     ++taken;
     // A cell known to be transparent gives alpha 0 whatever the weights: skipping
     // it changes no pixel (the reference, which has no such flags, takes it). In a
-    // region of such cells, so do the samples after it up to the region's far side.
+    // region of such cells, so do the samples after it up to the region's far side;
+    // a ray looks for one only from its second transparent sample in a row (a surface
+    // ray's short gaps cost more to measure than they save).
     if (f.transparentCell(cell)) {
-      if (f.transparentRegion(cell)) k += ctx.stepsInside(p, f.regionLo(cell));
+      if (++clear >= 2 && f.transparentRegion(cell)) {
+        k += ctx.stepsInside(p, f.regionLo(cell));
+        clear = 0;
+      }
       continue;
     }
+    clear = 0;
     Classifier::Lookup at;
     if (!ctx.classify->locate(f.value(cell), at)) continue;
     const float alpha = ctx.classify->alpha(at);

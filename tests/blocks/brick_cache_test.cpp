@@ -35,7 +35,7 @@ class BrickCacheTest : public testing::Test {
                      z = uint32_t(i / (d.x * d.y));
       // A smooth part (gradients of many directions) plus noise; zero in one corner.
       double v = 900 + 600 * std::sin(0.3 * x) * std::cos(0.2 * y + 0.1 * z) + double(rng() % 50);
-      if (x < 5 && y < 5 && z < 5) v = 0;
+      if (x < zeroCorner_ && y < zeroCorner_ && z < zeroCorner_) v = 0;
       u16[i] = uint16_t(v);
       u8[i] = uint8_t(u16[i] >> 4);
       values_[i] = type == VoxelType::kUInt8 ? float(u8[i]) : float(u16[i]);
@@ -69,6 +69,7 @@ class BrickCacheTest : public testing::Test {
     return v;
   }
 
+  uint32_t zeroCorner_ = 5;  // voxels below it on every axis are 0
   test::TempDir dir_;
   std::string path_;
   glm::ivec3 dims_{0};
@@ -161,6 +162,7 @@ TEST_F(BrickCacheTest, TransparencyBitsMarkExactlyTheCellsOutsideTheSupport) {
 // is flagged though the value lies in the support; a cell mixing it with others is
 // not. A region's bit is set exactly when every cell of it the brick has is flagged.
 TEST_F(BrickCacheTest, UniformCellsOfATransparentValueAndTheirRegionsAreFlagged) {
+  zeroCorner_ = 12;  // more than one region of cells
   build({29, 17, 23}, 4, VoxelType::kUInt8);
   BrickCacheSetup cs;
   cs.flagTransparent = true;
@@ -186,6 +188,10 @@ TEST_F(BrickCacheTest, UniformCellsOfATransparentValueAndTheirRegionsAreFlagged)
           const bool bit = b.transparent[cell >> 6] >> (cell & 63) & 1;
           ASSERT_EQ(bit, allZero) << "brick " << i << " cell " << x << "," << y << "," << z;
           flagged += bit;
+          const size_t region = (size_t(z / K) * R + size_t(y / K)) * R + size_t(x / K);
+          const bool copy = b.cellInTransparentRegion[cell >> 6] >> (cell & 63) & 1;
+          const bool own = b.transparentRegions[region >> 6] >> (region & 63) & 1;
+          ASSERT_EQ(copy, own) << "brick " << i << " cell " << x << "," << y << "," << z;
           if (!bit) regionAll[(size_t(z / K) * R + size_t(y / K)) * R + size_t(x / K)] = false;
         }
     for (size_t r = 0; r < regionAll.size(); ++r) {
