@@ -189,7 +189,7 @@ def write(ev):
              "for the cases read from raw voxels, also compared in RGB over black. "
              "rc-sparse is rc with `--ray-spacing auto`: rays one projected voxel apart (one per "
              "pixel where pixels exceed voxels), pixels between blended bilinearly, and pixels "
-             "whose four rays differ by more than 2/255 cast on their own; rc-blend is the same "
+             "whose four rays differ by more than 32/255 (the default) cast on their own; rc-blend is the same "
              "without that refinement (`--refine 255`). "
              "tm-post is tm with `--texture-format value`: the textures hold voxel values and the "
              "shader classifies each interpolated value with the raycaster's table "

@@ -49,7 +49,7 @@ VTK_PYTHON = "/usr/bin/python3"  # Debian's, with python3-vtk9 (not a pyenv's py
 METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute", "tm-post", "rc-sparse", "rc-blend")
 # Methods that are octrender flags rather than a --method name: tm classifying per
 # fragment; rc with rays one projected voxel apart, refined where neighbours differ by
-# more than 2/255 (the default --refine), or not refined at all.
+# more than 32/255 (the default --refine), or not refined at all.
 METHOD_FLAGS = {"tm-post": ["--method", "tm", "--texture-format", "value"],
                 "rc-sparse": ["--method", "rc", "--ray-spacing", "auto"],
                 "rc-blend": ["--method", "rc", "--ray-spacing", "auto", "--refine", "255"]}

@@ -62,7 +62,7 @@ struct RenderSetup {
 // data's voxels (a ray meets every voxel's trilinear support).
 struct RayDensity {
   double spacing = 1;  // pixels between rays; 1: one per pixel; 0: the data's voxel (>= 1)
-  float refine = 2.0f / 255.0f;
+  float refine = 32.0f / 255.0f;  // see the README for why 32
 
   // Throws UsageError for a negative or non-finite spacing or refine.
   void validate() const;

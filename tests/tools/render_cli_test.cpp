@@ -491,8 +491,9 @@ TEST_F(OctrenderCli, SparseRaysReachEveryRaycastingPathAndTheStats) {
   const std::string view = "--size 160x160 --azimuth 40 --elevation 15 -q";
   const std::vector<test::RunResult> runs = runConcurrently({
       renderCommand("one.exr", view),
-      renderCommand("rc.exr", view + " --ray-spacing auto --stats-json " + shq(at("rc.json"))),
-      renderCommand("rc-brute.exr", view + " --method rc-brute --ray-spacing auto"),
+      renderCommand("rc.exr",
+                    view + " --ray-spacing auto --refine 2 --stats-json " + shq(at("rc.json"))),
+      renderCommand("rc-brute.exr", view + " --method rc-brute --ray-spacing auto --refine 2"),
       renderCommand("blend.exr", view + " --ray-spacing auto --refine 255"),
   });
   for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;

@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   octrender render ch2.octv -o ch2.png --preset surface --size 512x512 --stats
   octrender render ch2.octv -o ch2.exr --preset translucent --azimuth 90 --elevation 10
   octrender render ch2.octv -o turn.png --frames 36 --orbit 360 --method rc
-  octrender render ch2.octv -o big.png --size 1024x1024 --ray-spacing auto --refine 2
+  octrender render ch2.octv -o big.png --size 1024x1024 --ray-spacing auto
   octrender render ch2.octv -o tm.png --method tm --texture-memory 4 --stats
   octrender render ch2.octv -o tm.png --method tm --texture-format value
   octrender render ct.octv -o bone.png --tf bone.tf --selection bone --subvolume 0,0,0:256,256,100

@@ -13,7 +13,7 @@ struct RenderArgs {
   std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba8";
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
   std::string raySpacing = "1";
-  double refine = 2.0;  // in 1/255 units
+  double refine = 32.0;  // in 1/255 units
   double textureMemoryMB = 0;
   std::optional<double> memoryMB;  // --memory; unset: the default budget
   int frames = 1, threads = 0;
