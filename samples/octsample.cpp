@@ -234,7 +234,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 1;
+    return octvol::tools::commandLineRefused("octsample", app, e);
   }
 
   try {

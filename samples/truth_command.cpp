@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "common/number_list.h"
+#include "common/tool_main.h"
 #include "format/error.h"
 #include "lib/image/image.h"
 #include "samples/analytic_truth.h"
@@ -101,7 +102,7 @@ int runTruth(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 1;
+    return octvol::tools::commandLineRefused("octsample", app, e);
   }
   try {
     const TruthOptions o = optionsFrom(a);

@@ -220,5 +220,37 @@ TEST(BadCommandLines, EveryCommandsHelpListsTheExitCodes) {
   }
 }
 
+// CLI11's own refusals (an unknown flag, a missing argument, a value of the wrong
+// kind) are worded as the tools' other errors: "<tool>: error: ..." on stderr, exit 1;
+// --help still prints the usage and exits 0.
+TEST(BadCommandLines, ParserErrorsCarryTheToolsErrorPrefix) {
+  const std::vector<std::vector<std::string>> bad = {
+      {"octbuild", "--bogus"},
+      {"octbuild", "export"},
+      {"octrender", "render", "--bogus"},
+      {"octrender", "render", "x.octv", "-o", "x.png", "--frames", "many"},
+      {"octsample", "knot"},
+      {"octsample", "truth", "--bogus"}};
+  std::vector<test::ChildRun> runs;
+  for (const auto& b : bad) {
+    test::ChildRun r;
+    r.argv = {test::tool(b[0])};
+    r.argv.insert(r.argv.end(), b.begin() + 1, b.end());
+    runs.push_back(r);
+  }
+  test::ChildRun help;
+  help.argv = {test::tool("octsample"), "--help"};
+  runs.push_back(help);
+  test::runChildren(runs, 3);
+  for (size_t i = 0; i < bad.size(); ++i) {
+    SCOPED_TRACE(bad[i][0] + " " + bad[i][1]);
+    EXPECT_EQ(runs[i].exitCode, 1) << runs[i].out;
+    EXPECT_EQ(runs[i].out.rfind(bad[i][0] + ": error: ", 0), 0u) << runs[i].out;
+    EXPECT_NE(runs[i].out.find("--help"), std::string::npos) << runs[i].out;
+  }
+  EXPECT_EQ(runs.back().exitCode, 0) << runs.back().out;
+  EXPECT_EQ(runs.back().out.find("error"), std::string::npos) << runs.back().out;
+}
+
 }  // namespace
 }  // namespace octvol

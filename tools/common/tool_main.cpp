@@ -49,6 +49,12 @@ int runTool(const char* tool, const std::function<int()>& body) {
   }
 }
 
+int commandLineRefused(const char* tool, const CLI::App& app, const CLI::ParseError& e) {
+  if (e.get_exit_code() == 0) return app.exit(e);
+  std::fprintf(stderr, "%s: error: %s\nRun with --help for more information.\n", tool, e.what());
+  return kExitUsage;
+}
+
 std::string joinArgs(int argc, char** argv) {
   std::string s;
   for (int i = 0; i < argc; ++i) {

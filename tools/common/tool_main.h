@@ -1,6 +1,7 @@
 // The one place a tool catches errors: message on stderr, documented exit code.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
 
@@ -23,6 +24,12 @@ inline constexpr const char* kExitCodeHelp =
 // Runs body; turns octvol's exceptions into "<tool>: error: <message>" and the exit
 // code above. Installs the handlers of removeOutputsOnSignal().
 int runTool(const char* tool, const std::function<int()>& body);
+
+// What a tool returns when CLI11 refuses its command line: --help (and the like,
+// CLI11's exit code 0) prints as CLI11 prints it and returns 0; any other error prints
+// "<tool>: error: <CLI11's message>" and the --help hint on stderr, as runTool() words
+// octvol's own errors, and returns kExitUsage.
+int commandLineRefused(const char* tool, const CLI::App& app, const CLI::ParseError& e);
 
 // Installs SIGINT, SIGTERM and SIGHUP handlers that remove every pending temporary
 // (format::AtomicOutput) and then end the process by the same signal, so that an

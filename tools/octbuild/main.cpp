@@ -32,7 +32,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitUsage;
+    return octvol::tools::commandLineRefused("octbuild", app, e);
   }
   return runTool("octbuild", [&] {
     if (infoCmd->parsed()) return runInfo(info);

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : kExitUsage;
+    return octvol::tools::commandLineRefused("octrender", app, e);
   }
   return runTool("octrender", [&] {
     if (infoCmd->parsed()) return runInfo(info);
