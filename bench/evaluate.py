@@ -270,17 +270,22 @@ class Eval:
             return None
         return [VTK_PYTHON, script]
 
-    def vtk_point(self, vtk, mapper, d, case, preset, size, step, truth, shading):
+    def run_vtk(self, vtk, mapper, d, preset, size, step, runs, png, shading=True):
+        """bench/vtk_render.py on dataset d into png: (its JSON, the command)."""
         inf = d["info"]
         lo, hi = inf["value_range"]
-        png = os.path.join(self.images, f"c1_{case}_{size}_vtk-{mapper}_s{step:g}.png")
         cmd = vtk + ["--input", d["raw"], "--dims", ",".join(map(str, inf["dims"])), "--type",
                      inf["voxel_type"], "--header", str(d["header"]), "--spacing",
                      ",".join(f"{s:g}" for s in inf["spacing"]), "--lo", f"{lo:g}", "--hi", f"{hi:g}",
                      "--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
-                     "--mapper", mapper, "--runs", str(max(3, self.args.frames - 1)), "--warmup", "1",
+                     "--mapper", mapper, "--runs", str(runs), "--warmup", "1",
                      "-o", png] + VIEW + ([] if shading else ["--no-shading"])
-        j = json.loads(run(cmd, capture_output=True, text=True).stdout)
+        return json.loads(run(cmd, capture_output=True, text=True).stdout), cmd
+
+    def vtk_point(self, vtk, mapper, d, case, preset, size, step, truth, shading):
+        png = os.path.join(self.images, f"c1_{case}_{size}_vtk-{mapper}_s{step:g}.png")
+        j, cmd = self.run_vtk(vtk, mapper, d, preset, size, step, max(3, self.args.frames - 1),
+                              png, shading)
         # RGB over black, as VolPack's.
         c = self.compare(png, truth, rgb=True)
         return {"case": case, "size": size, "method": f"vtk-{mapper}", "step": step,

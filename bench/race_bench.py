@@ -25,7 +25,6 @@ Not a test: it measures and reports, asserting nothing.
 from benchlib import build_type, git_rev, machine
 from evaluate import Eval
 import argparse
-import csv
 import datetime
 import os
 import shlex
@@ -96,12 +95,10 @@ def race(ev, args, variants):
     return rows
 
 
-def write(out, header, rows):
-    with open(os.path.join(out, "race.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        w.writerows(rows)
-    lines = [f"# The VolPack race", "", f"- machine: {header['machine']}",
+def write(ev, header, rows):
+    out = ev.out
+    ev.write_csv("race.csv", rows)
+    lines = ["# The VolPack race", "", f"- machine: {header['machine']}",
              f"- build: {header['build']}, commit {header['commit']}, {header['threads']} threads "
              f"(VolPack: one), median of {header['runs']} interleaved runs",
              "", "| case | method | ms/frame | RMSE | ratio to VolPack | dominates VolPack | samples | M samples/s/core |",
@@ -145,7 +142,7 @@ def main():
         shutil.copy2(os.path.join(args.before, "octrender"), args.before_octrender)
     header = {"machine": machine(), "build": build_type(args.build), "commit": git_rev(root),
               "threads": args.threads, "runs": args.runs}
-    write(args.out, header, race(ev, args, variants))
+    write(ev, header, race(ev, args, variants))
 
 
 if __name__ == "__main__":

@@ -26,12 +26,10 @@ Writes vtk_race.csv and vtk_race.md into --out (default
 bench/results/vtk-YYYYmmdd-HHMMSS). Not a test: it measures and reports, asserting
 nothing. Needs python3-vtk9 and, without a DISPLAY, xvfb (scripts/setup.sh).
 """
-from benchlib import build_type, git_rev, machine, run
+from benchlib import build_type, git_rev, machine
 from evaluate import Eval
 import argparse
-import csv
 import datetime
-import json
 import os
 import statistics
 import sys
@@ -75,25 +73,15 @@ def race(ev, args, vtk):
 
 
 def vtk_point(ev, vtk, mapper, d, case, preset, args, truth):
-    inf = d["info"]
-    lo, hi = inf["value_range"]
     png = os.path.join(ev.images, f"vtk_race_{case}_vtk-{mapper}.png")
-    cmd = vtk + ["--input", d["raw"], "--dims", ",".join(map(str, inf["dims"])), "--type",
-                 inf["voxel_type"], "--header", str(d["header"]), "--spacing",
-                 ",".join(f"{s:g}" for s in inf["spacing"]), "--lo", f"{lo:g}", "--hi", f"{hi:g}",
-                 "--preset", preset, "--size", f"{args.size}x{args.size}", "--step", f"{args.step:g}",
-                 "--mapper", mapper, "--runs", str(args.frames - 1), "--warmup", "1", "-o", png,
-                 "--azimuth", "30", "--elevation", "20"]
-    j = json.loads(run(cmd, capture_output=True, text=True).stdout)
+    j, cmd = ev.run_vtk(vtk, mapper, d, preset, args.size, args.step, args.frames - 1, png)
     c = ev.compare(png, truth, rgb=True)
     return {"ms": j["frame_ms_median"], "rmse": c["rmse"], "command": " ".join(cmd)}, j
 
 
-def write(out, header, rows, peers):
-    with open(os.path.join(out, "vtk_race.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))
-        w.writeheader()
-        w.writerows(rows)
+def write(ev, header, rows, peers):
+    out = ev.out
+    ev.write_csv("vtk_race.csv", rows)
     g = peers.get("vtk-gpu") or peers.get("vtk-cpu") or {}
     lines = ["# The VTK race", "", f"- machine: {header['machine']}",
              f"- octrender: {header['tools']} (build {header['build']}), commit {header['commit']}; "
@@ -153,7 +141,7 @@ def main():
               "runs": args.runs, "frames": args.frames, "size": args.size, "step": args.step}
     rows, peers = race(ev, args, vtk)
     header["machine"] += "; at the end " + machine().rsplit("; ", 1)[1]
-    write(args.out, header, rows, peers)
+    write(ev, header, rows, peers)
 
 
 if __name__ == "__main__":
