@@ -82,6 +82,14 @@ std::string describe(const CameraSpec& c) {
   return s;
 }
 
+Image opaqueNoise(uint32_t width, uint32_t height, uint64_t seed) {
+  Image image(width, height);
+  const std::vector<uint8_t> bytes = randomBytes(image.data().size(), seed);
+  for (size_t i = 0; i < bytes.size(); ++i) image.data()[i] = float(bytes[i]) / 255.0f;
+  for (size_t i = 3; i < bytes.size(); i += 4) image.data()[i] = 1.0f;
+  return image;
+}
+
 bool identical(const Image& a, const Image& b) {
   return a.width() == b.width() && a.height() == b.height() &&
          std::memcmp(a.data().data(), b.data().data(), a.data().size() * sizeof(float)) == 0;

@@ -46,5 +46,8 @@ std::string describe(const CameraSpec& camera);
 bool identical(const Image& a, const Image& b);
 // The largest per-channel absolute difference (the images must be the same size).
 float maxDifference(const Image& a, const Image& b);
+// Opaque noise (colour from randomBytes(seed), alpha 1): an image no codec compresses,
+// about 4 bytes a pixel as PNG.
+Image opaqueNoise(uint32_t width, uint32_t height, uint64_t seed);
 
 }  // namespace octvol::test

@@ -1,9 +1,11 @@
 #include "tests/test_util.h"
 
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <random>
@@ -66,6 +68,25 @@ std::vector<uint8_t> randomBytes(size_t n, uint64_t seed) {
     out[i] = uint8_t(z ^ (z >> 31));
   }
   return out;
+}
+
+FileSizeLimit::FileSizeLimit(uint64_t bytes) {
+  rlimit old{};
+  if (getrlimit(RLIMIT_FSIZE, &old) != 0) return;
+  oldSoft_ = old.rlim_cur;
+  oldHard_ = old.rlim_max;
+  oldHandler_ = std::signal(SIGXFSZ, SIG_IGN);
+  saved_ = true;
+  rlimit small = old;
+  small.rlim_cur = bytes;
+  active_ = setrlimit(RLIMIT_FSIZE, &small) == 0;
+}
+
+FileSizeLimit::~FileSizeLimit() {
+  if (!saved_) return;  // getrlimit failed: nothing was changed
+  const rlimit old{rlim_t(oldSoft_), rlim_t(oldHard_)};
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, oldHandler_);
 }
 
 }  // namespace octvol::test

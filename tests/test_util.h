@@ -36,6 +36,23 @@ RunResult run(const std::string& cmd);
 // Path of one of the built tools (octbuild, octrender, octsample).
 std::string tool(const std::string& name);
 
+// The process's limit on file size (RLIMIT_FSIZE) lowered to `bytes`, with SIGXFSZ
+// ignored so that a write past it fails with EFBIG, as on a full disk; both restored at
+// scope end. active() is false when the limit could not be read or set.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(uint64_t bytes);
+  ~FileSizeLimit();
+  FileSizeLimit(const FileSizeLimit&) = delete;
+  FileSizeLimit& operator=(const FileSizeLimit&) = delete;
+  bool active() const { return active_; }
+
+ private:
+  bool active_ = false, saved_ = false;
+  uint64_t oldSoft_ = 0, oldHard_ = 0;
+  void (*oldHandler_)(int) = nullptr;
+};
+
 // Deterministic pseudo-random bytes (splitmix64), for volumes and offsets.
 std::vector<uint8_t> randomBytes(size_t n, uint64_t seed);
 

@@ -5,17 +5,16 @@
 #include "lib/image/image.h"
 
 #include <gtest/gtest.h>
-#include <sys/resource.h>
 #include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
-#include <csignal>
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "format/error.h"
+#include "tests/scenes.h"
 #include "tests/test_util.h"
 
 namespace octvol {
@@ -344,26 +343,20 @@ TEST(Image, TargetThatIsAFolderThrowsIoError) {
 // temporary. OpenImageIO's PNG writer reports this only in its error message.
 TEST(Image, AFileCutShortMidWriteThrowsIoErrorAndLeavesNothing) {
   test::TempDir dir;
-  Image noise(256, 256);  // does not compress: about 256 KiB as PNG, 1 MiB as EXR
-  const std::vector<uint8_t> bytes = test::randomBytes(noise.data().size(), 11);
-  for (size_t i = 0; i < bytes.size(); ++i) noise.data()[i] = float(bytes[i]) / 255.0f;
-  for (size_t i = 3; i < bytes.size(); i += 4) noise.data()[i] = 1.0f;
-  rlimit old{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
-  const auto oldHandler = std::signal(SIGXFSZ, SIG_IGN);
-  rlimit small = old;
-  small.rlim_cur = 16 * 1024;
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
-  for (const char* name : {"a.png", "a.tif", "a.exr"}) {
-    try {
-      writeImage(noise, dir.file(name));
-      ADD_FAILURE() << name << ": no error";
-    } catch (const IoError& e) {
-      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+  // Does not compress: about 256 KiB as PNG, 1 MiB as EXR.
+  const Image noise = test::opaqueNoise(256, 256, 11);
+  {
+    const test::FileSizeLimit limit(16 * 1024);
+    ASSERT_TRUE(limit.active());
+    for (const char* name : {"a.png", "a.tif", "a.exr"}) {
+      try {
+        writeImage(noise, dir.file(name));
+        ADD_FAILURE() << name << ": no error";
+      } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+      }
     }
   }
-  setrlimit(RLIMIT_FSIZE, &old);
-  std::signal(SIGXFSZ, oldHandler);
   EXPECT_TRUE(folderEntries(dir.path()).empty());
 }
 

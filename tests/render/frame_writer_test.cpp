@@ -6,11 +6,9 @@
 #include "lib/render/frame_writer.h"
 
 #include <gtest/gtest.h>
-#include <sys/resource.h>
 
 #include <atomic>
 #include <chrono>
-#include <csignal>
 #include <filesystem>
 #include <future>
 #include <memory>
@@ -21,6 +19,7 @@
 #include <vector>
 
 #include "format/error.h"
+#include "tests/scenes.h"
 #include "tests/test_util.h"
 
 namespace octvol {
@@ -170,24 +169,17 @@ TEST(FrameWriter, AFrameInTheWayIsThrownByTheNextCallAndNothingAfterItIsWritten)
 // would): the limit on file size is the process's, so it is restored after.
 TEST(FrameWriter, AFileCutShortMidWriteLeavesNoTemporaryAndIsThrown) {
   test::TempDir dir;
-  rlimit old{};
-  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
-  const auto oldHandler = std::signal(SIGXFSZ, SIG_IGN);
-  rlimit small = old;
-  small.rlim_cur = 16 * 1024;
-  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
   bool thrown = false;
   {
+    const test::FileSizeLimit limit(16 * 1024);
+    ASSERT_TRUE(limit.active());
     FrameWriter writer(1);
     Image image;
     try {
       fillFrame(image, 8, 8, 0);  // a few hundred bytes
       writer.write(image, framePath(dir.path(), 0));
       // Noise does not compress: about 256 KiB of PNG, well over the limit.
-      image = Image(256, 256);
-      const std::vector<uint8_t> noise = test::randomBytes(image.data().size(), 7);
-      for (size_t i = 0; i < noise.size(); ++i) image.data()[i] = float(noise[i]) / 255.0f;
-      for (size_t i = 3; i < noise.size(); i += 4) image.data()[i] = 1.0f;
+      image = test::opaqueNoise(256, 256, 7);
       writer.write(image, framePath(dir.path(), 1));
       fillFrame(image, 8, 8, 2);
       writer.write(image, framePath(dir.path(), 2));
@@ -197,8 +189,6 @@ TEST(FrameWriter, AFileCutShortMidWriteLeavesNoTemporaryAndIsThrown) {
       EXPECT_NE(std::string(e.what()).find("f_0001.png"), std::string::npos) << e.what();
     }
   }
-  setrlimit(RLIMIT_FSIZE, &old);
-  std::signal(SIGXFSZ, oldHandler);
   EXPECT_TRUE(thrown);
   EXPECT_EQ(entries(dir.path()), (std::set<std::string>{"f_0000.png"}));
 }
