@@ -199,17 +199,23 @@ TEST(BadCommandLines, EveryFlagFailsWithItsCodeNamesItselfAndLeavesNothing) {
   EXPECT_EQ(test::readFile(v).size() > 0, true);
 }
 
+// One child per command line {tool, arguments...}, the tool by its built path.
+std::vector<test::ChildRun> toolRuns(const std::vector<std::vector<std::string>>& lines) {
+  std::vector<test::ChildRun> runs;
+  for (const auto& l : lines) {
+    test::ChildRun r;
+    r.argv = {test::tool(l[0])};
+    r.argv.insert(r.argv.end(), l.begin() + 1, l.end());
+    runs.push_back(r);
+  }
+  return runs;
+}
+
 TEST(BadCommandLines, EveryCommandsHelpListsTheExitCodes) {
   const std::vector<std::vector<std::string>> helps = {
       {"octbuild", "--help"},  {"octbuild", "info", "--help"},    {"octbuild", "export", "--help"},
       {"octrender", "--help"}, {"octrender", "render", "--help"}, {"octrender", "info", "--help"}};
-  std::vector<test::ChildRun> runs;
-  for (const auto& h : helps) {
-    test::ChildRun r;
-    r.argv = {test::tool(h[0])};
-    r.argv.insert(r.argv.end(), h.begin() + 1, h.end());
-    runs.push_back(r);
-  }
+  std::vector<test::ChildRun> runs = toolRuns(helps);
   test::runChildren(runs, 3);
   for (size_t i = 0; i < runs.size(); ++i) {
     SCOPED_TRACE(helps[i][0] + " " + helps[i][1]);
@@ -231,16 +237,8 @@ TEST(BadCommandLines, ParserErrorsCarryTheToolsErrorPrefix) {
       {"octrender", "render", "x.octv", "-o", "x.png", "--frames", "many"},
       {"octsample", "knot"},
       {"octsample", "truth", "--bogus"}};
-  std::vector<test::ChildRun> runs;
-  for (const auto& b : bad) {
-    test::ChildRun r;
-    r.argv = {test::tool(b[0])};
-    r.argv.insert(r.argv.end(), b.begin() + 1, b.end());
-    runs.push_back(r);
-  }
-  test::ChildRun help;
-  help.argv = {test::tool("octsample"), "--help"};
-  runs.push_back(help);
+  std::vector<test::ChildRun> runs = toolRuns(bad);
+  runs.push_back(toolRuns({{"octsample", "--help"}})[0]);
   test::runChildren(runs, 3);
   for (size_t i = 0; i < bad.size(); ++i) {
     SCOPED_TRACE(bad[i][0] + " " + bad[i][1]);
