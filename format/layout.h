@@ -141,6 +141,45 @@ static_assert(sizeof(FileHeader) == 304 && alignof(FileHeader) == 8);
 static_assert(offsetof(FileHeader, tableChecksums) == 248 && offsetof(FileHeader, reserved) == 288);
 static_assert(offsetof(FileHeader, checksum) == 296);
 
+// ---- Format 1.2: the resolution pyramid ----------------------------------------
+
+// How a voxel of level k+1 is made from the (up to) 2x2x2 voxels of level k under it.
+enum class Reduction : uint8_t {
+  kMean = 1,  // the mean of the non-NaN voxels, rounded to nearest for integer types
+  kMax = 2,   // the largest non-NaN voxel (labels, vessels, MIP)
+  kMode = 3,  // the most frequent value, the smallest of equals (labels)
+};
+
+// Level k >= 1 of the pyramid: a volume of its own, half of level k-1 per axis
+// (odd sizes rounded up), voxel (i, j, k) covering voxels [2^k i, 2^k (i+1)) of
+// level 0 per axis. Same brick, leaf and voxel type as level 0; its own octree,
+// bricks (the chunks of /levels/<k>/voxels) and selections.
+struct LevelRecord {
+  uint32_t dims[3];                           //   0: ceil(level-0 dims / 2^level)
+  uint32_t brickGrid[3];                      //  12: ceil(dims / B)
+  uint8_t level;                              //  24: k (1 for the first record, then 2, ...)
+  uint8_t rootLog2;                           //  25: root edge of this level's octree
+  uint8_t reduction;                          //  26: Reduction
+  uint8_t pad[5];                             //  27: zero
+  TableRef nodes;                             //  32: /levels/<k>/nodes
+  TableRef bricks;                            //  56: /levels/<k>/bricks
+  TableRef selections;                        //  80: /levels/<k>/selections
+  TableRef blocks;                            // 104: /levels/<k>/blocks
+  uint64_t tableChecksums[kTableProvenance];  // 128: XXH3-64 of nodes, bricks, selections, blocks
+};
+static_assert(sizeof(LevelRecord) == 160 && alignof(LevelRecord) == 8);
+
+// Bytes [304, 344) of the user block from format 1.2 on (FileHeader::headerBytes = 344):
+// where the pyramid's level table lies. Readers of 1.0 and 1.1 ignore it.
+struct HeaderExtension {
+  TableRef levels;          // 304: LevelRecord records, levels 1, 2, ... (none: count 0)
+  uint64_t levelsChecksum;  // 328: XXH3-64 of the level table's bytes
+  uint64_t checksum;        // 336: XXH3-64 of bytes [304, 336)
+};
+static_assert(sizeof(HeaderExtension) == 40 && alignof(HeaderExtension) == 8);
+inline constexpr uint32_t kHeaderExtensionOffset = 304;
+inline constexpr int kMaxLevels = 32;  // level 0 and at most 31 coarser ones
+
 inline constexpr size_t voxelBytes(VoxelType t) {
   switch (t) {
     case VoxelType::kUInt8:

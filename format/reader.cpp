@@ -28,7 +28,7 @@ int ceilLog2(uint32_t v) {
 
 }  // namespace
 
-OctvFile::OctvFile(const std::string& path) : map_(path) {}
+OctvFile::OctvFile(const std::string& path) : map_(std::make_shared<const MappedFile>(path)) {}
 
 std::unique_ptr<OctvFile> OctvFile::open(const std::string& path) {
   std::unique_ptr<OctvFile> f(new OctvFile(path));
@@ -43,28 +43,28 @@ std::span<const T> OctvFile::table(const TableRef& ref, const char* name) const 
     if (ref.bytes != 0) throw FormatError(where + " is inconsistent (0 records, nonzero size)");
     return {};
   }
-  if (ref.count > map_.size() / sizeof(T) || ref.bytes != ref.count * sizeof(T))
+  if (ref.count > map_->size() / sizeof(T) || ref.bytes != ref.count * sizeof(T))
     throw FormatError(where + " has an impossible size (" + std::to_string(ref.count) +
                       " records of " + std::to_string(sizeof(T)) + " bytes in " +
                       std::to_string(ref.bytes) + ")");
-  if (ref.offset < kUserBlockSize || ref.offset > map_.size() ||
-      ref.bytes > map_.size() - ref.offset)
+  if (ref.offset < kUserBlockSize || ref.offset > map_->size() ||
+      ref.bytes > map_->size() - ref.offset)
     throw FormatError(where + " lies outside the file (offset " + std::to_string(ref.offset) +
                       ", " + std::to_string(ref.bytes) + " bytes, file " +
-                      std::to_string(map_.size()) + " bytes)");
+                      std::to_string(map_->size()) + " bytes)");
   if (ref.offset % alignof(T) != 0)
     throw FormatError(where + " is misaligned at offset " + std::to_string(ref.offset));
-  return {reinterpret_cast<const T*>(map_.data() + ref.offset), size_t(ref.count)};
+  return {reinterpret_cast<const T*>(map_->data() + ref.offset), size_t(ref.count)};
 }
 
 void OctvFile::validate() {
   const std::string& p = path();
-  if (map_.size() < sizeof(kMagic) || std::memcmp(map_.data(), kMagic, sizeof(kMagic)) != 0)
+  if (map_->size() < sizeof(kMagic) || std::memcmp(map_->data(), kMagic, sizeof(kMagic)) != 0)
     throw FormatError(p + " is not an octvol file (no OCTVOL signature at byte 0)");
-  if (map_.size() < sizeof(FileHeader))
-    throw FormatError(p + " is truncated: " + std::to_string(map_.size()) +
+  if (map_->size() < sizeof(FileHeader))
+    throw FormatError(p + " is truncated: " + std::to_string(map_->size()) +
                       " bytes, shorter than its header");
-  std::memcpy(&header_, map_.data(), sizeof(FileHeader));
+  std::memcpy(&header_, map_->data(), sizeof(FileHeader));
   const FileHeader& h = header_;
   if (h.major != kMajorVersion)
     throw FormatError(p + " has format version " + std::to_string(h.major) + "." +
@@ -74,10 +74,10 @@ void OctvFile::validate() {
     throw FormatError(p + ": header size " + std::to_string(h.headerBytes) + " is invalid");
   if (checksum64(&h, offsetof(FileHeader, checksum)) != h.checksum)
     throw FormatError(p + ": header checksum mismatch, the file is damaged");
-  if (h.fileBytes != map_.size())
-    throw FormatError(p + (map_.size() < h.fileBytes ? " is truncated" : " has trailing bytes") +
+  if (h.fileBytes != map_->size())
+    throw FormatError(p + (map_->size() < h.fileBytes ? " is truncated" : " has trailing bytes") +
                       ": header says " + std::to_string(h.fileBytes) + " bytes, found " +
-                      std::to_string(map_.size()));
+                      std::to_string(map_->size()));
   if (!isKnownVoxelType(h.voxelType))
     throw FormatError(p + ": unknown voxel type code " + std::to_string(h.voxelType));
   if (!representableAs(VoxelType(h.voxelType), h.background))
@@ -94,48 +94,136 @@ void OctvFile::validate() {
     if (h.brickGrid[a] != (h.dims[a] + b - 1) / b)
       throw FormatError(p + ": brick grid does not match dims");
 
-  nodes_ = table<Node>(h.nodes, "/octree/nodes");
-  bricks_ = table<BrickRef>(h.bricks, "/octree/bricks");
-  selections_ = table<SelectionRecord>(h.selections, "/selections/table");
-  blocks_ = table<BlockRecord>(h.blocks, "/selections/blocks");
+  validateTables("");
+  validateLevels();
+  // Checking read every table once; the pages go back to the page cache (a large
+  // volume's node table is hundreds of MiB) and come back where they are used.
+  releaseTables();
+}
+
+// The tables the header points to: in the file, checksummed (from 1.1), a root node,
+// one brick entry per brick of the grid, and the nodes one breadth-first tree.
+void OctvFile::validateTables(const char* prefix) {
+  const std::string& p = path();
+  const FileHeader& h = header_;
+  const std::string pre = prefix;
+  const std::string names[kTableCount] = {level_ == 0 ? "/octree/nodes" : pre + "nodes",
+                                          level_ == 0 ? "/octree/bricks" : pre + "bricks",
+                                          level_ == 0 ? "/selections/table" : pre + "selections",
+                                          level_ == 0 ? "/selections/blocks" : pre + "blocks",
+                                          "/provenance"};
+  nodes_ = table<Node>(h.nodes, names[kTableNodes].c_str());
+  bricks_ = table<BrickRef>(h.bricks, names[kTableBricks].c_str());
+  selections_ = table<SelectionRecord>(h.selections, names[kTableSelections].c_str());
+  blocks_ = table<BlockRecord>(h.blocks, names[kTableBlocks].c_str());
   auto prov = table<uint8_t>(h.provenance, "/provenance");
   provenance_ = std::string_view(reinterpret_cast<const char*>(prov.data()), prov.size());
 
   // From 1.1 on every table is checksummed: a flipped byte in a node, brick, selection
   // or block record is refused here instead of giving a wrong image.
   if (h.minor >= kMinorTableChecksums) {
-    const struct {
-      const TableRef& ref;
-      const char* name;
-    } tables[kTableCount] = {{h.nodes, "/octree/nodes"},
-                             {h.bricks, "/octree/bricks"},
-                             {h.selections, "/selections/table"},
-                             {h.blocks, "/selections/blocks"},
-                             {h.provenance, "/provenance"}};
+    const TableRef* refs[kTableCount] = {&h.nodes, &h.bricks, &h.selections, &h.blocks,
+                                         &h.provenance};
     for (int t = 0; t < kTableCount; ++t)
-      if (checksum64(map_.data() + tables[t].ref.offset, tables[t].ref.bytes) !=
-          h.tableChecksums[t])
-        throw FormatError(p + ": table " + tables[t].name +
+      if (checksum64(map_->data() + refs[t]->offset, refs[t]->bytes) != h.tableChecksums[t])
+        throw FormatError(p + ": table " + names[t] +
                           ": checksum mismatch, the file is damaged (rebuild it with octbuild)");
   }
 
-  if (nodes_.empty()) throw FormatError(p + ": the octree has no root node");
+  if (nodes_.empty()) throw FormatError(p + ": " + names[kTableNodes] + " has no root node");
   // The grid is at most 2^28 per axis: two factors fit in 64 bits, three may not.
   const uint64_t bricksPerLayer = uint64_t(h.brickGrid[0]) * h.brickGrid[1];
   if (bricks_.size() % bricksPerLayer != 0 || bricks_.size() / bricksPerLayer != h.brickGrid[2])
-    throw FormatError(p + ": brick index holds " + std::to_string(bricks_.size()) +
+    throw FormatError(p + ": " + names[kTableBricks] + " holds " + std::to_string(bricks_.size()) +
                       " entries, dims need " + std::to_string(h.brickGrid[0]) + " x " +
                       std::to_string(h.brickGrid[1]) + " x " + std::to_string(h.brickGrid[2]));
   validateNodes();
-  // Checking read every table once; the pages go back to the page cache (a large
-  // volume's node table is hundreds of MiB) and come back where they are used.
-  releaseTables();
+}
+
+// Format 1.2's header extension and the level table it points to; each level is then
+// checked as a volume of its own.
+void OctvFile::validateLevels() {
+  levelZeroDims_ = dims();
+  if (header_.minor < kMinorLevels) return;
+  const std::string& p = path();
+  if (header_.headerBytes < kHeaderExtensionOffset + sizeof(HeaderExtension))
+    throw FormatError(p + ": header size " + std::to_string(header_.headerBytes) +
+                      " is too small for format 1." + std::to_string(header_.minor) +
+                      ", the file is damaged");
+  HeaderExtension ext;
+  std::memcpy(&ext, map_->data() + kHeaderExtensionOffset, sizeof(ext));
+  if (checksum64(&ext, offsetof(HeaderExtension, checksum)) != ext.checksum)
+    throw FormatError(p +
+                      ": header extension (bytes 304..343) checksum mismatch, the file is "
+                      "damaged");
+  const auto records = table<LevelRecord>(ext.levels, "/levels/table");
+  if (checksum64(records.data(), ext.levels.bytes) != ext.levelsChecksum)
+    throw FormatError(p +
+                      ": table /levels/table: checksum mismatch, the file is damaged "
+                      "(rebuild it with octbuild)");
+  if (records.size() >= size_t(kMaxLevels))
+    throw FormatError(p + ": /levels/table lists " + std::to_string(records.size()) +
+                      " levels, at most " + std::to_string(kMaxLevels - 1) + " can exist");
+  glm::u32vec3 finer = dims();
+  for (size_t i = 0; i < records.size(); ++i) {
+    LevelRecord r;
+    std::memcpy(&r, &records[i], sizeof(r));
+    if (r.level != i + 1)
+      throw FormatError(p + ": /levels/table: record " + std::to_string(i) + " is level " +
+                        std::to_string(r.level) + ", not " + std::to_string(i + 1) +
+                        "; the file is damaged");
+    if (r.reduction < uint8_t(Reduction::kMean) || r.reduction > uint8_t(Reduction::kMode))
+      throw FormatError(p + ": level " + std::to_string(r.level) + ": unknown reduction code " +
+                        std::to_string(r.reduction));
+    levels_.push_back(std::unique_ptr<OctvFile>(new OctvFile(*this, r, finer)));
+    reductions_.push_back(Reduction(r.reduction));
+    finer = levels_.back()->dims();
+  }
+}
+
+OctvFile::OctvFile(const OctvFile& parent, const LevelRecord& r, const glm::u32vec3& finer)
+    : map_(parent.map_), header_(parent.header_), level_(r.level), levelZeroDims_(parent.dims()) {
+  const std::string where = path() + ": level " + std::to_string(r.level);
+  FileHeader& h = header_;
+  for (int a = 0; a < 3; ++a) {
+    if (r.dims[a] != (finer[a] + 1) / 2)
+      throw FormatError(where + ": dims are not half of the finer level's (rounded up)");
+    h.dims[a] = r.dims[a];
+    h.brickGrid[a] = r.brickGrid[a];
+    h.spacing[a] = parent.header_.spacing[a] * double(uint64_t(1) << r.level);
+  }
+  const uint32_t maxDim = std::max({h.dims[0], h.dims[1], h.dims[2]});
+  if (r.rootLog2 > 31 || r.rootLog2 < ceilLog2(maxDim) || r.rootLog2 < h.brickLog2)
+    throw FormatError(where + ": invalid root size");
+  h.rootLog2 = r.rootLog2;
+  const uint32_t b = 1u << h.brickLog2;
+  for (int a = 0; a < 3; ++a)
+    if (h.brickGrid[a] != (h.dims[a] + b - 1) / b)
+      throw FormatError(where + ": brick grid does not match dims");
+  h.nodes = r.nodes;
+  h.bricks = r.bricks;
+  h.selections = r.selections;
+  h.blocks = r.blocks;
+  for (int t = 0; t < kTableProvenance; ++t) h.tableChecksums[t] = r.tableChecksums[t];
+  const std::string prefix = "/levels/" + std::to_string(r.level) + "/";
+  validateTables(prefix.c_str());
+}
+
+const OctvFile& OctvFile::levelOf(int k) const {
+  OCTVOL_CHECK(k >= 0 && k < levelCount());
+  return k == 0 ? *this : *levels_[size_t(k - 1)];
+}
+
+Reduction OctvFile::reduction(int k) const {
+  OCTVOL_CHECK(k >= 1 && k < levelCount());
+  return reductions_[size_t(k - 1)];
 }
 
 void OctvFile::releaseTables() const {
   const FileHeader& h = header_;
   for (const TableRef* ref : {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance})
-    map_.release(ref->offset, ref->bytes);
+    map_->release(ref->offset, ref->bytes);
+  for (const auto& level : levels_) level->releaseTables();
 }
 
 // Breadth-first storage means the parents, in index order, own the consecutive groups
@@ -235,7 +323,7 @@ uint64_t OctvFile::brickIndex(const glm::u32vec3& brick) const {
 void OctvFile::releaseBrick(uint64_t i) const {
   if (i >= bricks_.size()) return;
   const BrickRef& r = bricks_[i];
-  if (!(r.flags & kBrickFill)) map_.release(r.offset, r.bytes);
+  if (!(r.flags & kBrickFill)) map_->release(r.offset, r.bytes);
 }
 
 void OctvFile::readBrick(uint64_t i, void* dst) const {
@@ -263,9 +351,9 @@ void OctvFile::readBrick(uint64_t i, void* dst) const {
   }
   const std::string where = path() + ": brick " + std::to_string(i);
   if (r.bytes == 0 || r.bytes > maxFrameBytes(bytes) || r.offset < kUserBlockSize ||
-      r.offset > map_.size() || r.bytes > map_.size() - r.offset)
+      r.offset > map_->size() || r.bytes > map_->size() - r.offset)
     throw FormatError(where + " lies outside the file or has an impossible size");
-  decompressBrick(map_.data() + r.offset, r.bytes, r.checksum, dst, bytes, where);
+  decompressBrick(map_->data() + r.offset, r.bytes, r.checksum, dst, bytes, where);
 }
 
 uint32_t OctvFile::child(uint32_t i, int c) const {

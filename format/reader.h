@@ -14,6 +14,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "format/layout.h"
 #include "format/mapped_file.h"
@@ -26,9 +27,22 @@ class OctvFile {
   // or of a major version this build does not read).
   static std::unique_ptr<OctvFile> open(const std::string& path);
 
+  // For a level of the pyramid (level() > 0), the header of level 0 with the level's
+  // dims, brick grid, root size, tables, and spacing (2^level times level 0's).
   const FileHeader& header() const { return header_; }
-  const std::string& path() const { return map_.path(); }
-  uint64_t fileBytes() const { return map_.size(); }
+  const std::string& path() const { return map_->path(); }
+  uint64_t fileBytes() const { return map_->size(); }
+
+  // The resolution pyramid (format 1.2; files before it have one level). levelOf(0)
+  // is this file; levelOf(k) is level k seen as a volume of its own: every member
+  // below reads that level's dims, nodes, bricks and selections. Levels are checked
+  // at open() as level 0 is, and live as long as this OctvFile.
+  int levelCount() const { return int(levels_.size()) + 1; }
+  const OctvFile& levelOf(int k) const;
+  int level() const { return level_; }  // which level this is
+  glm::u32vec3 levelZeroDims() const { return levelZeroDims_; }
+  // How level k was made from level k-1 (k >= 1).
+  Reduction reduction(int k) const;
 
   glm::u32vec3 dims() const { return {header_.dims[0], header_.dims[1], header_.dims[2]}; }
   VoxelType voxelType() const { return VoxelType(header_.voxelType); }
@@ -65,13 +79,21 @@ class OctvFile {
 
  private:
   explicit OctvFile(const std::string& path);
+  // Level `record.level` of `parent`, its tables checked as open() checks level 0's.
+  OctvFile(const OctvFile& parent, const LevelRecord& record, const glm::u32vec3& finerDims);
   void validate();
+  void validateLevels();
+  void validateTables(const char* prefix);
   void validateNodes() const;
   template <class T>
   std::span<const T> table(const TableRef& ref, const char* name) const;
 
-  MappedFile map_;
+  std::shared_ptr<const MappedFile> map_;
   FileHeader header_{};
+  int level_ = 0;
+  glm::u32vec3 levelZeroDims_{0};
+  std::vector<std::unique_ptr<OctvFile>> levels_;  // levels 1, 2, ...
+  std::vector<Reduction> reductions_;
   std::span<const Node> nodes_;
   std::span<const BrickRef> bricks_;
   std::span<const SelectionRecord> selections_;

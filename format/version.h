@@ -13,13 +13,15 @@ inline constexpr char kMagic[8] = {'O', 'C', 'T', 'V', 'O', 'L', '\r', '\n'};
 // A reader refuses a major version it does not know; minor versions only add
 // fields that an older reader may ignore.
 inline constexpr uint16_t kMajorVersion = 1;
-inline constexpr uint16_t kMinorVersion = 1;
+inline constexpr uint16_t kMinorVersion = 2;
 
 // Changes that alter reading, named so that readers test features, not numbers.
 // 1.0: first release (user-block directory, node/brick/selection tables).
 inline constexpr uint16_t kMinorFirstRelease = 0;
 // 1.1: FileHeader::tableChecksums holds XXH3-64 of every table, verified at open.
 inline constexpr uint16_t kMinorTableChecksums = 1;
+// 1.2: HeaderExtension (bytes 304..343) points to a table of coarser levels.
+inline constexpr uint16_t kMinorLevels = 2;
 
 }  // namespace octvol::format
 

@@ -175,19 +175,50 @@ uint64_t tableChecksum(const std::string& path, const TableRef& ref) {
 
 // ---- Writer -----------------------------------------------------------------------
 
-struct Writer::Impl {
+namespace {
+
+h5::Handle levelRecordType() {
+  auto t = compound(sizeof(LevelRecord));
+  auto u32x3 = arrayType(H5T_STD_U32LE, 3);
+  auto pad = arrayType(H5T_STD_U8LE, 5);
+  auto ref = compound(sizeof(TableRef));
+  member(ref, "offset", offsetof(TableRef, offset), H5T_STD_U64LE);
+  member(ref, "bytes", offsetof(TableRef, bytes), H5T_STD_U64LE);
+  member(ref, "count", offsetof(TableRef, count), H5T_STD_U64LE);
+  auto sums = arrayType(H5T_STD_U64LE, kTableProvenance);
+  member(t, "dims_xyz", offsetof(LevelRecord, dims), u32x3);
+  member(t, "brick_grid_xyz", offsetof(LevelRecord, brickGrid), u32x3);
+  member(t, "level", offsetof(LevelRecord, level), H5T_STD_U8LE);
+  member(t, "root_log2", offsetof(LevelRecord, rootLog2), H5T_STD_U8LE);
+  member(t, "reduction", offsetof(LevelRecord, reduction), H5T_STD_U8LE);
+  member(t, "pad", offsetof(LevelRecord, pad), pad);
+  member(t, "nodes", offsetof(LevelRecord, nodes), ref);
+  member(t, "bricks", offsetof(LevelRecord, bricks), ref);
+  member(t, "selections", offsetof(LevelRecord, selections), ref);
+  member(t, "blocks", offsetof(LevelRecord, blocks), ref);
+  member(t, "table_checksums", offsetof(LevelRecord, tableChecksums), sums);
+  return t;
+}
+
+}  // namespace
+
+// One level's voxels dataset and brick index.
+struct WriterLevel {
   VolumeLayout layout;
-  AtomicOutput out;
-  h5::Handle file;
   h5::Handle voxels;
   std::vector<BrickRef> bricks;
   std::vector<uint8_t> stored;  // 1 where putBrick() wrote the brick
+};
+
+struct Writer::Impl {
+  std::vector<WriterLevel> levels;
+  AtomicOutput out;
+  h5::Handle file;
   uint64_t storedCount = 0;
   uint64_t fileBytes = 0;
   bool finished = false;
 
-  Impl(const std::string& path, const VolumeLayout& l, bool overwrite)
-      : layout(l), out(path, overwrite) {}
+  Impl(const std::string& path, bool overwrite) : out(path, overwrite) {}
 
   // Writes a 1-D contiguous dataset and returns where its bytes lie in the file.
   TableRef writeTable(hid_t parent, const char* name, hid_t type, const void* data, uint64_t count,
@@ -208,16 +239,68 @@ struct Writer::Impl {
     ref.offset = uint64_t(addr);
     return ref;
   }
+
+  // The chunked voxels dataset of one level, at `name` under `parent`: chunk = brick,
+  // zstd filter 32015, fill value = background.
+  h5::Handle createVoxels(hid_t parent, const char* name, const VolumeLayout& layout) {
+    hsize_t dims[3] = {layout.dims.z, layout.dims.y, layout.dims.x};
+    hsize_t b = hsize_t(1) << layout.brickLog2;
+    hsize_t chunk[3] = {b, b, b};
+    // HDF5 wants chunks no larger than the maximum extent: allow growth to whole bricks.
+    const glm::u32vec3 grid = layout.brickGrid();
+    hsize_t maxDims[3] = {grid.z * b, grid.y * b, grid.x * b};
+    auto space = h5::ownSpace(H5Screate_simple(3, dims, maxDims), "H5Screate_simple");
+    auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
+    h5::check(H5Pset_chunk(dcpl, 3, chunk), "H5Pset_chunk");
+    unsigned level = unsigned(layout.zstdLevel);
+    h5::check(H5Pset_filter(dcpl, OCTVOL_H5Z_FILTER_ZSTD, H5Z_FLAG_MANDATORY, 1, &level),
+              "H5Pset_filter(zstd)");
+    double fill = layout.background;
+    h5::check(H5Pset_fill_value(dcpl, H5T_NATIVE_DOUBLE, &fill), "H5Pset_fill_value");
+    h5::check(H5Pset_fill_time(dcpl, H5D_FILL_TIME_IFSET), "H5Pset_fill_time");
+    auto ds = h5::ownDataset(
+        H5Dcreate2(parent, name, fileTypeOf(layout.type), space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+        std::string("cannot create dataset ") + name);
+    double spacing[3] = {layout.spacing.x, layout.spacing.y, layout.spacing.z};
+    writeAttr(ds, "spacing_xyz", H5T_IEEE_F64LE, 3, spacing);
+    return ds;
+  }
+
+  // Where HDF5 put each chunk of a level: recorded once, so readers need no HDF5 per brick.
+  void locateBricks(WriterLevel& lv) {
+    h5::check(H5Dflush(lv.voxels), "H5Dflush");
+    const glm::u32vec3 g = lv.layout.brickGrid();
+    const uint32_t b = 1u << lv.layout.brickLog2;
+    for (uint32_t z = 0; z < g.z; ++z)
+      for (uint32_t y = 0; y < g.y; ++y)
+        for (uint32_t x = 0; x < g.x; ++x) {
+          uint64_t i = x + uint64_t(g.x) * (y + uint64_t(g.y) * z);
+          if (!lv.stored[i]) continue;
+          hsize_t offset[3] = {hsize_t(z) * b, hsize_t(y) * b, hsize_t(x) * b};
+          unsigned mask = 0;
+          haddr_t addr = HADDR_UNDEF;
+          hsize_t size = 0;
+          h5::check(H5Dget_chunk_info_by_coord(lv.voxels, offset, &mask, &addr, &size),
+                    "H5Dget_chunk_info_by_coord");
+          if (addr == HADDR_UNDEF || size != lv.bricks[i].bytes)
+            throw FormatError("HDF5 reports an unexpected chunk layout for brick " +
+                              std::to_string(i));
+          // HDF5 addresses count from the superblock, which follows the user block.
+          lv.bricks[i].offset = uint64_t(addr) + kUserBlockSize;
+        }
+  }
 };
 
 Writer::Writer(const std::string& path, const VolumeLayout& layout, bool overwrite)
-    : impl_(std::make_unique<Impl>(path, layout, overwrite)) {
+    : Writer(path, std::vector<VolumeLayout>{layout}, overwrite) {}
+
+Writer::Writer(const std::string& path, const std::vector<VolumeLayout>& levels, bool overwrite)
+    : impl_(std::make_unique<Impl>(path, overwrite)) {
+  OCTVOL_CHECK(!levels.empty() && levels.size() <= size_t(kMaxLevels));
   h5::quietErrors();
   if (octvol_register_zstd_filter() != 0)
     throw FormatError("cannot register the zstd HDF5 filter: " + h5::errorStack());
   Impl& m = *impl_;
-  m.bricks.assign(layout.brickCount(), BrickRef{0, 0, kBrickFill, 0});
-  m.stored.assign(layout.brickCount(), 0);
 
   auto fcpl = h5::ownPlist(H5Pcreate(H5P_FILE_CREATE), "H5Pcreate");
   h5::check(H5Pset_userblock(fcpl, kUserBlockSize), "H5Pset_userblock");
@@ -227,81 +310,63 @@ Writer::Writer(const std::string& path, const VolumeLayout& layout, bool overwri
   m.file = h5::own<IoError>(H5Fcreate(m.out.tempPath().c_str(), H5F_ACC_TRUNC, fcpl, fapl),
                             H5Fclose, "cannot create " + m.out.tempPath());
 
-  // /voxels: chunk = brick, zstd filter 32015, fill value = background.
-  hsize_t dims[3] = {layout.dims.z, layout.dims.y, layout.dims.x};
-  hsize_t b = hsize_t(1) << layout.brickLog2;
-  hsize_t chunk[3] = {b, b, b};
-  // HDF5 wants chunks no larger than the maximum extent: allow growth to whole bricks.
-  const glm::u32vec3 grid = layout.brickGrid();
-  hsize_t maxDims[3] = {grid.z * b, grid.y * b, grid.x * b};
-  auto space = h5::ownSpace(H5Screate_simple(3, dims, maxDims), "H5Screate_simple");
-  auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
-  h5::check(H5Pset_chunk(dcpl, 3, chunk), "H5Pset_chunk");
-  unsigned level = unsigned(layout.zstdLevel);
-  h5::check(H5Pset_filter(dcpl, OCTVOL_H5Z_FILTER_ZSTD, H5Z_FLAG_MANDATORY, 1, &level),
-            "H5Pset_filter(zstd)");
-  double fill = layout.background;
-  h5::check(H5Pset_fill_value(dcpl, H5T_NATIVE_DOUBLE, &fill), "H5Pset_fill_value");
-  h5::check(H5Pset_fill_time(dcpl, H5D_FILL_TIME_IFSET), "H5Pset_fill_time");
-  m.voxels = h5::ownDataset(
-      H5Dcreate2(m.file, "voxels", fileTypeOf(layout.type), space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
-      "cannot create /voxels");
-  double spacing[3] = {layout.spacing.x, layout.spacing.y, layout.spacing.z};
-  writeAttr(m.voxels, "spacing_xyz", H5T_IEEE_F64LE, 3, spacing);
+  h5::Handle levelsGroup;
+  if (levels.size() > 1)
+    levelsGroup = h5::ownGroup(H5Gcreate2(m.file, "levels", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                               "cannot create /levels");
+  for (size_t k = 0; k < levels.size(); ++k) {
+    WriterLevel lv;
+    lv.layout = levels[k];
+    lv.bricks.assign(lv.layout.brickCount(), BrickRef{0, 0, kBrickFill, 0});
+    lv.stored.assign(lv.layout.brickCount(), 0);
+    if (k == 0) {
+      lv.voxels = m.createVoxels(m.file, "voxels", lv.layout);
+    } else {
+      const std::string name = std::to_string(k);
+      auto group =
+          h5::ownGroup(H5Gcreate2(levelsGroup, name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+                       "cannot create /levels/" + name);
+      lv.voxels = m.createVoxels(group, "voxels", lv.layout);
+    }
+    m.levels.push_back(std::move(lv));
+  }
 }
 
 Writer::~Writer() = default;
 
-void Writer::putBrick(const glm::u32vec3& brick, const CompressedBrick& frame, bool constant) {
+void Writer::putBrick(int level, const glm::u32vec3& brick, const CompressedBrick& frame,
+                      bool constant) {
   Impl& m = *impl_;
-  OCTVOL_CHECK(!m.finished);
-  glm::u32vec3 g = m.layout.brickGrid();
+  OCTVOL_CHECK(!m.finished && level >= 0 && size_t(level) < m.levels.size());
+  WriterLevel& lv = m.levels[size_t(level)];
+  glm::u32vec3 g = lv.layout.brickGrid();
   OCTVOL_CHECK(brick.x < g.x && brick.y < g.y && brick.z < g.z);
   uint64_t i = brick.x + uint64_t(g.x) * (brick.y + uint64_t(g.y) * brick.z);
-  OCTVOL_CHECK(!m.stored[i]);
-  uint32_t b = 1u << m.layout.brickLog2;
+  OCTVOL_CHECK(!lv.stored[i]);
+  uint32_t b = 1u << lv.layout.brickLog2;
   hsize_t offset[3] = {hsize_t(brick.z) * b, hsize_t(brick.y) * b, hsize_t(brick.x) * b};
   h5::check(
-      H5Dwrite_chunk(m.voxels, H5P_DEFAULT, 0, offset, frame.bytes.size(), frame.bytes.data()),
+      H5Dwrite_chunk(lv.voxels, H5P_DEFAULT, 0, offset, frame.bytes.size(), frame.bytes.data()),
       "cannot write brick to " + m.out.tempPath());
-  m.stored[i] = 1;
-  m.bricks[i] =
+  lv.stored[i] = 1;
+  lv.bricks[i] =
       BrickRef{0, uint32_t(frame.bytes.size()), constant ? kBrickConstant : 0u, frame.checksum};
   ++m.storedCount;
 }
 
-void Writer::finish(const Tables& tables) {
+void Writer::finish(const std::vector<Tables>& levelTables) {
   Impl& m = *impl_;
-  OCTVOL_CHECK(!m.finished);
-  const VolumeLayout& l = m.layout;
-
-  // Where HDF5 put each chunk: recorded once, so readers need no HDF5 per brick.
-  h5::check(H5Dflush(m.voxels), "H5Dflush");
+  OCTVOL_CHECK(!m.finished && levelTables.size() == m.levels.size());
+  const VolumeLayout& l = m.levels[0].layout;
+  const Tables& tables = levelTables[0];
+  for (WriterLevel& lv : m.levels) m.locateBricks(lv);
   glm::u32vec3 g = l.brickGrid();
-  uint32_t b = 1u << l.brickLog2;
-  for (uint32_t z = 0; z < g.z; ++z)
-    for (uint32_t y = 0; y < g.y; ++y)
-      for (uint32_t x = 0; x < g.x; ++x) {
-        uint64_t i = x + uint64_t(g.x) * (y + uint64_t(g.y) * z);
-        if (!m.stored[i]) continue;
-        hsize_t offset[3] = {hsize_t(z) * b, hsize_t(y) * b, hsize_t(x) * b};
-        unsigned mask = 0;
-        haddr_t addr = HADDR_UNDEF;
-        hsize_t size = 0;
-        h5::check(H5Dget_chunk_info_by_coord(m.voxels, offset, &mask, &addr, &size),
-                  "H5Dget_chunk_info_by_coord");
-        if (addr == HADDR_UNDEF || size != m.bricks[i].bytes)
-          throw FormatError("HDF5 reports an unexpected chunk layout for brick " +
-                            std::to_string(i));
-        // HDF5 addresses count from the superblock, which follows the user block.
-        m.bricks[i].offset = uint64_t(addr) + kUserBlockSize;
-      }
 
   FileHeader h{};
   std::memcpy(h.magic, kMagic, sizeof(kMagic));
   h.major = kMajorVersion;
   h.minor = kMinorVersion;
-  h.headerBytes = sizeof(FileHeader);
+  h.headerBytes = kHeaderExtensionOffset + sizeof(HeaderExtension);
   h.dims[0] = l.dims.x;
   h.dims[1] = l.dims.y;
   h.dims[2] = l.dims.z;
@@ -322,6 +387,8 @@ void Writer::finish(const Tables& tables) {
   h.brickGrid[1] = g.y;
   h.brickGrid[2] = g.z;
   h.zstdLevel = uint32_t(l.zstdLevel);
+  HeaderExtension ext{};
+  std::vector<LevelRecord> records(m.levels.size() - 1);
 
   // H5Dget_offset counts from the start of the file (user block included), unlike
   // chunk addresses; verifyLayout() below checks both.
@@ -330,8 +397,8 @@ void Writer::finish(const Tables& tables) {
                                "cannot create /octree");
     h.nodes = m.writeTable(octree, "nodes", nodeType(), tables.nodes.data(), tables.nodes.size(),
                            sizeof(Node));
-    h.bricks = m.writeTable(octree, "bricks", brickType(), m.bricks.data(), m.bricks.size(),
-                            sizeof(BrickRef));
+    h.bricks = m.writeTable(octree, "bricks", brickType(), m.levels[0].bricks.data(),
+                            m.levels[0].bricks.size(), sizeof(BrickRef));
     auto sel = h5::ownGroup(H5Gcreate2(m.file, "selections", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                             "cannot create /selections");
     h.selections = m.writeTable(sel, "table", selectionType(), tables.selections.data(),
@@ -340,6 +407,44 @@ void Writer::finish(const Tables& tables) {
                             sizeof(BlockRecord));
     h.provenance = m.writeTable(m.file, "provenance", H5T_STD_U8LE, tables.provenanceJson.data(),
                                 tables.provenanceJson.size(), 1);
+    for (size_t k = 1; k < m.levels.size(); ++k) {
+      const WriterLevel& lv = m.levels[k];
+      const Tables& t = levelTables[k];
+      const std::string name = "levels/" + std::to_string(k);
+      auto group =
+          h5::ownGroup(H5Gopen2(m.file, name.c_str(), H5P_DEFAULT), "cannot open /" + name);
+      LevelRecord& r = records[k - 1];
+      const glm::u32vec3 lg = lv.layout.brickGrid();
+      for (int a = 0; a < 3; ++a) {
+        r.dims[a] = lv.layout.dims[a];
+        r.brickGrid[a] = lg[a];
+      }
+      r.level = uint8_t(k);
+      r.rootLog2 = uint8_t(lv.layout.rootLog2);
+      r.reduction = uint8_t(lv.layout.reduction);
+      r.nodes =
+          m.writeTable(group, "nodes", nodeType(), t.nodes.data(), t.nodes.size(), sizeof(Node));
+      r.bricks = m.writeTable(group, "bricks", brickType(), lv.bricks.data(), lv.bricks.size(),
+                              sizeof(BrickRef));
+      r.selections = m.writeTable(group, "selections", selectionType(), t.selections.data(),
+                                  t.selections.size(), sizeof(SelectionRecord));
+      r.blocks = m.writeTable(group, "blocks", blockType(), t.blocks.data(), t.blocks.size(),
+                              sizeof(BlockRecord));
+      const struct {
+        const TableRef& ref;
+        const void* data;
+      } written[kTableProvenance] = {{r.nodes, t.nodes.data()},
+                                     {r.bricks, lv.bricks.data()},
+                                     {r.selections, t.selections.data()},
+                                     {r.blocks, t.blocks.data()}};
+      for (int i = 0; i < kTableProvenance; ++i)
+        r.tableChecksums[i] = checksum64(written[i].data, written[i].ref.bytes);
+    }
+    if (!records.empty()) {
+      auto group = h5::ownGroup(H5Gopen2(m.file, "levels", H5P_DEFAULT), "cannot open /levels");
+      ext.levels = m.writeTable(group, "table", levelRecordType(), records.data(), records.size(),
+                                sizeof(LevelRecord));
+    }
   }
 
   // Attributes for people looking with h5dump; readers use the header instead.
@@ -355,9 +460,11 @@ void Writer::finish(const Tables& tables) {
     double range[2] = {tables.valueMin, tables.valueMax};
     writeAttr(m.file, "value_range", H5T_IEEE_F64LE, 2, range);
     writeAttr(m.file, "background", H5T_IEEE_F64LE, 1, &l.background);
+    const uint32_t levelCount = uint32_t(m.levels.size());
+    writeAttr(m.file, "levels", H5T_STD_U32LE, 1, &levelCount);
   }
 
-  m.voxels.reset();
+  for (WriterLevel& lv : m.levels) lv.voxels.reset();
   h5::check<IoError>(H5Fclose(m.file.get()), "cannot close " + m.out.tempPath());
   // The handle is closed; forget it without closing twice.
   m.file = h5::Handle();
@@ -372,7 +479,7 @@ void Writer::finish(const Tables& tables) {
     const TableRef& ref;
     const void* data;
   } written[kTableCount] = {{h.nodes, tables.nodes.data()},
-                            {h.bricks, m.bricks.data()},
+                            {h.bricks, m.levels[0].bricks.data()},
                             {h.selections, tables.selections.data()},
                             {h.blocks, tables.blocks.data()},
                             {h.provenance, tables.provenanceJson.data()}};
@@ -382,17 +489,31 @@ void Writer::finish(const Tables& tables) {
       throw FormatError("internal: HDF5 stored a table of " + m.out.tempPath() +
                         " other than it was given");
   }
+  for (const LevelRecord& r : records) {
+    const TableRef* refs[kTableProvenance] = {&r.nodes, &r.bricks, &r.selections, &r.blocks};
+    for (int t = 0; t < kTableProvenance; ++t)
+      if (tableChecksum(m.out.tempPath(), *refs[t]) != r.tableChecksums[t])
+        throw FormatError("internal: HDF5 stored a table of level " + std::to_string(r.level) +
+                          " of " + m.out.tempPath() + " other than it was given");
+  }
+  ext.levelsChecksum = tableChecksum(m.out.tempPath(), ext.levels);
+  if (ext.levelsChecksum != checksum64(records.data(), ext.levels.bytes))
+    throw FormatError("internal: HDF5 stored the level table of " + m.out.tempPath() +
+                      " other than it was given");
+  ext.checksum = checksum64(&ext, offsetof(HeaderExtension, checksum));
   h.checksum = checksum64(&h, offsetof(FileHeader, checksum));
 
   int fd = ::open(m.out.tempPath().c_str(), O_WRONLY | O_CLOEXEC);
   if (fd < 0) throw IoError("cannot reopen " + m.out.tempPath() + ": " + std::strerror(errno));
-  ssize_t n = ::pwrite(fd, &h, sizeof(h), 0);
+  bool headerWritten =
+      ::pwrite(fd, &h, sizeof(h), 0) == ssize_t(sizeof(h)) &&
+      ::pwrite(fd, &ext, sizeof(ext), kHeaderExtensionOffset) == ssize_t(sizeof(ext));
   int e = errno;
   ::close(fd);
-  if (n != ssize_t(sizeof(h)))
+  if (!headerWritten)
     throw IoError("cannot write the header of " + m.out.tempPath() + ": " + std::strerror(e));
   m.fileBytes = h.fileBytes;
-  verifyLayout(m.out.tempPath(), h, m.bricks);
+  for (const WriterLevel& lv : m.levels) verifyLayout(m.out.tempPath(), h, lv.bricks);
   m.finished = true;
 }
 

@@ -29,13 +29,16 @@ struct VolumeLayout {
   int leafLog2 = 3;
   int rootLog2 = 5;
   int zstdLevel = 3;
+  // For the levels after the first (format 1.2): how each was made from the one before.
+  Reduction reduction = Reduction::kMean;
 
   glm::u32vec3 brickGrid() const;
   uint64_t brickCount() const;
   size_t brickBytes() const;  // brickSize^3 * voxel size
 };
 
-// Everything known only once every voxel has been seen.
+// Everything known only once every voxel has been seen (for a coarser level, only
+// nodes, selections and blocks count).
 struct Tables {
   std::vector<Node> nodes;
   std::vector<SelectionRecord> selections;
@@ -50,19 +53,27 @@ class Writer {
  public:
   // Throws IoError if `path` exists and !overwrite, FormatError if HDF5 refuses.
   Writer(const std::string& path, const VolumeLayout& layout, bool overwrite);
+  // A file with a resolution pyramid: levels[0] is the volume, levels[k] its level k
+  // (dims ceil(levels[0].dims / 2^k), its own rootLog2; every other field as level 0's).
+  Writer(const std::string& path, const std::vector<VolumeLayout>& levels, bool overwrite);
   ~Writer();
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
   // Stores one brick's frame; `constant` marks a brick whose voxels are all one
   // value other than the background. Bricks never put are fill bricks.
-  void putBrick(const glm::u32vec3& brick, const CompressedBrick& frame, bool constant);
+  void putBrick(const glm::u32vec3& brick, const CompressedBrick& frame, bool constant) {
+    putBrick(0, brick, frame, constant);
+  }
+  void putBrick(int level, const glm::u32vec3& brick, const CompressedBrick& frame, bool constant);
   // Writes the brick index and the tables, closes the HDF5 file, writes the header.
-  void finish(const Tables& tables);
+  void finish(const Tables& tables) { finish(std::vector<Tables>{tables}); }
+  // One Tables per level, level 0 first.
+  void finish(const std::vector<Tables>& levels);
   // Makes the file appear at the target path (atomic rename).
   void commit();
 
-  uint64_t storedBricks() const;
+  uint64_t storedBricks() const;  // of every level
   // Temporaries of the target left by dead processes, removed on construction.
   const std::vector<std::string>& staleTemporariesRemoved() const;
   uint64_t fileBytes() const;  // valid after finish()
