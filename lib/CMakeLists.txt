@@ -10,6 +10,7 @@ add_library(octvol_lib STATIC
   select/range_spec.cpp
   select/region_selector.cpp
   build/builder.cpp
+  build/pyramid.cpp
   build/export.cpp
   build/file_info.cpp
   shade/gradient.cpp

@@ -18,6 +18,7 @@
 #include "format/version.h"
 #include "format/voxel_type.h"
 #include "format/writer.h"
+#include "lib/build/pyramid.h"
 #include "lib/octree/leaf_grid.h"
 #include "lib/octree/node_table.h"
 #include "lib/select/region_selector.h"
@@ -56,35 +57,30 @@ struct RangeState {
   std::vector<RegionBlocks> regions;
 };
 
+// What every level's builder shares: the options, the writer, the report.
+struct BuildShared {
+  const BuildOptions& options;
+  const VolumeInfo& info;
+  format::Writer& writer;
+  BuildReport& report;
+  std::vector<RangeSpec> ranges;
+};
+
+// One level of the file: its leaves (octree creation), block selection for every
+// range and its bricks, fed one slab at a time (processSlab), then its tables.
 template <class T>
-class SlabBuilder {
+class LevelBuilder {
  public:
-  SlabBuilder(VolumeSource& source, const std::string& outPath, const BuildOptions& options)
-      : source_(source), options_(options), info_(source.info()) {
-    layout_.dims = info_.dims;
-    layout_.type = info_.type;
-    layout_.spacing = info_.spacing;
-    layout_.sclSlope = info_.sclSlope;
-    layout_.sclInter = info_.sclInter;
-    layout_.background = options.background;
-    layout_.brickLog2 = options.brickLog2;
-    layout_.leafLog2 = 3;
-    layout_.zstdLevel = options.zstdLevel;
-    regionLog2_ = options.ratios.maxLog2();
-    const uint32_t maxDim = std::max({info_.dims.x, info_.dims.y, info_.dims.z});
-    layout_.rootLog2 = std::max({ceilLog2(maxDim), layout_.brickLog2, regionLog2_});
+  LevelBuilder(BuildShared& shared, const format::VolumeLayout& layout, int level)
+      : shared_(shared),
+        options_(shared.options),
+        layout_(layout),
+        level_(level),
+        leaves_(layout.dims, layout.leafLog2) {
+    regionLog2_ = options_.ratios.maxLog2();
     brick_ = 1u << layout_.brickLog2;
     slab_ = std::max(brick_, 1u << regionLog2_);
-    for (const RangeSpec& r : effectiveRanges(options, info_.type)) ranges_.push_back({r, {}, {}});
-    writer_ = std::make_unique<format::Writer>(outPath, layout_, options.overwrite);
-  }
-
-  BuildReport run() {
-    const auto start = Clock::now();
-    const glm::u32vec3 dims = info_.dims;
-    const size_t slice = size_t(dims.x) * dims.y;
-    for (std::vector<T>& b : buffers_) b.resize((size_t(slab_) + 2) * slice);
-    LeafGrid leaves(dims, layout_.leafLog2);
+    for (const RangeSpec& r : shared.ranges) ranges_.push_back({r, {}, {}});
     const glm::u32vec3 grid = layout_.brickGrid();
     const uint32_t layers = slab_ / brick_;
     const size_t brickVoxels = size_t(brick_) * brick_ * brick_;
@@ -92,101 +88,55 @@ class SlabBuilder {
     states_.resize(size_t(grid.x) * grid.y * layers);
     frames_.resize(states_.size());
     backgroundBrick_.assign(brickVoxels, T(options_.background));
+  }
 
-    for (uint32_t z0 = 0; z0 < dims.z; z0 += slab_) {
-      auto t = Clock::now();
-      const SlabView<T> view = loadSlab(z0);
-      report_.seconds.read += secondsSince(t);
+  uint32_t slab() const { return slab_; }
+  const format::VolumeLayout& layout() const { return layout_; }
 
-      t = Clock::now();
-      const uint32_t bz0 = z0 / brick_, bz1 = std::min(grid.z, bz0 + layers);
-      summariseBricks(view, bz0, bz1, leaves);
-      report_.seconds.octree += secondsSince(t);
+  // Every pass over the slab of `view` that starts at slice z0 (a multiple of slab()).
+  void processSlab(const SlabView<T>& view, uint32_t z0) {
+    PhaseSeconds& sec = shared_.report.seconds;
+    const glm::u32vec3 grid = layout_.brickGrid();
+    const uint32_t layers = slab_ / brick_;
+    auto t = Clock::now();
+    const uint32_t bz0 = z0 / brick_, bz1 = std::min(grid.z, bz0 + layers);
+    summariseBricks(view, bz0, bz1);
+    sec.octree += secondsSince(t);
 
-      t = Clock::now();
-      selectRegions(view, z0);
-      report_.seconds.select += secondsSince(t);
+    t = Clock::now();
+    selectRegions(view, z0);
+    sec.select += secondsSince(t);
 
-      t = Clock::now();
-      compressBricks(bz0, bz1);
-      report_.seconds.compress += secondsSince(t);
+    t = Clock::now();
+    compressBricks(bz0, bz1);
+    sec.compress += secondsSince(t);
 
-      t = Clock::now();
-      writeBricks(bz0, bz1);
-      report_.seconds.write += secondsSince(t);
+    t = Clock::now();
+    writeBricks(bz0, bz1);
+    sec.write += secondsSince(t);
+  }
 
-      if (options_.progress)
-        options_.progress(std::min(1.0, double(uint64_t(z0) + slab_) / double(dims.z)));
-    }
-
+  // The level's node and selection tables, once every slab has been processed.
+  format::Tables tables(LevelSummary& summary) {
+    PhaseSeconds& sec = shared_.report.seconds;
     auto t = Clock::now();
     format::Tables tables;
-    tables.nodes = buildNodeTable(leaves, layout_.rootLog2);
+    tables.nodes = buildNodeTable(leaves_, layout_.rootLog2);
     const format::Node& root = tables.nodes[0];
     tables.valueMin = root.min;
     tables.valueMax = root.max;
-    tables.nanVoxels = report_.nanVoxels;
-    report_.seconds.octree += secondsSince(t);
-
+    sec.octree += secondsSince(t);
     t = Clock::now();
-    collectSelections(tables);
-    report_.seconds.select += secondsSince(t);
-
-    t = Clock::now();
-    tables.provenanceJson = provenance();
-    writer_->finish(tables);
-    writer_->commit();
-    report_.seconds.write += secondsSince(t);
-
-    report_.seconds.total = secondsSince(start);
-    report_.inputBytes = info_.voxelCount() * sizeof(T);
-    report_.fileBytes = writer_->fileBytes();
-    report_.bricks = layout_.brickCount();
-    report_.storedBricks = writer_->storedBricks();
-    report_.staleTemporariesRemoved = writer_->staleTemporariesRemoved();
-    report_.nodes = tables.nodes.size();
-    report_.valueMin = tables.valueMin;
-    report_.valueMax = tables.valueMax;
-    return report_;
+    collectSelections(tables, summary.selections);
+    sec.select += secondsSince(t);
+    summary.dims = layout_.dims;
+    summary.bricks = layout_.brickCount();
+    summary.storedBricks = storedBricks_;
+    summary.nodes = tables.nodes.size();
+    return tables;
   }
 
  private:
-  // Buffer position p holds slice z0 - 1 + p. Slices z0-1 and z0 carry over from
-  // the previous slab's buffer (its last two positions); the rest are fresh, read
-  // ahead by a second thread into the other buffer while this slab is processed.
-  // The read phase counts only the time spent waiting for input.
-  void readFresh(uint32_t z0, std::vector<T>& buffer) {
-    const size_t slice = size_t(info_.dims.x) * info_.dims.y;
-    const uint32_t last = std::min<uint32_t>(z0 + slab_, info_.dims.z - 1);
-    const uint32_t from = z0 == 0 ? 0 : z0 + 1;
-    if (from <= last)
-      source_.readSlab(from, last - from + 1, buffer.data() + size_t(from - z0 + 1) * slice);
-  }
-
-  SlabView<T> loadSlab(uint32_t z0) {
-    const glm::u32vec3 dims = info_.dims;
-    const size_t slice = size_t(dims.x) * dims.y;
-    std::vector<T>& buffer = buffers_[current_];
-    if (readAhead_.valid())
-      readAhead_.get();  // rethrows what the reader threw
-    else
-      readFresh(z0, buffer);
-    if (z0 > 0)
-      std::memcpy(buffer.data(), buffers_[1 - current_].data() + size_t(slab_) * slice,
-                  2 * slice * sizeof(T));
-    if (uint32_t next = z0 + slab_; next < dims.z)
-      readAhead_ = std::async(std::launch::async, [this, next, &ahead = buffers_[1 - current_]] {
-        readFresh(next, ahead);
-      });
-    current_ = 1 - current_;
-    SlabView<T> v;
-    v.dims = dims;
-    v.firstZ = z0 == 0 ? 0 : z0 - 1;
-    v.data = buffer.data() + (z0 == 0 ? slice : 0);
-    v.slices = std::min<uint32_t>(z0 + slab_, dims.z - 1) - v.firstZ + 1;
-    return v;
-  }
-
   T* brickData(size_t slot) { return bricks_.data() + slot * size_t(brick_) * brick_ * brick_; }
 
   size_t slotOf(uint32_t bx, uint32_t by, uint32_t layer) const {
@@ -196,7 +146,7 @@ class SlabBuilder {
 
   // Pass A: summarise each brick's leaves straight from the slab, decide whether it
   // is stored at all, and gather only the bricks that are (padding = background).
-  void summariseBricks(const SlabView<T>& view, uint32_t bz0, uint32_t bz1, LeafGrid& leaves) {
+  void summariseBricks(const SlabView<T>& view, uint32_t bz0, uint32_t bz1) {
     const glm::u32vec3 grid = layout_.brickGrid();
     const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
     const uint32_t leaf = 1u << layout_.leafLog2;
@@ -207,18 +157,18 @@ class SlabBuilder {
             const uint32_t bx = uint32_t(i % grid.x), by = uint32_t(i / grid.x % grid.y);
             const uint32_t layer = uint32_t(i / (size_t(grid.x) * grid.y));
             const glm::u32vec3 origin = glm::u32vec3(bx, by, bz0 + layer) * brick_;
-            const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), info_.dims - origin);
+            const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), layout_.dims - origin);
             BrickState& s = states_[i];
-            s.nanVoxels = summariseOctant(view, origin, extent, leaves);
+            s.nanVoxels = summariseOctant(view, origin, extent, leaves_);
             // Constant when every leaf holds the same single value; fill when that value
             // is, bit for bit, the background.
-            const LeafRange& first = leaves.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
+            const LeafRange& first = leaves_.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
             bool constant = s.nanVoxels == 0 && first.min == first.max;
             for (uint32_t z = 0; constant && z < extent.z; z += leaf)
               for (uint32_t y = 0; constant && y < extent.y; y += leaf)
                 for (uint32_t x = 0; constant && x < extent.x; x += leaf) {
-                  const LeafRange& l = leaves.at((origin.x + x) / leaf, (origin.y + y) / leaf,
-                                                 (origin.z + z) / leaf);
+                  const LeafRange& l = leaves_.at((origin.x + x) / leaf, (origin.y + y) / leaf,
+                                                  (origin.z + z) / leaf);
                   constant = l.min == first.min && l.max == first.min;
                 }
             bool fill = constant && first.min == float(background);
@@ -242,18 +192,19 @@ class SlabBuilder {
         });
     uint64_t nans = 0;
     for (size_t i = 0; i < count; ++i) nans += states_[i].nanVoxels;
+    if (level_ > 0) return;  // coarser levels hold NaN only where level 0 does
     if (nans > 0 && options_.nan == NanPolicy::kReject)
-      throw InputError(info_.description + " holds NaN voxels (" + std::to_string(nans) +
+      throw InputError(shared_.info.description + " holds NaN voxels (" + std::to_string(nans) +
                        " in slices from " + std::to_string(bz0 * brick_) +
                        "); pass --nan empty to store them losslessly and treat them as empty "
                        "(outside every range, ignored by min/max)");
-    report_.nanVoxels += nans;
+    shared_.report.nanVoxels += nans;
   }
 
   // Pass B: block selection for every range, region by region.
   void selectRegions(const SlabView<T>& view, uint32_t z0) {
     const uint32_t r = 1u << regionLog2_;
-    const glm::u32vec3 dims = info_.dims;
+    const glm::u32vec3 dims = layout_.dims;
     const glm::u32vec3 rgrid = (dims + glm::u32vec3(r - 1)) / r;
     const uint32_t rz0 = z0 / r, rz1 = std::min(rgrid.z, (z0 + slab_) / r);
     const size_t count = size_t(rgrid.x) * rgrid.y * (rz1 - rz0);
@@ -324,11 +275,13 @@ class SlabBuilder {
         for (uint32_t bx = 0; bx < grid.x; ++bx) {
           const size_t i = slotOf(bx, by, bz - bz0);
           if (states_[i].kind == BrickState::kFill) continue;
-          writer_->putBrick({bx, by, bz}, frames_[i], states_[i].kind == BrickState::kConstant);
+          shared_.writer.putBrick(level_, {bx, by, bz}, frames_[i],
+                                  states_[i].kind == BrickState::kConstant);
+          ++storedBricks_;
         }
   }
 
-  void collectSelections(format::Tables& tables) {
+  void collectSelections(format::Tables& tables, std::vector<SelectionSummary>& summaries) {
     for (RangeState& s : ranges_) {
       std::sort(s.regions.begin(), s.regions.end(),
                 [](const RegionBlocks& a, const RegionBlocks& b) { return a.key < b.key; });
@@ -355,9 +308,212 @@ class SlabBuilder {
       sum.blocks = rec.blockCount;
       sum.nonEmptyVoxels = rec.nonEmptyVoxels;
       sum.coveredVoxels = rec.coveredVoxels;
-      report_.selections.push_back(sum);
+      summaries.push_back(sum);
       s.regions.clear();
       s.regions.shrink_to_fit();
+    }
+  }
+
+  BuildShared& shared_;
+  const BuildOptions& options_;
+  const format::VolumeLayout layout_;
+  const int level_;
+  LeafGrid leaves_;
+  int regionLog2_ = 5;
+  uint32_t brick_ = 32, slab_ = 32;
+  std::vector<RangeState> ranges_;
+  std::vector<RangeClassifier<T>> classifiers_;
+  std::vector<T> bricks_;
+  std::vector<T> backgroundBrick_;
+  std::vector<BrickState> states_;
+  std::vector<format::CompressedBrick> frames_;
+  uint64_t storedBricks_ = 0;
+};
+
+// Feeds level k >= 1: slices of level k-1 come in order, pairs of them make one slice
+// of level k, and once a slab of level k is complete (with its halo) it is processed.
+template <class T>
+struct LevelFeed {
+  glm::u32vec3 dims{0}, finer{0};  // of this level and of the one it is made from
+  uint32_t slab = 32;
+  std::vector<T> buffer;       // position p holds slice z0 - 1 + p, as the reader's buffers
+  const T* pending = nullptr;  // an even slice of the finer level, waiting for the odd one
+  uint32_t z0 = 0;
+  int64_t received = -1;  // the last slice made
+
+  size_t slice() const { return size_t(dims.x) * dims.y; }
+  T* slot(uint32_t z) { return buffer.data() + size_t(z + 1 - z0) * slice(); }
+  uint32_t readySlice() const { return std::min(z0 + slab, dims.z - 1); }
+  SlabView<T> view() const {
+    SlabView<T> v;
+    v.dims = dims;
+    v.firstZ = z0 == 0 ? 0 : z0 - 1;
+    v.data = buffer.data() + (z0 == 0 ? slice() : 0);
+    v.slices = readySlice() - v.firstZ + 1;
+    return v;
+  }
+  void advance() {
+    std::memcpy(buffer.data(), buffer.data() + size_t(slab) * slice(), 2 * slice() * sizeof(T));
+    z0 += slab;
+  }
+};
+
+// Streams the volume once, in z-slabs, through level 0's builder; each slab's slices
+// go on down the pyramid, every level processing its own slabs as they complete.
+template <class T>
+class PyramidBuilder {
+ public:
+  PyramidBuilder(VolumeSource& source, const std::string& outPath, const BuildOptions& options)
+      : source_(source), options_(options), info_(source.info()) {
+    format::VolumeLayout base;
+    base.dims = info_.dims;
+    base.type = info_.type;
+    base.spacing = info_.spacing;
+    base.sclSlope = info_.sclSlope;
+    base.sclInter = info_.sclInter;
+    base.background = options.background;
+    base.brickLog2 = options.brickLog2;
+    base.leafLog2 = 3;
+    base.zstdLevel = options.zstdLevel;
+    base.reduction = options.reduction;
+    const int regionLog2 = options.ratios.maxLog2();
+    const int count =
+        options.levels > 0 ? options.levels : autoLevelCount(info_.dims, options.brickLog2);
+    for (const glm::u32vec3& d : pyramidDims(info_.dims, count)) {
+      format::VolumeLayout l = base;
+      l.dims = d;
+      l.spacing = base.spacing * double(uint64_t(1) << layouts_.size());
+      const uint32_t maxDim = std::max({d.x, d.y, d.z});
+      l.rootLog2 = std::max({ceilLog2(maxDim), l.brickLog2, regionLog2});
+      layouts_.push_back(l);
+    }
+    writer_ = std::make_unique<format::Writer>(outPath, layouts_, options.overwrite);
+    shared_ = std::make_unique<BuildShared>(
+        BuildShared{options_, info_, *writer_, report_, effectiveRanges(options, info_.type)});
+    for (size_t k = 0; k < layouts_.size(); ++k)
+      levels_.push_back(std::make_unique<LevelBuilder<T>>(*shared_, layouts_[k], int(k)));
+    slab_ = levels_[0]->slab();
+    feeds_.resize(layouts_.size());
+    for (size_t k = 1; k < layouts_.size(); ++k) {
+      LevelFeed<T>& f = feeds_[k];
+      f.dims = layouts_[k].dims;
+      f.finer = layouts_[k - 1].dims;
+      f.slab = levels_[k]->slab();
+      f.buffer.resize((size_t(f.slab) + 2) * f.slice());
+    }
+  }
+
+  BuildReport run() {
+    const auto start = Clock::now();
+    const glm::u32vec3 dims = info_.dims;
+    const size_t slice = size_t(dims.x) * dims.y;
+    for (std::vector<T>& b : buffers_) b.resize((size_t(slab_) + 2) * slice);
+
+    for (uint32_t z0 = 0; z0 < dims.z; z0 += slab_) {
+      auto t = Clock::now();
+      const SlabView<T> view = loadSlab(z0);
+      report_.seconds.read += secondsSince(t);
+      levels_[0]->processSlab(view, z0);
+      passOn(0, view, z0);
+      if (options_.progress)
+        options_.progress(std::min(1.0, double(uint64_t(z0) + slab_) / double(dims.z)));
+    }
+    for (size_t k = 1; k < feeds_.size(); ++k) OCTVOL_CHECK(feeds_[k].z0 >= feeds_[k].dims.z);
+
+    std::vector<format::Tables> tables;
+    for (size_t k = 0; k < levels_.size(); ++k) {
+      report_.levels.emplace_back();
+      tables.push_back(levels_[k]->tables(report_.levels.back()));
+      levels_[k].reset();  // its slab buffers are no longer needed
+    }
+    tables[0].nanVoxels = report_.nanVoxels;
+    report_.selections = report_.levels[0].selections;
+
+    auto t = Clock::now();
+    tables[0].provenanceJson = provenance();
+    writer_->finish(tables);
+    writer_->commit();
+    report_.seconds.write += secondsSince(t);
+
+    report_.seconds.total = secondsSince(start);
+    report_.inputBytes = info_.voxelCount() * sizeof(T);
+    report_.fileBytes = writer_->fileBytes();
+    report_.bricks = layouts_[0].brickCount();
+    report_.storedBricks = report_.levels[0].storedBricks;
+    report_.staleTemporariesRemoved = writer_->staleTemporariesRemoved();
+    report_.nodes = tables[0].nodes.size();
+    report_.valueMin = tables[0].valueMin;
+    report_.valueMax = tables[0].valueMax;
+    return report_;
+  }
+
+ private:
+  // Buffer position p holds slice z0 - 1 + p. Slices z0-1 and z0 carry over from
+  // the previous slab's buffer (its last two positions); the rest are fresh, read
+  // ahead by a second thread into the other buffer while this slab is processed.
+  // The read phase counts only the time spent waiting for input.
+  void readFresh(uint32_t z0, std::vector<T>& buffer) {
+    const size_t slice = size_t(info_.dims.x) * info_.dims.y;
+    const uint32_t last = std::min<uint32_t>(z0 + slab_, info_.dims.z - 1);
+    const uint32_t from = z0 == 0 ? 0 : z0 + 1;
+    if (from <= last)
+      source_.readSlab(from, last - from + 1, buffer.data() + size_t(from - z0 + 1) * slice);
+  }
+
+  SlabView<T> loadSlab(uint32_t z0) {
+    const glm::u32vec3 dims = info_.dims;
+    const size_t slice = size_t(dims.x) * dims.y;
+    std::vector<T>& buffer = buffers_[current_];
+    if (readAhead_.valid())
+      readAhead_.get();  // rethrows what the reader threw
+    else
+      readFresh(z0, buffer);
+    if (z0 > 0)
+      std::memcpy(buffer.data(), buffers_[1 - current_].data() + size_t(slab_) * slice,
+                  2 * slice * sizeof(T));
+    if (uint32_t next = z0 + slab_; next < dims.z)
+      readAhead_ = std::async(std::launch::async, [this, next, &ahead = buffers_[1 - current_]] {
+        readFresh(next, ahead);
+      });
+    current_ = 1 - current_;
+    SlabView<T> v;
+    v.dims = dims;
+    v.firstZ = z0 == 0 ? 0 : z0 - 1;
+    v.data = buffer.data() + (z0 == 0 ? slice : 0);
+    v.slices = std::min<uint32_t>(z0 + slab_, dims.z - 1) - v.firstZ + 1;
+    return v;
+  }
+
+  // Hands the slices of level k's slab at z0 (without its halo) to level k + 1.
+  void passOn(size_t k, const SlabView<T>& view, uint32_t z0) {
+    if (k + 1 >= feeds_.size()) return;
+    const uint32_t end = std::min(z0 + levels_[k]->slab(), layouts_[k].dims.z);
+    for (uint32_t z = z0; z < end; ++z) deliver(k + 1, view.row(0, z), z);
+  }
+
+  // Slice finerZ of level k - 1 arrives at level k; slabs of level k that it
+  // completes are processed and passed on. A pair of slices lies in one slab of the
+  // finer level (slabs are even), so `pending` points into a buffer still unchanged.
+  void deliver(size_t k, const T* finerSlice, uint32_t finerZ) {
+    LevelFeed<T>& f = feeds_[k];
+    const bool last = finerZ + 1 == f.finer.z;
+    if (finerZ % 2 == 0 && !last) {
+      f.pending = finerSlice;
+      return;
+    }
+    const uint32_t z = finerZ / 2;
+    const auto t = Clock::now();
+    if (finerZ % 2 == 0)
+      reduceSlices<T>(finerSlice, nullptr, f.finer, options_.reduction, f.slot(z));
+    else
+      reduceSlices<T>(f.pending, finerSlice, f.finer, options_.reduction, f.slot(z));
+    report_.seconds.reduce += secondsSince(t);
+    f.received = z;
+    while (f.z0 < f.dims.z && int64_t(f.readySlice()) <= f.received) {
+      const SlabView<T> v = f.view();
+      levels_[k]->processSlab(v, f.z0);
+      passOn(k, v, f.z0);
+      f.advance();
     }
   }
 
@@ -377,26 +533,24 @@ class SlabBuilder {
     j["ratios"] = options_.ratios.toString();
     j["zstd_level"] = options_.zstdLevel;
     j["nan_policy"] = options_.nan == NanPolicy::kEmpty ? "empty" : "reject";
+    j["levels"] = layouts_.size();
+    if (layouts_.size() > 1) j["reduction"] = reductionName(options_.reduction);
     return j.dump();
   }
 
   VolumeSource& source_;
   const BuildOptions& options_;
   const VolumeInfo info_;
-  format::VolumeLayout layout_;
-  int regionLog2_ = 5;
-  uint32_t brick_ = 32, slab_ = 32;
-  std::vector<RangeState> ranges_;
-  std::vector<RangeClassifier<T>> classifiers_;
+  std::vector<format::VolumeLayout> layouts_;
   std::unique_ptr<format::Writer> writer_;
+  BuildReport report_;
+  std::unique_ptr<BuildShared> shared_;
+  std::vector<std::unique_ptr<LevelBuilder<T>>> levels_;
+  std::vector<LevelFeed<T>> feeds_;  // feeds_[k] for k >= 1
+  uint32_t slab_ = 32;
   std::array<std::vector<T>, 2> buffers_;  // this slab's and the one read ahead
   int current_ = 0;
   std::future<void> readAhead_;
-  std::vector<T> bricks_;
-  std::vector<T> backgroundBrick_;
-  std::vector<BrickState> states_;
-  std::vector<format::CompressedBrick> frames_;
-  BuildReport report_;
 };
 
 template <class T>
@@ -405,7 +559,7 @@ BuildReport buildTyped(VolumeSource& source, const std::string& outPath,
   if (!format::representableAs(source.info().type, options.background))
     throw UsageError("--background " + std::to_string(options.background) + " is not a value a " +
                      format::voxelTypeName(source.info().type) + " voxel can hold");
-  SlabBuilder<T> builder(source, outPath, options);
+  PyramidBuilder<T> builder(source, outPath, options);
   return builder.run();
 }
 
@@ -453,6 +607,12 @@ BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
     throw UsageError("--brick must be 8, 16, 32, 64 or 128");
   if (options.zstdLevel < 1 || options.zstdLevel > 22)
     throw UsageError("--level must lie in 1..22 (zstd levels)");
+  const int most = std::min(maxLevelCount(info.dims), format::kMaxLevels);
+  if (options.levels < 0 || options.levels > most)
+    throw UsageError("--levels " + std::to_string(options.levels) + ": a " +
+                     std::to_string(info.dims.x) + "x" + std::to_string(info.dims.y) + "x" +
+                     std::to_string(info.dims.z) + " volume has 1.." + std::to_string(most) +
+                     " levels (the last one voxel); give a number in that range, or auto");
   std::vector<std::string> names;
   for (const RangeSpec& r : effectiveRanges(options, info.type)) {
     if (std::find(names.begin(), names.end(), r.name) != names.end())

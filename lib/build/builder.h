@@ -33,6 +33,10 @@ struct BuildOptions {
   int brickLog2 = 5;  // bricks (HDF5 chunks) of 32^3 voxels
   int zstdLevel = 3;
   double background = 0.0;  // the fill value: bricks of only this are not stored
+  // Levels of the resolution pyramid, level 0 (the volume) included; 0: until the
+  // coarsest fits in one brick (autoLevelCount). 1: no pyramid.
+  int levels = 0;
+  format::Reduction reduction = format::Reduction::kMean;
   NanPolicy nan = NanPolicy::kReject;
   bool overwrite = false;
   std::string commandLine;  // recorded in the file's provenance
@@ -41,7 +45,8 @@ struct BuildOptions {
 };
 
 struct PhaseSeconds {
-  double read = 0, octree = 0, select = 0, compress = 0, write = 0, total = 0;
+  // Each pass summed over every level; reduce: making the coarser levels' voxels.
+  double read = 0, octree = 0, select = 0, compress = 0, write = 0, reduce = 0, total = 0;
 };
 
 struct SelectionSummary {
@@ -51,13 +56,20 @@ struct SelectionSummary {
   uint64_t blocks = 0, nonEmptyVoxels = 0, coveredVoxels = 0;
 };
 
+struct LevelSummary {
+  glm::u32vec3 dims{0};
+  uint64_t bricks = 0, storedBricks = 0, nodes = 0;
+  std::vector<SelectionSummary> selections;
+};
+
 struct BuildReport {
   PhaseSeconds seconds;
   uint64_t inputBytes = 0;  // voxel bytes (without any header)
   uint64_t fileBytes = 0;
   uint64_t bricks = 0, storedBricks = 0, nodes = 0, nanVoxels = 0;
   double valueMin = 0, valueMax = 0;
-  std::vector<SelectionSummary> selections;
+  std::vector<SelectionSummary> selections;  // of level 0
+  std::vector<LevelSummary> levels;          // level 0 first
   // Temporaries of the output left by killed builds, found and removed (format::AtomicOutput).
   std::vector<std::string> staleTemporariesRemoved;
 };

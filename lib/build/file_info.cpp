@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "format/voxel_type.h"
+#include "lib/build/pyramid.h"
 
 namespace octvol {
 
@@ -58,6 +59,59 @@ uint64_t rawBytes(const format::OctvFile& f) {
   return uint64_t(d.x) * d.y * d.z * format::voxelBytes(f.voxelType());
 }
 
+nlohmann::json levelsJson(const format::OctvFile& f) {
+  nlohmann::json levels = nlohmann::json::array();
+  for (int k = 0; k < f.levelCount(); ++k) {
+    const format::OctvFile& l = f.levelOf(k);
+    const Counts c = countTables(l);
+    nlohmann::json sels = nlohmann::json::array();
+    for (const format::SelectionRecord& s : l.selections())
+      sels.push_back({{"name", selectionName(s)},
+                      {"blocks", s.blockCount},
+                      {"non_empty_voxels", s.nonEmptyVoxels},
+                      {"covered_voxels", s.coveredVoxels}});
+    const format::FileHeader& h = l.header();
+    levels.push_back({{"level", k},
+                      {"dims", {h.dims[0], h.dims[1], h.dims[2]}},
+                      {"spacing", {h.spacing[0], h.spacing[1], h.spacing[2]}},
+                      {"reduction", k == 0 ? "none" : reductionName(f.reduction(k))},
+                      {"bricks", l.bricks().size()},
+                      {"stored_bricks", c.stored},
+                      {"compressed_bytes", c.compressed},
+                      {"nodes", c.nodes},
+                      {"selections", sels}});
+  }
+  return levels;
+}
+
+void describeLevels(const format::OctvFile& f, std::ostringstream& os) {
+  if (f.levelCount() == 1) {
+    os << "levels       1 (no resolution pyramid)\n";
+    return;
+  }
+  os << "levels       " << f.levelCount() << " (" << reductionName(f.reduction(1))
+     << " of 2x2x2 per level)\n";
+  char line[256];
+  std::snprintf(line, sizeof(line), "  %-5s %-16s %9s %9s %12s %9s  %s\n", "level", "dims",
+                "bricks", "stored", "compressed", "nodes", "blocks per selection");
+  os << line;
+  for (int k = 0; k < f.levelCount(); ++k) {
+    const format::OctvFile& l = f.levelOf(k);
+    const Counts c = countTables(l);
+    const glm::u32vec3 d = l.dims();
+    const std::string dims =
+        std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
+    std::string blocks;
+    for (const format::SelectionRecord& s : l.selections())
+      blocks +=
+          (blocks.empty() ? "" : ", ") + selectionName(s) + " " + std::to_string(s.blockCount);
+    std::snprintf(line, sizeof(line), "  %-5d %-16s %9zu %9llu %12s %9llu  %s\n", k, dims.c_str(),
+                  l.bricks().size(), (unsigned long long)c.stored, mib(c.compressed).c_str(),
+                  (unsigned long long)c.nodes, blocks.c_str());
+    os << line;
+  }
+}
+
 }  // namespace
 
 nlohmann::json describeFileJson(const format::OctvFile& f) {
@@ -106,6 +160,7 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
                     {"empty_fraction_in_blocks", emptyInBlocks}});
   }
   j["selections"] = sels;
+  j["levels"] = levelsJson(f);
   j["provenance"] = nlohmann::json::parse(f.provenance(), nullptr, false);
   return j;
 }
@@ -164,6 +219,7 @@ std::string describeFile(const format::OctvFile& f) {
       if (s.blocksPerLog2[1]) os << "    (and " << s.blocksPerLog2[1] << " blocks of 2^3)\n";
     }
   }
+  describeLevels(f, os);
   auto prov = nlohmann::json::parse(f.provenance(), nullptr, false);
   if (prov.is_object()) {
     os << "written by   " << prov.value("tool", "?") << " " << prov.value("version", "?") << " ("

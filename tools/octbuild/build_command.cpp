@@ -1,6 +1,7 @@
 // octbuild INPUT -o OUT: flags to BuildOptions, one call to buildOctreeVolume().
 #include <tbb/global_control.h>
 
+#include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
@@ -8,6 +9,7 @@
 #include "common/progress_bar.h"
 #include "format/error.h"
 #include "format/voxel_type.h"
+#include "lib/build/pyramid.h"
 #include "lib/util/peak_rss.h"
 #include "lib/util/text_file.h"
 #include "octbuild/commands.h"
@@ -32,9 +34,9 @@ int log2Exact(int v, const char* flag) {
   throw UsageError(std::string(flag) + " " + std::to_string(v) + " is not a power of two");
 }
 
-nlohmann::json reportJson(const BuildReport& r, const std::string& input, const std::string& out) {
+nlohmann::json selectionsJson(const std::vector<SelectionSummary>& selections) {
   nlohmann::json sels = nlohmann::json::array();
-  for (const SelectionSummary& s : r.selections) {
+  for (const SelectionSummary& s : selections) {
     nlohmann::json bySize = nlohmann::json::object();
     for (int k = format::kRatioSlots - 1; k >= 0; --k)
       if (s.blocksPerLog2[size_t(k)]) bySize[std::to_string(1 << k)] = s.blocksPerLog2[size_t(k)];
@@ -46,6 +48,28 @@ nlohmann::json reportJson(const BuildReport& r, const std::string& input, const 
                     {"non_empty_voxels", s.nonEmptyVoxels},
                     {"covered_voxels", s.coveredVoxels}});
   }
+  return sels;
+}
+
+// "auto" -> 0 (BuildOptions' auto), else a count of levels >= 1.
+int parseLevels(const std::string& text) {
+  if (text == "auto") return 0;
+  const auto v = readRealList(text);
+  if (!v || v->size() != 1 || !((*v)[0] >= 1) || (*v)[0] != std::floor((*v)[0]) ||
+      (*v)[0] > format::kMaxLevels)
+    throw UsageError("--levels '" + text + "': expected auto or a whole number of levels, 1 (no " +
+                     "pyramid) to " + std::to_string(format::kMaxLevels));
+  return int((*v)[0]);
+}
+
+nlohmann::json reportJson(const BuildReport& r, const std::string& input, const std::string& out) {
+  nlohmann::json levels = nlohmann::json::array();
+  for (const LevelSummary& l : r.levels)
+    levels.push_back({{"dims", {l.dims.x, l.dims.y, l.dims.z}},
+                      {"bricks", l.bricks},
+                      {"stored_bricks", l.storedBricks},
+                      {"nodes", l.nodes},
+                      {"selections", selectionsJson(l.selections)}});
   return {
       {"input", input},
       {"output", out},
@@ -62,9 +86,11 @@ nlohmann::json reportJson(const BuildReport& r, const std::string& input, const 
         {"select", r.seconds.select},
         {"compress", r.seconds.compress},
         {"write", r.seconds.write},
+        {"reduce", r.seconds.reduce},
         {"total", r.seconds.total}}},
       {"peak_rss_mib", peakRssMiB()},
-      {"selections", sels}};
+      {"selections", selectionsJson(r.selections)},
+      {"levels", levels}};
 }
 
 }  // namespace
@@ -110,6 +136,16 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
   app.add_option("--level", a.level, "zstd compression level, 1..22")
       ->capture_default_str()
       ->group(store);
+  app.add_option("--levels", a.levels,
+                 "levels of the resolution pyramid, the volume included: a number (1: none),\n"
+                 "or auto: halve each axis until a level fits in one brick")
+      ->capture_default_str()
+      ->group(store);
+  app.add_option("--reduce", a.reduce,
+                 "how a coarser level's voxel is made from the 2x2x2 below it: mean\n"
+                 "(intensities), max, or mode (label volumes: never a mean)")
+      ->capture_default_str()
+      ->group(store);
   app.add_option("--background", a.background,
                  "fill value: bricks holding only this value are not stored")
       ->capture_default_str()
@@ -131,6 +167,8 @@ int runBuild(const BuildArgs& a) {
   if (!a.ratios.empty()) opt.ratios = BlockRatios::parse(a.ratios);
   opt.brickLog2 = log2Exact(a.brick, "--brick");
   opt.zstdLevel = a.level;
+  opt.levels = parseLevels(a.levels);
+  opt.reduction = parseReduction(a.reduce);
   opt.background = a.background;
   opt.overwrite = a.force;
   opt.commandLine = a.commandLine;
@@ -182,9 +220,17 @@ int runBuild(const BuildArgs& a) {
                   format::voxelTypeName(info.type));
       std::printf(
           "  %.2f s (%.0f MB/s): read %.2f, octree %.2f, select %.2f, compress %.2f, "
-          "write %.2f; peak RSS %.0f MiB\n",
+          "write %.2f, reduce %.2f; peak RSS %.0f MiB\n",
           r.seconds.total, double(r.inputBytes) / 1e6 / r.seconds.total, r.seconds.read,
-          r.seconds.octree, r.seconds.select, r.seconds.compress, r.seconds.write, peakRssMiB());
+          r.seconds.octree, r.seconds.select, r.seconds.compress, r.seconds.write, r.seconds.reduce,
+          peakRssMiB());
+      if (r.levels.size() > 1) {
+        std::printf("  %zu levels (%s):", r.levels.size(), a.reduce.c_str());
+        for (size_t k = 1; k < r.levels.size(); ++k)
+          std::printf("%s %ux%ux%u", k > 1 ? "," : "", r.levels[k].dims.x, r.levels[k].dims.y,
+                      r.levels[k].dims.z);
+        std::printf("\n");
+      }
       for (const SelectionSummary& s : r.selections) {
         std::printf("  selection %s [%g, %g]: %llu blocks (", s.name.c_str(), s.lo, s.hi,
                     (unsigned long long)s.blocks);

@@ -14,6 +14,7 @@ namespace octvol::tools {
 struct BuildArgs {
   std::string input, output;
   std::string dims, type = "uint8", endian = "little", spacing, ratios, nan = "reject";
+  std::string levels = "auto", reduce = "mean";
   std::vector<std::string> ranges;
   int64_t header = 0;  // signed, so that a negative value is refused, not wrapped
   int brick = 32, level = 3, threads = 0;
@@ -27,6 +28,7 @@ int runBuild(const BuildArgs& args);
 
 struct ExportArgs {
   std::string file, output, endian = "little";
+  int level = 0;
   bool force = false, quiet = false;
 };
 CLI::App* addExportCommand(CLI::App& app, ExportArgs& args);

@@ -1,5 +1,6 @@
 // octbuild export FILE -o OUT: the voxels back, byte for byte.
 #include "common/progress_bar.h"
+#include "format/error.h"
 #include "format/reader.h"
 #include "octbuild/commands.h"
 
@@ -12,6 +13,10 @@ CLI::App* addExportCommand(CLI::App& app, ExportArgs& a) {
   cmd->add_option("-o,--output", a.output, "the raw file to write")->required();
   cmd->add_option("--endian", a.endian, "byte order of the output, little or big")
       ->capture_default_str();
+  cmd->add_option("--level", a.level,
+                  "which level of the resolution pyramid: 0 (the volume) or a coarser one\n"
+                  "(octrender info lists them)")
+      ->capture_default_str();
   cmd->add_flag("-f,--force", a.force, "replace OUTPUT if it exists");
   cmd->add_flag("-q,--quiet", a.quiet, "no progress bar");
   return cmd;
@@ -22,9 +27,12 @@ int runExport(const ExportArgs& a) {
   opt.byteOrder = parseByteOrder(a.endian, "--endian");
   opt.overwrite = a.force;
   auto file = format::OctvFile::open(a.file);
+  if (a.level < 0 || a.level >= file->levelCount())
+    throw UsageError("--level " + std::to_string(a.level) + ": " + a.file + " has levels 0.." +
+                     std::to_string(file->levelCount() - 1));
   ProgressBar bar("export " + a.output, !a.quiet);
   opt.progress = [&bar](double f) { bar.update(f); };
-  exportRaw(*file, a.output, opt);
+  exportRaw(file->levelOf(a.level), a.output, opt);
   return 0;
 }
 
