@@ -55,6 +55,7 @@ add_library(octvol_render STATIC
   render/frame_report.cpp
   render/frame_writer.cpp
   render/render_console.cpp
+  render/level_of_detail.cpp
   render/render_job.cpp
   render/render_options.cpp
   render/supersample.cpp)

@@ -91,8 +91,11 @@ const char* rcMethodName(RcMethod m) {
 }
 
 struct Renderer::Impl {
+  // Level 0's dims and spacing (the camera's frame of reference), and the level drawn.
   const glm::u32vec3 dims;
+  const glm::dvec3 levelSpacing;  // the drawn level's spacing
   const glm::dvec3 spacing;
+  const int level;
   RenderSetup setup;
   std::unique_ptr<BlockScene> scene;
   // Scratch reused by every frame, one per thread.
@@ -102,9 +105,18 @@ struct Renderer::Impl {
   std::vector<uint8_t> sparseMask;
 
   Impl(const format::OctvFile& f, RenderSetup s)
-      : dims(f.dims()),
-        spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
+      : dims(f.levelZeroDims()),
+        levelSpacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
+        spacing(levelSpacing / double(uint64_t(1) << f.level())),
+        level(f.level()),
         setup(std::move(s)) {}
+
+  // The frame's grid in the volume coordinates of the level this renderer draws.
+  ViewGrid viewGrid(const CameraSpec& camera) const {
+    return levelGrid(makeViewGrid(camera, dims, spacing), level);
+  }
+  // Steps along rays are 2^level level-0 voxels long on level `level`.
+  double levelStep(double step) const { return step * double(uint64_t(1) << level); }
 
   // Composites the tile at (tx, ty) into the image, reading voxels of type T. With a
   // mask, only the pixels it marks cast rays and are written.
@@ -327,8 +339,8 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   FrameStats& st = stats ? *stats : local;
   st = FrameStats{};
   frame.rays.validate();
-  const ViewGrid grid = makeViewGrid(frame.camera, m.dims, m.spacing);
-  const Classifier classify(m.setup.transferFunction, frame.camera.step);
+  const ViewGrid grid = m.viewGrid(frame.camera);
+  const Classifier classify(m.setup.transferFunction, m.levelStep(frame.camera.step));
   FrameContext ctx;
   ctx.grid = &grid;
   ctx.classify = &classify;
@@ -337,7 +349,7 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     frame.lighting.validate();
     const auto t = Clock::now();
     shading.emplace(frame.lighting, grid.towardsViewer, grid.viewFromVolumeGradient,
-                    glm::vec3(1.0 / m.spacing),
+                    glm::vec3(1.0 / m.levelSpacing),
                     frame.exactShading ? ShadingEvaluation::kExact : ShadingEvaluation::kTable);
     st.shadingSeconds = since(t);
     ctx.shading = &*shading;

@@ -187,8 +187,18 @@ nlohmann::json FrameReport::json(const RunFigures& run, const SetupStats& ss) co
                       {"write_ms", 1e3 * run.writeSeconds},
                       {"write_cpu_ms", 1e3 * run.writeCpuSeconds},
                       {"write_wait_ms", 1e3 * run.writeWaitSeconds},
+                      {"lod", run.lod},
+                      {"lod_level", run.level},
+                      {"lod_levels", run.levels},
+                      {"voxel_pixels", run.voxelPixels},
                       {"frames", frames_}};
   if (run.textureBytes) j["texture_bytes"] = *run.textureBytes;
+  if (!run.refinements.empty()) {
+    nlohmann::json r = nlohmann::json::array();
+    for (const RunFigures::Refinement& x : run.refinements)
+      r.push_back({{"level", x.level}, {"ms", 1e3 * x.seconds}});
+    j["progressive"] = r;
+  }
   return j;
 }
 

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "lib/image/metrics.h"
 #include "lib/rc/renderer.h"
@@ -32,6 +33,17 @@ struct RunFigures {
   double writeSeconds = 0;      // the writer thread's wall time, every frame's file
   double writeCpuSeconds = 0;   // its CPU time
   double writeWaitSeconds = 0;  // the render loop's, waiting on the writer (last frames too)
+  // Level of detail: the level drawn, of how many, how it was chosen ("auto" or the
+  // level asked for), its voxel in pixels, and for a progressive first frame each
+  // image written: its level and when it was complete (seconds since the run began).
+  int level = 0, levels = 1;
+  std::string lod = "auto";
+  double voxelPixels = 0;
+  struct Refinement {
+    int level = 0;
+    double seconds = 0;
+  };
+  std::vector<Refinement> refinements;
 };
 
 // The remark on the selection a renderer took, when there is one to make: always

@@ -16,6 +16,7 @@
 #include "lib/rc/renderer.h"
 #include "lib/render/frame_report.h"
 #include "lib/render/frame_writer.h"
+#include "lib/render/level_of_detail.h"
 #include "lib/render/supersample.h"
 #include "lib/tm/tm_renderer.h"
 #include "lib/util/text_file.h"
@@ -80,6 +81,40 @@ TmSetup tmSetup(const RenderOptions& o, const RenderSetup& setup) {
   return ts;
 }
 
+// --progressive: frame 0 from coarser levels first, each written to the first
+// frame's path as soon as it is drawn (atomically: a reader sees one whole image),
+// from two levels above `chosen` (or the coarsest) down to the one above it.
+std::vector<RunFigures::Refinement> renderPreviews(const RenderOptions& o,
+                                                   const format::OctvFile& file, int chosen,
+                                                   const FrameOptions& frame,
+                                                   std::chrono::steady_clock::time_point t0,
+                                                   const RenderConsole& console) {
+  std::vector<RunFigures::Refinement> done;
+  const int first = std::min(file.levelCount() - 1, chosen + 2);
+  const RenderSetup full = renderSetup(o, file.header());
+  Image rendered, img;
+  for (int k = first; k > chosen; --k) {
+    const RenderSetup setup = setupForLevel(file, full, k);
+    FrameOptions fr = frame;
+    if (isTextureMapping(o.method)) {
+      TmRenderer r(file.levelOf(k), tmSetup(o, setup));
+      r.render(fr, o.supersample > 1 ? rendered : img);
+    } else {
+      Renderer r(file.levelOf(k), setup);
+      r.render(fr, o.supersample > 1 ? rendered : img);
+    }
+    if (o.supersample > 1) img = downsample(rendered, o.supersample);
+    const std::string path = framePath(o.output, 0, o.frames);
+    writeImage(img, path);
+    const double at = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    done.push_back({k, at});
+    if (!o.quiet)
+      console.tell(path + ": level " + std::to_string(k) + " drawn and written after " +
+                   std::to_string(int(1e3 * at)) + " ms; refining");
+  }
+  return done;
+}
+
 }  // namespace
 
 void renderFrames(const RenderOptions& o, const RenderConsole& console) {
@@ -97,7 +132,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const format::FileHeader& h = file->header();
-  const RenderSetup setup = renderSetup(o, h);
+  const RenderSetup fullSetup = renderSetup(o, h);
   const bool tm = isTextureMapping(o.method);
   Image compareTo;
   if (!o.compare.empty()) {
@@ -113,14 +148,21 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   frame.camera = supersampledCamera(o.frame.camera, n);
   // Checked before the (possibly long) setup.
   checkImageExtension(o.output);
+  // Every frame draws one level of the pyramid (the same one: see level_of_detail.h).
+  const LodChoice lod = chooseLevel(*file, frame.camera, o.lod);
+  const format::OctvFile& level = file->levelOf(lod.level);
+  const RenderSetup setup = setupForLevel(*file, fullSetup, lod.level);
+
+  RunFigures run;
+  if (o.progressive) run.refinements = renderPreviews(o, *file, lod.level, frame, t0, console);
 
   // One of two renderers; the frame loop below is the same for both.
   std::unique_ptr<Renderer> rc;
   std::unique_ptr<TmRenderer> tmr;
   if (tm) {
-    tmr = std::make_unique<TmRenderer>(*file, tmSetup(o, setup));
+    tmr = std::make_unique<TmRenderer>(level, tmSetup(o, setup));
   } else {
-    rc = std::make_unique<Renderer>(*file, setup);
+    rc = std::make_unique<Renderer>(level, setup);
   }
   const SetupStats& ss = tm ? tmr->setupStats() : rc->setupStats();
   if (!o.quiet)
@@ -130,7 +172,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   if (o.compareReference || (tm && o.stats)) {
     RenderSetup rs = setup;
     rs.method = RcMethod::kReference;
-    reference = std::make_unique<Renderer>(*file, rs);
+    reference = std::make_unique<Renderer>(level, rs);
   }
 
   FrameReport report(console, o.stats && !o.quiet);
@@ -144,6 +186,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   };
   Image img, truth, rendered;  // rendered: the supersampled frame before downsampling
   const auto framesStart = std::chrono::steady_clock::now();
+  auto firstHandedOver = framesStart;
   for (int f = 0; f < o.frames; ++f) {
     FrameOptions fr = frame;
     fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
@@ -172,6 +215,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
     if (!o.compare.empty())
       report.addDifference("compare", o.compare, compareImages(img, compareTo), !o.quiet);
     // Compared above, before the writer takes the image (it gives back a buffer to reuse).
+    if (f == 0) firstHandedOver = std::chrono::steady_clock::now();
     writer.write(img, framePath(o.output, f, o.frames));
     reportWritten(writer.framesWritten());
   }
@@ -180,13 +224,16 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - framesStart).count();
   reportWritten(o.frames);
 
-  RunFigures run;
   run.file = o.file;
+  run.level = lod.level;
+  run.levels = file->levelCount();
+  run.lod = o.lod.level ? std::to_string(*o.lod.level) : "auto";
+  run.voxelPixels = lod.voxelPixels;
   run.method = renderMethodName(o.method);
   run.openSeconds = openSeconds;
   run.supersample = n;
-  run.octreeBytes = h.nodes.bytes;
-  run.voxels = uint64_t(h.dims[0]) * h.dims[1] * h.dims[2];
+  run.octreeBytes = level.header().nodes.bytes;
+  run.voxels = uint64_t(level.dims().x) * level.dims().y * level.dims().z;
   run.imageBytes = uint64_t(frame.camera.width) * frame.camera.height * 16;
   if (tm) run.textureBytes = tmr->textureBytes();
   run.framesSeconds = framesSeconds;
@@ -199,6 +246,11 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
     run.writeCpuSeconds += times[f].writeCpuSeconds;
     run.writeWaitSeconds += times[f].waitSeconds;
   }
+  // The chosen level's first image is complete once the writer has written it.
+  if (o.progressive && !times.empty())
+    run.refinements.push_back(
+        {lod.level, std::chrono::duration<double>(firstHandedOver - t0).count() +
+                        times[0].waitSeconds + times[0].writeSeconds});
   if (o.stats && !o.quiet) {
     report.printSetup(run, ss);
     report.printWriting(run, o.frames);

@@ -10,6 +10,7 @@
 #include <string_view>
 
 #include "lib/rc/renderer.h"
+#include "lib/render/level_of_detail.h"
 #include "lib/tm/texture_format.h"
 
 namespace octvol {
@@ -36,6 +37,12 @@ struct RenderOptions {
   std::string selection;  // empty: the one covering the transfer function
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels; lo inclusive, hi exclusive
+  // Level of detail: which level of the file's resolution pyramid frames draw
+  // (lib/render/level_of_detail.h; default auto). With `progressive`, the first
+  // frame is written first from a coarser level (two levels coarser, or the
+  // coarsest) and again from each finer one down to the chosen level.
+  LodRequest lod;
+  bool progressive = false;
   // Brick cache budget in MiB (RenderSetup::memoryBudget); 0: a share of physical memory.
   double memoryMB = 0;
   // Texture mapping only: the resident texture budget in MiB (0: unlimited), and what

@@ -38,8 +38,11 @@ struct DrawJob {
 const char* tmMethodName(TmMethod m) { return m == TmMethod::kTemplate ? "tm" : "tm-brute"; }
 
 struct TmRenderer::Impl {
+  // Level 0's dims and spacing (the camera's frame of reference), and the level drawn.
   const glm::u32vec3 dims;
+  const glm::dvec3 levelSpacing;  // the drawn level's spacing
   const glm::dvec3 spacing;
+  const int level;
   TmSetup setup;
   std::unique_ptr<BlockScene> scene;
   // Host copies of the textures, one per block, made when a frame first draws it.
@@ -58,9 +61,18 @@ struct TmRenderer::Impl {
   std::vector<DrawJob> jobs;
 
   Impl(const format::OctvFile& f, TmSetup s)
-      : dims(f.dims()),
-        spacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
+      : dims(f.levelZeroDims()),
+        levelSpacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
+        spacing(levelSpacing / double(uint64_t(1) << f.level())),
+        level(f.level()),
         setup(std::move(s)) {}
+
+  // The frame's grid in the volume coordinates of the level this renderer draws.
+  ViewGrid viewGrid(const CameraSpec& camera) const {
+    return levelGrid(makeViewGrid(camera, dims, spacing), level);
+  }
+  // Steps along rays are 2^level level-0 voxels long on level `level`.
+  double levelStep(double step) const { return step * double(uint64_t(1) << level); }
 
   glm::ivec3 textureDims(size_t i) const {
     const int s = 1 << scene->blocks()[i].log2Size;
@@ -188,12 +200,13 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   st = TmFrameStats{};
   if (frame.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
   if (frame.shading) frame.lighting.validate();
-  const ViewGrid grid = makeViewGrid(frame.camera, m.dims, m.spacing);
+  const ViewGrid grid = m.viewGrid(frame.camera);
 
   // Classification is per transfer function and slice spacing, not per view. Value
   // textures do not depend on either: only the shader's table changes.
   if (m.classifiedStep != frame.camera.step) {
-    m.classifier = std::make_unique<Classifier>(m.setup.transferFunction, frame.camera.step);
+    m.classifier =
+        std::make_unique<Classifier>(m.setup.transferFunction, m.levelStep(frame.camera.step));
     m.classifiedStep = frame.camera.step;
     const bool post = m.setup.textureFormat == TextureFormat::kValue;
     if (!post || m.generation == 0) ++m.generation;

@@ -119,4 +119,27 @@ ViewGrid sparserGrid(const ViewGrid& grid, double pixels) {
   return g;
 }
 
+ViewGrid levelGrid(const ViewGrid& grid, int level) {
+  OCTVOL_CHECK(level >= 0 && level < 32);
+  if (level == 0) return grid;
+  const double scale = double(uint64_t(1) << level);
+  // Level-0 voxel centre c lies at (c - (scale - 1) / 2) / scale in level coordinates.
+  const glm::dvec3 shift(0.5 * (scale - 1));
+  ViewGrid g = grid;
+  g.baseD = (grid.baseD - shift) / scale;
+  g.base = glm::vec3(g.baseD);
+  g.ex = glm::vec3(glm::dvec3(grid.ex) / scale);
+  g.ey = glm::vec3(glm::dvec3(grid.ey) / scale);
+  g.ez = grid.ez;  // one step: as many of the level's voxels as level 0's step of its own
+  g.gridFromVolume = glm::inverse(glm::dmat3(glm::dvec3(g.ex), glm::dvec3(g.ey), glm::dvec3(g.ez)));
+  g.stepWorld = float(double(grid.stepWorld) * scale);
+  g.viewFromVolumeGradient = grid.viewFromVolumeGradient / float(scale);
+  g.pixelsPerVoxel = grid.pixelsPerVoxel * scale;
+  // The same depth range in steps scale times as long.
+  const int half = int(std::ceil(double(grid.kFar - 2) / scale)) + 2;
+  g.kNear = -half;
+  g.kFar = half;
+  return g;
+}
+
 }  // namespace octvol

@@ -64,4 +64,12 @@ ViewGrid makeViewGrid(const CameraSpec& camera, const glm::u32vec3& dims,
 // every pixel of `grid` lies between four of its rays. Same depth steps (k) as `grid`.
 ViewGrid sparserGrid(const ViewGrid& grid, double pixels);
 
+// The same view on level `level` of the resolution pyramid (format 1.2), whose voxel
+// v covers the 2^level voxels [2^level v, 2^level (v + 1)) of level 0 per axis: the
+// grid of `grid` (made for level 0) in that level's volume coordinates, with steps
+// 2^level times as long (the same count of the level's voxels per step as level 0
+// takes of its own). Pixels, and every sample's world position, stay where they
+// were; level 0 gives `grid` back.
+ViewGrid levelGrid(const ViewGrid& grid, int level);
+
 }  // namespace octvol

@@ -514,7 +514,8 @@ TEST_F(OctrenderCli, SparseRaysReachEveryRaycastingPathAndTheStats) {
 // --supersample N renders N*W x N*H with the same camera and box-filters it: exactly
 // the downsampled large render, pan included (the large render's pan is N times).
 TEST_F(OctrenderCli, SupersampleIsTheDownsampledLargeRenderExactly) {
-  const std::string view = " --azimuth 40 --elevation 15 --step 0.5 -q";
+  // At full resolution: --lod auto would draw the 40x30 frame from a coarser level.
+  const std::string view = " --azimuth 40 --elevation 15 --step 0.5 --lod 0 -q";
   const std::string json = tmp_.file("ss.json");
   const std::vector<test::RunResult> runs = runConcurrently({
       renderCommand("ss.exr", "--method reference --size 40x30 --supersample 2 --pan 1.5,-2" +
@@ -650,12 +651,15 @@ TEST_F(OctrenderCli, StatsJsonHasTheMemoryFigures) {
   for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
   const nlohmann::json info = nlohmann::json::parse(runs.back().out, nullptr, false);
   ASSERT_FALSE(info.is_discarded()) << runs.back().out;
-  const uint64_t nodeBytes = info["octree"]["nodes"].get<uint64_t>() * sizeof(format::Node);
   for (const std::string& m : methods) {
     SCOPED_TRACE(m);
     const nlohmann::json j = readJson(tmp_.file(m + ".json"));
     ASSERT_FALSE(j.is_discarded());
+    // The node table of the level drawn (--lod auto picks a coarser one at 40x24).
+    const nlohmann::json& level = info["levels"][j["lod_level"].get<size_t>()];
+    const uint64_t nodeBytes = level["nodes"].get<uint64_t>() * sizeof(format::Node);
     EXPECT_EQ(j["octree_bytes"].get<uint64_t>(), nodeBytes);
+    EXPECT_GT(j["lod_level"].get<int>(), 0) << "a 40x36x32 volume at 40x24 pixels";
     EXPECT_EQ(j["image_bytes"], 40 * 24 * 16);
     EXPECT_EQ(j["supersample"], 1);
     const uint64_t templates = j["template_bytes"].get<uint64_t>();

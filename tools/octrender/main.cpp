@@ -15,6 +15,8 @@ int main(int argc, char** argv) {
   octrender render ch2.octv -o ch2.exr --preset translucent --azimuth 90 --elevation 10
   octrender render ch2.octv -o turn.png --frames 36 --orbit 360 --method rc
   octrender render ch2.octv -o big.png --size 1024x1024 --ray-spacing auto
+  octrender render big.octv -o first.png --progressive --stats
+  octrender render big.octv -o full.png --lod 0
   octrender render ch2.octv -o tm.png --method tm --texture-memory 4 --stats
   octrender render ch2.octv -o tm.png --method tm --texture-format value
   octrender render ct.octv -o bone.png --tf bone.tf --selection bone --subvolume 0,0,0:256,256,100

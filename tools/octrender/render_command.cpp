@@ -58,6 +58,16 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
     o.subvolumeHi = glm::ivec3(int(v[3]), int(v[4]), int(v[5]));
   }
   if (a.memoryMB) o.memoryMB = *a.memoryMB;
+  if (a.lod != "auto") {
+    const auto v = parseNumbers(a.lod, 1, "--lod");
+    if (!(v[0] >= 0 && v[0] < 32) || v[0] != std::floor(v[0]))
+      throw UsageError("--lod must be auto or a level number (0: full resolution)");
+    o.lod.level = int(v[0]);
+  }
+  o.lod.bias = a.lodBias;
+  if (a.lod != "auto" && a.lodBias != 1.0)
+    throw UsageError("--lod-bias applies to --lod auto only");
+  o.progressive = a.progressive;
 }
 
 // The view and frame flags, at the output size (before --supersample).
@@ -193,6 +203,17 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                   "with --ray-spacing: a pixel casts its own ray where its four rays differ by "
                   "more than this, in 1/255 (0: wherever they differ at all)")
       ->capture_default_str();
+  cmd->add_option("--lod", a.lod,
+                  "level of detail: auto (the coarsest level of the file's pyramid whose voxel is "
+                  "no larger than a pixel), 0 (full resolution) or a level K")
+      ->capture_default_str();
+  cmd->add_option("--lod-bias", a.lodBias,
+                  "with --lod auto: the largest voxel, in pixels, a level may have (2: one level "
+                  "coarser, 0.5: one finer)")
+      ->capture_default_str();
+  cmd->add_flag("--progressive", a.progressive,
+                "write the first frame from coarser levels first (two levels up, then each finer "
+                "one), each image replacing the last, before the chosen level's");
   cmd->add_flag("--no-shading", a.noShading, "classify only, no lighting");
   cmd->add_flag("--exact-shading", a.exactShading,
                 "rc, rc-brute, reference: light each sample by the Phong formula itself,\n"

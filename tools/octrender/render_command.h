@@ -14,6 +14,9 @@ struct RenderArgs {
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
   std::string raySpacing = "1";
   double refine = 32.0;  // in 1/255 units
+  std::string lod = "auto";
+  double lodBias = 1.0;
+  bool progressive = false;
   double textureMemoryMB = 0;
   std::optional<double> memoryMB;  // --memory; unset: the default budget
   int frames = 1, threads = 0;
