@@ -15,6 +15,7 @@ add_executable(octvol_tests
   select/block_ratios_test.cpp
   select/region_selector_test.cpp
   build/roundtrip_test.cpp
+  build/pyramid_test.cpp
   build/real_volumes_test.cpp
   samples/generators_test.cpp
   samples/analytic_truth_test.cpp
@@ -34,6 +35,7 @@ add_executable(octvol_tests
   rc/sparse_rays_test.cpp
   view/camera_test.cpp
   render/render_job_test.cpp
+  render/level_of_detail_test.cpp
   render/frame_writer_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp

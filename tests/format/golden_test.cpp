@@ -1,7 +1,7 @@
-// Files written by format 1.0 and 1.1 stay readable: the golden files in tests/golden/ were
-// made once (tests/golden/README.md) and are never regenerated. Every header field,
-// every voxel (against the formula the file was made from), the octree's min/max,
-// the brick flags and the selection tables as recorded when the files were made.
+// Files written by format 1.0 and 1.1 stay readable, as one level each: the golden files in
+// tests/golden/ were made once (tests/golden/README.md) and are never regenerated. Every header
+// field, every voxel (against the formula the file was made from), the octree's min/max, the brick
+// flags and the selection tables as recorded when the files were made.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -236,6 +236,10 @@ void expectCommonHeader(const OctvFile& f, const std::string& path, uint16_t min
   EXPECT_EQ(h.minor, minor);
   EXPECT_EQ(h.headerBytes, 304u);
   EXPECT_EQ(h.fileBytes, std::filesystem::file_size(path));
+  // Before 1.2 a file is its one level.
+  EXPECT_EQ(f.levelCount(), 1);
+  EXPECT_EQ(&f.levelOf(0), &f);
+  EXPECT_EQ(f.levelZeroDims(), f.dims());
   EXPECT_EQ(h.brickLog2, 3);
   EXPECT_EQ(h.leafLog2, 3);
   EXPECT_EQ(h.rootLog2, 5);

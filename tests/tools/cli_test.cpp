@@ -193,6 +193,16 @@ TEST(OctbuildCli, BadInputsFailCleanlyWithAMessage) {
        {"--ratios", "ratio 1"}},
       {"brick not a power of two", good + " --dims 37,19,23 --brick 12" + o, 1, {"--brick", "12"}},
       {"brick too large", good + " --dims 37,19,23 --brick 256" + o, 1, {"--brick"}},
+      {"no levels", good + " --dims 37,19,23 --levels 0" + o, 1, {"--levels '0'", "auto"}},
+      {"levels not a number", good + " --dims 37,19,23 --levels many" + o, 1, {"--levels"}},
+      {"more levels than halvings",
+       good + " --dims 37,19,23 --levels 9" + o,
+       1,
+       {"--levels 9", "37x19x23", "1..7"}},
+      {"a reduction that mixes labels",
+       good + " --dims 37,19,23 --reduce average" + o,
+       1,
+       {"--reduce average", "mode"}},
   };
   for (const BadCase& c : cases) {
     SCOPED_TRACE(c.what);
@@ -440,6 +450,39 @@ TEST(OctbuildCli, InterruptedBuildLeavesNothing) {
     expectNothingLeft(out / "slow.octv");
     fs::remove_all(out);
   }
+}
+
+// --levels and --reduce through the tool; info lists the levels; export --level gives
+// a level's voxels (the size of its dims) and refuses one the file lacks.
+TEST(OctbuildCli, LevelsAreWrittenListedAndExported) {
+  test::TempDir dir;
+  const std::string file = buildSmallFile(dir, "--levels 3 --reduce max");
+  test::RunResult r = octrender("info " + quoted(file));
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_NE(r.out.find("levels       3 (max of 2x2x2 per level)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("19x10x12"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("10x5x6"), std::string::npos) << r.out;
+  r = octbuild("export " + quoted(file) + " --level 2 -q -o " + quoted(dir.file("l2.raw")));
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  const std::vector<uint8_t> l2 = test::readFile(dir.file("l2.raw"));
+  ASSERT_EQ(l2.size(), 10u * 5 * 6);
+  // Max of max: level 2's first voxel is the largest of the 4x4x4 corner of the input.
+  const std::vector<uint8_t> in = test::readFile(dir.file("small.raw"));
+  uint8_t most = 0;
+  for (int z = 0; z < 4; ++z)
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 4; ++x) most = std::max(most, in[x + 37 * (y + 19 * z)]);
+  EXPECT_EQ(l2[0], most);
+  r = octbuild("export " + quoted(file) + " --level 3 -o " + quoted(dir.file("l3.raw")));
+  EXPECT_EQ(r.exitCode, 1) << r.out;
+  EXPECT_NE(r.out.find("levels 0..2"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir.file("l3.raw")));
+  r = octrender("info --json " + quoted(file));
+  const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_TRUE(j.contains("levels")) << r.out;
+  ASSERT_EQ(j["levels"].size(), 3u);
+  EXPECT_EQ(j["levels"][1]["reduction"], "max");
+  EXPECT_EQ(j["levels"][2]["dims"], nlohmann::json({10, 5, 6}));
 }
 
 }  // namespace

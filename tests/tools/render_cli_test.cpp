@@ -370,6 +370,15 @@ TEST_F(OctrenderCli, BadArgumentsFailCleanlyWithAMessage) {
        1,
        {"--ray-spacing", "fast"}},
       {"negative refinement", v, "refine.png", tiny + " --refine -1", 1, {"--refine"}},
+      {"a level the file lacks", v, "lod.png", tiny + " --lod 5", 1, {"--lod 5", "levels 0..1"}},
+      {"level not a number", v, "lod2.png", tiny + " --lod fine", 1, {"--lod", "fine"}},
+      {"a bias with a fixed level",
+       v,
+       "bias.png",
+       tiny + " --lod 0 --lod-bias 2",
+       1,
+       {"--lod-bias"}},
+      {"a bias that is not positive", v, "bias2.png", tiny + " --lod-bias 0", 1, {"--lod-bias"}},
       {"sparse rays by texture mapping",
        v,
        "tmrays.png",
@@ -482,6 +491,47 @@ TEST_F(OctrenderCli, TextureMappingFlagsAreChecked) {
 nlohmann::json readJson(const std::string& path) {
   const std::vector<uint8_t> bytes = test::readFile(path);
   return nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
+}
+
+// --progressive: the first frame is written from the coarser level first, then from
+// the chosen one (the image a plain run gives); the stats say when each was complete.
+TEST_F(OctrenderCli, ProgressiveWritesACoarserLevelFirstThenTheChosenOne) {
+  const std::string json = tmp_.file("prog.json");
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("prog.exr", "--size 48x40 --lod 0 --progressive --stats-json " + shq(json)),
+      renderCommand("plain.exr", "--size 48x40 --lod 0 -q"),
+      renderCommand("coarse.exr", "--size 48x40 --lod 1 -q"),
+  });
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_NE(runs[0].out.find("level 1 drawn and written"), std::string::npos) << runs[0].out;
+  EXPECT_EQ(readImage(at("prog.exr")).data(), readImage(at("plain.exr")).data());
+  EXPECT_NE(readImage(at("coarse.exr")).data(), readImage(at("plain.exr")).data());
+  const nlohmann::json j = readJson(json);
+  ASSERT_TRUE(j.contains("progressive")) << j.dump();
+  ASSERT_EQ(j["progressive"].size(), 2u);
+  EXPECT_EQ(j["progressive"][0]["level"], 1);
+  EXPECT_EQ(j["progressive"][1]["level"], 0);
+  EXPECT_LT(j["progressive"][0]["ms"].get<double>(), j["progressive"][1]["ms"].get<double>());
+  EXPECT_EQ(j["lod"], "0");
+  EXPECT_EQ(j["lod_level"], 0);
+  EXPECT_EQ(j["lod_levels"], 2);
+  // --lod auto: level 0 at 48x40 (a voxel is 0.64 pixels, level 1's 1.28), level 1 at
+  // 24x20.
+  const std::string autoJson = tmp_.file("auto.json"), smallJson = tmp_.file("small.json");
+  const std::vector<test::RunResult> autos = runConcurrently({
+      renderCommand("auto.exr", "--size 48x40 -q --stats-json " + shq(autoJson)),
+      renderCommand("small.exr", "--size 24x20 -q --stats-json " + shq(smallJson)),
+      renderCommand("small1.exr", "--size 24x20 -q --lod 1"),
+  });
+  for (const auto& r : autos) ASSERT_EQ(r.exitCode, 0) << r.out;
+  const nlohmann::json a = readJson(autoJson), b = readJson(smallJson);
+  EXPECT_EQ(a["lod"], "auto");
+  EXPECT_EQ(a["lod_level"], 0);
+  EXPECT_NEAR(a["voxel_pixels"].get<double>(), 0.64, 0.01);
+  EXPECT_EQ(readImage(at("auto.exr")).data(), readImage(at("plain.exr")).data());
+  EXPECT_EQ(b["lod_level"], 1);
+  EXPECT_NEAR(b["voxel_pixels"].get<double>(), 0.64, 0.01);
+  EXPECT_EQ(readImage(at("small.exr")).data(), readImage(at("small1.exr")).data());
 }
 
 // --ray-spacing: the sparse rays and the pixels cast again are in the stats; rc and
