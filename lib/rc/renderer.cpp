@@ -14,6 +14,7 @@
 #include <cstring>
 #include <glm/common.hpp>
 #include <glm/vector_relational.hpp>
+#include <numeric>
 
 #include "format/error.h"
 #include "format/voxel_type.h"
@@ -320,6 +321,9 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   setupStats_.selectionNote = m.scene->note();
   setupStats_.blocks = m.scene->selectedBlocks();
   setupStats_.projectedBlocks = m.scene->blocks().size();
+  std::vector<uint32_t> all(m.scene->blocks().size());
+  std::iota(all.begin(), all.end(), 0u);
+  setupStats_.sceneBytes = uint64_t(m.scene->bricksOf(all).size()) * m.scene->cache().brickBytes();
   setupStats_.cache = m.scene->cache().stats();
   setupStats_.openSeconds = since(start);
 }

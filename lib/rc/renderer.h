@@ -117,6 +117,9 @@ struct SetupStats {
   std::string selectionNote;     // which selection, and why
   uint64_t blocks = 0;           // blocks of the selection meeting the subvolume
   uint64_t projectedBlocks = 0;  // the same, split to brick size: what frames project
+  // The padded bricks of every projected block, without gradients: what the cache
+  // holds once a turntable has seen them all.
+  uint64_t sceneBytes = 0;
 };
 
 class Renderer {

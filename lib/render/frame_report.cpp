@@ -190,6 +190,7 @@ nlohmann::json FrameReport::json(const RunFigures& run, const SetupStats& ss) co
                       {"lod", run.lod},
                       {"lod_level", run.level},
                       {"lod_levels", run.levels},
+                      {"lod_rule_level", run.ruleLevel},
                       {"voxel_pixels", run.voxelPixels},
                       {"frames", frames_}};
   if (run.textureBytes) j["texture_bytes"] = *run.textureBytes;

@@ -37,6 +37,7 @@ struct RunFigures {
   // level asked for), its voxel in pixels, and for a progressive first frame each
   // image written: its level and when it was complete (seconds since the run began).
   int level = 0, levels = 1;
+  int ruleLevel = 0;  // the level --lod gave, before a progressive run's budget
   std::string lod = "auto";
   double voxelPixels = 0;
   struct Refinement {

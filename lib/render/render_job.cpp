@@ -149,21 +149,39 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   // Checked before the (possibly long) setup.
   checkImageExtension(o.output);
   // Every frame draws one level of the pyramid (the same one: see level_of_detail.h).
-  const LodChoice lod = chooseLevel(*file, frame.camera, o.lod);
-  const format::OctvFile& level = file->levelOf(lod.level);
-  const RenderSetup setup = setupForLevel(*file, fullSetup, lod.level);
-
-  RunFigures run;
-  if (o.progressive) run.refinements = renderPreviews(o, *file, lod.level, frame, t0, console);
+  LodChoice lod = chooseLevel(*file, frame.camera, o.lod);
+  const int ruleLevel = lod.level;
 
   // One of two renderers; the frame loop below is the same for both.
   std::unique_ptr<Renderer> rc;
   std::unique_ptr<TmRenderer> tmr;
   if (tm) {
-    tmr = std::make_unique<TmRenderer>(level, tmSetup(o, setup));
+    tmr = std::make_unique<TmRenderer>(file->levelOf(lod.level),
+                                       tmSetup(o, setupForLevel(*file, fullSetup, lod.level)));
   } else {
-    rc = std::make_unique<Renderer>(level, setup);
+    rc = std::make_unique<Renderer>(file->levelOf(lod.level),
+                                    setupForLevel(*file, fullSetup, lod.level));
+    // Progressive frames draw the level the brick budget holds whole (exact frames
+    // stream any level through any budget, the same image whatever the budget).
+    const uint64_t budget = fullSetup.memoryBudget ? fullSetup.memoryBudget : defaultMemoryBudget();
+    while (o.progressive && lod.level + 1 < file->levelCount() &&
+           rc->setupStats().sceneBytes > budget) {
+      if (!o.quiet)
+        console.tell("level " + std::to_string(lod.level) + "'s bricks (" +
+                     std::to_string(rc->setupStats().sceneBytes >> 20) +
+                     " MiB) exceed the memory budget (" + std::to_string(budget >> 20) +
+                     " MiB): frames draw level " + std::to_string(lod.level + 1));
+      ++lod.level;
+      lod.voxelPixels *= 2;
+      rc = std::make_unique<Renderer>(file->levelOf(lod.level),
+                                      setupForLevel(*file, fullSetup, lod.level));
+    }
   }
+  const format::OctvFile& level = file->levelOf(lod.level);
+  const RenderSetup setup = setupForLevel(*file, fullSetup, lod.level);
+
+  RunFigures run;
+  if (o.progressive) run.refinements = renderPreviews(o, *file, lod.level, frame, t0, console);
   const SetupStats& ss = tm ? tmr->setupStats() : rc->setupStats();
   if (!o.quiet)
     if (const auto remark = selectionRemark(ss, o.stats)) console.tell(*remark);
@@ -229,6 +247,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   run.levels = file->levelCount();
   run.lod = o.lod.level ? std::to_string(*o.lod.level) : "auto";
   run.voxelPixels = lod.voxelPixels;
+  run.ruleLevel = ruleLevel;
   run.method = renderMethodName(o.method);
   run.openSeconds = openSeconds;
   run.supersample = n;

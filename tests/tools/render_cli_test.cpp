@@ -532,6 +532,21 @@ TEST_F(OctrenderCli, ProgressiveWritesACoarserLevelFirstThenTheChosenOne) {
   EXPECT_EQ(b["lod_level"], 1);
   EXPECT_NEAR(b["voxel_pixels"].get<double>(), 0.64, 0.01);
   EXPECT_EQ(readImage(at("small.exr")).data(), readImage(at("small1.exr")).data());
+
+  // A progressive run draws the level the brick budget holds whole, and says so; an
+  // exact one draws the same level whatever the budget.
+  const std::string budgetJson = tmp_.file("budget.json"), exactJson = tmp_.file("exact.json");
+  const std::vector<test::RunResult> budget = runConcurrently({
+      renderCommand("budget.exr",
+                    "--size 48x40 --memory 0.02 --progressive --stats-json " + shq(budgetJson)),
+      renderCommand("exact.exr", "--size 48x40 --memory 0.02 -q --stats-json " + shq(exactJson)),
+  });
+  for (const auto& r : budget) ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_NE(budget[0].out.find("exceed the memory budget"), std::string::npos) << budget[0].out;
+  EXPECT_EQ(readJson(budgetJson)["lod_level"], 1);
+  EXPECT_EQ(readJson(budgetJson)["lod_rule_level"], 0);
+  EXPECT_EQ(readJson(exactJson)["lod_level"], 0);
+  EXPECT_EQ(readImage(at("exact.exr")).data(), readImage(at("plain.exr")).data());
 }
 
 // --ray-spacing: the sparse rays and the pixels cast again are in the stats; rc and
