@@ -47,3 +47,19 @@ def build_type(build):
     except OSError:
         pass
     return "unknown"
+
+
+_LOD0 = {}
+
+
+def full_resolution(octrender):
+    """["--lod", "0"] when this octrender has levels of detail (--lod auto is its
+    default), else nothing: benchmarks that measure full-resolution rendering pass it,
+    so that their figures stay comparable with builds from before the pyramid."""
+    if octrender not in _LOD0:
+        import re
+        import subprocess
+        text = subprocess.run([octrender, "render", "--help"], capture_output=True, text=True).stdout
+        _LOD0[octrender] = ["--lod", "0"] if re.search(r"(?<![\w-])--lod(?![\w-])", text) else []
+    return _LOD0[octrender]
+

@@ -33,11 +33,12 @@ PAPER_T3 = [  # dataset, dims, raw MB, octree MB, total MB, blocks, octree s, se
 ]
 
 MARKERS = {"rc": "o", "rc-brute": "s", "reference": "^", "tm": "D", "tm-brute": "v", "tm-post": "P",
-           "volpack": "*", "vtk-gpu": "X", "vtk-cpu": "x", "rc-sparse": "p", "rc-blend": "h"}
+           "volpack": "*", "vtk-gpu": "X", "vtk-cpu": "x", "rc-sparse": "p", "rc-blend": "h",
+           "rc-lod": "<", "rc-lod1": ">"}
 COLOURS = {"rc": "tab:blue", "rc-brute": "tab:cyan", "reference": "tab:green", "tm": "tab:red",
            "tm-brute": "tab:orange", "tm-post": "tab:brown", "volpack": "tab:purple",
            "vtk-gpu": "tab:olive", "vtk-cpu": "tab:gray", "rc-sparse": "tab:pink",
-           "rc-blend": "black"}
+           "rc-blend": "black", "rc-lod": "gold", "rc-lod1": "darkgoldenrod"}
 
 
 def pareto(points):
@@ -123,13 +124,14 @@ def chart_economy(ev):
                                   "image side, same view (pixels)",
                                   "image side, same pixel size (pixels)")):
         ax2 = ax.twinx()
-        for brick, style in ((32, "-"), (16, ":")):
-            rows = sorted((r for r in ev.econ if r["study"] == study and r.get("brick", 32) == brick),
-                          key=lambda r: r["x"])
+        for brick, lod, style in ((32, "0", "-"), (16, "0", ":"), (32, "auto", "--")):
+            rows = sorted((r for r in ev.econ if r["study"] == study and r.get("brick", 32) == brick
+                           and r.get("lod", "0") == lod), key=lambda r: r["x"])
             if not rows:
                 continue
             xs = [r["x"] for r in rows]
             tag = f" ({brick}^3 bricks)" if study in ("subvolume", "window") else ""
+            tag += " (--lod auto)" if lod == "auto" else ""
             ax.plot(xs, [r["bytes_decompressed"] / r["raw_bytes"] for r in rows], "o" + style,
                     color="tab:blue", label="decompressed / raw" + tag)
             ax.plot(xs, [r["bytes_held"] / (16 * r["raw_bytes"]) for r in rows], "s" + style,
@@ -191,6 +193,10 @@ def write(ev):
              "pixel where pixels exceed voxels), pixels between blended bilinearly, and pixels "
              "whose four rays differ by more than 32/255 (the default) cast on their own; rc-blend is the same "
              "without that refinement (`--refine 255`). "
+             "rc-lod is rc with `--lod auto` (the default): the coarsest level of the file's resolution "
+             "pyramid whose voxel, projected, is no larger than a pixel (level 0, and so rc's point, "
+             "where the image's pixels are no larger than the voxels); rc-lod1 always draws level 1 "
+             "(voxels 2x2x2 of level 0). Every other series draws level 0 (`--lod 0`). "
              "tm-post is tm with `--texture-format value`: the textures hold voxel values and the "
              "shader classifies each interpolated value with the raycaster's table "
              "(post-classification), where tm classifies voxels into RGBA textures first, as the "
@@ -333,10 +339,11 @@ def write(ev):
              "with `--brick 16`. Blocks too are kept whole (up to 32^3 here), so a subvolume narrower than "
              "a block still holds every block it meets.\n")
     L.append("![economy](economy.png)\n")
-    L.append("| study | x | bricks | decompressed MB | decompressed / raw | blocks extracted | block memory MB | ms/frame | samples |")
-    L.append("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    L.append("| study | x | bricks | lod | decompressed MB | decompressed / raw | blocks extracted | block memory MB | ms/frame | samples |")
+    L.append("| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |")
     for r in ev.econ:
-        L.append(f"| {r['study']} | {r['x']:g} | {r.get('brick', 32)}^3 | {r['bytes_decompressed'] / 1e6:.2f} | "
+        L.append(f"| {r['study']} | {r['x']:g} | {r.get('brick', 32)}^3 | {r.get('lod', '0')} | "
+                 f"{r['bytes_decompressed'] / 1e6:.2f} | "
                  f"{r['bytes_decompressed'] / r['raw_bytes']:.3f} | {r['blocks']} | {r['bytes_held'] / 1e6:.1f} | "
                  f"{f(r['ms'])} | {r['samples']:.0f} |")
     if getattr(ev, "sparse_rows", None):

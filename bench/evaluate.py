@@ -46,13 +46,23 @@ import time
 CH2 = "/usr/share/mricron/templates/ch2.nii.gz"
 BRAINSMALL = "/usr/share/doc/libvolpack1-dev/examples/brainsmall.den"
 VTK_PYTHON = "/usr/bin/python3"  # Debian's, with python3-vtk9 (not a pyenv's python3)
-METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute", "tm-post", "rc-sparse", "rc-blend")
+METHODS = ("rc", "rc-brute", "reference", "tm", "tm-brute", "tm-post", "rc-sparse", "rc-blend",
+           "rc-lod", "rc-lod1")
 # Methods that are octrender flags rather than a --method name: tm classifying per
 # fragment; rc with rays one projected voxel apart, refined where neighbours differ by
-# more than 32/255 (the default --refine), or not refined at all.
+# more than 32/255 (the default --refine), or not refined at all; rc drawing the level
+# of the file's resolution pyramid that --lod auto picks, or always level 1. Every other
+# series draws full resolution (--lod 0), as the ground truth does.
 METHOD_FLAGS = {"tm-post": ["--method", "tm", "--texture-format", "value"],
                 "rc-sparse": ["--method", "rc", "--ray-spacing", "auto"],
-                "rc-blend": ["--method", "rc", "--ray-spacing", "auto", "--refine", "255"]}
+                "rc-blend": ["--method", "rc", "--ray-spacing", "auto", "--refine", "255"],
+                "rc-lod": ["--method", "rc", "--lod", "auto"],
+                "rc-lod1": ["--method", "rc", "--lod", "1"]}
+
+
+def method_flags(method):
+    flags = METHOD_FLAGS.get(method, ["--method", method])
+    return flags if "--lod" in flags else flags + ["--lod", "0"]
 STEPS = (0.5, 1.0, 2.0)
 VIEW = ["--azimuth", "30", "--elevation", "20"]
 TRUTH_STEP, TRUTH_SUPERSAMPLE = 0.125, 4
@@ -149,8 +159,7 @@ class Eval:
     def render(self, d, tag, method, preset, size, step, frames, extra=(), compare=None):
         out = os.path.join(self.images, f"{tag}.png")
         stats = os.path.join(self.work, f"stats_{tag}.json")
-        cmd = [self.octrender, "render", d["octv"], "-o", out] + \
-            METHOD_FLAGS.get(method, ["--method", method]) + \
+        cmd = [self.octrender, "render", d["octv"], "-o", out] + method_flags(method) + \
             ["--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
              "--frames", str(frames), "--orbit", "0", "--threads", str(self.args.threads),
              "--stats-json", stats, "-q"] + VIEW + list(extra)
@@ -180,7 +189,7 @@ class Eval:
         else:
             # Lit by the formula itself, not rc's default table over normals.
             cmd = [self.octrender, "render", d["octv"], "-o", path, "--method", "reference",
-                   "--preset", preset, "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}",
+                   "--lod", "0", "--preset", preset, "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}",
                    "--supersample", str(TRUTH_SUPERSAMPLE), "--no-early-termination",
                    "--threads", str(self.args.threads), "-q"] + VIEW + \
                   (["--exact-shading"] if shading else shade)
@@ -392,8 +401,9 @@ class Eval:
         lo, hi = d["info"]["value_range"]
         rows = []
 
-        def record(kind, x, j, brick=32):
-            rows.append({"study": kind, "x": x, "brick": brick, "bytes_decompressed": j["bytes_decompressed"],
+        def record(kind, x, j, brick=32, lod="0"):
+            rows.append({"study": kind, "x": x, "brick": brick, "lod": lod,
+                         "bytes_decompressed": j["bytes_decompressed"],
                          "blocks": sum(fr.get("bricks_loaded", 0) for fr in j["frames"]),
                          "bytes_held": j["bytes_held"],
                          "ms": j["median"]["wall_ms"], "samples": j["median"].get("samples", 0),
@@ -430,6 +440,9 @@ class Eval:
         for size in (64, 128, 256, 512) + (() if a.quick else (1024,)):
             j = self.render(d, f"e_size_{size}", "rc", "surface", size, 1.0, a.frames)
             record("image", size, j)
+            # The same with --lod auto: smaller images draw coarser levels.
+            j = self.render(d, f"e_size_lod_{size}", "rc-lod", "surface", size, 1.0, a.frames)
+            record("image", size, j, lod="auto")
         for brick, ds in files:
             for size in (64, 128, 256, 512):
                 j = self.render(ds, f"e_window_b{brick}_{size}", "rc", "surface", size, 1.0, a.frames,
@@ -444,7 +457,7 @@ class Eval:
     def render_tf(self, d, tag, tf):
         out = os.path.join(self.images, f"{tag}.png")
         stats = os.path.join(self.work, f"stats_{tag}.json")
-        cmd = [self.octrender, "render", d["octv"], "-o", out, "--method", "rc", "--tf", tf,
+        cmd = [self.octrender, "render", d["octv"], "-o", out, "--method", "rc", "--lod", "0", "--tf", tf,
                "--size", "256x256", "--frames", str(self.args.frames), "--orbit", "0", "--threads",
                str(self.args.threads), "--stats-json", stats, "-q"] + VIEW
         run(cmd)

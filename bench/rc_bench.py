@@ -26,7 +26,7 @@ Targets (printed next to the figures, not asserted): ch2 surface at 512x512 <= 2
 per frame; rc >= 5x faster than the reference on the vessels; the projection phase
 >= 3x faster with templates than without. Not a test: it reports, it asserts nothing.
 """
-from benchlib import build_type, git_rev, machine, run
+from benchlib import build_type, full_resolution, git_rev, machine, run
 import argparse
 import csv
 import json
@@ -221,7 +221,7 @@ def render_run(octrender, octv, preset, size, method, args, work, tag, extra=())
            "--size", f"{size}x{size}", "--azimuth", str(args.azimuth),
            "--elevation", str(args.elevation), "--frames", str(args.frames),
            "--orbit", str(args.orbit), "--threads", str(args.threads),
-           "--stats-json", stats, "-q"] + list(extra)
+           "--stats-json", stats, "-q"] + full_resolution(octrender) + list(extra)
     t = time.time()
     run(cmd)
     elapsed = time.time() - t
@@ -380,7 +380,7 @@ def volpack_case(name, raw, dims, header, octv, args, bindir, work, exe):
         stats = os.path.join(work, f"stats_vp_{name}_t{threads}.json")
         cmd = [octrender, "render", octv, "-o", png, "--method", "rc", "--preset", "ramp",
                "--size", f"{size}x{size}", "--frames", str(args.volpack_runs + 1), "--orbit", "0",
-               "--threads", str(threads), "--stats-json", stats, "-q"] + common_view
+               "--threads", str(threads), "--stats-json", stats, "-q"] + full_resolution(octrender) + common_view
         run(cmd)
         with open(stats) as f:
             j = json.load(f)

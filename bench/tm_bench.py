@@ -19,7 +19,7 @@ Usage: bench/tm_bench.py [--build build] [--work DIR] [--frames 9] [--size 512]
        [--datasets ch2,knot] [--threads 2] [--budget-mb 4]
 Not a test: it reports, it asserts nothing.
 """
-from benchlib import build_type, git_rev, machine, run
+from benchlib import build_type, full_resolution, git_rev, machine, run
 from rc_bench import prepare
 import argparse
 import csv
@@ -41,7 +41,7 @@ def render(octrender, octv, preset, args, work, tag, method, extra):
     cmd = [octrender, "render", octv, "-o", out, "--method", method, "--preset", preset,
            "--size", f"{args.size}x{args.size}", "--azimuth", "30", "--elevation", "20",
            "--frames", str(args.frames), "--orbit", "360", "--threads", str(args.threads),
-           "--stats-json", stats, "-q"] + extra
+           "--stats-json", stats, "-q"] + full_resolution(octrender) + extra
     run(cmd)
     with open(stats) as f:
         j = json.load(f)
