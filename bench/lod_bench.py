@@ -25,8 +25,10 @@ default) against --lod 0, interleaved run by run, medians of --runs:
                    against the ground truth: for vessels the reference raycaster at
                    --truth-step (default 0.25) with no early termination and exact
                    shading; for dense the analytic Marschner-Lobb function
-                   (octsample truth) at the same step. Truths are made for --truth-sizes
-                   (default 512: at 1024 they take minutes each on 2 cores).
+                   (octsample truth) at the same step; each with one ray per pixel and
+                   with 2x2 per pixel, box-filtered (--truth-supersample: what a pixel
+                   shows, structures thinner than it included). Truths are made for
+                   --truth-sizes (default 512: at 1024 they take minutes each).
 
 Inputs (raw volumes, .octv files, truths) are kept in --work (default
 /tmp/octvol-lod-bench-USER) and reused; results go to --out (default
@@ -119,6 +121,11 @@ class Bench:
         """Both files, octbuild timed runs times each, interleaved."""
         c = CASES[name]
         raw, dims = self.raw(name)
+        if self.args.no_build:
+            octv = os.path.join(self.work, f"{name}_levelsauto.octv")
+            if not os.path.exists(octv):
+                sys.exit(f"lod_bench: --no-build: {octv} is missing (run once without it)")
+            return octv, dims
         files = {}
         for run_i in range(self.args.build_runs):
             for levels in ("auto", "1"):
@@ -152,10 +159,10 @@ class Bench:
         ]
         return files["auto"], dims
 
-    def truth(self, name, octv, dims, size):
+    def truth(self, name, octv, dims, size, supersample):
         c = CASES[name]
         path = os.path.join(self.work, f"truth_{c.get('raw_of', name)}_{'x'.join(map(str, dims))}_{size}"
-                                       f"_s{self.args.truth_step:g}.exr")
+                                       f"_s{self.args.truth_step:g}_ss{supersample}.exr")
         if os.path.exists(path):
             return path
         self.log(f"ground truth {name} {size}")
@@ -163,11 +170,13 @@ class Bench:
         if c["kind"] == "marschner-lobb":
             cmd = [self.octsample, "truth", "marschner-lobb", "-o", path + ".tmp.exr",
                    "--dims", ",".join(map(str, dims)), "--size", f"{size}x{size}",
-                   "--step", f"{self.args.truth_step:g}", "--preset", c["preset"], "-q"] + VIEW + shade
+                   "--step", f"{self.args.truth_step:g}", "--supersample", str(supersample),
+                   "--preset", c["preset"], "-q"] + VIEW + shade
         else:
             cmd = [self.octrender, "render", octv, "-o", path + ".tmp.exr", "--method", "reference",
                    "--lod", "0", "--preset", c["preset"], "--size", f"{size}x{size}",
-                   "--step", f"{self.args.truth_step:g}", "--no-early-termination", "-q"] + \
+                   "--step", f"{self.args.truth_step:g}", "--supersample", str(supersample),
+                   "--no-early-termination", "-q"] + \
                   self.threads + VIEW + (["--exact-shading"] if c["shading"] else shade)
         t = time.monotonic()
         run(cmd)
@@ -270,9 +279,10 @@ class Bench:
         lod0_img = next(r["image"] for r in frame if r["lod"] == "0")
         add("RMSE auto against lod 0", self.compare(auto_img, lod0_img), 0.0)
         if size in self.args.truth_sizes:
-            truth = self.truth(name, octv, dims, size)
-            add(f"RMSE against the truth (step {self.args.truth_step:g})", self.compare(auto_img, truth),
-                self.compare(lod0_img, truth))
+            for ss in self.args.truth_supersample:
+                truth = self.truth(name, octv, dims, size, ss)
+                add(f"RMSE against the truth (step {self.args.truth_step:g}, {ss}x{ss} per pixel)",
+                    self.compare(auto_img, truth), self.compare(lod0_img, truth))
         self.summary += rows
         for r in rows:
             print(f"{name:8} {size:5} {r['figure']:44} auto {fmt(r['auto']):>12} lod0 {fmt(r['lod0']):>12} "
@@ -314,16 +324,21 @@ def main():
     ap.add_argument("--sizes", default=None, help="image sides, comma-separated (default 512,1024)")
     ap.add_argument("--truth-sizes", default="512")
     ap.add_argument("--truth-step", type=float, default=0.25)
+    ap.add_argument("--truth-supersample", default="1,2",
+                    help="truths with N x N rays per pixel, box-filtered (default 1,2)")
     ap.add_argument("--runs", type=int, default=3, help="renders per figure (median)")
     ap.add_argument("--build-runs", type=int, default=2, help="octbuild runs per file (median)")
     ap.add_argument("--frames", type=int, default=4)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--no-build", action="store_true",
+                    help="render the .octv files an earlier run left in --work (no octbuild figures)")
     args = ap.parse_args()
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     args.out = args.out or os.path.join(root, "bench", "results", f"lod-{stamp}")
     args.sizes = [int(s) for s in (args.sizes or ("256,512" if args.quick else "512,1024")).split(",")]
     args.truth_sizes = [int(s) for s in args.truth_sizes.split(",") if s]
+    args.truth_supersample = [int(s) for s in args.truth_supersample.split(",") if s]
     if args.quick:
         args.truth_sizes = [s for s in args.sizes if s <= 512]
         args.runs = min(args.runs, 1)

@@ -109,17 +109,22 @@ void reduceSlices(const T* lower, const T* upper, const glm::u32vec3& finerDims,
         for (uint32_t y = r.begin(); y != r.end(); ++y) {
           const uint32_t y0 = 2 * y, y1 = std::min(2 * y + 1, fy - 1);
           uint32_t x = 0;
-          // Whole groups of an integer mean: the same value as reduceGroup(), one pass.
+          // Whole groups of an integer mean or max: reduceGroup()'s value, one pass.
           if constexpr (std::is_integral_v<T>)
-            if (reduction == format::Reduction::kMean && upper && y1 == y0 + 1) {
+            if (upper && y1 == y0 + 1) {
               const T *a = lower + size_t(y0) * fx, *b = lower + size_t(y1) * fx;
               const T *c = upper + size_t(y0) * fx, *d = upper + size_t(y1) * fx;
               T* o = out + size_t(y) * cx;
-              for (; x < fx / 2; ++x) {
-                const int32_t sum = int32_t(a[2 * x]) + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] +
-                                    c[2 * x] + c[2 * x + 1] + d[2 * x] + d[2 * x + 1];
-                o[x] = T((sum + 4) >> 3);  // floor(sum / 8 + 1/2)
-              }
+              if (reduction == format::Reduction::kMean)
+                for (; x < fx / 2; ++x) {
+                  const int32_t sum = int32_t(a[2 * x]) + a[2 * x + 1] + b[2 * x] + b[2 * x + 1] +
+                                      c[2 * x] + c[2 * x + 1] + d[2 * x] + d[2 * x + 1];
+                  o[x] = T((sum + 4) >> 3);  // floor(sum / 8 + 1/2)
+                }
+              else if (reduction == format::Reduction::kMax)
+                for (; x < fx / 2; ++x)
+                  o[x] = std::max({a[2 * x], a[2 * x + 1], b[2 * x], b[2 * x + 1], c[2 * x],
+                                   c[2 * x + 1], d[2 * x], d[2 * x + 1]});
             }
           for (; x < cx; ++x) {
             const uint32_t x0 = 2 * x, x1 = std::min(2 * x + 1, fx - 1);

@@ -1,6 +1,7 @@
 // A .octv file is an ordinary HDF5 file: h5dump, given our zstd plugin, lists its
 // datasets and reads /voxels back as exactly the voxels octbuild was given, fill
-// bricks (chunks never written) included, through the HDF5 fill value.
+// bricks (chunks never written) included, through the HDF5 fill value; and each level
+// of the pyramid, /levels/<k>/voxels, as the voxels the reader gives for that level.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +11,7 @@
 
 #include "format/reader.h"
 #include "lib/build/builder.h"
+#include "lib/build/export.h"
 #include "lib/volume/volume_source.h"
 #include "tests/test_util.h"
 
@@ -113,6 +115,22 @@ TEST(H5dumpInterop, ListsTheDatasetsAndReadsTheVoxelsBack) {
            uint16_t(got[2 * firstDiff] | got[2 * firstDiff + 1] << 8) == want[firstDiff])
       ++firstDiff;
     EXPECT_EQ(firstDiff, want.size()) << "first differing voxel";
+
+    // Each coarser level is read the same way, as the voxels the reader gives.
+    auto file = format::OctvFile::open(path);
+    ASSERT_GE(file->levelCount(), 3);
+    for (int k = 1; k < file->levelCount(); ++k) {
+      SCOPED_TRACE("level " + std::to_string(k));
+      const std::string levelBin = dir.file("level.bin"), levelRaw = dir.file("level.raw");
+      r = test::run(h5dump("-d /levels/" + std::to_string(k) + "/voxels -b LE -o '" + levelBin +
+                           "' '" + path + "'"));
+      ASSERT_EQ(r.exitCode, 0) << r.out;
+      exportRaw(file->levelOf(k), levelRaw, {.overwrite = true});
+      const std::vector<uint8_t> dumped = test::readFile(levelBin);
+      const glm::u32vec3 d = file->levelOf(k).dims();
+      EXPECT_EQ(dumped.size(), size_t(d.x) * d.y * d.z * 2);
+      EXPECT_TRUE(dumped == test::readFile(levelRaw));
+    }
   }
 }
 
