@@ -101,4 +101,11 @@ float maxDifference(const Image& a, const Image& b) {
   return m;
 }
 
+RenderSetup surfaceSetup(RcMethod m) {
+  RenderSetup s;
+  s.method = m;
+  s.transferFunction = TransferFunction::preset("surface", 0, 255);
+  return s;
+}
+
 }  // namespace octvol::test

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "lib/image/image.h"
+#include "lib/rc/renderer.h"
 #include "lib/view/camera.h"
 
 namespace octvol::test {
@@ -49,5 +50,8 @@ float maxDifference(const Image& a, const Image& b);
 // Opaque noise (colour from randomBytes(seed), alpha 1): an image no codec compresses,
 // about 4 bytes a pixel as PNG.
 Image opaqueNoise(uint32_t width, uint32_t height, uint64_t seed);
+
+// A raycaster setup of method `m` with the surface preset over 0..255.
+RenderSetup surfaceSetup(RcMethod m);
 
 }  // namespace octvol::test

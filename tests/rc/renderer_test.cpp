@@ -77,12 +77,7 @@ class RendererTest : public testing::Test {
       EXPECT_LE(maxDifference(a, ref.render(f)), 1.0f / 255.0f);
     }
   }
-  RenderSetup setup(RcMethod m) const {
-    RenderSetup s;
-    s.method = m;
-    s.transferFunction = TransferFunction::preset("surface", 0, 255);
-    return s;
-  }
+  RenderSetup setup(RcMethod m) const { return test::surfaceSetup(m); }
 
   test::TempDir dir_;
   glm::u32vec3 dims_{0};

@@ -29,12 +29,6 @@ class LevelOfDetail : public testing::Test {
     buildOctreeVolume(src, dir_.file("v.octv"), opt);
     file_ = format::OctvFile::open(dir_.file("v.octv"));
   }
-  RenderSetup setup(RcMethod m) const {
-    RenderSetup s;
-    s.method = m;
-    s.transferFunction = TransferFunction::preset("surface", 0, 255);
-    return s;
-  }
   test::TempDir dir_;
   std::unique_ptr<format::OctvFile> file_;
 };
@@ -71,8 +65,9 @@ TEST_F(LevelOfDetail, EveryLevelKeepsThePathsInAgreement) {
   for (int k = 1; k < file_->levelCount(); ++k) {
     SCOPED_TRACE(testing::Message() << "level " << k);
     const format::OctvFile& level = file_->levelOf(k);
-    Renderer rc(level, setup(RcMethod::kTemplate)), brute(level, setup(RcMethod::kBrute)),
-        ref(level, setup(RcMethod::kReference));
+    Renderer rc(level, test::surfaceSetup(RcMethod::kTemplate)),
+        brute(level, test::surfaceSetup(RcMethod::kBrute)),
+        ref(level, test::surfaceSetup(RcMethod::kReference));
     int drawn = 0;
     for (const CameraSpec& c : test::hardViews(64, 4)) {
       SCOPED_TRACE(test::describe(c));
@@ -95,12 +90,13 @@ TEST_F(LevelOfDetail, ACoarserLevelDrawsTheSameObjectInTheSamePlace) {
     SCOPED_TRACE(test::describe(c));
     FrameOptions f;
     f.camera = c;
-    const Image full = Renderer(*file_, setup(RcMethod::kTemplate)).render(f);
+    const Image full = Renderer(*file_, test::surfaceSetup(RcMethod::kTemplate)).render(f);
     const glm::dvec2 at = alphaCentroid(full);
     if (!(at.x == at.x)) continue;  // the ball is outside this view
     for (int k = 1; k < file_->levelCount(); ++k) {
       SCOPED_TRACE(testing::Message() << "level " << k);
-      const Image coarse = Renderer(file_->levelOf(k), setup(RcMethod::kTemplate)).render(f);
+      const Image coarse =
+          Renderer(file_->levelOf(k), test::surfaceSetup(RcMethod::kTemplate)).render(f);
       const ImageDifference diff = compareImages(coarse, full);
       EXPECT_LT(diff.rmse, k == 1 ? 0.03 : 0.06);
       // A shift of a level's voxel centres by a fraction of a voxel would show here.
@@ -150,7 +146,7 @@ TEST_F(LevelOfDetail, AutoPicksTheCoarsestLevelNoLargerThanAPixel) {
 TEST_F(LevelOfDetail, ASubvolumeWidensToTheLevelsVoxelsThatMeetIt) {
   const glm::u32vec3 d(96, 80, 72);
   build(ball(d, {30, 50, 40}, 16), d);
-  RenderSetup s = setup(RcMethod::kTemplate);
+  RenderSetup s = test::surfaceSetup(RcMethod::kTemplate);
   s.subvolumeLo = glm::ivec3(3, 0, 5);
   s.subvolumeHi = glm::ivec3(10, 80, 17);
   const RenderSetup one = setupForLevel(*file_, s, 1);
