@@ -17,8 +17,12 @@ int main(int argc, char** argv) {
   octbuild ct.raw --dims 512x512x300 --type int16 --endian big --spacing 0.7,0.7,1.25 \
            --range bone=300:3000 --range soft=-200:200 -o ct.octv
   octbuild scan.h5:/volumes/t1 -o t1.octv --ratios 32:0.4,16:0.5,8:0.6,4:1
+  octbuild vessels.raw --dims 2048,2048,1024 --range vessels=76:255 --reduce max -o vessels.octv
+  octbuild aal.nii.gz --reduce mode --levels 3 -o aal.octv
+  octbuild scan.nii.gz --levels 1 -o full-only.octv
   octbuild info ch2.octv
   octbuild export ch2.octv -o ch2.raw
+  octbuild export vessels.octv --level 2 -o vessels-level2.raw
 
 )") + kExitCodeHelp);
   app.require_subcommand(0, 1);
