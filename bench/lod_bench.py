@@ -244,7 +244,7 @@ class Bench:
 
     def case(self, name):
         octv, dims = self.builds(name)
-        for size in self.args.sizes:
+        for size in [] if self.args.builds_only else self.args.sizes:
             self.log(f"{name} at {size}x{size}")
             for run_i in range(self.args.runs):
                 for lod in ("0", "auto"):
@@ -331,6 +331,7 @@ def main():
     ap.add_argument("--frames", type=int, default=4)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--builds-only", action="store_true", help="the octbuild figures only")
     ap.add_argument("--no-build", action="store_true",
                     help="render the .octv files an earlier run left in --work (no octbuild figures)")
     args = ap.parse_args()
