@@ -154,26 +154,34 @@ TransferFunction transferFunctionFor(const format::OctvFile& f) {
   }
 }
 
+// Everything a reader may ask of one level: children, blocks, selections, bricks
+// (until `decoded` passes kMaxDecodedBytes over all levels).
+bool walkLevel(const format::OctvFile& f, uint64_t& decoded) {
+  for (uint32_t i = 0; i < f.nodes().size(); ++i)
+    for (int c = 0; c < 8; ++c) (void)f.child(i, c);
+  for (const format::SelectionRecord& s : f.selections()) {
+    (void)f.blocks(s);
+    (void)f.findSelection(std::string_view(s.name, strnlen(s.name, sizeof(s.name))));
+  }
+  const glm::u32vec3 grid = f.brickGrid();
+  std::vector<uint8_t> brick(f.brickBytes());
+  for (uint32_t z = 0; z < grid.z; ++z)
+    for (uint32_t y = 0; y < grid.y; ++y)
+      for (uint32_t x = 0; x < grid.x; ++x) {
+        if ((decoded += brick.size()) > kMaxDecodedBytes) return false;
+        (void)format::brickExtent(f, {x, y, z});
+        f.readBrick(f.brickIndex({x, y, z}), brick.data());
+      }
+  return true;
+}
+
 void runOctvOpen(Bytes data) {
   const auto f = openOctv(data);
   (void)describeFile(*f);
   (void)describeFileJson(*f);
-  for (uint32_t i = 0; i < f->nodes().size(); ++i)
-    for (int c = 0; c < 8; ++c) (void)f->child(i, c);
-  for (const format::SelectionRecord& s : f->selections()) {
-    (void)f->blocks(s);
-    (void)f->findSelection(std::string_view(s.name, strnlen(s.name, sizeof(s.name))));
-  }
-  const glm::u32vec3 grid = f->brickGrid();
-  std::vector<uint8_t> brick(f->brickBytes());
   uint64_t decoded = 0;
-  for (uint32_t z = 0; z < grid.z; ++z)
-    for (uint32_t y = 0; y < grid.y; ++y)
-      for (uint32_t x = 0; x < grid.x; ++x) {
-        if ((decoded += brick.size()) > kMaxDecodedBytes) return;
-        (void)format::brickExtent(*f, {x, y, z});
-        f->readBrick(f->brickIndex({x, y, z}), brick.data());
-      }
+  for (int k = 0; k < f->levelCount(); ++k)
+    if (!walkLevel(f->levelOf(k), decoded)) return;
 }
 
 void runBlockExtract(Bytes data) {
