@@ -20,7 +20,7 @@ int main(int argc, char** argv) {
   octrender render ch2.octv -o tm.png --method tm --texture-memory 4 --stats
   octrender render ch2.octv -o tm.png --method tm --texture-format value
   octrender render ct.octv -o bone.png --tf bone.tf --selection bone --subvolume 0,0,0:256,256,100
-  octrender render ml.octv -o ml.exr --method reference --step 0.125 --supersample 4
+  octrender render ml.octv -o ml.exr --method reference --lod 0 --step 0.125 --supersample 4
   octrender render ml.octv -o rc.png --compare truth.exr --stats-json rc.json
   octrender compare rc.png truth.exr --json
   octrender info ch2.octv --json
