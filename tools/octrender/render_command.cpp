@@ -213,7 +213,8 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
       ->capture_default_str();
   cmd->add_flag("--progressive", a.progressive,
                 "write the first frame from coarser levels first (two levels up, then each finer "
-                "one), each image replacing the last, before the chosen level's");
+                "one), each image replacing the last, before the chosen level's; and draw a "
+                "coarser level than --lod's where its bricks exceed the --memory budget");
   cmd->add_flag("--no-shading", a.noShading, "classify only, no lighting");
   cmd->add_flag("--exact-shading", a.exactShading,
                 "rc, rc-brute, reference: light each sample by the Phong formula itself,\n"
