@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <string_view>
@@ -87,17 +88,58 @@ std::vector<std::string> removeStaleTemporaries(const std::filesystem::path& dir
   return removed;
 }
 
+const char* nonRegularKind(std::filesystem::file_type t) {
+  switch (t) {
+    case std::filesystem::file_type::character:
+      return "a character device";
+    case std::filesystem::file_type::block:
+      return "a block device";
+    case std::filesystem::file_type::fifo:
+      return "a FIFO";
+    case std::filesystem::file_type::socket:
+      return "a socket";
+    default:
+      return "a special file";
+  }
+}
+
+// rename() that fails with EEXIST instead of replacing an existing target: Linux's
+// RENAME_NOREPLACE, or where the file system lacks it, link() and unlink().
+bool renameNoReplace(const std::string& from, const std::string& to) {
+  if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_NOREPLACE) == 0) return true;
+  if (errno != EINVAL && errno != ENOSYS) return false;
+  if (::link(from.c_str(), to.c_str()) != 0) return false;
+  ::unlink(from.c_str());
+  return true;
+}
+
 }  // namespace
 
-AtomicOutput::AtomicOutput(const std::string& target, bool overwrite) : target_(target) {
+AtomicOutput::AtomicOutput(const std::string& target, bool overwrite)
+    : target_(target), overwrite_(overwrite) {
   namespace fs = std::filesystem;
   fs::path t(target);
   if (t.filename().empty()) throw IoError("output path " + target + " names a folder, not a file");
   std::error_code ec;
+  if (fs::is_symlink(fs::symlink_status(t, ec))) {
+    // Written through: the file the link names is replaced, and the link stays.
+    const fs::path resolved = fs::canonical(t, ec);
+    if (ec)
+      throw IoError("output " + target +
+                    " is a symbolic link to a file that does not exist; remove the link or "
+                    "name the file itself");
+    t = resolved;
+    target_ = resolved.string();
+  }
   auto status = fs::status(t, ec);
   if (fs::exists(status)) {
     if (fs::is_directory(status)) throw IoError("output path " + target + " is a folder");
+    if (!fs::is_regular_file(status))
+      throw IoError("output " + target + " is " + nonRegularKind(status.type()) +
+                    ", not a regular file: it is never replaced, --force or not; name a file");
     if (!overwrite) throw IoError("output " + target + " exists; pass --force to replace it");
+    struct stat st {};
+    if (::stat(t.c_str(), &st) == 0) replacedMode_ = int(st.st_mode & 07777);
   }
   fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
   if (!fs::is_directory(dir, ec))
@@ -120,9 +162,18 @@ AtomicOutput::~AtomicOutput() {
 }
 
 void AtomicOutput::commit() {
+  if (replacedMode_ >= 0 && ::chmod(temp_.c_str(), mode_t(replacedMode_)) != 0)
+    throw IoError("cannot give " + temp_ + " the permissions of " + target_ + ": " +
+                  std::strerror(errno));
   fsyncPath(temp_, O_RDONLY, "temporary file");
-  if (::rename(temp_.c_str(), target_.c_str()) != 0)
+  if (overwrite_ ? ::rename(temp_.c_str(), target_.c_str()) != 0
+                 : !renameNoReplace(temp_, target_)) {
+    if (errno == EEXIST)
+      throw IoError("output " + target_ +
+                    " appeared while this run was writing it (another run?); it was left as it "
+                    "is: pass --force to replace it");
     throw IoError("cannot move " + temp_ + " to " + target_ + ": " + std::strerror(errno));
+  }
   committed_ = true;
   releaseSlot(slot_);
   slot_ = -1;

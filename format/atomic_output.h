@@ -16,16 +16,22 @@
 
 namespace octvol::format {
 
+// Targets that are not regular files are never replaced: a device, FIFO, socket or
+// folder at the path is refused, --force or not. A symbolic link is written through
+// (its target is replaced, the link keeps pointing at it); a link to nothing is
+// refused. A replaced file keeps its permission bits. Without overwrite, commit()
+// refuses to replace a file that appeared at the target meanwhile (another run).
 class AtomicOutput {
  public:
-  // Throws IoError if the target exists and !overwrite, or its folder is not writable.
+  // Throws IoError if the target exists and !overwrite, is not a regular file, is a
+  // dangling link, or its folder is not writable.
   AtomicOutput(const std::string& target, bool overwrite);
   ~AtomicOutput();
   AtomicOutput(const AtomicOutput&) = delete;
   AtomicOutput& operator=(const AtomicOutput&) = delete;
 
   const std::string& tempPath() const { return temp_; }
-  const std::string& target() const { return target_; }
+  const std::string& target() const { return target_; }  // a link's target, resolved
   // Temporaries of this target left by dead processes, removed by the constructor.
   const std::vector<std::string>& staleRemoved() const { return stale_; }
   // fsync, rename over the target, fsync the folder. Throws IoError.
@@ -35,7 +41,9 @@ class AtomicOutput {
   std::string target_;
   std::string temp_;
   std::vector<std::string> stale_;
-  int slot_ = -1;  // index in the process-wide pending table
+  bool overwrite_ = false;
+  int replacedMode_ = -1;  // permission bits of the file replaced, or -1
+  int slot_ = -1;          // index in the process-wide pending table
   bool committed_ = false;
 };
 
