@@ -3,6 +3,8 @@
 // nothing behind, --force, info (text and JSON), NIfTI input, and files that are not
 // ours, truncated, or of a future major version.
 #include <gtest/gtest.h>
+
+#include <csignal>
 #define XXH_INLINE_ALL  // header-only: no link dependency for one checksum
 #include <xxhash.h>
 
@@ -423,8 +425,9 @@ TEST(OctbuildCli, OctrenderInfoRefusesAFutureMajorVersionByName) {
   EXPECT_NE(r.out.find("version"), std::string::npos) << r.out;
 }
 
-// An interrupted build (SIGINT, SIGTERM) leaves neither the target nor a temporary.
-// The signal is sent once the temporary exists, so it lands mid-build.
+// A build stopped by a signal (INT, TERM, HUP, USR1, ALRM, XCPU: any whose default is
+// to end the process) leaves neither the target nor a temporary, says so on stderr,
+// and ends by that signal. It is sent once the temporary exists, so it lands mid-build.
 TEST(OctbuildCli, InterruptedBuildLeavesNothing) {
   test::TempDir dir;
   const std::string in = dir.file("in.raw");
@@ -434,22 +437,45 @@ TEST(OctbuildCli, InterruptedBuildLeavesNothing) {
   for (size_t i = 0; i < v.size(); ++i)  // structured and noisy: slow at zstd level 19
     v[i] = uint16_t((i % n) * 3 + (i / n % n) * 5 + (i / (size_t(n) * n)) * 7 + noise[i] % 8);
   test::writeFile(in, v.data(), v.size() * 2);
-  for (const char* sig : {"INT", "TERM"}) {
+  const struct {
+    const char* name;
+    int number;
+  } signals[] = {{"INT", SIGINT},   {"TERM", SIGTERM}, {"HUP", SIGHUP},
+                 {"USR1", SIGUSR1}, {"ALRM", SIGALRM}, {"XCPU", SIGXCPU}};
+  for (const auto& [sig, number] : signals) {
     SCOPED_TRACE(sig);
     const fs::path out = dir.path() / "out";
     fs::create_directories(out);
     const std::string cmd =
         quoted(test::tool("octbuild")) + " " + quoted(in) + " --dims 192,192,192 --type uint16" +
-        " --level 19 -q -o " + quoted((out / "slow.octv").string()) + " & pid=$!; " +
+        " --level 19 -q -o " + quoted((out / "slow.octv").string()) + " 2>&1 & pid=$!; " +
         "while [ -z \"$(ls -A " + quoted(out.string()) + ")\" ]; do sleep 0.005; done; " +
         "kill -" + sig + " $pid; wait $pid; echo \"exit=$?\"";
     test::RunResult r = test::run(cmd);
-    EXPECT_NE(r.out.find("exit=" + std::to_string(128 + (sig[0] == 'I' ? 2 : 15))),
-              std::string::npos)
+    EXPECT_NE(r.out.find("exit=" + std::to_string(128 + number)), std::string::npos)
         << "octbuild was not stopped by the signal: " << r.out;
+    EXPECT_NE(
+        r.out.find(std::string("octbuild: stopped by SIG") + sig + "; unfinished outputs removed"),
+        std::string::npos)
+        << r.out;
     expectNothingLeft(out / "slow.octv");
     fs::remove_all(out);
   }
+}
+
+// Past a file-size limit (ulimit -f) a write fails with EFBIG: exit 4 naming the
+// cause, and neither the output nor a temporary is left (before, SIGXFSZ killed the
+// tool silently, exit 153, with its temporary left behind).
+TEST(OctbuildCli, AFileSizeLimitIsAnIoErrorNotASilentKill) {
+  test::TempDir dir;
+  const std::string file = buildSmallFile(dir);  // 37x19x23 uint8: 16 KiB of voxels
+  fs::create_directory(dir.path() / "out");
+  const fs::path target = dir.path() / "out" / "back.raw";
+  test::RunResult r = test::run("ulimit -f 8; " + quoted(test::tool("octbuild")) + " export " +
+                                quoted(file) + " -q -o " + quoted(target.string()));
+  EXPECT_EQ(r.exitCode, 4) << r.out;
+  EXPECT_NE(r.out.find("File too large"), std::string::npos) << r.out;
+  expectNothingLeft(target);
 }
 
 // --levels and --reduce through the tool; info lists the levels; export --level gives

@@ -1,5 +1,7 @@
 #include "common/tool_main.h"
 
+#include <unistd.h>
+
 #include <csignal>
 #include <cstdio>
 #include <exception>
@@ -11,20 +13,52 @@
 namespace octvol::tools {
 
 namespace {
+
+// The signals whose default action ends the process and that a handler can catch.
+struct StopSignal {
+  int number;
+  const char* name;
+};
+constexpr StopSignal kStopSignals[] = {
+    {SIGINT, "SIGINT"},   {SIGTERM, "SIGTERM"}, {SIGHUP, "SIGHUP"},   {SIGQUIT, "SIGQUIT"},
+    {SIGUSR1, "SIGUSR1"}, {SIGUSR2, "SIGUSR2"}, {SIGALRM, "SIGALRM"}, {SIGVTALRM, "SIGVTALRM"},
+    {SIGPROF, "SIGPROF"}, {SIGXCPU, "SIGXCPU"}, {SIGXFSZ, "SIGXFSZ"}};
+
+char gToolName[64] = "octvol";  // set once by runTool(), read by the handler
+
+// Async-signal-safe: write(2) of fixed strings, unlink(2), then the default action.
+void writeString(const char* s) {
+  size_t n = 0;
+  while (s[n]) ++n;
+  ssize_t ignored = ::write(STDERR_FILENO, s, n);
+  (void)ignored;
+}
+
 void onSignal(int sig) {
   format::removeAllPendingOutputs();
+  const char* name = "a signal";
+  for (const StopSignal& s : kStopSignals)
+    if (s.number == sig) name = s.name;
+  writeString(gToolName);
+  writeString(": stopped by ");
+  writeString(name);
+  writeString("; unfinished outputs removed\n");
   std::signal(sig, SIG_DFL);
   std::raise(sig);
 }
+
 }  // namespace
 
 void removeOutputsOnSignal() {
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
-  std::signal(SIGHUP, onSignal);
+  for (const StopSignal& s : kStopSignals)
+    if (s.number != SIGXFSZ) std::signal(s.number, onSignal);
+  // Past a file-size limit a write then fails with EFBIG, reported as an I/O error
+  // (exit 4) with the outputs removed, instead of a silent kill.
+  std::signal(SIGXFSZ, SIG_IGN);
 }
 
 int runTool(const char* tool, const std::function<int()>& body) {
+  std::snprintf(gToolName, sizeof(gToolName), "%s", tool);
   removeOutputsOnSignal();
   auto fail = [tool](int code, const char* what) {
     std::fprintf(stderr, "%s: error: %s\n", tool, what);

@@ -31,9 +31,12 @@ int runTool(const char* tool, const std::function<int()>& body);
 // octvol's own errors, and returns kExitUsage.
 int commandLineRefused(const char* tool, const CLI::App& app, const CLI::ParseError& e);
 
-// Installs SIGINT, SIGTERM and SIGHUP handlers that remove every pending temporary
-// (format::AtomicOutput) and then end the process by the same signal, so that an
-// interrupted run leaves no partial output behind.
+// Installs handlers for the signals that would end the process (INT, TERM, HUP, QUIT,
+// USR1, USR2, ALRM, VTALRM, PROF, XCPU) that remove every pending temporary
+// (format::AtomicOutput), say so on stderr, and then end the process by the same
+// signal, so that a stopped run leaves no partial output behind; and ignores SIGXFSZ,
+// so that a write past a file-size limit fails (EFBIG) and is reported as an I/O
+// error. SIGKILL cannot be caught: the next run's AtomicOutput reclaims what it leaves.
 void removeOutputsOnSignal();
 
 // The command line as one string, for provenance.
