@@ -5,6 +5,7 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <vector>
 
 #include "format/voxel_type.h"
 #include "lib/build/pyramid.h"
@@ -59,11 +60,18 @@ uint64_t rawBytes(const format::OctvFile& f) {
   return uint64_t(d.x) * d.y * d.z * format::voxelBytes(f.voxelType());
 }
 
-nlohmann::json levelsJson(const format::OctvFile& f) {
+// Each level's counts: one pass over each level's tables.
+std::vector<Counts> countLevels(const format::OctvFile& f) {
+  std::vector<Counts> counts;
+  for (int k = 0; k < f.levelCount(); ++k) counts.push_back(countTables(f.levelOf(k)));
+  return counts;
+}
+
+nlohmann::json levelsJson(const format::OctvFile& f, const std::vector<Counts>& counts) {
   nlohmann::json levels = nlohmann::json::array();
   for (int k = 0; k < f.levelCount(); ++k) {
     const format::OctvFile& l = f.levelOf(k);
-    const Counts c = countTables(l);
+    const Counts& c = counts[size_t(k)];
     nlohmann::json sels = nlohmann::json::array();
     for (const format::SelectionRecord& s : l.selections())
       sels.push_back({{"name", selectionName(s)},
@@ -84,7 +92,8 @@ nlohmann::json levelsJson(const format::OctvFile& f) {
   return levels;
 }
 
-void describeLevels(const format::OctvFile& f, std::ostringstream& os) {
+void describeLevels(const format::OctvFile& f, const std::vector<Counts>& counts,
+                    std::ostringstream& os) {
   if (f.levelCount() == 1) {
     os << "levels       1 (no resolution pyramid)\n";
     return;
@@ -97,7 +106,7 @@ void describeLevels(const format::OctvFile& f, std::ostringstream& os) {
   os << line;
   for (int k = 0; k < f.levelCount(); ++k) {
     const format::OctvFile& l = f.levelOf(k);
-    const Counts c = countTables(l);
+    const Counts& c = counts[size_t(k)];
     const glm::u32vec3 d = l.dims();
     const std::string dims =
         std::to_string(d.x) + "x" + std::to_string(d.y) + "x" + std::to_string(d.z);
@@ -116,7 +125,8 @@ void describeLevels(const format::OctvFile& f, std::ostringstream& os) {
 
 nlohmann::json describeFileJson(const format::OctvFile& f) {
   const format::FileHeader& h = f.header();
-  const Counts c = countTables(f);
+  const std::vector<Counts> counts = countLevels(f);
+  const Counts& c = counts[0];
   nlohmann::json j;
   j["path"] = f.path();
   j["format_version"] = std::to_string(h.major) + "." + std::to_string(h.minor);
@@ -160,14 +170,15 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
                     {"empty_fraction_in_blocks", emptyInBlocks}});
   }
   j["selections"] = sels;
-  j["levels"] = levelsJson(f);
+  j["levels"] = levelsJson(f, counts);
   j["provenance"] = nlohmann::json::parse(f.provenance(), nullptr, false);
   return j;
 }
 
 std::string describeFile(const format::OctvFile& f) {
   const format::FileHeader& h = f.header();
-  const Counts c = countTables(f);
+  const std::vector<Counts> counts = countLevels(f);
+  const Counts& c = counts[0];
   const uint64_t raw = rawBytes(f);
   std::ostringstream os;
   char line[256];
@@ -219,7 +230,7 @@ std::string describeFile(const format::OctvFile& f) {
       if (s.blocksPerLog2[1]) os << "    (and " << s.blocksPerLog2[1] << " blocks of 2^3)\n";
     }
   }
-  describeLevels(f, os);
+  describeLevels(f, counts, os);
   auto prov = nlohmann::json::parse(f.provenance(), nullptr, false);
   if (prov.is_object()) {
     os << "written by   " << prov.value("tool", "?") << " " << prov.value("version", "?") << " ("

@@ -92,11 +92,7 @@ const char* rcMethodName(RcMethod m) {
 }
 
 struct Renderer::Impl {
-  // Level 0's dims and spacing (the camera's frame of reference), and the level drawn.
-  const glm::u32vec3 dims;
-  const glm::dvec3 levelSpacing;  // the drawn level's spacing
-  const glm::dvec3 spacing;
-  const int level;
+  const LevelFrame levelFrame;  // level 0's dims and spacing, and the level drawn
   RenderSetup setup;
   std::unique_ptr<BlockScene> scene;
   // Scratch reused by every frame, one per thread.
@@ -106,18 +102,7 @@ struct Renderer::Impl {
   std::vector<uint8_t> sparseMask;
 
   Impl(const format::OctvFile& f, RenderSetup s)
-      : dims(f.levelZeroDims()),
-        levelSpacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
-        spacing(levelSpacing / double(uint64_t(1) << f.level())),
-        level(f.level()),
-        setup(std::move(s)) {}
-
-  // The frame's grid in the volume coordinates of the level this renderer draws.
-  ViewGrid viewGrid(const CameraSpec& camera) const {
-    return levelGrid(makeViewGrid(camera, dims, spacing), level);
-  }
-  // Steps along rays are 2^level level-0 voxels long on level `level`.
-  double levelStep(double step) const { return step * double(uint64_t(1) << level); }
+      : levelFrame(f.levelZeroDims(), f.header().spacing, f.level()), setup(std::move(s)) {}
 
   // Composites the tile at (tx, ty) into the image, reading voxels of type T. With a
   // mask, only the pixels it marks cast rays and are written.
@@ -321,14 +306,18 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   setupStats_.selectionNote = m.scene->note();
   setupStats_.blocks = m.scene->selectedBlocks();
   setupStats_.projectedBlocks = m.scene->blocks().size();
-  std::vector<uint32_t> all(m.scene->blocks().size());
-  std::iota(all.begin(), all.end(), 0u);
-  setupStats_.sceneBytes = uint64_t(m.scene->bricksOf(all).size()) * m.scene->cache().brickBytes();
   setupStats_.cache = m.scene->cache().stats();
   setupStats_.openSeconds = since(start);
 }
 
 Renderer::~Renderer() = default;
+
+uint64_t Renderer::sceneBytes() const {
+  const BlockScene& scene = *impl_->scene;
+  std::vector<uint32_t> all(scene.blocks().size());
+  std::iota(all.begin(), all.end(), 0u);
+  return uint64_t(scene.bricksOf(all).size()) * scene.cache().brickBytes();
+}
 
 Image Renderer::render(const FrameOptions& frame, FrameStats* stats) {
   Image image;
@@ -343,8 +332,8 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
   FrameStats& st = stats ? *stats : local;
   st = FrameStats{};
   frame.rays.validate();
-  const ViewGrid grid = m.viewGrid(frame.camera);
-  const Classifier classify(m.setup.transferFunction, m.levelStep(frame.camera.step));
+  const ViewGrid grid = m.levelFrame.viewGrid(frame.camera);
+  const Classifier classify(m.setup.transferFunction, m.levelFrame.step(frame.camera.step));
   FrameContext ctx;
   ctx.grid = &grid;
   ctx.classify = &classify;
@@ -353,7 +342,7 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     frame.lighting.validate();
     const auto t = Clock::now();
     shading.emplace(frame.lighting, grid.towardsViewer, grid.viewFromVolumeGradient,
-                    glm::vec3(1.0 / m.levelSpacing),
+                    glm::vec3(1.0 / m.levelFrame.levelSpacing),
                     frame.exactShading ? ShadingEvaluation::kExact : ShadingEvaluation::kTable);
     st.shadingSeconds = since(t);
     ctx.shading = &*shading;

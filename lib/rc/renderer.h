@@ -117,9 +117,6 @@ struct SetupStats {
   std::string selectionNote;     // which selection, and why
   uint64_t blocks = 0;           // blocks of the selection meeting the subvolume
   uint64_t projectedBlocks = 0;  // the same, split to brick size: what frames project
-  // The padded bricks of every projected block, without gradients: what the cache
-  // holds once a turntable has seen them all.
-  uint64_t sceneBytes = 0;
 };
 
 class Renderer {
@@ -134,6 +131,9 @@ class Renderer {
   // then allocates nothing per frame). Not to be called concurrently on one Renderer.
   void render(const FrameOptions& frame, Image& image, FrameStats* stats = nullptr);
   const SetupStats& setupStats() const { return setupStats_; }
+  // The padded bricks of every projected block, without gradients: what the cache
+  // holds once a turntable has seen them all. One pass over the blocks.
+  uint64_t sceneBytes() const;
 
  private:
   struct Impl;

@@ -85,13 +85,13 @@ TmSetup tmSetup(const RenderOptions& o, const RenderSetup& setup) {
 // frame's path as soon as it is drawn (atomically: a reader sees one whole image),
 // from two levels above `chosen` (or the coarsest) down to the one above it.
 std::vector<RunFigures::Refinement> renderPreviews(const RenderOptions& o,
-                                                   const format::OctvFile& file, int chosen,
+                                                   const format::OctvFile& file,
+                                                   const RenderSetup& full, int chosen,
                                                    const FrameOptions& frame,
                                                    std::chrono::steady_clock::time_point t0,
                                                    const RenderConsole& console) {
   std::vector<RunFigures::Refinement> done;
   const int first = std::min(file.levelCount() - 1, chosen + 2);
-  const RenderSetup full = renderSetup(o, file.header());
   Image rendered, img;
   for (int k = first; k > chosen; --k) {
     const RenderSetup setup = setupForLevel(file, full, k);
@@ -155,40 +155,42 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   // One of two renderers; the frame loop below is the same for both.
   std::unique_ptr<Renderer> rc;
   std::unique_ptr<TmRenderer> tmr;
+  const auto rcOfLevel = [&](int k) {
+    return std::make_unique<Renderer>(file->levelOf(k), setupForLevel(*file, fullSetup, k));
+  };
   if (tm) {
     tmr = std::make_unique<TmRenderer>(file->levelOf(lod.level),
                                        tmSetup(o, setupForLevel(*file, fullSetup, lod.level)));
   } else {
-    rc = std::make_unique<Renderer>(file->levelOf(lod.level),
-                                    setupForLevel(*file, fullSetup, lod.level));
+    rc = rcOfLevel(lod.level);
     // Progressive frames draw the level the brick budget holds whole (exact frames
     // stream any level through any budget, the same image whatever the budget).
     const uint64_t budget = fullSetup.memoryBudget ? fullSetup.memoryBudget : defaultMemoryBudget();
-    while (o.progressive && lod.level + 1 < file->levelCount() &&
-           rc->setupStats().sceneBytes > budget) {
+    while (o.progressive && lod.level + 1 < file->levelCount()) {
+      const uint64_t bytes = rc->sceneBytes();
+      if (bytes <= budget) break;
       if (!o.quiet)
         console.tell("level " + std::to_string(lod.level) + "'s bricks (" +
-                     std::to_string(rc->setupStats().sceneBytes >> 20) +
-                     " MiB) exceed the memory budget (" + std::to_string(budget >> 20) +
-                     " MiB): frames draw level " + std::to_string(lod.level + 1));
+                     std::to_string(bytes >> 20) + " MiB) exceed the memory budget (" +
+                     std::to_string(budget >> 20) + " MiB): frames draw level " +
+                     std::to_string(lod.level + 1));
       ++lod.level;
       lod.voxelPixels *= 2;
-      rc = std::make_unique<Renderer>(file->levelOf(lod.level),
-                                      setupForLevel(*file, fullSetup, lod.level));
+      rc = rcOfLevel(lod.level);
     }
   }
   const format::OctvFile& level = file->levelOf(lod.level);
-  const RenderSetup setup = setupForLevel(*file, fullSetup, lod.level);
 
   RunFigures run;
-  if (o.progressive) run.refinements = renderPreviews(o, *file, lod.level, frame, t0, console);
+  if (o.progressive)
+    run.refinements = renderPreviews(o, *file, fullSetup, lod.level, frame, t0, console);
   const SetupStats& ss = tm ? tmr->setupStats() : rc->setupStats();
   if (!o.quiet)
     if (const auto remark = selectionRemark(ss, o.stats)) console.tell(*remark);
   // The accuracy yardstick: the whole-volume raycaster with the same settings.
   std::unique_ptr<Renderer> reference;
   if (o.compareReference || (tm && o.stats)) {
-    RenderSetup rs = setup;
+    RenderSetup rs = setupForLevel(*file, fullSetup, lod.level);
     rs.method = RcMethod::kReference;
     reference = std::make_unique<Renderer>(level, rs);
   }

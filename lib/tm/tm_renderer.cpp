@@ -38,11 +38,7 @@ struct DrawJob {
 const char* tmMethodName(TmMethod m) { return m == TmMethod::kTemplate ? "tm" : "tm-brute"; }
 
 struct TmRenderer::Impl {
-  // Level 0's dims and spacing (the camera's frame of reference), and the level drawn.
-  const glm::u32vec3 dims;
-  const glm::dvec3 levelSpacing;  // the drawn level's spacing
-  const glm::dvec3 spacing;
-  const int level;
+  const LevelFrame levelFrame;  // level 0's dims and spacing, and the level drawn
   TmSetup setup;
   std::unique_ptr<BlockScene> scene;
   // Host copies of the textures, one per block, made when a frame first draws it.
@@ -61,18 +57,7 @@ struct TmRenderer::Impl {
   std::vector<DrawJob> jobs;
 
   Impl(const format::OctvFile& f, TmSetup s)
-      : dims(f.levelZeroDims()),
-        levelSpacing(f.header().spacing[0], f.header().spacing[1], f.header().spacing[2]),
-        spacing(levelSpacing / double(uint64_t(1) << f.level())),
-        level(f.level()),
-        setup(std::move(s)) {}
-
-  // The frame's grid in the volume coordinates of the level this renderer draws.
-  ViewGrid viewGrid(const CameraSpec& camera) const {
-    return levelGrid(makeViewGrid(camera, dims, spacing), level);
-  }
-  // Steps along rays are 2^level level-0 voxels long on level `level`.
-  double levelStep(double step) const { return step * double(uint64_t(1) << level); }
+      : levelFrame(f.levelZeroDims(), f.header().spacing, f.level()), setup(std::move(s)) {}
 
   glm::ivec3 textureDims(size_t i) const {
     const int s = 1 << scene->blocks()[i].log2Size;
@@ -200,13 +185,13 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   st = TmFrameStats{};
   if (frame.mip) throw UsageError("--mip is drawn by the raycaster only; use --method rc");
   if (frame.shading) frame.lighting.validate();
-  const ViewGrid grid = m.viewGrid(frame.camera);
+  const ViewGrid grid = m.levelFrame.viewGrid(frame.camera);
 
   // Classification is per transfer function and slice spacing, not per view. Value
   // textures do not depend on either: only the shader's table changes.
   if (m.classifiedStep != frame.camera.step) {
-    m.classifier =
-        std::make_unique<Classifier>(m.setup.transferFunction, m.levelStep(frame.camera.step));
+    m.classifier = std::make_unique<Classifier>(m.setup.transferFunction,
+                                                m.levelFrame.step(frame.camera.step));
     m.classifiedStep = frame.camera.step;
     const bool post = m.setup.textureFormat == TextureFormat::kValue;
     if (!post || m.generation == 0) ++m.generation;

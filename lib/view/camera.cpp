@@ -142,4 +142,17 @@ ViewGrid levelGrid(const ViewGrid& grid, int level) {
   return g;
 }
 
+LevelFrame::LevelFrame(const glm::u32vec3& levelZeroDims, const double levelSpacingXyz[3],
+                       int levelIndex)
+    : dims(levelZeroDims),
+      levelSpacing(levelSpacingXyz[0], levelSpacingXyz[1], levelSpacingXyz[2]),
+      level(levelIndex),
+      scale(double(uint64_t(1) << levelIndex)) {
+  spacing = levelSpacing / scale;  // exact: a power of two
+}
+
+ViewGrid LevelFrame::viewGrid(const CameraSpec& camera) const {
+  return levelGrid(makeViewGrid(camera, dims, spacing), level);
+}
+
 }  // namespace octvol

@@ -72,4 +72,22 @@ ViewGrid sparserGrid(const ViewGrid& grid, double pixels);
 // were; level 0 gives `grid` back.
 ViewGrid levelGrid(const ViewGrid& grid, int level);
 
+// Where a renderer of one level of the pyramid stands: level 0's dims (the camera's
+// frame of reference), the drawn level's spacing (2^level times level 0's) and the
+// level. Both renderers make their frames' grids and step lengths through it.
+struct LevelFrame {
+  LevelFrame(const glm::u32vec3& levelZeroDims, const double levelSpacing[3], int level);
+
+  // The frame's grid in the volume coordinates of the drawn level.
+  ViewGrid viewGrid(const CameraSpec& camera) const;
+  // A step of `step` voxels of the drawn level, in level-0 voxels (opacity correction).
+  double step(double step) const { return step * scale; }
+
+  glm::u32vec3 dims;        // level 0's
+  glm::dvec3 spacing;       // level 0's
+  glm::dvec3 levelSpacing;  // the drawn level's
+  int level = 0;
+  double scale = 1;  // 2^level
+};
+
 }  // namespace octvol

@@ -22,7 +22,7 @@ struct StopSignal {
 constexpr StopSignal kStopSignals[] = {
     {SIGINT, "SIGINT"},   {SIGTERM, "SIGTERM"}, {SIGHUP, "SIGHUP"},   {SIGQUIT, "SIGQUIT"},
     {SIGUSR1, "SIGUSR1"}, {SIGUSR2, "SIGUSR2"}, {SIGALRM, "SIGALRM"}, {SIGVTALRM, "SIGVTALRM"},
-    {SIGPROF, "SIGPROF"}, {SIGXCPU, "SIGXCPU"}, {SIGXFSZ, "SIGXFSZ"}};
+    {SIGPROF, "SIGPROF"}, {SIGXCPU, "SIGXCPU"}};
 
 char gToolName[64] = "octvol";  // set once by runTool(), read by the handler
 
@@ -50,8 +50,7 @@ void onSignal(int sig) {
 }  // namespace
 
 void removeOutputsOnSignal() {
-  for (const StopSignal& s : kStopSignals)
-    if (s.number != SIGXFSZ) std::signal(s.number, onSignal);
+  for (const StopSignal& s : kStopSignals) std::signal(s.number, onSignal);
   // Past a file-size limit a write then fails with EFBIG, reported as an I/O error
   // (exit 4) with the outputs removed, instead of a silent kill.
   std::signal(SIGXFSZ, SIG_IGN);
