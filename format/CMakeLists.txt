@@ -5,6 +5,7 @@ add_library(octvol_format STATIC
   hdf5_util.cpp
   mapped_file.cpp
   reader.cpp
+  run_files.cpp
   version.cpp
   voxel_type.cpp
   writer.cpp

@@ -65,13 +65,36 @@ bool parseNumber(std::string_view s, long long& value) {
   return true;
 }
 
-// Removes the temporaries ".<filename>.tmp-<pid>-<n>" in `dir` whose process no longer
-// exists: SIGKILL or a power cut leaves them, and nothing else would ever remove them.
-// A pid that exists (or that we may not signal) may still be writing: its file stays.
+// The longest file name Linux file systems take (NAME_MAX), and the most a temporary's
+// name adds to the stem: "-<pid>-<counter>", two 10-digit numbers.
+constexpr size_t kMaxNameBytes = 255;
+constexpr size_t kSuffixBytes = 22;
+
+// ".<filename>.tmp-", the start of every temporary of `filename`. A name so long that
+// the temporary's would pass NAME_MAX keeps its first bytes and gains a hash of the
+// whole, so two long names that start alike still get temporaries of their own.
+std::string temporaryStem(const std::string& filename) {
+  if (1 + filename.size() + 5 + kSuffixBytes <= kMaxNameBytes) return "." + filename + ".tmp-";
+  uint64_t hash = 14695981039346656037ull;  // FNV-1a
+  for (unsigned char c : filename) hash = (hash ^ c) * 1099511628211ull;
+  char hex[17];
+  std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(hash));
+  size_t keep = kMaxNameBytes - kSuffixBytes - std::strlen(".~.tmp-") - 16;
+  // Cut between characters, not inside a UTF-8 sequence.
+  while (keep > 0 && (static_cast<unsigned char>(filename[keep]) & 0xC0) == 0x80) --keep;
+  std::string shortened = ".";
+  shortened.append(filename, 0, keep);
+  shortened.append("~").append(hex).append(".tmp-");
+  return shortened;
+}
+
+// Removes the temporaries "<stem><pid>-<n>" of `filename` in `dir` whose process no
+// longer exists: SIGKILL or a power cut leaves them, and nothing else would ever remove
+// them. A pid that exists (or that we may not signal) may still be writing: it stays.
 std::vector<std::string> removeStaleTemporaries(const std::filesystem::path& dir,
                                                 const std::string& filename) {
   std::vector<std::string> removed;
-  const std::string prefix = "." + filename + ".tmp-";
+  const std::string prefix = temporaryStem(filename);
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
@@ -115,11 +138,15 @@ bool renameNoReplace(const std::string& from, const std::string& to) {
 
 }  // namespace
 
-AtomicOutput::AtomicOutput(const std::string& target, bool overwrite)
-    : target_(target), overwrite_(overwrite) {
+AtomicOutput::Target AtomicOutput::checkTarget(const std::string& target, bool overwrite) {
   namespace fs = std::filesystem;
+  Target result;
   fs::path t(target);
   if (t.filename().empty()) throw IoError("output path " + target + " names a folder, not a file");
+  if (t.filename().string().size() > kMaxNameBytes)
+    throw IoError("output name " + t.filename().string().substr(0, 40) + "... is " +
+                  std::to_string(t.filename().string().size()) +
+                  " bytes long; file systems allow at most 255: choose a shorter name");
   std::error_code ec;
   if (fs::is_symlink(fs::symlink_status(t, ec))) {
     // Written through: the file the link names is replaced, and the link stays.
@@ -129,8 +156,8 @@ AtomicOutput::AtomicOutput(const std::string& target, bool overwrite)
                     " is a symbolic link to a file that does not exist; remove the link or "
                     "name the file itself");
     t = resolved;
-    target_ = resolved.string();
   }
+  result.path = t.string();
   auto status = fs::status(t, ec);
   if (fs::exists(status)) {
     if (fs::is_directory(status)) throw IoError("output path " + target + " is a folder");
@@ -139,7 +166,7 @@ AtomicOutput::AtomicOutput(const std::string& target, bool overwrite)
                     ", not a regular file: it is never replaced, --force or not; name a file");
     if (!overwrite) throw IoError("output " + target + " exists; pass --force to replace it");
     struct stat st {};
-    if (::stat(t.c_str(), &st) == 0) replacedMode_ = int(st.st_mode & 07777);
+    if (::stat(t.c_str(), &st) == 0) result.replacedMode = int(st.st_mode & 07777);
   }
   fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
   if (!fs::is_directory(dir, ec))
@@ -148,10 +175,19 @@ AtomicOutput::AtomicOutput(const std::string& target, bool overwrite)
                                        : "folder " + dir.string() + " does not exist"));
   if (::access(dir.c_str(), W_OK) != 0)
     throw IoError("cannot write " + target + ": folder " + dir.string() + " is not writable");
+  return result;
+}
+
+AtomicOutput::AtomicOutput(const std::string& target, bool overwrite) : overwrite_(overwrite) {
+  namespace fs = std::filesystem;
+  const Target checked = checkTarget(target, overwrite);
+  target_ = checked.path;
+  replacedMode_ = checked.replacedMode;
+  const fs::path t(target_);
+  const fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
   stale_ = removeStaleTemporaries(dir, t.filename().string());
-  std::string name = ".";
-  name += t.filename().string();
-  name += ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(gCounter++);
+  const std::string name = temporaryStem(t.filename().string()) + std::to_string(::getpid()) + "-" +
+                           std::to_string(gCounter++);
   temp_ = (dir / name).string();
   slot_ = claimSlot(temp_);
 }

@@ -1,8 +1,9 @@
 // Atomic replacement of an output file: write beside the target, then rename.
 //
 // The temporary is named ".<target>.tmp-<pid>-<n>" in the target's folder, so the
-// rename never crosses a file system. commit() fsyncs the temporary, renames it
-// over the target and fsyncs the folder; until then the target is untouched. The
+// rename never crosses a file system (a target name so long that this would pass the
+// 255-byte limit keeps its first 210 bytes and a hash of the whole). commit() fsyncs the temporary,
+// renames it over the target and fsyncs the folder; until then the target is untouched. The
 // destructor removes an uncommitted temporary, and removeAllPendingOutputs() (safe
 // in a signal handler) removes every temporary still pending in this process, so
 // an interrupted run leaves neither a partial target nor a stray temporary.
@@ -29,6 +30,15 @@ class AtomicOutput {
   ~AtomicOutput();
   AtomicOutput(const AtomicOutput&) = delete;
   AtomicOutput& operator=(const AtomicOutput&) = delete;
+
+  // The constructor's checks of `target`, alone: creates and removes nothing. Returns
+  // the file that would be written (a link's target) and the permission bits of the
+  // file it would replace (-1: none).
+  struct Target {
+    std::string path;
+    int replacedMode = -1;
+  };
+  static Target checkTarget(const std::string& target, bool overwrite);
 
   const std::string& tempPath() const { return temp_; }
   const std::string& target() const { return target_; }  // a link's target, resolved

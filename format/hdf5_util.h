@@ -20,11 +20,18 @@ void quietErrors();
 // The current HDF5 error stack as one line, innermost message last; empty if none.
 std::string errorStack();
 
-// Throws E(what + ": " + stack) when status < 0.
+// The errno of a refused system call that HDF5's stack reports, or 0.
+int systemErrorIn(const std::string& stack);
+// "what: <strerror(err)>", with what to do for a full disk or a file-size limit.
+std::string systemErrorMessage(const std::string& what, int err);
+
+// Throws E(what + ": " + stack) when status < 0; IoError(what + ": " + the system's
+// reason) when the cause was a refused read or write (a full disk is not damage).
 template <class E = FormatError>
 inline void check(herr_t status, const std::string& what) {
   if (status < 0) {
     const std::string stack = errorStack();  // reading it clears it
+    if (const int err = systemErrorIn(stack)) throw IoError(systemErrorMessage(what, err));
     throw E(what + (stack.empty() ? "" : ": " + stack));
   }
 }
@@ -51,6 +58,9 @@ class Handle {
     if (id_ >= 0 && closer_) closer_(id_);
     id_ = -1;
   }
+  // Gives the id up without closing it (to close it oneself and check the result: a
+  // failed H5Fclose must not be followed by a second one, which HDF5 1.10 does not survive).
+  hid_t release() { return std::exchange(id_, -1); }
   hid_t get() const { return id_; }
   operator hid_t() const { return id_; }
   bool valid() const { return id_ >= 0; }
@@ -65,6 +75,7 @@ template <class E = FormatError>
 inline Handle own(hid_t id, Handle::Closer closer, const std::string& what) {
   if (id < 0) {
     const std::string stack = errorStack();  // reading it clears it
+    if (const int err = systemErrorIn(stack)) throw IoError(systemErrorMessage(what, err));
     throw E(what + (stack.empty() ? "" : ": " + stack));
   }
   return Handle(id, closer);

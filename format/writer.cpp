@@ -465,9 +465,9 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   }
 
   for (WriterLevel& lv : m.levels) lv.voxels.reset();
-  h5::check<IoError>(H5Fclose(m.file.get()), "cannot close " + m.out.tempPath());
-  // The handle is closed; forget it without closing twice.
-  m.file = h5::Handle();
+  // Closed once, whatever the outcome: after a failed close (a full disk) the id is
+  // not valid for a second H5Fclose.
+  h5::check<IoError>(H5Fclose(m.file.release()), "cannot close " + m.out.tempPath());
 
   struct stat st {};
   if (::stat(m.out.tempPath().c_str(), &st) != 0)

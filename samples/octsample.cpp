@@ -22,6 +22,7 @@
 #include "common/tool_main.h"
 #include "format/atomic_output.h"
 #include "format/error.h"
+#include "format/run_files.h"
 #include "samples/generators.h"
 #include "samples/octsample_commands.h"
 
@@ -34,6 +35,7 @@ struct Options {
   SampleSpec spec;
   std::string output;
   bool quiet = false;
+  bool force = false;  // replace an existing output
 };
 
 enum class OutputFormat { kRaw, kNifti, kNiftiGz };
@@ -95,7 +97,7 @@ std::array<char, 352> niftiHeader(const SampleSpec& spec) {
 // path by commit(); dropped without commit (an error), the temporary is removed.
 class OutputFile {
  public:
-  OutputFile(const std::string& path, bool gzip) : atomic_(path, /*overwrite=*/true) {
+  OutputFile(const std::string& path, bool gzip, bool overwrite) : atomic_(path, overwrite) {
     const std::string& tmp = atomic_.tempPath();
     fd_ = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
     if (fd_ < 0) fail("cannot create " + tmp, errno);
@@ -176,7 +178,9 @@ void writeSample(const Options& options) {
   std::array<char, 352> header{};
   if (format != OutputFormat::kRaw) header = niftiHeader(spec);
 
-  OutputFile out(options.output, format == OutputFormat::kNiftiGz);
+  format::RunFiles files(options.force);
+  files.addOutput(options.output, "-o");
+  OutputFile out(options.output, format == OutputFormat::kNiftiGz, options.force);
   if (format != OutputFormat::kRaw) out.write(header.data(), header.size());
 
   // Slabs of up to 32 slices and about 64 MiB bound the memory for any volume. Two
@@ -204,7 +208,6 @@ void writeSample(const Options& options) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  tools::removeOutputsOnSignal();
   if (argc > 1 && std::string_view(argv[1]) == "truth") return runTruth(argc - 1, argv + 1);
   CLI::App app{
       "Writes a synthetic volume as a raw or NIfTI-1 file.\n"
@@ -230,6 +233,7 @@ int main(int argc, char** argv) {
   app.add_option("--dims", dimsText, "size in voxels as X,Y,Z (default: the kind's own)");
   app.add_flag("--float", float32, "write float32 values in [0, 1] instead of uint8");
   app.add_option("--seed", seed, "picks the vessel tree (default 1)");
+  app.add_flag("-f,--force", options.force, "replace OUTPUT if it exists");
   app.add_flag("-q,--quiet", options.quiet, "print nothing on success");
   try {
     app.parse(argc, argv);
@@ -237,7 +241,7 @@ int main(int argc, char** argv) {
     return octvol::tools::commandLineRefused("octsample", app, e);
   }
 
-  try {
+  return tools::runTool("octsample", [&] {
     const auto kind = parseSampleKind(kindName);
     if (!kind) {
       throw UsageError("unknown sample kind '" + kindName +
@@ -253,9 +257,6 @@ int main(int argc, char** argv) {
       std::printf("%s %ux%ux%u %s -> %s\n", sampleKindName(*kind), d.x, d.y, d.z,
                   float32 ? "float32" : "uint8", options.output.c_str());
     }
-  } catch (const std::exception& e) {  // our Errors, and bad_alloc for a slab too big
-    std::fprintf(stderr, "octsample: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }

@@ -7,6 +7,7 @@
 #include "common/number_list.h"
 #include "common/tool_main.h"
 #include "format/error.h"
+#include "format/run_files.h"
 #include "lib/image/image.h"
 #include "samples/analytic_truth.h"
 #include "samples/octsample_commands.h"
@@ -19,7 +20,7 @@ struct TruthArgs {
   std::string kind, output, size = "512x512", dims, type = "uint8", preset, tf;
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, depthCue = 0;
   int supersample = 1;
-  bool noShading = false, quiet = false;
+  bool noShading = false, quiet = false, force = false;
 };
 
 TruthOptions optionsFrom(const TruthArgs& a) {
@@ -98,26 +99,27 @@ int runTruth(int argc, char** argv) {
   app.add_option("--tf", a.tf, "transfer function file, over stored values");
   app.add_flag("--no-shading", a.noShading, "classify only, no lighting");
   app.add_option("--depth-cue", a.depthCue, "darken with depth, 0..1")->capture_default_str();
+  app.add_flag("-f,--force", a.force, "replace OUTPUT if it exists");
   app.add_flag("-q,--quiet", a.quiet, "print nothing on success");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return octvol::tools::commandLineRefused("octsample", app, e);
   }
-  try {
+  return tools::runTool("octsample truth", [&] {
     const TruthOptions o = optionsFrom(a);
-    writeImage(renderMarschnerLobbTruth(o), a.output);
+    format::RunFiles files(a.force);
+    files.addInput(a.tf, "the --tf transfer function");
+    files.addOutput(a.output, "-o");
+    writeImage(renderMarschnerLobbTruth(o), a.output, {.overwrite = a.force});
     if (!a.quiet) {
       const glm::u32vec3 d = o.volume.dims;
       std::printf("%s truth for %ux%ux%u %s, %ux%u x%d, step %g -> %s\n",
                   sampleKindName(o.volume.kind), d.x, d.y, d.z, a.type.c_str(), o.camera.width,
                   o.camera.height, o.supersample, o.camera.step, a.output.c_str());
     }
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "octsample truth: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+    return 0;
+  });
 }
 
 }  // namespace octvol::samples

@@ -10,6 +10,7 @@
 
 #include "format/error.h"
 #include "format/reader.h"
+#include "format/run_files.h"
 #include "lib/image/downsample.h"
 #include "lib/image/image.h"
 #include "lib/image/metrics.h"
@@ -105,7 +106,9 @@ std::vector<RunFigures::Refinement> renderPreviews(const RenderOptions& o,
     }
     if (o.supersample > 1) img = downsample(rendered, o.supersample);
     const std::string path = framePath(o.output, 0, o.frames);
-    writeImage(img, path);
+    // The first preview creates the file (or replaces it with --force); each later
+    // image replaces this run's own.
+    writeImage(img, path, {.overwrite = o.force || !done.empty()});
     const double at = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     done.push_back({k, at});
     if (!o.quiet)
@@ -119,8 +122,17 @@ std::vector<RunFigures::Refinement> renderPreviews(const RenderOptions& o,
 
 void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   OCTVOL_CHECK(o.frames >= 1 && o.supersample >= 1 && o.supersample <= 8);
-  // Paths written at the end are checked now, so that a bad one costs no rendering.
-  if (!o.statsJson.empty()) checkWritable(o.statsJson, "--stats-json");
+  // Every file the run writes is checked now, against the files it reads and each
+  // other, so that a bad one costs no rendering and no output destroys an input.
+  checkImageExtension(o.output);
+  format::RunFiles files(o.force);
+  files.addInput(o.file, "the volume rendered");
+  files.addInput(o.compare, "the --compare image");
+  files.addInput(o.transferFunctionFile, "the --tf transfer function");
+  for (int f = 0; f < o.frames; ++f)
+    files.addOutput(framePath(o.output, f, o.frames),
+                    o.frames > 1 ? "-o (frame " + std::to_string(f) + ")" : std::string("-o"));
+  if (!o.statsJson.empty()) files.addOutput(o.statsJson, "--stats-json");
   if (console.progress) console.progress->framesDone(0, o.frames);
   std::unique_ptr<tbb::global_control> threads;
   if (o.threads > 0)
@@ -146,8 +158,6 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   const int n = o.supersample;
   FrameOptions frame = o.frame;
   frame.camera = supersampledCamera(o.frame.camera, n);
-  // Checked before the (possibly long) setup.
-  checkImageExtension(o.output);
   // Every frame draws one level of the pyramid (the same one: see level_of_detail.h).
   LodChoice lod = chooseLevel(*file, frame.camera, o.lod);
   const int ruleLevel = lod.level;
@@ -198,7 +208,12 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   FrameReport report(console, o.stats && !o.quiet);
   // Frame f's file is encoded and written on the writer's thread while frame f+1
   // renders; the progress display hears of a frame once its file is complete.
-  FrameWriter writer(kFramesInFlight);
+  // Frame 0's file is this run's own once a preview has written it.
+  const std::string firstPath = framePath(o.output, 0, o.frames);
+  const bool previewed = !run.refinements.empty();
+  FrameWriter writer(kFramesInFlight, [&](const Image& image, const std::string& path) {
+    writeImage(image, path, {.overwrite = o.force || (previewed && path == firstPath)});
+  });
   int reported = 0;
   auto reportWritten = [&](int written) {
     while (console.progress && reported < written)
@@ -276,7 +291,8 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
     report.printSetup(run, ss);
     report.printWriting(run, o.frames);
   }
-  if (!o.statsJson.empty()) writeTextAtomically(o.statsJson, report.json(run, ss).dump(2) + "\n");
+  if (!o.statsJson.empty())
+    writeTextAtomically(o.statsJson, report.json(run, ss).dump(2) + "\n", o.force);
 }
 
 }  // namespace octvol

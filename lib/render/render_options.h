@@ -65,6 +65,7 @@ struct RenderOptions {
   bool compareReference = false;
   bool stats = false;     // print the time split and counts of each frame and the setup
   std::string statsJson;  // write the statistics here as JSON; empty: none
+  bool force = false;     // replace existing output files (images, --stats-json)
   int threads = 0;        // worker threads; 0: every core
   bool quiet = false;     // print nothing (errors are the caller's)
 };

@@ -7,16 +7,8 @@
 
 namespace octvol {
 
-void checkWritable(const std::string& path, const std::string& flag) {
-  try {
-    format::AtomicOutput probe(path, true);  // checks the folder; creates nothing
-  } catch (const IoError& e) {
-    throw IoError(flag + ": " + e.what());
-  }
-}
-
-void writeTextAtomically(const std::string& path, const std::string& text) {
-  format::AtomicOutput out(path, true);
+void writeTextAtomically(const std::string& path, const std::string& text, bool overwrite) {
+  format::AtomicOutput out(path, overwrite);
   {
     std::ofstream f(out.tempPath(), std::ios::binary | std::ios::trunc);
     f << text;

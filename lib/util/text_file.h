@@ -1,15 +1,13 @@
-// Small text outputs of a run (a --stats-json file): checked before the work starts,
-// written atomically after it.
+// Small text outputs of a run (a --stats-json file), written atomically after the
+// work; declared with the run's other files (format::RunFiles) before it starts.
 #pragma once
 
 #include <string>
 
 namespace octvol {
 
-// Throws IoError naming `flag` if `path`'s folder does not exist or is not writable,
-// or `path` is a folder.
-void checkWritable(const std::string& path, const std::string& flag);
-// Writes `text` to `path` through a temporary beside it, replacing any old file.
-void writeTextAtomically(const std::string& path, const std::string& text);
+// Writes `text` to `path` through a temporary beside it; an existing file is
+// replaced only with `overwrite`. Throws IoError.
+void writeTextAtomically(const std::string& path, const std::string& text, bool overwrite);
 
 }  // namespace octvol

@@ -221,7 +221,7 @@ TEST(BadCommandLines, EveryCommandsHelpListsTheExitCodes) {
     SCOPED_TRACE(helps[i][0] + " " + helps[i][1]);
     EXPECT_EQ(runs[i].exitCode, 0) << runs[i].out;
     for (const char* code : {"Exit codes", "0 success", "1 bad command line", "2 unusable input",
-                             "3 damaged", "4 I/O error", "5 internal error"})
+                             "3 damaged", "4 I/O error or out of memory", "5 internal error"})
       EXPECT_NE(runs[i].out.find(code), std::string::npos) << code << " in: " << runs[i].out;
   }
 }

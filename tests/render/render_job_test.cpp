@@ -202,6 +202,7 @@ TEST_F(RenderJob, TurntableFilesAreThoseOfSingleFrameRuns) {
     one.frame.camera.azimuthDeg = o.frame.camera.azimuthDeg + 72.0 * f;
     one.output = out("one.png");
     one.statsJson.clear();
+    one.force = true;  // one.png is this loop's own, rewritten each time
     renderFrames(one);
     char name[32];
     std::snprintf(name, sizeof name, "t_%04d.png", f);
@@ -209,8 +210,9 @@ TEST_F(RenderJob, TurntableFilesAreThoseOfSingleFrameRuns) {
   }
 }
 
-// Frame 2's path is a folder: the run throws the IoError the synchronous loop threw,
-// after frames 0 and 1 are complete, with no later frame, temporary or stats file.
+// Frame 2's path is a folder: the run throws an IoError naming it before any frame
+// renders, with no frame, temporary or stats file written. (A write that fails while
+// the frames render is FrameWriter's: frame_writer_test.cpp.)
 TEST_F(RenderJob, AFrameThatCannotBeWrittenEndsTheRunWithItsErrorAndNoTemporary) {
   fs::create_directory(out("t_0002.png"));
   RenderOptions o;
@@ -228,12 +230,10 @@ TEST_F(RenderJob, AFrameThatCannotBeWrittenEndsTheRunWithItsErrorAndNoTemporary)
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find("t_0002.png"), std::string::npos) << e.what();
   }
-  EXPECT_EQ(entries(dir_.path() / "out"),
-            (std::vector<std::string>{"t_0000.png", "t_0001.png", "t_0002.png"}));
+  EXPECT_EQ(entries(dir_.path() / "out"), (std::vector<std::string>{"t_0002.png"}));
   EXPECT_TRUE(fs::is_directory(out("t_0002.png")));
   EXPECT_FALSE(fs::exists(o.statsJson));
-  ASSERT_FALSE(progress.done.empty());
-  EXPECT_EQ(progress.done.back(), std::make_pair(2, 6)) << "frames written before the error";
+  EXPECT_TRUE(progress.done.empty()) << "no frame was rendered";
 }
 
 // An error in the frame loop (here the progress display's) while the writer holds a

@@ -337,12 +337,18 @@ TEST(Generators, OctsampleWritesRawAndNifti) {
 TEST(Generators, OctsampleFailsCleanly) {
   test::TempDir dir;
   const std::string out = dir.file("x.raw");
-  for (const std::string& args :
-       {"bogus -o " + out, "knot --dims 0,4,4 -o " + out, "knot --dims 4,4 -o " + out,
-        "knot --dims 4,a,4 -o " + out, "knot -o " + dir.file("x.bin"),
-        "knot -o " + dir.file("missing") + "/x.raw"}) {
+  // Bad command lines exit 1; a folder that does not exist is an I/O error (4), as
+  // for octbuild and octrender.
+  for (const auto& [args, code] :
+       std::vector<std::pair<std::string, int>>{{"bogus -o " + out, 1},
+                                                {"knot --dims 0,4,4 -o " + out, 1},
+                                                {"knot --dims 4,4 -o " + out, 1},
+                                                {"knot --dims 4,a,4 -o " + out, 1},
+                                                {"knot -o " + dir.file("x.bin"), 1},
+                                                {"knot -o " + dir.file("missing") + "/x.raw", 4},
+                                                {"knot -o -", 1}}) {
     const test::RunResult r = test::run(test::tool("octsample") + " " + args);
-    EXPECT_EQ(r.exitCode, 1) << args << ": " << r.out;
+    EXPECT_EQ(r.exitCode, code) << args << ": " << r.out;
     EXPECT_NE(r.out.find("octsample: "), std::string::npos) << args << ": " << r.out;
   }
   // Nothing left behind, not even a temporary file.

@@ -195,19 +195,16 @@ TEST_F(OctrenderCli, TurntableWritesOneNumberedFilePerFrameOfTheGivenSize) {
   EXPECT_NE(test::readFile(at("turn_0000.png")), test::readFile(at("turn_0001.png")));
 }
 
-// A frame after the first that cannot be written (its path is a folder) ends the run
-// as the synchronous loop did: the I/O exit code, a message naming the frame, the
-// frames before it complete, nothing after it, no temporary, no stats file.
+// A frame whose path cannot be written (here a folder) is refused before any frame
+// renders: the I/O exit code, a message naming the frame, no frame, no temporary, no
+// stats file. (A write that fails mid-run is FrameWriter's: tests/render.)
 TEST_F(OctrenderCli, ATurntableFrameThatCannotBeWrittenFailsWithTheIoExitCode) {
   fs::create_directory(out_ / "turn_0002.png");
   const std::string stats = tmp_.file("s.json");
   test::RunResult r = render("turn.png", "--frames 5 --size 24x16 --stats-json " + shq(stats));
   EXPECT_EQ(r.exitCode, 4) << r.out;
   EXPECT_NE(r.out.find("turn_0002.png"), std::string::npos) << r.out;
-  EXPECT_EQ(entries(out_),
-            (std::set<std::string>{"turn_0000.png", "turn_0001.png", "turn_0002.png"}));
-  for (const char* f : {"turn_0000.png", "turn_0001.png"})
-    EXPECT_EQ(pngSize(at(f)), std::make_pair(24u, 16u)) << f;
+  EXPECT_EQ(entries(out_), (std::set<std::string>{"turn_0002.png"}));
   EXPECT_FALSE(fs::exists(stats));
 }
 

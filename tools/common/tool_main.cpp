@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <exception>
 #include <new>
+#include <string_view>
 
 #include "format/atomic_output.h"
 #include "format/error.h"
@@ -74,7 +75,13 @@ int runTool(const char* tool, const std::function<int()>& body) {
   } catch (const IoError& e) {
     return fail(kExitIo, e.what());
   } catch (const std::bad_alloc&) {
-    return fail(kExitIo, "out of memory");
+    // Like a full disk, the system refused a resource the run needs: exit 4.
+    const bool renders = std::string_view(tool).substr(0, 9) == "octrender";
+    return fail(kExitIo, renders ? "out of memory: the system refused an allocation the frame "
+                                   "needed; free memory, or render less at once (a smaller "
+                                   "--size or --subvolume, a lower --memory)"
+                                 : "out of memory: the system refused an allocation the run "
+                                   "needed; free memory, or run it with fewer --threads");
   } catch (const Error& e) {
     return fail(kExitInternal, e.what());
   } catch (const std::exception& e) {

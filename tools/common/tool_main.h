@@ -13,13 +13,13 @@ enum ExitCode : int {
   kExitUsage = 1,     // bad flags or values
   kExitInput = 2,     // the input volume is unusable
   kExitFormat = 3,    // an .octv file is not ours, damaged or of an unknown version
-  kExitIo = 4,        // the system refused a read, write or rename
+  kExitIo = 4,        // the system refused a read, write, rename or memory
   kExitInternal = 5,  // a bug: please report it
 };
 
 inline constexpr const char* kExitCodeHelp =
     "Exit codes: 0 success, 1 bad command line, 2 unusable input volume,\n"
-    "3 damaged or unknown .octv file, 4 I/O error, 5 internal error.";
+    "3 damaged or unknown .octv file, 4 I/O error or out of memory, 5 internal error.";
 
 // Runs body; turns octvol's exceptions into "<tool>: error: <message>" and the exit
 // code above. Installs the handlers of removeOutputsOnSignal().

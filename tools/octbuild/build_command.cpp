@@ -3,11 +3,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "common/number_list.h"
 #include "common/progress_bar.h"
 #include "format/error.h"
+#include "format/run_files.h"
 #include "format/voxel_type.h"
 #include "lib/build/pyramid.h"
 #include "lib/util/peak_rss.h"
@@ -17,6 +19,14 @@
 namespace octvol::tools {
 
 namespace {
+
+// The file an input names: FILE of FILE.h5:/dataset, else the whole argument.
+std::string inputFileOf(const std::string& input) {
+  const size_t colon = input.find(":/");
+  if (colon != std::string::npos && std::filesystem::is_regular_file(input.substr(0, colon)))
+    return input.substr(0, colon);
+  return input;
+}
 
 glm::dvec3 parseSpacing(const std::string& text) {
   const auto v = readRealList(text);
@@ -179,7 +189,11 @@ int runBuild(const BuildArgs& a) {
   else
     throw UsageError("--nan '" + a.nan + "': expected reject or empty");
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
-  if (!a.statsJson.empty()) checkWritable(a.statsJson, "--stats-json");
+  // Every file the build writes, checked before any work against what it reads.
+  format::RunFiles files(a.force);
+  files.addInput(inputFileOf(a.input), "the input volume");
+  files.addOutput(a.output, "-o");
+  if (!a.statsJson.empty()) files.addOutput(a.statsJson, "--stats-json");
 
   RawParams raw;
   bool haveRaw = false;
@@ -210,7 +224,7 @@ int runBuild(const BuildArgs& a) {
       for (const std::string& t : r.staleTemporariesRemoved)
         std::fprintf(stderr, "octbuild: note: removed %s, left by an interrupted run\n", t.c_str());
     if (!a.statsJson.empty())
-      writeTextAtomically(a.statsJson, reportJson(r, a.input, a.output).dump(2) + "\n");
+      writeTextAtomically(a.statsJson, reportJson(r, a.input, a.output).dump(2) + "\n", a.force);
     if (!a.quiet) {
       const VolumeInfo& info = source->info();
       std::printf("wrote %s: %.2f MiB, %.1f%% of the %.2f MiB raw voxels (%u x %u x %u %s)\n",

@@ -2,6 +2,7 @@
 #include "common/progress_bar.h"
 #include "format/error.h"
 #include "format/reader.h"
+#include "format/run_files.h"
 #include "octbuild/commands.h"
 
 namespace octvol::tools {
@@ -26,6 +27,9 @@ int runExport(const ExportArgs& a) {
   ExportOptions opt;
   opt.byteOrder = parseByteOrder(a.endian, "--endian");
   opt.overwrite = a.force;
+  format::RunFiles files(a.force);
+  files.addInput(a.file, "the .octv file exported");
+  files.addOutput(a.output, "-o");
   auto file = format::OctvFile::open(a.file);
   if (a.level < 0 || a.level >= file->levelCount())
     throw UsageError("--level " + std::to_string(a.level) + ": " + a.file + " has levels 0.." +

@@ -135,6 +135,7 @@ RenderOptions optionsFromArgs(const RenderArgs& a) {
   o.compareReference = a.compareReference;
   o.stats = a.stats;
   o.statsJson = a.statsJson;
+  o.force = a.force;
   o.threads = a.threads;
   o.quiet = a.quiet;
   return o;
@@ -167,6 +168,8 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_option("file", a.file, "the .octv file")->required();
   cmd->add_option("-o,--output", a.output, "image to write: .png, .tif or .exr (float RGBA)")
       ->required();
+  cmd->add_flag("-f,--force", a.force,
+                "replace output files that exist (the image or frames, --stats-json)");
   cmd->add_option("--method", a.method,
                   "rc (raycasting with templates), rc-brute (ray/block intersection per\n"
                   "block), reference (whole-volume raycaster, no octree), tm (3D texture\n"

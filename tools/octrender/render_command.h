@@ -23,7 +23,7 @@ struct RenderArgs {
   int supersample = 1;  // render at N times the size, then box-filter down
   std::string compare;  // an image to measure each frame against
   bool noShading = false, exactShading = false, mip = false, noEarlyTermination = false,
-       stats = false, quiet = false;
+       stats = false, quiet = false, force = false;
   bool compareReference = false;
 };
 
