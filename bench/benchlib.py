@@ -63,3 +63,20 @@ def full_resolution(octrender):
         _LOD0[octrender] = ["--lod", "0"] if re.search(r"(?<![\w-])--lod(?![\w-])", text) else []
     return _LOD0[octrender]
 
+
+
+_FORCE = {}
+
+
+def force_flag(tool, subcommand=None):
+    """["--force"] when this tool (or its SUBCOMMAND, e.g. "render", "truth") lists --force
+    in its --help, else nothing: the tools refuse to replace an output that exists without
+    it, so benchmarks that write the same paths again pass it, while older builds'
+    octrender render and octsample have no --force (and replace outputs anyway)."""
+    key = (tool, subcommand)
+    if key not in _FORCE:
+        import re
+        cmd = [tool] + ([subcommand] if subcommand else []) + ["--help"]
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        _FORCE[key] = ["--force"] if re.search(r"(?<![\w-])--force(?![\w-])", p.stdout + p.stderr) else []
+    return _FORCE[key]

@@ -56,7 +56,7 @@ Examples:
 --cases: then at 160^3 with --memory 1), ch2 orbit of 4 frames, chart 64^3..256^3,
 --runs 1. Targets are printed beside the figures, not asserted: this is not a test.
 """
-from benchlib import build_type, full_resolution, git_rev, machine
+from benchlib import build_type, force_flag, full_resolution, git_rev, machine
 import argparse
 import csv
 import datetime
@@ -224,7 +224,8 @@ class Bench:
                 return path, json.load(f)["flags"], nbytes
         self.need_disk(nbytes, name)
         cmd = [self.sides["new"].tool("octsample"), kind, "--dims", ",".join(map(str, dims)),
-               "-o", path] + (["--seed", str(seed)] if seed is not None else [])
+               "-o", path] + (["--seed", str(seed)] if seed is not None else []) + \
+            force_flag(self.sides["new"].tool("octsample"))
         t = time.time()
         r = self.run_child(cmd)
         if r["rc"] != 0:
@@ -345,7 +346,8 @@ class Bench:
         stats = os.path.join(self.work, side.name, f"stats_{label}{tag}_r{run}.json")
         cmd = [side.tool("octrender"), "render", octv, "-o", img, "--method", "rc",
                "--preset", preset, "--size", f"{size}x{size}", "--frames", str(frames),
-               "--stats-json", stats, "-q"] + self.threads + full_resolution(side.tool("octrender"))
+               "--stats-json", stats, "-q"] + self.threads + full_resolution(side.tool("octrender")) + \
+            force_flag(side.tool("octrender"), "render")
         if orbit is not None:
             cmd += ["--orbit", str(orbit)]
         if uses_memory:

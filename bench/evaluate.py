@@ -30,7 +30,7 @@ Usage: bench/evaluate.py [--build build] [--out DIR] [--threads 2] [--quick]
 --quick: one image size (256) and fewer cases, for a look in a few minutes.
 Not a test: it measures and reports, asserting nothing.
 """
-from benchlib import build_type, git_rev, machine, run
+from benchlib import build_type, force_flag, git_rev, machine, run
 import argparse
 import csv
 import datetime
@@ -124,8 +124,8 @@ class Eval:
             kind = {"knot": "knot", "vessels": "vessels", "ml": "marschner-lobb"}[name]
             src = os.path.join(self.work, f"{name}.raw")
             dims_arg = ["--dims", "64,64,64"] if name == "ml" else []
-            text = run([self.octsample, kind, "-o", src] + dims_arg, capture_output=True,
-                       text=True).stdout
+            text = run([self.octsample, kind, "-o", src] + dims_arg + force_flag(self.octsample),
+                       capture_output=True, text=True).stdout
             dims = text.split()[1]
             src_args = ["--dims", dims.replace("x", ",")]
         # First a plain build for the value range, then one with a selection per preset.
@@ -162,7 +162,7 @@ class Eval:
         cmd = [self.octrender, "render", d["octv"], "-o", out] + method_flags(method) + \
             ["--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
              "--frames", str(frames), "--orbit", "0", "--threads", str(self.args.threads),
-             "--stats-json", stats, "-q"] + VIEW + list(extra)
+             "--stats-json", stats, "-q"] + VIEW + list(extra) + force_flag(self.octrender, "render")
         if compare:
             cmd += ["--compare", compare]
         run(cmd)
@@ -185,14 +185,15 @@ class Eval:
         if d["name"] == "ml":
             cmd = [self.octsample, "truth", "marschner-lobb", "-o", path, "--dims", "64,64,64",
                    "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}", "--supersample",
-                   str(TRUTH_SUPERSAMPLE), "--preset", preset] + VIEW + shade
+                   str(TRUTH_SUPERSAMPLE), "--preset", preset] + VIEW + shade + \
+                force_flag(self.octsample, "truth")
         else:
             # Lit by the formula itself, not rc's default table over normals.
             cmd = [self.octrender, "render", d["octv"], "-o", path, "--method", "reference",
                    "--lod", "0", "--preset", preset, "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}",
                    "--supersample", str(TRUTH_SUPERSAMPLE), "--no-early-termination",
                    "--threads", str(self.args.threads), "-q"] + VIEW + \
-                  (["--exact-shading"] if shading else shade)
+                  (["--exact-shading"] if shading else shade) + force_flag(self.octrender, "render")
         run(cmd)
         self.log(f"truth {case} {size}: {time.time() - t:.1f} s")
         return path
@@ -459,7 +460,8 @@ class Eval:
         stats = os.path.join(self.work, f"stats_{tag}.json")
         cmd = [self.octrender, "render", d["octv"], "-o", out, "--method", "rc", "--lod", "0", "--tf", tf,
                "--size", "256x256", "--frames", str(self.args.frames), "--orbit", "0", "--threads",
-               str(self.args.threads), "--stats-json", stats, "-q"] + VIEW
+               str(self.args.threads), "--stats-json", stats, "-q"] + VIEW + \
+            force_flag(self.octrender, "render")
         run(cmd)
         with open(stats) as f:
             j = json.load(f)

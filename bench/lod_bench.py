@@ -42,7 +42,7 @@ Examples:
 
 Not a test: targets are printed beside the figures, never asserted.
 """
-from benchlib import build_type, git_rev, machine, run
+from benchlib import build_type, force_flag, git_rev, machine, run
 import argparse
 import csv
 import datetime
@@ -113,7 +113,7 @@ class Bench:
             self.log(f"generating {path}")
             tmp = path[:-4] + ".tmp.raw"
             run([self.octsample, c["kind"], "-o", tmp, "--dims", ",".join(map(str, dims)), "-q"] +
-                c["sample"])
+                c["sample"] + force_flag(self.octsample))
             os.replace(tmp, path)
         return path, dims
 
@@ -171,13 +171,14 @@ class Bench:
             cmd = [self.octsample, "truth", "marschner-lobb", "-o", path + ".tmp.exr",
                    "--dims", ",".join(map(str, dims)), "--size", f"{size}x{size}",
                    "--step", f"{self.args.truth_step:g}", "--supersample", str(supersample),
-                   "--preset", c["preset"], "-q"] + VIEW + shade
+                   "--preset", c["preset"], "-q"] + VIEW + shade + force_flag(self.octsample, "truth")
         else:
             cmd = [self.octrender, "render", octv, "-o", path + ".tmp.exr", "--method", "reference",
                    "--lod", "0", "--preset", c["preset"], "--size", f"{size}x{size}",
                    "--step", f"{self.args.truth_step:g}", "--supersample", str(supersample),
                    "--no-early-termination", "-q"] + \
-                  self.threads + VIEW + (["--exact-shading"] if c["shading"] else shade)
+                  self.threads + VIEW + (["--exact-shading"] if c["shading"] else shade) + \
+                  force_flag(self.octrender, "render")
         t = time.monotonic()
         run(cmd)
         os.replace(path + ".tmp.exr", path)
@@ -194,7 +195,7 @@ class Bench:
         cmd = [self.octrender, "render", octv, "-o", img, "--preset", c["preset"], "--lod", lod,
                "--size", f"{size}x{size}", "--frames", str(frames), "--orbit", "40",
                "--stats-json", stats, "-q"] + self.threads + VIEW + \
-              ([] if c["shading"] else ["--no-shading"])
+              ([] if c["shading"] else ["--no-shading"]) + force_flag(self.octrender, "render")
         wall, rss = timed(cmd)
         with open(stats) as f:
             j = json.load(f)
@@ -217,7 +218,7 @@ class Bench:
         stats = img[:-4] + ".json"
         cmd = [self.octrender, "render", octv, "-o", img, "--preset", c["preset"], "--progressive",
                "--size", f"{size}x{size}", "--stats-json", stats, "-q"] + self.threads + VIEW + \
-              ([] if c["shading"] else ["--no-shading"])
+              ([] if c["shading"] else ["--no-shading"]) + force_flag(self.octrender, "render")
         t = time.monotonic()
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         first = None

@@ -12,7 +12,7 @@ Usage: bench/octbuild_bench.py [--build build] [--runs 5] [--work DIR] [--skip-b
 Targets (issue 2): >= 150 MB/s of uint8 input; ch2's file <= 50% of raw; the 4 GiB
 input converted with peak RSS < 1 GiB. Not a test: it reports, it asserts nothing.
 """
-from benchlib import build_type, git_rev, machine, run
+from benchlib import build_type, force_flag, git_rev, machine, run
 import argparse
 import json
 import os
@@ -88,7 +88,7 @@ def main():
         inputs.append(("brainsmall (128x128x84 uint8)",
                        [BRAINSMALL, "--dims", "128,128,84", "--header", "62", "--range", "head=30:255"]))
     vessels = os.path.join(work, "vessels.raw")
-    run([octsample, "vessels", "-o", vessels, "-q"])
+    run([octsample, "vessels", "-o", vessels, "-q"] + force_flag(octsample))
     inputs.append(("vessels (419x419x1218 uint8)",
                    [vessels, "--dims", "419,419,1218", "--range", "vessels=20:255"]))
 
@@ -102,7 +102,7 @@ def main():
     if not args.skip_big:
         big = os.path.join(work, "big.raw")
         t = time.time()
-        run([octsample, "vessels", "--dims", "2048,2048,1024", "-o", big, "-q"])
+        run([octsample, "vessels", "--dims", "2048,2048,1024", "-o", big, "-q"] + force_flag(octsample))
         print(f"\n(generated the 4 GiB input in {time.time() - t:.1f} s)")
         # Drop it from the page cache's advantage: one run is a cold-ish read anyway.
         results = [build_once(octbuild, [big, "--dims", "2048,2048,1024", "--range", "vessels=20:255"],

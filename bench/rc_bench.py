@@ -26,7 +26,7 @@ Targets (printed next to the figures, not asserted): ch2 surface at 512x512 <= 2
 per frame; rc >= 5x faster than the reference on the vessels; the projection phase
 >= 3x faster with templates than without. Not a test: it reports, it asserts nothing.
 """
-from benchlib import build_type, full_resolution, git_rev, machine, run
+from benchlib import build_type, force_flag, full_resolution, git_rev, machine, run
 import argparse
 import csv
 import json
@@ -197,7 +197,8 @@ def prepare(dataset, bindir, work, log):
         log(f"(ch2 selections: {' '.join(ranges[1::2])})")
     else:
         raw = os.path.join(work, f"{dataset}.raw")
-        text = run([octsample, dataset, "-o", raw], capture_output=True, text=True).stdout
+        text = run([octsample, dataset, "-o", raw] + force_flag(octsample), capture_output=True,
+                   text=True).stdout
         dims = {"knot": "256,256,256", "vessels": "419,419,1218"}[dataset]
         # One selection for the surface preset's support, as the paper stores a
         # selection per intensity range: [lo + 0.30 (hi - lo), hi] of the value range.
@@ -221,7 +222,8 @@ def render_run(octrender, octv, preset, size, method, args, work, tag, extra=())
            "--size", f"{size}x{size}", "--azimuth", str(args.azimuth),
            "--elevation", str(args.elevation), "--frames", str(args.frames),
            "--orbit", str(args.orbit), "--threads", str(args.threads),
-           "--stats-json", stats, "-q"] + full_resolution(octrender) + list(extra)
+           "--stats-json", stats, "-q"] + full_resolution(octrender) + list(extra) + \
+        force_flag(octrender, "render")
     t = time.time()
     run(cmd)
     elapsed = time.time() - t
@@ -380,7 +382,8 @@ def volpack_case(name, raw, dims, header, octv, args, bindir, work, exe):
         stats = os.path.join(work, f"stats_vp_{name}_t{threads}.json")
         cmd = [octrender, "render", octv, "-o", png, "--method", "rc", "--preset", "ramp",
                "--size", f"{size}x{size}", "--frames", str(args.volpack_runs + 1), "--orbit", "0",
-               "--threads", str(threads), "--stats-json", stats, "-q"] + full_resolution(octrender) + common_view
+               "--threads", str(threads), "--stats-json", stats, "-q"] + full_resolution(octrender) + common_view + \
+            force_flag(octrender, "render")
         run(cmd)
         with open(stats) as f:
             j = json.load(f)

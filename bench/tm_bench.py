@@ -19,7 +19,7 @@ Usage: bench/tm_bench.py [--build build] [--work DIR] [--frames 9] [--size 512]
        [--datasets ch2,knot] [--threads 2] [--budget-mb 4]
 Not a test: it reports, it asserts nothing.
 """
-from benchlib import build_type, full_resolution, git_rev, machine, run
+from benchlib import build_type, force_flag, full_resolution, git_rev, machine, run
 from rc_bench import prepare
 import argparse
 import csv
@@ -41,7 +41,7 @@ def render(octrender, octv, preset, args, work, tag, method, extra):
     cmd = [octrender, "render", octv, "-o", out, "--method", method, "--preset", preset,
            "--size", f"{args.size}x{args.size}", "--azimuth", "30", "--elevation", "20",
            "--frames", str(args.frames), "--orbit", "360", "--threads", str(args.threads),
-           "--stats-json", stats, "-q"] + full_resolution(octrender) + extra
+           "--stats-json", stats, "-q"] + full_resolution(octrender) + extra + force_flag(octrender, "render")
     run(cmd)
     with open(stats) as f:
         j = json.load(f)
@@ -64,7 +64,8 @@ def accuracy(octrender, octv, preset, args, work, tag):
         cmd = [octrender, "render", octv, "-o", os.path.join(work, "images", f"{tag}_acc_{shading}.png"),
                "--method", "tm", "--preset", preset, "--size", f"{args.size}x{args.size}",
                "--azimuth", "30", "--elevation", "20", "--compare-reference", "--threads",
-               str(args.threads), "--stats-json", stats, "-q"] + (["--no-shading"] if shading == "unshaded" else [])
+               str(args.threads), "--stats-json", stats, "-q"] + (["--no-shading"] if shading == "unshaded" else []) + \
+            force_flag(octrender, "render")
         run(cmd)
         with open(stats) as f:
             fr = json.load(f)["frames"][0]

@@ -23,7 +23,7 @@ Usage: bench/turntable_bench.py [--build build] [--work DIR] [--runs 5]
        [--frames 24] [--size 512] [--threads 2] [--variant NAME=BINARY[,VAR=VALUE...] ...]
 Not a test: it measures and reports, asserting nothing.
 """
-from benchlib import build_type, full_resolution, git_rev, machine, run
+from benchlib import build_type, force_flag, full_resolution, git_rev, machine, run
 import argparse
 import glob
 import json
@@ -56,7 +56,8 @@ def one_run(binary, env, volume, out_dir, args):
     stats = os.path.join(out_dir, "s.json")
     cmd = [binary, "render", volume, "-o", os.path.join(out_dir, "f.png"), "--preset", "surface",
            "--size", f"{args.size}x{args.size}", "--frames", str(args.frames),
-           "--threads", str(args.threads), "--stats-json", stats, "--quiet"] + full_resolution(binary)
+           "--threads", str(args.threads), "--stats-json", stats, "--quiet"] + full_resolution(binary) + \
+        force_flag(binary, "render")
     t = time.monotonic()
     subprocess.run(cmd, check=True, env={**os.environ, **env})
     wall = time.monotonic() - t
