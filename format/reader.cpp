@@ -351,10 +351,20 @@ void OctvFile::readBrick(uint64_t i, void* dst) const {
   }
   const std::string where = path() + ": brick " + std::to_string(i);
   if (r.bytes == 0 || r.bytes > maxFrameBytes(bytes) || r.offset < kUserBlockSize ||
-      r.offset > map_->size() || r.bytes > map_->size() - r.offset)
+      r.offset > map_->size() || r.bytes > map_->size() - r.offset) {
+    map_->checkIntact();  // a brick table read as zeros from a file cut short
     throw FormatError(where + " lies outside the file or has an impossible size");
-  decompressBrick(map_->data() + r.offset, r.bytes, r.checksum, dst, bytes, where);
+  }
+  try {
+    decompressBrick(map_->data() + r.offset, r.bytes, r.checksum, dst, bytes, where);
+  } catch (const FormatError&) {
+    map_->checkIntact();  // the bytes were zeros of a truncated file, not damage
+    throw;
+  }
+  map_->checkIntact();
 }
+
+void OctvFile::checkIntact() const { map_->checkIntact(); }
 
 uint32_t OctvFile::child(uint32_t i, int c) const {
   OCTVOL_DCHECK(i < nodes_.size() && c >= 0 && c < 8);

@@ -61,9 +61,12 @@ class OctvFile {
   const SelectionRecord* findSelection(std::string_view name) const;
 
   uint64_t brickIndex(const glm::u32vec3& brick) const;
+  // Throws FormatError if the file was found shorter than when it was opened (another
+  // program truncated it while it was mapped; see MappedFile). Every level shares it.
+  void checkIntact() const;
   // Decompresses brick i into dst (brickBytes() bytes). A fill brick is filled with
   // the background without touching the file. Throws FormatError naming the brick
-  // when its checksum, size or frame is wrong.
+  // when its checksum, size or frame is wrong, or the file was cut short.
   void readBrick(uint64_t i, void* dst) const;
   // Lets the mapped pages of brick i's frame leave the resident set (a reader that
   // keeps decompressed bricks of its own, like the renderers' cache, needs them no

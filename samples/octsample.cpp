@@ -172,14 +172,14 @@ class OutputFile {
 // ---- Writing -------------------------------------------------------------------------
 
 void writeSample(const Options& options) {
+  format::RunFiles files(options.force);
+  files.addOutput(options.output, "-o");
   const OutputFormat format = outputFormatFor(options.output);
   const SampleSpec& spec = options.spec;
   const SampleGenerator generator(spec);
   std::array<char, 352> header{};
   if (format != OutputFormat::kRaw) header = niftiHeader(spec);
 
-  format::RunFiles files(options.force);
-  files.addOutput(options.output, "-o");
   OutputFile out(options.output, format == OutputFormat::kNiftiGz, options.force);
   if (format != OutputFormat::kRaw) out.write(header.data(), header.size());
 

@@ -9,8 +9,8 @@ mkdir -p "$out"
 "$root/build/bin/octbuild" "$root/samples/demo.nii.gz" -o "$out/demo.octv" --force \
   --range tube=40:255 --range all=1:255
 "$root/build/bin/octrender" info "$out/demo.octv"
-"$root/build/bin/octrender" render "$out/demo.octv" -o "$out/demo.png" --preset surface \
+"$root/build/bin/octrender" render "$out/demo.octv" -o "$out/demo.png" --force --preset surface \
   --size 512x512 --azimuth 30 --elevation 25 --stats
-"$root/build/bin/octrender" render "$out/demo.octv" -o "$out/demo_tm.png" --preset surface \
+"$root/build/bin/octrender" render "$out/demo.octv" -o "$out/demo_tm.png" --force --preset surface \
   --size 512x512 --azimuth 30 --elevation 25 --method tm --stats
 echo "demo: wrote $out/demo.octv and the images $out/demo.png (raycasting) and $out/demo_tm.png (texture mapping)"

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cstring>
 #include <filesystem>
 #include <memory>
@@ -109,8 +110,12 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
   // Declared before the OIIO output so the file is closed before an uncommitted
   // temporary is removed.
   format::AtomicOutput atomic(path, options.overwrite);
-  auto fail = [&](const std::string& why) {
-    return IoError("cannot write image " + path + " (via " + atomic.tempPath() + "): " + why);
+  // What OpenImageIO says, and the system's reason when a write was refused (a full
+  // disk, a file-size limit): OpenImageIO's words ("could only write 3980/8192 bytes")
+  // do not say why.
+  auto fail = [&](const std::string& why, int err = 0) {
+    return IoError("cannot write image " + path + " (via " + atomic.tempPath() + "): " + why +
+                   (err ? std::string(": ") + std::strerror(err) : std::string()));
   };
 
   // The pixels as they go to the file: flattened (then opaque, alpha dropped), else
@@ -137,7 +142,8 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
   if (!out)
     throw fail("OpenImageIO has no " + std::string(format.oiioName) +
                " writer: " + OIIO::geterror());
-  if (!out->open(atomic.tempPath(), spec)) throw fail(out->geterror());
+  errno = 0;
+  if (!out->open(atomic.tempPath(), spec)) throw fail(out->geterror(), errno);
   bool ok;
   if (format.eightBit) {
     const std::vector<uint8_t> bytes = toStraightBytes(pixels, channels);
@@ -147,17 +153,23 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
   }
   // A file cut short must not be committed.
   if (!ok || (format.failsInMessage && out->has_error())) {
+    const int err = errno;
     const std::string why = firstLine(out->geterror());
     out->close();
-    throw fail(why);
+    throw fail(why, err);
   }
   if (!out->close() || (format.failsInMessage && out->has_error()))
-    throw fail(firstLine(out->geterror()));
+    throw fail(firstLine(out->geterror()), errno);
   out.reset();
   atomic.commit();
 }
 
 Image readImage(const std::string& path) {
+  ImageChannels ignored;
+  return readImage(path, ignored);
+}
+
+Image readImage(const std::string& path, ImageChannels& matched) {
   // Ask for the file's own values; straight alpha is premultiplied below, once.
   OIIO::ImageSpec config;
   config.attribute("oiio:UnassociatedAlpha", 1);
@@ -181,6 +193,17 @@ Image readImage(const std::string& path) {
     if (c != alphaIndex) colour[colourCount++] = c;
   for (int c = colourCount; c < 3; ++c) colour[c] = colourCount > 0 ? colour[0] : -1;
   const bool straight = alphaIndex >= 0 && spec.get_int_attribute("oiio:UnassociatedAlpha", 0) != 0;
+  matched.count = channels;
+  matched.alpha = alphaIndex >= 0;
+  matched.words = colourCount == 0   ? "no colour (read as 0)"
+                  : colourCount == 1 ? "grey, copied to R, G, B"
+                  : colourCount == 2 ? "2 colour channels, B copied from R"
+                                     : "RGB";
+  matched.words += alphaIndex < 0 ? ", alpha read as 1 (opaque)"
+                   : straight     ? ", straight alpha (premultiplied to compare)"
+                                  : ", premultiplied alpha";
+  if (channels > colourCount + (alphaIndex >= 0 ? 1 : 0))
+    matched.words += "; of its " + std::to_string(channels) + " channels, the first 3 colour ones";
 
   Image image(uint32_t(spec.width), uint32_t(spec.height));
   const size_t count = size_t(spec.width) * size_t(spec.height);  // first slice only

@@ -48,4 +48,13 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
 // is copied to R, G and B. For tests and the evaluation. Throws IoError.
 Image readImage(const std::string& path);
 
+// How a file's channels were read as RGBA, for a comparison to say how it matched them.
+struct ImageChannels {
+  int count = 0;       // channels in the file
+  bool alpha = false;  // one of them is alpha
+  std::string words;   // e.g. "RGB, alpha read as 1 (opaque)", "grey, copied to R, G, B, ..."
+};
+// readImage(), and what it did with the file's channels.
+Image readImage(const std::string& path, ImageChannels& channels);
+
 }  // namespace octvol

@@ -104,10 +104,20 @@ ImageDifference compareImages(const Image& a, const Image& b, double threshold, 
 
   const int channels = includeAlpha ? 4 : 3;
   double sumSquares = 0;
-  size_t pixelsOver = 0;
+  size_t pixelsOver = 0, compared = 0;
   const std::vector<float>& da = a.data();
   const std::vector<float>& db = b.data();
+  auto finite = [channels](const float* p) {
+    for (int c = 0; c < channels; ++c)
+      if (!std::isfinite(p[c])) return false;
+    return true;
+  };
   for (size_t i = 0; i < count; ++i) {
+    const bool fa = finite(&da[i * 4]), fb = finite(&db[i * 4]);
+    diff.nonFiniteA += !fa;
+    diff.nonFiniteB += !fb;
+    if (!fa || !fb) continue;
+    ++compared;
     bool over = false;
     for (int c = 0; c < channels; ++c) {
       const double d = std::abs(double(da[i * 4 + c]) - double(db[i * 4 + c]));
@@ -117,10 +127,19 @@ ImageDifference compareImages(const Image& a, const Image& b, double threshold, 
     }
     if (over) ++pixelsOver;
   }
-  diff.rmse = std::sqrt(sumSquares / (double(count) * channels));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (compared == 0) {
+    diff.rmse = diff.psnr = diff.ssim = diff.maxAbs = diff.fractionOver = nan;
+    return diff;
+  }
+  diff.rmse = std::sqrt(sumSquares / (double(compared) * channels));
   diff.psnr =
       diff.rmse > 0 ? 20.0 * std::log10(1.0 / diff.rmse) : std::numeric_limits<double>::infinity();
-  diff.fractionOver = double(pixelsOver) / double(count);
+  diff.fractionOver = double(pixelsOver) / double(compared);
+  if (diff.nonFiniteA || diff.nonFiniteB) {
+    diff.ssim = nan;
+    return diff;
+  }
   diff.ssim = meanSsim(a, b);
   return diff;
 }

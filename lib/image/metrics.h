@@ -11,6 +11,12 @@ struct ImageDifference {
   double ssim = 1;          // mean SSIM of luminance, Wang et al. 2004, 8x8 uniform windows
   double maxAbs = 0;        // largest per-channel absolute difference
   double fractionOver = 0;  // share of pixels with some channel differing by > threshold
+  // Pixels with a NaN or infinite value in a channel compared, in each image. They are
+  // left out of every figure above (which then cover the pixels finite in both; NaN
+  // when there are none); SSIM is NaN when there are any.
+  uint64_t nonFiniteA = 0, nonFiniteB = 0;
+  // Same values everywhere, every one a number.
+  bool identical() const { return nonFiniteA == 0 && nonFiniteB == 0 && rmse == 0; }
 };
 
 // Throws UsageError if sizes differ. `threshold` is used for fractionOver. includeAlpha

@@ -119,12 +119,18 @@ void FrameReport::addDifference(const std::string& prefix, const std::string& wh
   nlohmann::json& record = frames_.back();
   record[prefix + "_rmse"] = d.rmse;
   record[prefix + "_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
+  record[prefix + "_nonfinite_pixels"] = d.nonFiniteA;
   record[prefix + "_ssim"] = d.ssim;
   record[prefix + "_max_abs"] = d.maxAbs;
   if (print)
     console_.print(
-        "frame %d against %s: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, largest difference %.4f\n",
-        frame_, what.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs);
+        "frame %d against %s: RMSE %.5f, PSNR %.2f dB, SSIM %.4f, largest difference %.4f%s\n",
+        frame_, what.c_str(), d.rmse, d.psnr, d.ssim, d.maxAbs,
+        d.nonFiniteA || d.nonFiniteB
+            ? (" (not compared: " + std::to_string(d.nonFiniteA) + " pixels of the frame and " +
+               std::to_string(d.nonFiniteB) + " of the other are NaN or Inf)")
+                  .c_str()
+            : "");
 }
 
 void FrameReport::addWriteTimes(int frame, double writeSeconds, double writeCpuSeconds,

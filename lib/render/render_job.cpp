@@ -124,7 +124,6 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   OCTVOL_CHECK(o.frames >= 1 && o.supersample >= 1 && o.supersample <= 8);
   // Every file the run writes is checked now, against the files it reads and each
   // other, so that a bad one costs no rendering and no output destroys an input.
-  checkImageExtension(o.output);
   format::RunFiles files(o.force);
   files.addInput(o.file, "the volume rendered");
   files.addInput(o.compare, "the --compare image");
@@ -133,6 +132,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
     files.addOutput(framePath(o.output, f, o.frames),
                     o.frames > 1 ? "-o (frame " + std::to_string(f) + ")" : std::string("-o"));
   if (!o.statsJson.empty()) files.addOutput(o.statsJson, "--stats-json");
+  checkImageExtension(o.output);
   if (console.progress) console.progress->framesDone(0, o.frames);
   std::unique_ptr<tbb::global_control> threads;
   if (o.threads > 0)
@@ -225,15 +225,22 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   for (int f = 0; f < o.frames; ++f) {
     FrameOptions fr = frame;
     fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
-    if (tm) {
-      TmFrameStats st;
-      tmr->render(fr, n > 1 ? rendered : img, &st);
-      report.addFrame(f, st);
-    } else {
-      FrameStats st;
-      rc->render(fr, n > 1 ? rendered : img, &st);
-      report.addFrame(f, st);
+    try {
+      if (tm) {
+        TmFrameStats st;
+        tmr->render(fr, n > 1 ? rendered : img, &st);
+        report.addFrame(f, st);
+      } else {
+        FrameStats st;
+        rc->render(fr, n > 1 ? rendered : img, &st);
+        report.addFrame(f, st);
+      }
+    } catch (const Error&) {
+      file->checkIntact();  // zeros read from a file cut short are not damage of its own
+      throw;
     }
+    // A file cut short while this frame read it gave zeros, not data: no image.
+    file->checkIntact();
     if (n > 1) img = downsample(rendered, n);
     if (reference) {
       // The truth marches every ray to its end, as texture mapping does, and for

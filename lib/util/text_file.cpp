@@ -1,5 +1,7 @@
 #include "lib/util/text_file.h"
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 
 #include "format/atomic_output.h"
@@ -10,9 +12,12 @@ namespace octvol {
 void writeTextAtomically(const std::string& path, const std::string& text, bool overwrite) {
   format::AtomicOutput out(path, overwrite);
   {
+    errno = 0;
     std::ofstream f(out.tempPath(), std::ios::binary | std::ios::trunc);
     f << text;
-    if (!f.flush()) throw IoError("cannot write " + out.tempPath());
+    if (!f.flush())
+      throw IoError("cannot write " + path + " (via " + out.tempPath() +
+                    "): " + std::strerror(errno ? errno : EIO));
   }
   out.commit();
 }

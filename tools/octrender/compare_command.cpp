@@ -35,36 +35,60 @@ CLI::App* addCompareCommand(CLI::App& app, CompareArgs& args) {
 }
 
 int runCompare(const CompareArgs& args) {
-  const Image a = readImage(args.a);
-  const Image b = readImage(args.b);
+  ImageChannels ca, cb;
+  const Image a = readImage(args.a, ca);
+  const Image b = readImage(args.b, cb);
   if (a.width() != b.width() || a.height() != b.height())
     throw UsageError("cannot compare " + args.a + " (" + sizeOf(a) + ") with " + args.b + " (" +
                      sizeOf(b) + "): the sizes differ");
   const ImageDifference d = compareImages(a, b, kThreshold, !args.rgb);
-  const double psnr = std::isfinite(d.psnr) ? d.psnr : 999.0;  // JSON has no infinity
+  // JSON has no infinity or NaN: 999 for identical pixels, null for none compared.
+  const nlohmann::json psnr = std::isnan(d.psnr)      ? nlohmann::json()
+                              : std::isfinite(d.psnr) ? nlohmann::json(d.psnr)
+                                                      : nlohmann::json(999.0);
+  const auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
   if (args.json) {
     const nlohmann::json j = {{"a", args.a},
                               {"b", args.b},
                               {"width", a.width()},
                               {"height", a.height()},
                               {"channels", args.rgb ? "rgb" : "rgba"},
-                              {"rmse", d.rmse},
+                              {"a_channels", ca.words},
+                              {"b_channels", cb.words},
+                              {"identical", d.identical()},
+                              {"nonfinite_pixels_a", d.nonFiniteA},
+                              {"nonfinite_pixels_b", d.nonFiniteB},
+                              {"rmse", number(d.rmse)},
                               {"psnr_db", psnr},
-                              {"ssim", d.ssim},
-                              {"max_abs", d.maxAbs},
-                              {"fraction_over", d.fractionOver},
+                              {"ssim", number(d.ssim)},
+                              {"max_abs", number(d.maxAbs)},
+                              {"fraction_over", number(d.fractionOver)},
                               {"threshold", kThreshold}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
   }
   std::printf("%s vs %s (%s, %s)\n", args.a.c_str(), args.b.c_str(), sizeOf(a).c_str(),
               args.rgb ? "RGB" : "RGBA");
+  if (ca.words != cb.words || ca.words.rfind("RGB, straight", 0) != 0) {
+    std::printf("channels    a: %s\n", ca.words.c_str());
+    std::printf("            b: %s\n", cb.words.c_str());
+  }
+  if (d.nonFiniteA || d.nonFiniteB)
+    std::printf("NaN or Inf  %llu pixels of a, %llu of b: not compared, never identical\n",
+                static_cast<unsigned long long>(d.nonFiniteA),
+                static_cast<unsigned long long>(d.nonFiniteB));
+  if (std::isnan(d.rmse)) {
+    std::printf("no pixel is a number in both images: nothing to compare\n");
+    return 0;
+  }
   std::printf("RMSE        %.6f\n", d.rmse);
   if (std::isfinite(d.psnr))
     std::printf("PSNR        %.2f dB\n", d.psnr);
-  else
+  else if (d.identical())
     std::printf("PSNR        inf dB (identical)\n");
-  std::printf("SSIM        %.5f\n", d.ssim);
+  else
+    std::printf("PSNR        inf dB over the pixels that are numbers in both (not identical)\n");
+  if (!std::isnan(d.ssim)) std::printf("SSIM        %.5f\n", d.ssim);
   std::printf("max abs     %.6f\n", d.maxAbs);
   std::printf("over 1/255  %.3f%% of pixels\n", 100.0 * d.fractionOver);
   return 0;
