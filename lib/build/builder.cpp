@@ -190,15 +190,43 @@ class LevelBuilder {
                             view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
           }
         });
-    uint64_t nans = 0;
+    uint64_t nans = 0;  // NaN and +-Inf: one class under --nan
     for (size_t i = 0; i < count; ++i) nans += states_[i].nanVoxels;
-    if (level_ > 0) return;  // coarser levels hold NaN only where level 0 does
+    if (level_ > 0) return;  // coarser levels hold them only where level 0 does
     if (nans > 0 && options_.nan == NanPolicy::kReject)
-      throw InputError(shared_.info.description + " holds NaN voxels (" + std::to_string(nans) +
-                       " in slices from " + std::to_string(bz0 * brick_) +
-                       "); pass --nan empty to store them losslessly and treat them as empty "
-                       "(outside every range, ignored by min/max)");
+      throwNonFinite(view, bz0 * brick_, std::min(bz1 * brick_, layout_.dims.z));
     shared_.report.nanVoxels += nans;
+  }
+
+  // The error for NaN or Inf under --nan reject: how many of each in slices [z0, z1)
+  // and where the first one is (the scan runs only on this path).
+  [[noreturn]] void throwNonFinite(const SlabView<T>& view, uint32_t z0, uint32_t z1) {
+    uint64_t nan = 0, inf = 0;
+    glm::u32vec3 first(0);
+    bool found = false;
+    if constexpr (std::is_floating_point_v<T>) {
+      for (uint32_t z = z0; z < z1; ++z)
+        for (uint32_t y = 0; y < layout_.dims.y; ++y) {
+          const T* row = view.row(y, z);
+          for (uint32_t x = 0; x < layout_.dims.x; ++x) {
+            if (std::isfinite(row[x])) continue;
+            (std::isnan(row[x]) ? nan : inf) += 1;
+            if (!found) first = {x, y, z}, found = true;
+          }
+        }
+    }
+    std::string what;
+    if (nan) what = std::to_string(nan) + " NaN";
+    if (inf) what += std::string(nan ? " and " : "") + std::to_string(inf) + " infinite (+-Inf)";
+    throw InputError(shared_.info.description + " holds " +
+                     (nan && inf ? "NaN and Inf"
+                      : nan      ? "NaN"
+                                 : "Inf") +
+                     " voxels (" + what + " in slices " + std::to_string(z0) + ".." +
+                     std::to_string(z1 - 1) + ", the first at x " + std::to_string(first.x) +
+                     ", y " + std::to_string(first.y) + ", z " + std::to_string(first.z) +
+                     "); pass --nan empty to store them losslessly and treat them as empty "
+                     "(outside every range, ignored by min/max)");
   }
 
   // Pass B: block selection for every range, region by region.

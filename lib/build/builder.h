@@ -22,9 +22,12 @@
 
 namespace octvol {
 
+// What to do with float voxels that are not finite: NaN, +Inf and -Inf alike (an Inf
+// would otherwise make the value range infinite and every preset empty).
 enum class NanPolicy {
-  kReject,  // a float volume holding NaN is an input error
-  kEmpty,   // store NaN losslessly; it is empty for every range and ignored by min/max
+  kReject,  // a float volume holding NaN or Inf is an input error
+  kEmpty,   // store them losslessly; empty for every range, ignored by min/max and by
+            // the coarser levels' reductions; counted in nanVoxels
 };
 
 struct BuildOptions {
@@ -66,7 +69,7 @@ struct BuildReport {
   PhaseSeconds seconds;
   uint64_t inputBytes = 0;  // voxel bytes (without any header)
   uint64_t fileBytes = 0;
-  uint64_t bricks = 0, storedBricks = 0, nodes = 0, nanVoxels = 0;
+  uint64_t bricks = 0, storedBricks = 0, nodes = 0, nanVoxels = 0;  // nanVoxels: NaN and Inf
   double valueMin = 0, valueMax = 0;
   std::vector<SelectionSummary> selections;  // of level 0
   std::vector<LevelSummary> levels;          // level 0 first
@@ -74,7 +77,7 @@ struct BuildReport {
   std::vector<std::string> staleTemporariesRemoved;
 };
 
-// Throws InputError (bad volume or NaN under kReject), UsageError (options), IoError.
+// Throws InputError (bad volume, or NaN/Inf under kReject), UsageError (options), IoError.
 BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
                               const BuildOptions& options);
 

@@ -16,19 +16,20 @@ namespace {
 
 glm::u32vec3 halved(const glm::u32vec3& d) { return (d + glm::u32vec3(1)) / 2u; }
 
-bool isNaN(float v) { return std::isnan(v); }
+// NaN and +-Inf (--nan): left out of every group, like NaN alone used to be.
+bool isNonFinite(float v) { return !std::isfinite(v); }
 template <class T>
-bool isNaN(T) {
+bool isNonFinite(T) {
   return false;
 }
 
 // One voxel of the coarser level from the n voxels of its group.
 template <class T>
 T reduceGroup(T* v, int n, format::Reduction reduction) {
-  // NaN drops out; a group of NaN only stays NaN.
+  // NaN and +-Inf drop out; a group of only those stays one of them (its first).
   int m = 0;
   for (int i = 0; i < n; ++i)
-    if (!isNaN(v[i])) v[m++] = v[i];
+    if (!isNonFinite(v[i])) v[m++] = v[i];
   if (m == 0) return v[0];
   switch (reduction) {
     case format::Reduction::kMean: {

@@ -25,8 +25,8 @@ uint64_t summariseOctant(const SlabView<T>& view, const glm::u32vec3& origin,
                          const glm::u32vec3& extent, LeafGrid& grid) {
   const uint32_t s = 1u << grid.leafLog2();
   const glm::u32vec3 leaves = (extent + glm::u32vec3(s - 1)) / s;
-  // Running min/max per leaf of the octant, in the voxel type: comparisons written
-  // so that NaN (float) drops out, and counted apart.
+  // Running min/max per leaf of the octant, in the voxel type; non-finite voxels
+  // (NaN, +-Inf: float only) drop out and are counted apart.
   constexpr size_t kMaxLeaves = 64;
   std::array<T, kMaxLeaves> mn, mx;
   std::array<uint32_t, kMaxLeaves> nans, counts;
@@ -44,16 +44,28 @@ uint64_t summariseOctant(const SlabView<T>& view, const glm::u32vec3& origin,
           for (uint32_t lx = 0; lx < leaves.x; ++lx) {
             const uint32_t x0 = lx * s, x1 = std::min(x0 + s, extent.x);
             T a = mn[lx], b = mx[lx];
-            for (uint32_t x = x0; x < x1; ++x) {
-              const T v = row[x];
-              a = v < a ? v : a;
-              b = v > b ? v : b;
+            // NaN and +-Inf are one class (--nan): counted, and left out of min/max.
+            uint32_t bad = 0;
+            if constexpr (std::is_floating_point_v<T>)
+              for (uint32_t x = x0; x < x1; ++x) bad += std::isfinite(row[x]) ? 0 : 1;
+            if (bad == 0) {
+              for (uint32_t x = x0; x < x1; ++x) {
+                const T v = row[x];
+                a = v < a ? v : a;
+                b = v > b ? v : b;
+              }
+            } else {
+              for (uint32_t x = x0; x < x1; ++x) {
+                const T v = row[x];
+                if (!std::isfinite(double(v))) continue;
+                a = v < a ? v : a;
+                b = v > b ? v : b;
+              }
             }
             mn[lx] = a;
             mx[lx] = b;
             counts[lx] += x1 - x0;
-            if constexpr (std::is_floating_point_v<T>)
-              for (uint32_t x = x0; x < x1; ++x) nans[lx] += std::isnan(row[x]) ? 1 : 0;
+            nans[lx] += bad;
           }
         }
       for (uint32_t lx = 0; lx < leaves.x; ++lx) {

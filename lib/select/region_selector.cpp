@@ -25,7 +25,7 @@ uint64_t SelectionStats::blockCount() const {
 
 namespace {
 inline uint8_t classOf(double v, double lo, double hi) {
-  if (std::isnan(v)) return 0;
+  if (!std::isfinite(v)) return 0;  // NaN and +-Inf are empty for every range (--nan)
   return v < lo ? 1 : (v > hi ? 4 : 2);
 }
 }  // namespace

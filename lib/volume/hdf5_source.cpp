@@ -8,8 +8,13 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <glm/common.hpp>
+#include <optional>
+#include <vector>
 
 #include "format/error.h"
 #include "format/hdf5_util.h"
@@ -107,15 +112,43 @@ bool readTriple(hid_t dataset, const char* name, const std::string& where, doubl
   return true;
 }
 
-double positiveOr1(double v) {
-  v = std::fabs(v);
-  return std::isfinite(v) && v > 0 ? v : 1.0;
+std::string numberText(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", v);
+  return text;
+}
+
+// Where HDF5 looks for a virtual dataset's source file `name` (H5Pset_virtual_prefix):
+// as given when absolute; else under HDF5_VDS_PREFIX (${ORIGIN} being the virtual
+// file's folder), then the virtual file's folder, then the working directory. The
+// first that exists, or "" when none does.
+std::string findVirtualSource(const std::string& name, const std::string& vdsPath) {
+  namespace fs = std::filesystem;
+  const fs::path folder = fs::absolute(fs::path(vdsPath)).parent_path();
+  std::vector<fs::path> candidates;
+  if (fs::path(name).is_absolute()) {
+    candidates.push_back(name);
+  } else {
+    if (const char* prefix = std::getenv("HDF5_VDS_PREFIX"); prefix && *prefix) {
+      std::string p = prefix;
+      if (p.rfind("${ORIGIN}", 0) == 0) p = folder.string() + p.substr(9);
+      candidates.push_back(fs::path(p) / name);
+    }
+    candidates.push_back(folder / name);
+    candidates.push_back(fs::current_path() / name);
+  }
+  for (const fs::path& c : candidates) {
+    std::error_code ec;
+    if (fs::is_regular_file(c, ec)) return c.string();
+  }
+  return {};
 }
 
 class Hdf5Source final : public VolumeSource {
  public:
-  Hdf5Source(const std::string& path, const std::string& datasetPath)
-      : where_(path + ":" + datasetPath) {
+  Hdf5Source(const std::string& path, const std::string& datasetPath,
+             const std::optional<glm::dvec3>& spacing)
+      : path_(path), where_(path + ":" + datasetPath) {
     h5::quietErrors();
     // HDF5 says little about why a file cannot be opened; the OS says it exactly.
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -136,7 +169,12 @@ class Hdf5Source final : public VolumeSource {
     readShape();
     readType();
     checkFilters();
-    readSpacing();
+    checkVirtualSources();
+    if (spacing)
+      info_.spacing = *spacing;  // the user's, checked by openVolume
+    else
+      readSpacing();
+    info_.format = "HDF5";
     info_.description =
         "HDF5 " + std::filesystem::path(path).filename().string() + ":" + datasetPath;
   }
@@ -221,17 +259,86 @@ class Hdf5Source final : public VolumeSource {
     }
   }
 
-  // "spacing" is (x, y, z) like VolumeInfo; "element_size_um" (ilastik, Fiji) is
-  // (z, y, x) like the dataset's axes.
-  void readSpacing() {
-    double v[3];
-    if (readTriple(dataset_, "spacing", where_, v)) {
-      info_.spacing = glm::dvec3(positiveOr1(v[0]), positiveOr1(v[1]), positiveOr1(v[2]));
-    } else if (readTriple(dataset_, "element_size_um", where_, v)) {
-      info_.spacing = glm::dvec3(positiveOr1(v[2]), positiveOr1(v[1]), positiveOr1(v[0]));
+  // A virtual dataset reads its voxels from other files; one that HDF5 cannot find
+  // reads as the fill value, with no error, so a build would quietly make an empty
+  // volume. Every mapping's source file (and dataset in it) must be there.
+  void checkVirtualSources() {
+    h5::Handle dcpl = h5::own<InputError>(H5Dget_create_plist(dataset_), H5Pclose,
+                                          "cannot read the storage of " + where_);
+    if (H5Pget_layout(dcpl) != H5D_VIRTUAL) return;
+    size_t count = 0;
+    h5::check<InputError>(H5Pget_virtual_count(dcpl, &count),
+                          "cannot read the mappings of virtual dataset " + where_);
+    std::vector<std::string> missing;
+    for (size_t i = 0; i < count; ++i) {
+      const std::string file = virtualString(dcpl, i, H5Pget_virtual_filename);
+      const std::string dataset = virtualString(dcpl, i, H5Pget_virtual_dsetname);
+      // "." is this file; a name with printf-style patterns (%b) names many files,
+      // which only the unlimited mappings HDF5 resolves lazily use.
+      if (file == "." || file.find('%') != std::string::npos) continue;
+      const std::string found = findVirtualSource(file, path_);
+      if (found.empty()) {
+        missing.push_back(file + " (not found beside " + path_ + ")");
+        continue;
+      }
+      if (dataset.find('%') != std::string::npos) continue;
+      const hid_t f = H5Fopen(found.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+      if (f < 0) {
+        h5::errorStack();
+        missing.push_back(found + " (not an HDF5 file HDF5 can open)");
+        continue;
+      }
+      h5::Handle source(f, H5Fclose);
+      if (H5Oexists_by_name(source, dataset.c_str(), H5P_DEFAULT) <= 0) {
+        h5::errorStack();
+        missing.push_back(found + ":" + dataset + " (no such dataset)");
+      }
     }
+    if (missing.empty()) return;
+    std::string list;
+    for (size_t i = 0; i < missing.size() && i < 5; ++i) list += (i ? ", " : "") + missing[i];
+    if (missing.size() > 5) list += " and " + std::to_string(missing.size() - 5) + " more";
+    throw InputError(where_ + " is a virtual dataset whose source data is missing: " + list +
+                     "; HDF5 would read the fill value there. Put the source files where the "
+                     "virtual dataset expects them (beside it, or set HDF5_VDS_PREFIX)");
   }
 
+  static std::string virtualString(hid_t dcpl, size_t i,
+                                   ssize_t (*get)(hid_t, size_t, char*, size_t)) {
+    const ssize_t n = get(dcpl, i, nullptr, 0);
+    if (n < 0) {
+      h5::errorStack();
+      return {};
+    }
+    std::string out(size_t(n) + 1, '\0');
+    get(dcpl, i, out.data(), out.size());
+    out.resize(size_t(n));
+    return out;
+  }
+
+  // "spacing" is (x, y, z) like VolumeInfo; "element_size_um" (ilastik, Fiji) is
+  // (z, y, x) like the dataset's axes. Zero, NaN, Inf or an absurd size is refused,
+  // not replaced by 1: --spacing is the fix.
+  void readSpacing() {
+    double v[3];
+    const char* name = nullptr;
+    if (readTriple(dataset_, "spacing", where_, v)) {
+      info_.spacing = glm::abs(glm::dvec3(v[0], v[1], v[2]));
+      name = "spacing";
+    } else if (readTriple(dataset_, "element_size_um", where_, v)) {
+      info_.spacing = glm::abs(glm::dvec3(v[2], v[1], v[0]));
+      name = "element_size_um";
+    } else {
+      return;
+    }
+    if (const std::string why = spacingProblem(info_.spacing, info_.dims); !why.empty())
+      throw InputError(where_ + ": attribute " + name + " (" + numberText(v[0]) + ", " +
+                       numberText(v[1]) + ", " + numberText(v[2]) +
+                       ") cannot be the voxel spacing: " + why +
+                       "; pass --spacing X,Y,Z with the real spacing");
+  }
+
+  std::string path_;   // the file
   std::string where_;  // "file.h5:/dataset", for messages
   h5::Handle file_;
   h5::Handle dataset_;
@@ -242,8 +349,9 @@ class Hdf5Source final : public VolumeSource {
 
 }  // namespace
 
-std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset) {
-  return std::make_unique<Hdf5Source>(path, dataset);
+std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset,
+                                             const std::optional<glm::dvec3>& spacing) {
+  return std::make_unique<Hdf5Source>(path, dataset, spacing);
 }
 
 }  // namespace octvol

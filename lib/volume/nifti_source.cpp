@@ -1,19 +1,26 @@
-// NIfTI-1 single files, .nii and .nii.gz, read without libnifti.
+// NIfTI-1 and Analyze 7.5, read without libnifti: single files (.nii, .nii.gz) and
+// header/image pairs (x.hdr + x.img, either of them gzip-compressed).
 //
-// The 348-byte header is parsed here field by field (offsets from nifti1.h), in either
-// byte order. A .nii then reads like a raw file with a header (the shared pread()
-// reader); a .nii.gz is one gzip stream read forward, so slabs that arrive in
-// increasing z cost one pass, and a step back rewinds and skips again.
+// The 348-byte header is parsed here field by field (offsets from nifti1.h, which
+// keeps Analyze 7.5's layout), in either byte order. Whether a file is compressed is
+// read from its first two bytes (gzip's 1f 8b), never from its name. Plain voxels read
+// like a raw file with a header (the shared pread() reader); compressed ones are one
+// gzip stream read forward, so slabs that arrive in increasing z cost one pass, and a
+// step back rewinds and skips again.
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <glm/common.hpp>
+#include <optional>
 #include <vector>
 
 #include "format/error.h"
@@ -26,8 +33,10 @@ namespace {
 
 constexpr size_t kHeaderBytes = 348;  // sizeof(nifti_1_header)
 constexpr size_t kNifti2HeaderBytes = 540;
-constexpr double kMinVoxOffset = 352;   // header + the 4-byte extension flag
-constexpr double kMaxVoxOffset = 1e15;  // far past any real header, exact in a float
+constexpr double kMinVoxOffset = 352;  // header + the 4-byte extension flag
+// Deflate emits at least one bit per 258-byte match, so no gzip stream inflates to
+// more than ~1032 times its size; 1040 plus a little keeps a margin.
+constexpr double kMaxInflation = 1040;
 
 // ---- Header fields ----
 
@@ -125,20 +134,26 @@ std::string magicText(const unsigned char* m) {
   return out;
 }
 
-// A pixdim or scaling field that means "not given" when zero, NaN or infinite.
-double positiveOr1(float v) {
-  const double d = std::fabs(double(v));
-  return std::isfinite(d) && d > 0 ? d : 1.0;
+std::string floatText(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", v);
+  return text;
 }
+
+// What the header is: where its voxels are follows from it.
+enum class HeaderKind { kSingle, kPair, kAnalyze };
 
 struct NiftiHeader {
   VolumeInfo info;
   ByteOrder order = ByteOrder::kLittle;
-  uint64_t voxOffset = 0;
+  HeaderKind kind = HeaderKind::kSingle;
+  double voxOffset = 0;  // as the header says; checked against the file by the opener
   uint64_t dataBytes = 0;
 };
 
-NiftiHeader parseHeader(const unsigned char* h, const std::string& path) {
+// `pair`: the header came from an x.hdr (its voxels in x.img), not a single file.
+NiftiHeader parseHeader(const unsigned char* h, const std::string& path, bool pair,
+                        const std::optional<glm::dvec3>& spacing) {
   NiftiHeader out;
 
   // sizeof_hdr tells the byte order: 348 read as-is or byte-swapped.
@@ -160,13 +175,31 @@ NiftiHeader parseHeader(const unsigned char* h, const std::string& path) {
   const HeaderFields f(h, swap);
 
   const unsigned char* magic = h + kMagic;
-  if (std::memcmp(magic, "ni1\0", 4) == 0)
-    throw InputError(path +
-                     " is the header of a NIfTI-1 .hdr/.img pair; .hdr/.img pairs are "
-                     "not supported, convert it to a single .nii or .nii.gz file");
-  if (std::memcmp(magic, "n+1\0", 4) != 0)
+  const std::string fileName = std::filesystem::path(path).filename().string();
+  if (std::memcmp(magic, "n+1\0", 4) == 0) {
+    if (pair)
+      throw InputError(path +
+                       " is a single-file NIfTI-1 (magic \"n+1\"), not the header of a "
+                       ".hdr/.img pair; give it as the input itself, renamed to .nii");
+    out.kind = HeaderKind::kSingle;
+    out.info.format = "NIfTI-1";
+  } else if (std::memcmp(magic, "ni1\0", 4) == 0) {
+    if (!pair)
+      throw InputError(path +
+                       " is the header of a NIfTI-1 .hdr/.img pair (magic \"ni1\"), its voxels "
+                       "in a separate file; name it x.hdr next to its voxels x.img and give "
+                       "either as the input");
+    out.kind = HeaderKind::kPair;
+    out.info.format = "NIfTI-1 pair";
+  } else if (pair) {
+    out.kind = HeaderKind::kAnalyze;  // Analyze 7.5 has no magic
+    out.info.format = "Analyze 7.5";
+  } else {
     throw InputError(path + " is not a single-file NIfTI-1 volume: its magic is \"" +
-                     magicText(magic) + "\", not \"n+1\" (ANALYZE 7.5 is not supported)");
+                     magicText(magic) +
+                     "\", not \"n+1\"; an Analyze 7.5 header must be named x.hdr, next to its "
+                     "voxels x.img");
+  }
 
   const int code = f.i16(kDatatype);
   switch (code) {
@@ -210,15 +243,30 @@ NiftiHeader parseHeader(const unsigned char* h, const std::string& path) {
   validateDims(out.info.dims, out.info.type, path);
   out.dataBytes = out.info.voxelCount() * format::voxelBytes(out.info.type);
 
+  // Single files need room for the header and extension flag; a pair's .img starts
+  // with voxels (vox_offset 0) unless the header says otherwise.
   const float voxOffset = f.f32(kVoxOffset);
-  if (!(voxOffset >= kMinVoxOffset) || voxOffset > kMaxVoxOffset ||
-      voxOffset != std::floor(voxOffset))
-    throw InputError(path + ": vox_offset is " + std::to_string(voxOffset) +
-                     "; a single-file NIfTI-1 needs a whole number of at least 352");
-  out.voxOffset = uint64_t(voxOffset);
+  const double minOffset = out.kind == HeaderKind::kSingle ? kMinVoxOffset : 0;
+  if (!(voxOffset >= minOffset) || !std::isfinite(voxOffset) || voxOffset != std::floor(voxOffset))
+    throw InputError(path + ": vox_offset is " + floatText(voxOffset) + "; " +
+                     (out.kind == HeaderKind::kSingle
+                          ? "a single-file NIfTI-1 needs a whole number of at least 352"
+                          : "the offset of the voxels in the .img must be a whole number >= 0"));
+  out.voxOffset = voxOffset;
 
-  out.info.spacing = glm::dvec3(positiveOr1(f.f32(kPixdim + 4)), positiveOr1(f.f32(kPixdim + 8)),
-                                positiveOr1(f.f32(kPixdim + 12)));
+  if (spacing) {
+    out.info.spacing = *spacing;  // the user's, checked by openVolume
+  } else {
+    // A negative pixdim is a flipped axis; its size is the spacing. Zero, NaN, Inf or
+    // an absurd size is refused here, where --spacing can fix it, rather than turned
+    // into 1 or left for the renderer to trip over.
+    const glm::dvec3 pixdim(f.f32(kPixdim + 4), f.f32(kPixdim + 8), f.f32(kPixdim + 12));
+    out.info.spacing = glm::abs(pixdim);
+    if (const std::string why = spacingProblem(out.info.spacing, out.info.dims); !why.empty())
+      throw InputError(path + ": pixdim[1..3] (" + floatText(pixdim.x) + ", " +
+                       floatText(pixdim.y) + ", " + floatText(pixdim.z) + ") cannot be the voxel " +
+                       "spacing: " + why + "; pass --spacing X,Y,Z with the real spacing");
+  }
 
   // A zero or NaN slope means "no scaling" (nifti1.h), which takes the intercept too.
   const float slope = f.f32(kSclSlope);
@@ -228,55 +276,70 @@ NiftiHeader parseHeader(const unsigned char* h, const std::string& path) {
     out.info.sclInter = std::isfinite(inter) ? double(inter) : 0.0;
   }
 
-  out.info.description = "NIfTI-1 " + std::filesystem::path(path).filename().string();
+  out.info.description = out.info.format + " " + fileName;
   return out;
 }
 
-// ---- .nii ----
-
-std::unique_ptr<VolumeSource> openNii(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0)
-    throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
-  struct Closer {
-    int fd;
-    ~Closer() { ::close(fd); }
-  } closer{fd};
-
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) throw IoError("cannot stat " + path + ": " + std::strerror(errno));
-  if (!S_ISREG(st.st_mode)) throw InputError(path + " is not a regular file");
-
-  unsigned char header[kHeaderBytes];
-  size_t got = 0;
-  while (got < kHeaderBytes) {
-    const ssize_t n = ::pread(fd, header + got, kHeaderBytes - got, off_t(got));
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) throw IoError("cannot read " + path + ": " + std::strerror(errno));
-    if (n == 0) break;
-    got += size_t(n);
-  }
-  if (got < kHeaderBytes)
-    throw InputError(path + " has " + std::to_string(got) +
-                     " bytes, too short for a NIfTI-1 header (348 bytes)");
-
-  const NiftiHeader hdr = parseHeader(header, path);
-  const auto fileBytes = uint64_t(st.st_size);
-  if (hdr.voxOffset + hdr.dataBytes > fileBytes)
-    throw InputError(path + " is truncated: its header (vox_offset " +
-                     std::to_string(hdr.voxOffset) + ", " + std::to_string(hdr.dataBytes) +
-                     " bytes of voxels) expected at least " +
-                     std::to_string(hdr.voxOffset + hdr.dataBytes) + " bytes, found " +
-                     std::to_string(fileBytes));
-  return volume_detail::openContiguousVolume(path, hdr.info, hdr.order, hdr.voxOffset);
+bool hasGzSuffix(const std::string& path) {
+  if (path.size() < 3) return false;
+  std::string tail = path.substr(path.size() - 3);
+  std::transform(tail.begin(), tail.end(), tail.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
+  return tail == ".gz";
 }
 
-// ---- .nii.gz ----
+// ---- Files ----
+
+// An input file, open, with its size and whether it is gzip-compressed (by content).
+struct InputFile {
+  std::string path;
+  int fd = -1;
+  uint64_t bytes = 0;
+  bool gzip = false;
+
+  explicit InputFile(const std::string& p) : path(p) {
+    fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0)
+      throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) throw IoError("cannot stat " + path + ": " + std::strerror(errno));
+    if (!S_ISREG(st.st_mode)) throw InputError(path + " is not a regular file");
+    bytes = uint64_t(st.st_size);
+    unsigned char magic[2] = {0, 0};
+    gzip = preadFully(magic, 2, 0) == 2 && magic[0] == 0x1f && magic[1] == 0x8b;
+  }
+  ~InputFile() { ::close(fd); }
+  InputFile(const InputFile&) = delete;
+  InputFile& operator=(const InputFile&) = delete;
+
+  // At most `n` bytes from `offset`; fewer only at the end of the file.
+  size_t preadFully(unsigned char* dst, size_t n, uint64_t offset) const {
+    size_t got = 0;
+    while (got < n) {
+      const ssize_t r = ::pread(fd, dst + got, n - got, off_t(offset + got));
+      if (r < 0 && errno == EINTR) continue;
+      if (r < 0) throw IoError("cannot read " + path + ": " + std::strerror(errno));
+      if (r == 0) break;
+      got += size_t(r);
+    }
+    return got;
+  }
+
+  // The most uncompressed bytes the file can hold.
+  double maxBytes() const { return gzip ? double(bytes) * kMaxInflation : double(bytes); }
+};
 
 struct GzCloser {
   void operator()(gzFile_s* gz) const { gzclose(gz); }
 };
 using GzHandle = std::unique_ptr<gzFile_s, GzCloser>;
+
+GzHandle openGz(const std::string& path) {
+  GzHandle gz(gzopen(path.c_str(), "rb"));
+  if (!gz) throw IoError("cannot open " + path + ": " + std::strerror(errno));
+  gzbuffer(gz.get(), 256 * 1024);
+  return gz;
+}
 
 // Reads up to `bytes` from the stream; fewer only at its end. Throws on damage.
 uint64_t gzReadFully(gzFile gz, void* dst, uint64_t bytes, const std::string& path) {
@@ -298,16 +361,60 @@ uint64_t gzReadFully(gzFile gz, void* dst, uint64_t bytes, const std::string& pa
   return done;
 }
 
+std::string sizeText(const InputFile& f) {
+  return f.gzip ? std::to_string(f.bytes) + " gzip-compressed bytes, which inflate to at most " +
+                      floatText(f.maxBytes())
+                : std::to_string(f.bytes) + " bytes";
+}
+
+// Checks that the voxels the header promises can be in `image` (the file, or for a
+// gzip file the most it can inflate to), before anything the size of the volume is
+// allocated: a damaged header claiming huge dims is a truncated file, not "out of
+// memory". Returns vox_offset as a byte offset.
+uint64_t checkImageSize(const InputFile& image, const NiftiHeader& hdr) {
+  const std::string dims = std::to_string(hdr.info.dims.x) + "x" + std::to_string(hdr.info.dims.y) +
+                           "x" + std::to_string(hdr.info.dims.z) + " " +
+                           format::voxelTypeName(hdr.info.type);
+  if (hdr.voxOffset > image.maxBytes())
+    throw InputError(image.path + ": vox_offset " + floatText(hdr.voxOffset) +
+                     " points past the end of the file (" + sizeText(image) +
+                     "); the header is damaged");
+  const auto offset = uint64_t(hdr.voxOffset);
+  const double needed = double(offset) + double(hdr.dataBytes);
+  if (needed > image.maxBytes())
+    throw InputError(image.path + " is truncated: the header promises " +
+                     std::to_string(hdr.dataBytes) + " bytes of voxels (" + dims + ") from byte " +
+                     std::to_string(offset) + ", so expected at least " + floatText(needed) +
+                     (image.gzip ? " uncompressed" : "") + " bytes, found " +
+                     (image.gzip ? "at most " + floatText(image.maxBytes()) + " (" +
+                                       std::to_string(image.bytes) + " gzip-compressed bytes)"
+                                 : std::to_string(image.bytes)) +
+                     "; the file is incomplete or its dims are wrong");
+  // A file holding a slice or more beyond the voxels was almost surely written with
+  // other dims than the header states (smaller padding is tolerated). Gzip streams
+  // are checked when their end is read.
+  if (!image.gzip && image.bytes - offset - hdr.dataBytes >= hdr.info.sliceBytes())
+    throw InputError(image.path + " holds " + std::to_string(image.bytes - offset - hdr.dataBytes) +
+                     " bytes after the voxels its header describes (" + dims + " from byte " +
+                     std::to_string(offset) +
+                     "): the header's dims or datatype do not match the data; fix dim[] and "
+                     "datatype in the header");
+  return offset;
+}
+
+// ---- Gzip-compressed voxels ----
+
 class GzSource final : public VolumeSource {
  public:
-  GzSource(GzHandle gz, const std::string& path, const NiftiHeader& hdr, uint64_t position)
-      : gz_(std::move(gz)), path_(path), hdr_(hdr), position_(position) {}
+  GzSource(GzHandle gz, const std::string& path, const NiftiHeader& hdr, uint64_t voxOffset,
+           uint64_t position)
+      : gz_(std::move(gz)), path_(path), hdr_(hdr), voxOffset_(voxOffset), position_(position) {}
 
   const VolumeInfo& info() const override { return hdr_.info; }
 
   void readSlab(uint32_t z0, uint32_t nz, void* dst) override {
     OCTVOL_CHECK(uint64_t(z0) + nz <= hdr_.info.dims.z);
-    const uint64_t start = hdr_.voxOffset + uint64_t(z0) * hdr_.info.sliceBytes();
+    const uint64_t start = voxOffset_ + uint64_t(z0) * hdr_.info.sliceBytes();
     if (start < position_) {
       // A gzip stream only reads forward: go back to the start and skip again.
       if (gzrewind(gz_.get()) != 0)
@@ -326,59 +433,122 @@ class GzSource final : public VolumeSource {
     const uint64_t bytes = uint64_t(nz) * hdr_.info.sliceBytes();
     position_ += gzReadFully(gz_.get(), dst, bytes, path_);
     if (position_ < start + bytes) throwTruncated(start + bytes);
+    if (z0 + nz == hdr_.info.dims.z && !endChecked_) checkEnd();
     volume_detail::toHostOrder(dst, uint64_t(nz) * hdr_.info.dims.x * hdr_.info.dims.y,
                                hdr_.info.type, hdr_.order);
   }
 
  private:
   [[noreturn]] void throwTruncated(uint64_t needed) const {
-    throw InputError(path_ + " is truncated: the voxel data should reach uncompressed byte " +
-                     std::to_string(needed) + " (of " +
-                     std::to_string(hdr_.voxOffset + hdr_.dataBytes) +
-                     "), but the gzip stream ends at byte " + std::to_string(position_) +
-                     "; the file is damaged or incomplete");
+    throw InputError(path_ + " is truncated: the header promises " +
+                     std::to_string(hdr_.dataBytes) + " bytes of voxels from byte " +
+                     std::to_string(voxOffset_) + " (uncompressed byte " + std::to_string(needed) +
+                     " was needed), but the gzip stream ends after " + std::to_string(position_) +
+                     " bytes; the file is damaged or incomplete");
+  }
+
+  // As for plain files: a slice or more after the voxels means the dims are wrong.
+  void checkEnd() {
+    endChecked_ = true;
+    const uint64_t slice = hdr_.info.sliceBytes();
+    scratch_.resize(std::max<size_t>(scratch_.size(), size_t(std::min<uint64_t>(slice, 1 << 20))));
+    uint64_t extra = 0;
+    while (extra < slice) {
+      const uint64_t want = std::min<uint64_t>(slice - extra, scratch_.size());
+      const uint64_t got = gzReadFully(gz_.get(), scratch_.data(), want, path_);
+      extra += got;
+      if (got < want) break;
+    }
+    position_ += extra;
+    if (extra >= slice)
+      throw InputError(path_ + " holds at least a slice (" + std::to_string(slice) +
+                       " bytes) more than the voxels its header describes: the header's dims "
+                       "or datatype do not match the data; fix dim[] and datatype in the header");
   }
 
   GzHandle gz_;
   std::string path_;
   NiftiHeader hdr_;
+  uint64_t voxOffset_;
   uint64_t position_;  // uncompressed bytes read so far
+  bool endChecked_ = false;
   std::vector<unsigned char> scratch_;
 };
 
-std::unique_ptr<VolumeSource> openNiiGz(const std::string& path) {
-  // gzopen does not tell why it failed, but open() does: ask it first.
-  {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0)
-      throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
-    ::close(fd);
-  }
-  GzHandle gz(gzopen(path.c_str(), "rb"));
-  if (!gz) throw IoError("cannot open " + path + ": " + std::strerror(errno));
-  gzbuffer(gz.get(), 256 * 1024);
+// ---- Opening ----
 
-  unsigned char header[kHeaderBytes];
-  const uint64_t got = gzReadFully(gz.get(), header, kHeaderBytes, path);
-  if (got < kHeaderBytes)
-    throw InputError(path + " is truncated: it holds " + std::to_string(got) +
-                     " bytes, too short for a NIfTI-1 header (348 bytes)");
-  const NiftiHeader hdr = parseHeader(header, path);
-  return std::make_unique<GzSource>(std::move(gz), path, hdr, kHeaderBytes);
+// "x.hdr" -> "x.img" and back, in the name's case, with or without ".gz"; the first
+// that exists, or the plain name when none does.
+std::string partnerOf(const std::string& path, bool wantImage) {
+  std::string base = path;
+  if (hasGzSuffix(base)) base.resize(base.size() - 3);
+  const std::string stem = base.substr(0, base.size() - 4);
+  const bool upper = std::isupper(static_cast<unsigned char>(base.back()));
+  const std::string ext = wantImage ? (upper ? ".IMG" : ".img") : (upper ? ".HDR" : ".hdr");
+  for (const std::string& candidate : {stem + ext, stem + ext + (upper ? ".GZ" : ".gz")})
+    if (std::filesystem::is_regular_file(candidate)) return candidate;
+  return stem + ext;
 }
 
-bool hasGzSuffix(const std::string& path) {
-  if (path.size() < 3) return false;
-  std::string tail = path.substr(path.size() - 3);
-  std::transform(tail.begin(), tail.end(), tail.begin(),
-                 [](unsigned char c) { return char(std::tolower(c)); });
-  return tail == ".gz";
+bool endsWithNoCase(const std::string& s, const char* suffix) {
+  const size_t n = std::strlen(suffix);
+  if (s.size() < n) return false;
+  for (size_t i = 0; i < n; ++i)
+    if (std::tolower(static_cast<unsigned char>(s[s.size() - n + i])) != suffix[i]) return false;
+  return true;
 }
 
 }  // namespace
 
-std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path) {
-  return hasGzSuffix(path) ? openNiiGz(path) : openNii(path);
+std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
+                                              const std::optional<glm::dvec3>& spacing) {
+  std::string base = path;
+  if (hasGzSuffix(base)) base.resize(base.size() - 3);
+  const bool givenHeader = endsWithNoCase(base, ".hdr");
+  const bool givenImage = endsWithNoCase(base, ".img");
+  const bool pair = givenHeader || givenImage;
+  const std::string headerPath = givenImage ? partnerOf(path, false) : path;
+
+  if (givenImage && !std::filesystem::exists(headerPath)) {
+    InputFile image(path);  // a missing x.img itself is reported first
+    throw InputError(path +
+                     " is the voxels of an Analyze 7.5 / NIfTI-1 .hdr/.img pair, but its "
+                     "header " +
+                     headerPath +
+                     " is missing; put it beside the .img (or, if this is a headerless raw "
+                     "volume, pass --dims and --type)");
+  }
+  const InputFile header(headerPath);
+
+  unsigned char bytes[kHeaderBytes];
+  GzHandle gz;
+  uint64_t got = 0;
+  if (header.gzip) {
+    gz = openGz(headerPath);
+    got = gzReadFully(gz.get(), bytes, kHeaderBytes, headerPath);
+  } else {
+    got = header.preadFully(bytes, kHeaderBytes, 0);
+  }
+  if (got < kHeaderBytes)
+    throw InputError(headerPath + (header.gzip ? " is truncated: it inflates to " : " has ") +
+                     std::to_string(got) + " bytes, too short for a NIfTI-1 header (348 bytes)");
+  const NiftiHeader hdr = parseHeader(bytes, headerPath, pair, spacing);
+
+  if (!pair) {
+    const uint64_t offset = checkImageSize(header, hdr);
+    if (header.gzip) return std::make_unique<GzSource>(std::move(gz), path, hdr, offset, got);
+    return volume_detail::openContiguousVolume(path, hdr.info, hdr.order, offset);
+  }
+
+  const std::string imagePath = givenImage ? path : partnerOf(path, true);
+  if (!std::filesystem::exists(imagePath))
+    throw InputError(headerPath + " is the header of an " + hdr.info.format +
+                     " .hdr/.img pair, but its voxels " + imagePath +
+                     " are missing; put the .img beside the .hdr");
+  const InputFile image(imagePath);
+  const uint64_t offset = checkImageSize(image, hdr);
+  if (image.gzip) return std::make_unique<GzSource>(openGz(imagePath), imagePath, hdr, offset, 0);
+  return volume_detail::openContiguousVolume(imagePath, hdr.info, hdr.order, offset);
 }
 
 }  // namespace octvol

@@ -1,11 +1,17 @@
 // Choosing a reader from the input's name, and the dimension checks they all share.
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <glm/geometric.hpp>
 
 #include "format/error.h"
 #include "format/voxel_type.h"
@@ -55,28 +61,98 @@ bool splitHdf5Spec(const std::string& spec, std::string& file, std::string& data
   return false;
 }
 
-// A source whose info differs from the one it wraps (the user's --spacing).
-class InfoOverride final : public VolumeSource {
- public:
-  InfoOverride(std::unique_ptr<VolumeSource> inner, const VolumeInfo& info)
-      : inner_(std::move(inner)), info_(info) {}
-  const VolumeInfo& info() const override { return info_; }
-  void readSlab(uint32_t z0, uint32_t nz, void* dst) override { inner_->readSlab(z0, nz, dst); }
+// The name without a final ".gz", for telling .nii/.hdr/.img apart.
+std::string_view withoutGz(std::string_view path) {
+  return endsWith(path, ".gz") ? path.substr(0, path.size() - 3) : path;
+}
 
- private:
-  std::unique_ptr<VolumeSource> inner_;
-  VolumeInfo info_;
-};
+bool isNiftiName(std::string_view path) {
+  const std::string_view p = withoutGz(path);
+  return endsWith(p, ".nii") || endsWith(p, ".hdr") || endsWith(p, ".img");
+}
 
-std::unique_ptr<VolumeSource> withSpacing(std::unique_ptr<VolumeSource> source,
-                                          const RawParams* raw) {
-  if (!raw || raw->spacing == glm::dvec3(1.0)) return source;
-  VolumeInfo info = source->info();
-  info.spacing = raw->spacing;
-  return std::make_unique<InfoOverride>(std::move(source), info);
+// x.img (or x.img.gz) next to an x.hdr: the image half of an Analyze/NIfTI pair.
+bool hasPairHeader(const std::string& path) {
+  const std::string_view p = withoutGz(path);
+  if (!endsWith(p, ".img")) return false;
+  const std::string stem(p.substr(0, p.size() - 4));
+  for (const char* ext : {".hdr", ".hdr.gz", ".HDR", ".HDR.GZ"})
+    if (isFile(stem + ext)) return true;
+  return false;
+}
+
+// True when the file (plain or gzip-compressed) starts with a single-file NIfTI-1
+// header: sizeof_hdr 348 in either byte order and the magic "n+1".
+bool looksLikeNifti(const std::string& path, bool& gzip) {
+  gzip = false;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  unsigned char magic[2] = {0, 0};
+  gzip = ::pread(fd, magic, 2, 0) == 2 && magic[0] == 0x1f && magic[1] == 0x8b;
+  ::close(fd);
+  gzFile gz = gzopen(path.c_str(), "rb");  // reads a plain file as it is
+  if (!gz) return false;
+  unsigned char h[348];
+  const int got = gzread(gz, h, sizeof h);
+  gzclose(gz);
+  if (got != int(sizeof h)) return false;
+  uint32_t size;
+  std::memcpy(&size, h, 4);
+  return (size == 348 || __builtin_bswap32(size) == 348) && std::memcmp(h + 344, "n+1\0", 4) == 0;
+}
+
+// A flag that describes raw input, given with an input that describes itself, is
+// refused: honouring it would mean ignoring the file's header, dropping it would
+// build something other than what was asked.
+void refuseRawFlags(const std::string& spec, const VolumeOverrides& given, const VolumeInfo& info) {
+  auto refuse = [&](const char* flag, const std::string& what) {
+    throw UsageError(std::string(flag) + " applies to raw input only: " + spec + " is " +
+                     info.format + " and states its own " + what + "; drop " + flag +
+                     " (--spacing is the one input flag that overrides such a file)");
+  };
+  if (given.dims) refuse("--dims", "dims (" + dimsText(info.dims) + ")");
+  if (given.type)
+    refuse("--type", std::string("voxel type (") + format::voxelTypeName(info.type) + ")");
+  if (given.byteOrder) refuse("--endian", "byte order");
+  if (given.headerBytes) refuse("--header", "voxel offset");
+}
+
+// Ray casting at the renderer's default step (one smallest spacing) takes about
+// |dims * spacing| / min(spacing) samples per ray, and lib/view/camera.cpp refuses
+// more than 2^23 (kMaxHalfSamples = 2^22 on each side of the centre).
+constexpr double kMaxRaySamples = double(1 << 23);
+
+std::string numberText(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", v);
+  return text;
 }
 
 }  // namespace
+
+std::string spacingProblem(const glm::dvec3& spacing, const glm::u32vec3& dims) {
+  const std::string text =
+      numberText(spacing.x) + ", " + numberText(spacing.y) + ", " + numberText(spacing.z);
+  for (int a = 0; a < 3; ++a) {
+    // Negative spacing is a flipped axis in NIfTI; callers pass its size.
+    if (!std::isfinite(spacing[a]) || !(spacing[a] > 0))
+      return "spacing (" + text + ") is not a positive finite number on every axis";
+    // The bounds keep every derived quantity a normal float: the renderer divides
+    // gradients by the spacing (a value of 65535 over 1e-9 squared is ~4e27, far
+    // below float's 3e38) and multiplies steps by it. 1e-9 is a nanometre in metres;
+    // anything smaller is a broken header, not a real voxel.
+    if (spacing[a] < kMinSpacing || spacing[a] > kMaxSpacing)
+      return "spacing (" + text + ") is outside [" + numberText(kMinSpacing) + ", " +
+             numberText(kMaxSpacing) + "] on an axis";
+  }
+  const double minSpacing = std::min({spacing.x, spacing.y, spacing.z});
+  const double samples = glm::length(glm::dvec3(dims) * spacing) / minSpacing;
+  if (!(samples <= kMaxRaySamples))
+    return "spacing (" + text + ") makes one axis so much finer than the volume is long (" +
+           numberText(samples) + " samples per ray at the renderer's default step, at most " +
+           numberText(kMaxRaySamples) + ")";
+  return {};
+}
 
 void validateDims(const glm::u32vec3& dims, VoxelType type, const std::string& what) {
   if (dims.x == 0 || dims.y == 0 || dims.z == 0)
@@ -96,25 +172,69 @@ void validateDims(const glm::u32vec3& dims, VoxelType type, const std::string& w
                      " come to more than 2^64 bytes; check the dimensions");
 }
 
-std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw) {
+std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given) {
+  std::unique_ptr<VolumeSource> source;
   std::string file, dataset;
-  if (splitHdf5Spec(spec, file, dataset)) return withSpacing(openHdf5Volume(file, dataset), raw);
-  if (endsWith(spec, ".nii") || endsWith(spec, ".nii.gz"))
-    return withSpacing(openNiftiVolume(spec), raw);
-  if (isHdf5Name(spec))
+  bool gzip = false;
+  if (splitHdf5Spec(spec, file, dataset)) {
+    source = openHdf5Volume(file, dataset, given.spacing);
+  } else if (isNiftiName(spec) &&
+             !(endsWith(withoutGz(spec), ".img") && given.dims && !hasPairHeader(spec))) {
+    // (x.img with --dims and no x.hdr beside it is a raw volume of that name.)
+    source = openNiftiVolume(spec, given.spacing);
+  } else if (isHdf5Name(spec)) {
     throw InputError(spec + " is an HDF5 file; name the dataset as " + spec +
                      ":/path/to/dataset (h5ls -r " + spec + " lists them)");
+  } else if (!given.dims && looksLikeNifti(spec, gzip)) {
+    source = openNiftiVolume(spec, given.spacing);  // a NIfTI file under another name
+  }
+  if (source) {
+    refuseRawFlags(spec, given, source->info());
+    if (given.spacing)
+      if (std::string why = spacingProblem(*given.spacing, source->info().dims); !why.empty())
+        throw UsageError("--spacing: " + why + "; give a spacing that fits " +
+                         dimsText(source->info().dims) + " voxels");
+    return source;
+  }
 
-  if (!raw || raw->dims == glm::u32vec3(0)) {
+  if (!given.dims) {
     // A missing file is the likelier mistake than a missing flag; say that first.
     struct stat st {};
     if (::stat(spec.c_str(), &st) != 0)
       throw IoError("cannot open " + spec + ": " + std::strerror(errno) + "; check the path");
+    if (gzip)
+      throw InputError(spec +
+                       " is gzip-compressed but holds no NIfTI-1 header; raw volumes are read "
+                       "uncompressed: gunzip it and pass --dims and --type");
     throw InputError(spec +
-                     " is not NIfTI (.nii, .nii.gz) or HDF5 (file.h5:/dataset); to read it as "
-                     "a raw volume pass --dims and --type (and --header if it has one)");
+                     " is not NIfTI (.nii, .nii.gz, .hdr/.img) or HDF5 (file.h5:/dataset); to "
+                     "read it as a raw volume pass --dims and --type (and --header if it has "
+                     "one)");
   }
-  return openRawVolume(spec, *raw);
+  RawParams raw;
+  raw.dims = *given.dims;
+  if (given.type) raw.type = *given.type;
+  if (given.byteOrder) raw.byteOrder = *given.byteOrder;
+  if (given.headerBytes) raw.headerBytes = *given.headerBytes;
+  if (given.spacing) {
+    if (std::string why = spacingProblem(*given.spacing, raw.dims); !why.empty())
+      throw UsageError("--spacing: " + why + "; give a spacing that fits " + dimsText(raw.dims) +
+                       " voxels");
+    raw.spacing = *given.spacing;
+  }
+  return openRawVolume(spec, raw);
+}
+
+std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw) {
+  VolumeOverrides given;
+  if (raw) {
+    if (raw->dims != glm::u32vec3(0)) given.dims = raw->dims;
+    given.type = raw->type;
+    given.byteOrder = raw->byteOrder;
+    given.headerBytes = raw->headerBytes;
+    given.spacing = raw->spacing;
+  }
+  return openVolume(spec, given);
 }
 
 }  // namespace octvol

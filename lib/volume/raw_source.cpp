@@ -133,6 +133,7 @@ std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawPa
   }
 
   info.spacing = params.spacing;
+  info.format = "raw";
   info.description = "raw " + std::filesystem::path(path).filename().string();
   return volume_detail::openContiguousVolume(path, info, params.byteOrder, params.headerBytes);
 }

@@ -10,6 +10,7 @@
 #include <glm/common.hpp>
 #include <glm/vec3.hpp>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "format/layout.h"
@@ -25,6 +26,7 @@ struct VolumeInfo {
   double sclSlope = 1.0;    // physical = stored * sclSlope + sclInter
   double sclInter = 0.0;
   std::string description;  // e.g. "NIfTI-1 ch2.nii.gz" for messages and provenance
+  std::string format;       // "raw", "NIfTI-1", "NIfTI-1 pair", "Analyze 7.5" or "HDF5"
 
   uint64_t voxelCount() const { return uint64_t(dims.x) * dims.y * dims.z; }
   uint64_t sliceBytes() const { return uint64_t(dims.x) * dims.y * format::voxelBytes(type); }
@@ -50,19 +52,49 @@ struct RawParams {
   glm::dvec3 spacing{1.0};
 };
 
+// What the user said about the input (octbuild's flags): a field is set only when its
+// flag was given, whatever the value, so a value equal to a default still counts.
+struct VolumeOverrides {
+  std::optional<glm::u32vec3> dims;     // --dims
+  std::optional<VoxelType> type;        // --type
+  std::optional<ByteOrder> byteOrder;   // --endian
+  std::optional<uint64_t> headerBytes;  // --header
+  std::optional<glm::dvec3> spacing;    // --spacing
+};
+
 // Checks dims (non-zero, product and byte size without overflow, within the format's
 // 2^31 per axis) and throws InputError naming what is wrong.
 void validateDims(const glm::u32vec3& dims, VoxelType type, const std::string& what);
 
-std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawParams& params);
-// NIfTI-1 single file, .nii or .nii.gz: dims, type, spacing, scaling from the header.
-std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path);
-// A 3D dataset in an HDF5 file, stored (z, y, x) with x fastest.
-std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset);
+// Why `spacing` cannot be used for a volume of `dims`, or "" when it can: each axis
+// finite and in [kMinSpacing, kMaxSpacing], and no axis so much shorter than the
+// others that a ray at the renderer's default step would need more samples than it
+// allows (see open_volume.cpp).
+std::string spacingProblem(const glm::dvec3& spacing, const glm::u32vec3& dims);
+constexpr double kMinSpacing = 1e-9;
+constexpr double kMaxSpacing = 1e9;
 
-// Picks the reader from the name: "file.h5:/path" for HDF5, .nii/.nii.gz for NIfTI,
-// anything else as raw (which needs params with dims). `spacing`, when given,
-// overrides what the file says.
+std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawParams& params);
+// NIfTI-1 and Analyze 7.5: a single file (magic "n+1"), or a header x.hdr with its
+// voxels in x.img (magic "ni1", or none for Analyze); each file plain or gzip-compressed,
+// told apart by its first bytes, not by its name. Dims, type, spacing and scaling come
+// from the header; `spacing`, when given, replaces the header's (which is then not
+// checked).
+std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
+                                              const std::optional<glm::dvec3>& spacing = {});
+// A 3D dataset in an HDF5 file, stored (z, y, x) with x fastest. A virtual dataset
+// whose source files are missing is refused. `spacing` as for NIfTI.
+std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset,
+                                             const std::optional<glm::dvec3>& spacing = {});
+
+// Picks the reader: "file.h5:/path" for HDF5; .nii, .nii.gz, .hdr, .img (and their .gz)
+// for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of
+// `given` is honoured or refused: --spacing replaces what a NIfTI/HDF5 file says;
+// dims, type, byte order and header bytes describe raw input only, and given with a
+// NIfTI or HDF5 input they are refused (UsageError) rather than dropped.
+std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given);
+// The same for callers with a complete RawParams (a raw volume): nullptr gives
+// nothing; otherwise every field counts as given, dims only when not zero.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
 
 // Pieces the readers in lib/volume/ share; not for other callers.

@@ -166,8 +166,8 @@ TEST(Hdf5Source, SpacingComesFromAttributes) {
   writeSpacing(path, "spacing", {4.0, 5.0, 6.0});
   EXPECT_EQ(openHdf5Volume(path, "/data")->info().spacing, glm::dvec3(4.0, 5.0, 6.0));
 
-  fresh();  // stored as float32, with a zero meaning "not given"
-  const float f[3] = {0.25f, 0.0f, -2.0f};
+  fresh();  // stored as float32; a negative axis is flipped, its size counts
+  const float f[3] = {0.25f, 1.0f, -2.0f};
   writeAttribute(path, "/data", "spacing", H5T_IEEE_F32BE, H5T_NATIVE_FLOAT, f, 3);
   EXPECT_EQ(openHdf5Volume(path, "/data")->info().spacing, glm::dvec3(0.25, 1.0, 2.0));
 
@@ -295,9 +295,9 @@ TEST(Hdf5Source, OpenVolumeSplitsTheSpecAtTheLastDatasetColon) {
   // The user's spacing overrides the file's.
   writeSpacing(dir.file("v.h5"), "spacing", {0.5, 0.5, 0.5});
   EXPECT_EQ(openVolume(dir.file("v.h5") + ":/data", nullptr)->info().spacing, glm::dvec3(0.5));
-  RawParams spacing;
-  spacing.spacing = {1.0, 2.0, 3.0};
-  auto src = openVolume(dir.file("v.h5") + ":/data", &spacing);
+  VolumeOverrides spacing;
+  spacing.spacing = glm::dvec3(1.0, 2.0, 3.0);
+  auto src = openVolume(dir.file("v.h5") + ":/data", spacing);
   EXPECT_EQ(src->info().spacing, glm::dvec3(1.0, 2.0, 3.0));
   EXPECT_EQ(readAll(*src, 2), data);
 }

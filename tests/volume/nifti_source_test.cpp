@@ -191,21 +191,17 @@ TEST(NiftiSource, HeaderGivesSpacingAndScaling) {
   }
 }
 
-TEST(NiftiSource, MissingSpacingAndScalingMeanOne) {
+TEST(NiftiSource, MissingScalingMeansOne) {
   test::TempDir dir;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const float inf = std::numeric_limits<float>::infinity();
   for (float slope : {0.0f, nan, inf}) {
     Header h = headerFor({2, 3, 4});
-    h.pixdim[1] = 0.0f;
-    h.pixdim[2] = nan;
-    h.pixdim[3] = inf;
     h.sclSlope = slope;
     h.sclInter = 7.0f;  // ignored without a slope (nifti1.h)
     const std::string path = dir.file("d.nii");
     writeVolume(path, h, false);
     auto src = openNiftiVolume(path);
-    EXPECT_EQ(src->info().spacing, glm::dvec3(1.0));
     EXPECT_EQ(src->info().sclSlope, 1.0);
     EXPECT_EQ(src->info().sclInter, 0.0);
   }
@@ -365,11 +361,13 @@ TEST(NiftiSource, OpenVolumePicksNiftiByNameAndSpacingOverrides) {
     const std::vector<uint8_t> host = writeVolume(path, h, false);
     auto src = openVolume(path, nullptr);
     EXPECT_EQ(src->info().spacing, glm::dvec3(0.25));
-    RawParams same;  // spacing (1, 1, 1): the file's spacing stands
-    EXPECT_EQ(openVolume(path, &same)->info().spacing, glm::dvec3(0.25));
-    RawParams override;
-    override.spacing = {2, 3, 4};
-    src = openVolume(path, &override);
+    // A --spacing equal to the default is still given: it replaces the file's.
+    VolumeOverrides same;
+    same.spacing = glm::dvec3(1.0);
+    EXPECT_EQ(openVolume(path, same)->info().spacing, glm::dvec3(1.0));
+    VolumeOverrides override;
+    override.spacing = glm::dvec3(2, 3, 4);
+    src = openVolume(path, override);
     EXPECT_EQ(src->info().spacing, glm::dvec3(2, 3, 4));
     EXPECT_EQ(src->info().dims, glm::u32vec3(3, 2, 4));
     EXPECT_EQ(readAll(*src, 3), host);

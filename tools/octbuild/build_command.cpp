@@ -102,23 +102,34 @@ ByteOrder parseByteOrder(const std::string& text, const char* flag) {
 }
 
 void addBuildOptions(CLI::App& app, BuildArgs& a) {
-  app.add_option("input", a.input,
-                 "input volume: a raw file (needs --dims), .nii or .nii.gz, or FILE.h5:/dataset");
+  app.add_option(
+      "input", a.input,
+      "input volume: a raw file (needs --dims); NIfTI-1 .nii, .nii.gz or a .hdr/.img\n"
+      "pair (also Analyze 7.5), compressed or not whatever the name; or FILE.h5:/dataset");
   app.add_option("-o,--output", a.output, "the .octv file to write");
-  auto* raw = "Raw input";
-  app.add_option("--dims", a.dims, "raw: voxels in x,y,z, e.g. 128,128,84")->group(raw);
-  app.add_option("--type", a.type, "raw: uint8, uint16, int16 or float32")
-      ->capture_default_str()
-      ->group(raw);
-  app.add_option("--endian", a.endian, "raw: byte order, little or big")
-      ->capture_default_str()
-      ->group(raw);
-  app.add_option("--header", a.header, "raw: bytes to skip at the start of the file")
-      ->capture_default_str()
-      ->group(raw);
-  app.add_option("--spacing", a.spacing,
-                 "voxel spacing x,y,z (overrides what a NIfTI/HDF5 file says)")
-      ->group(raw);
+  auto* raw = "Input";
+  a.inputFlags["--dims"] =
+      app.add_option("--dims", a.dims,
+                     "raw input: voxels in x,y,z, e.g. 128,128,84 (NIfTI and HDF5 state their\n"
+                     "own: --dims, --type, --endian and --header are refused for them)")
+          ->group(raw);
+  a.inputFlags["--type"] =
+      app.add_option("--type", a.type, "raw input: uint8, uint16, int16 or float32")
+          ->capture_default_str()
+          ->group(raw);
+  a.inputFlags["--endian"] =
+      app.add_option("--endian", a.endian, "raw input: byte order, little or big")
+          ->capture_default_str()
+          ->group(raw);
+  a.inputFlags["--header"] =
+      app.add_option("--header", a.header, "raw input: bytes to skip at the start of the file")
+          ->capture_default_str()
+          ->group(raw);
+  a.inputFlags["--spacing"] =
+      app.add_option("--spacing", a.spacing,
+                     "voxel spacing x,y,z; for NIfTI and HDF5 it replaces what the file says\n"
+                     "(needed when the file's spacing is zero, NaN, Inf or absurd)")
+          ->group(raw);
   auto* sel = "Block selection";
   app.add_option("--range", a.ranges,
                  "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI]\n"
@@ -151,8 +162,9 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
       ->capture_default_str()
       ->group(store);
   app.add_option("--nan", a.nan,
-                 "float volumes holding NaN: 'reject' (an error) or 'empty' (stored\n"
-                 "losslessly, empty for every range, ignored by min/max)")
+                 "float volumes holding NaN or +-Inf: 'reject' (an error) or 'empty' (stored\n"
+                 "losslessly, empty for every range, ignored by min/max; coarser levels\n"
+                 "leave them out of a group). Integer volumes hold neither: no effect there")
       ->capture_default_str()
       ->group(store);
   app.add_flag("-f,--force", a.force, "replace OUTPUT if it exists");
@@ -181,26 +193,28 @@ int runBuild(const BuildArgs& a) {
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
   if (!a.statsJson.empty()) checkWritable(a.statsJson, "--stats-json");
 
-  RawParams raw;
-  bool haveRaw = false;
-  if (!a.dims.empty()) {
-    raw.dims = parseDims(a.dims);
-    haveRaw = true;
+  // Each input flag goes in only when it was given (count(), not a comparison with its
+  // default), so that openVolume() can honour or refuse every one of them.
+  VolumeOverrides given;
+  if (a.given("--dims")) given.dims = parseDims(a.dims);
+  if (a.given("--type")) {
+    auto type = format::parseVoxelType(a.type);
+    if (!type)
+      throw UsageError("--type '" + a.type + "': expected uint8, uint16, int16 or float32");
+    given.type = *type;
   }
-  auto type = format::parseVoxelType(a.type);
-  if (!type) throw UsageError("--type '" + a.type + "': expected uint8, uint16, int16 or float32");
-  raw.type = *type;
-  raw.byteOrder = parseByteOrder(a.endian, "--endian");
-  if (a.header < 0)
-    throw UsageError("--header " + std::to_string(a.header) + ": expected 0 or more bytes");
-  raw.headerBytes = uint64_t(a.header);
-  if (!a.spacing.empty()) raw.spacing = parseSpacing(a.spacing);
-
+  if (a.given("--endian")) given.byteOrder = parseByteOrder(a.endian, "--endian");
+  if (a.given("--header")) {
+    if (a.header < 0)
+      throw UsageError("--header " + std::to_string(a.header) + ": expected 0 or more bytes");
+    given.headerBytes = uint64_t(a.header);
+  }
+  if (a.given("--spacing")) given.spacing = parseSpacing(a.spacing);
   std::unique_ptr<tbb::global_control> threads;
   if (a.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                     size_t(a.threads));
-  auto source = openVolume(a.input, haveRaw || !a.spacing.empty() ? &raw : nullptr);
+  auto source = openVolume(a.input, given);
   {
     ProgressBar bar("octbuild " + a.output, !a.quiet);
     opt.progress = [&bar](double f) { bar.update(f); };

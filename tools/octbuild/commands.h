@@ -2,6 +2,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,13 @@ struct BuildArgs {
   bool force = false, quiet = false;
   std::string statsJson;
   std::string commandLine;
+  // The input flags' options, by flag ("--dims"), filled by addBuildOptions: whether a
+  // flag was given is its count, never a comparison of its value with the default.
+  std::map<std::string, const CLI::Option*> inputFlags;
+  bool given(const std::string& flag) const {
+    const auto it = inputFlags.find(flag);
+    return it != inputFlags.end() && it->second->count() > 0;
+  }
 };
 void addBuildOptions(CLI::App& app, BuildArgs& args);
 int runBuild(const BuildArgs& args);
