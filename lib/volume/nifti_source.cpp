@@ -440,6 +440,10 @@ class GzSource final : public VolumeSource {
 
  private:
   [[noreturn]] void throwTruncated(uint64_t needed) const {
+    if (position_ < voxOffset_)
+      throw InputError(path_ + ": vox_offset " + std::to_string(voxOffset_) +
+                       " points past the end of the file (the gzip stream ends after " +
+                       std::to_string(position_) + " uncompressed bytes); the header is damaged");
     throw InputError(path_ + " is truncated: the header promises " +
                      std::to_string(hdr_.dataBytes) + " bytes of voxels from byte " +
                      std::to_string(voxOffset_) + " (uncompressed byte " + std::to_string(needed) +

@@ -246,7 +246,7 @@ TEST(NiftiSource, UnknownDatatypeNamesTheCodeAndTheSupportedOnes) {
   }
 }
 
-TEST(NiftiSource, HdrImgPairsAreRefused) {
+TEST(NiftiSource, PairHeaderNamedNiiIsRefused) {
   test::TempDir dir;
   const std::string path = dir.file("p.nii");
   Header h = headerFor({2, 2, 2});
