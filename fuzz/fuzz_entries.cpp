@@ -321,6 +321,12 @@ void runNiftiImport(Bytes data) {
   }
   importNifti(scratchFile("input.nii"), data);
   importNifti(scratchFile("input.nii.gz"), gzipped(data));
+  // The same bytes as a .hdr/.img pair (NIfTI "ni1" or Analyze 7.5): the header,
+  // then the rest as the voxels.
+  if (data.size() >= 348) {
+    writeFile(scratchFile("input.img"), data.subspan(348));
+    importNifti(scratchFile("input.hdr"), data.subspan(0, 348));
+  }
 }
 
 // ---- Transfer functions ----

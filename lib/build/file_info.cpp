@@ -197,7 +197,7 @@ std::string describeFile(const format::OctvFile& f) {
        << "\n";
   os << "values       " << num(h.valueMin) << " .. " << num(h.valueMax) << " (background "
      << num(h.background) << ")";
-  if (h.nanVoxels) os << ", " << h.nanVoxels << " NaN voxels (empty)";
+  if (h.nanVoxels) os << ", " << h.nanVoxels << " NaN/Inf voxels (empty)";
   os << "\n";
   os << "octree       root " << (1u << h.rootLog2) << "^3, leaves " << (1u << h.leafLog2)
      << "^3: " << c.nodes << " nodes (" << c.leaves << " leaves, " << c.homogeneous

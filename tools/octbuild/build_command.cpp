@@ -258,7 +258,7 @@ int runBuild(const BuildArgs& a) {
         std::printf(")\n");
       }
       if (r.nanVoxels)
-        std::printf("  %llu NaN voxels stored as empty\n", (unsigned long long)r.nanVoxels);
+        std::printf("  %llu NaN/Inf voxels stored as empty\n", (unsigned long long)r.nanVoxels);
     }
   }
   return 0;
