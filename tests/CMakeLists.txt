@@ -50,6 +50,7 @@ add_executable(octvol_tests
   hardening/run_files_test.cpp
   hardening/truncated_while_open_test.cpp
   hardening/input_test.cpp
+  hardening/compare_test.cpp
   fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_render octvol_samples octvol_fuzz_entries octvol_warnings
