@@ -170,7 +170,8 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
     c.name = name;
     std::ostringstream os;
     os << "selection " << name << " [" << s->lo << ", " << s->hi << "]";
-    if (s->lo > lo || s->hi < hi)
+    c.coversSupport = !(s->lo > lo || s->hi < hi);
+    if (!c.coversSupport)
       os << " does not cover the transfer function's support [" << lo << ", " << hi
          << "]: parts it leaves out are not rendered";
     c.note = os.str();

@@ -31,6 +31,9 @@ struct ChosenSelection {
   std::vector<format::BlockRecord> blocks;  // depth-first order
   std::string name;
   bool derived = false;
+  // False when a --selection forced by name leaves out part of the transfer function's
+  // support: voxels there are not rendered, and the note says so.
+  bool coversSupport = true;
   std::string note;
 };
 // Throws UsageError when `name` is given and no selection has it (listing those that exist).

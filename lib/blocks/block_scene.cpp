@@ -68,6 +68,7 @@ BlockScene::BlockScene(const format::OctvFile& file, const BlockSceneSetup& setu
     ChosenSelection c = chooseSelection(file, setup.selection, setup.supportLo, setup.supportHi);
     chosen = std::move(c.blocks);
     note_ = std::move(c.note);
+    coversSupport_ = c.coversSupport;
     // The scene keeps its own blocks; what choosing read of the tables (all the nodes,
     // when it derived them) need not stay resident.
     file.releaseTables();

@@ -72,6 +72,8 @@ class BlockScene {
 
   const ClipBox& clip() const { return clip_; }
   const std::string& note() const { return note_; }
+  // False when the selection leaves out part of the transfer function's support.
+  bool coversSupport() const { return coversSupport_; }
   // Blocks as the selection (or derivation) gave them, before splitting.
   size_t selectedBlocks() const { return selected_; }
   BrickCache& cache() const { return *cache_; }
@@ -83,6 +85,7 @@ class BlockScene {
   std::vector<format::BlockRecord> blocks_;
   std::vector<uint32_t> bricks_;
   std::string note_;
+  bool coversSupport_ = true;
   size_t selected_ = 0;
   int rootLog2_ = 0;
   std::unique_ptr<BrickCache> cache_;

@@ -304,6 +304,7 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   bs.wholeVolume = m.setup.method == RcMethod::kReference;
   m.scene = std::make_unique<BlockScene>(file, bs);
   setupStats_.selectionNote = m.scene->note();
+  setupStats_.selectionCoversSupport = m.scene->coversSupport();
   setupStats_.blocks = m.scene->selectedBlocks();
   setupStats_.projectedBlocks = m.scene->blocks().size();
   setupStats_.cache = m.scene->cache().stats();

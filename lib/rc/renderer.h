@@ -112,11 +112,12 @@ struct FrameStats {
 };
 
 struct SetupStats {
-  double openSeconds = 0;        // choosing the selection
-  CacheStats cache;              // the brick cache so far (budget, resident, loads)
-  std::string selectionNote;     // which selection, and why
-  uint64_t blocks = 0;           // blocks of the selection meeting the subvolume
-  uint64_t projectedBlocks = 0;  // the same, split to brick size: what frames project
+  double openSeconds = 0;              // choosing the selection
+  CacheStats cache;                    // the brick cache so far (budget, resident, loads)
+  std::string selectionNote;           // which selection, and why
+  bool selectionCoversSupport = true;  // false: a forced --selection leaves voxels out
+  uint64_t blocks = 0;                 // blocks of the selection meeting the subvolume
+  uint64_t projectedBlocks = 0;        // the same, split to brick size: what frames project
 };
 
 class Renderer {

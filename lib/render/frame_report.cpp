@@ -91,7 +91,11 @@ void printFrame(const RenderConsole& console, int f, const TmFrameStats& st) {
 // ---- The run ---------------------------------------------------------------------
 
 std::optional<std::string> selectionRemark(const SetupStats& setup, bool stats) {
-  if (stats || setup.selectionNote.find("derived") != std::string::npos) return setup.selectionNote;
+  // A derived selection costs time, and a forced one that leaves voxels out changes
+  // the image: both are said whether or not --stats asked.
+  if (stats || !setup.selectionCoversSupport ||
+      setup.selectionNote.find("derived") != std::string::npos)
+    return setup.selectionNote;
   return std::nullopt;
 }
 
@@ -171,6 +175,7 @@ nlohmann::json FrameReport::json(const RunFigures& run, const SetupStats& ss) co
   nlohmann::json j = {{"file", run.file},
                       {"method", run.method},
                       {"selection", ss.selectionNote},
+                      {"selection_covers_support", ss.selectionCoversSupport},
                       {"open_ms", 1e3 * run.openSeconds},
                       // Loading and gradients, CPU (the first release's extraction).
                       {"extract_ms", 1e3 * ss.cache.loadSeconds},

@@ -48,7 +48,8 @@ struct RunFigures {
 };
 
 // The remark on the selection a renderer took, when there is one to make: always
-// with `stats`, else only when the selection was derived (none stored fits).
+// with `stats`, else when the selection was derived (none stored fits) or, forced by
+// --selection, leaves part of the transfer function's support out.
 std::optional<std::string> selectionRemark(const SetupStats& setup, bool stats);
 
 class FrameReport {

@@ -148,6 +148,7 @@ TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
   const BlockSceneSetup bs = sceneSetupFor(m.setup);
   m.scene = std::make_unique<BlockScene>(file, bs);
   setupStats_.selectionNote = m.scene->note();
+  setupStats_.selectionCoversSupport = m.scene->coversSupport();
   setupStats_.blocks = m.scene->selectedBlocks();
   setupStats_.projectedBlocks = m.scene->blocks().size();
   setupStats_.cache = m.scene->cache().stats();
