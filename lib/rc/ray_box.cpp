@@ -34,9 +34,13 @@ PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dve
     mn = glm::min(mn, glm::dvec2(u));
     mx = glm::max(mx, glm::dvec2(u));
   }
+  // fmax/fmin also take a NaN (a degenerate grid) to the far bound.
+  auto far = [](double v) {
+    return std::fmin(std::fmax(v, -double(kFarPixel)), double(kFarPixel));
+  };
   PixelRect r;
-  r.lo = glm::ivec2(glm::floor(mn)) - 1;
-  r.hi = glm::ivec2(glm::ceil(mx)) + 1;
+  r.lo = glm::ivec2(int(far(std::floor(mn.x))), int(far(std::floor(mn.y)))) - 1;
+  r.hi = glm::ivec2(int(far(std::ceil(mx.x))), int(far(std::ceil(mx.y)))) + 1;
   return r;
 }
 

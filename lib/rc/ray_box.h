@@ -37,8 +37,12 @@ struct PixelRect {
 bool slab(const glm::dvec3& a, const glm::dvec3& d, const glm::dvec3& lo, const glm::dvec3& hi,
           double& t0, double& t1);
 
+// Pixel coordinates are clamped to +-kFarPixel before they become integers: far
+// beyond any image (16384 a side), and sums of two such stay inside int.
+constexpr int kFarPixel = 1 << 29;
+
 // Pixel rectangle of the box [lo, hi] in grid coordinates relative to `origin`, one
-// pixel wider on every side (not clipped to the image).
+// pixel wider on every side (not clipped to the image; clamped to +-kFarPixel).
 PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dvec3& lo,
                      const glm::dvec3& hi);
 

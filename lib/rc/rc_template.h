@@ -11,6 +11,15 @@
 // translates the template by the integer displacement and trims each interval with
 // the exact in-box test, so both paths end with exactly the samples whose positions
 // lie in the block's half-open box: none is taken twice at a shared face, none lost.
+// The depth offset needs no growth of the box: it moves samples along the ray only,
+// so each interval is widened by half a step at both ends instead (a template's
+// pixel rectangle then does not depend on the step, however long).
+//
+// Size. A template covers only the part of its rectangle that some block of its
+// size shows in the image (the frame passes that window), so it never holds more
+// than the image shows of it; a frame where even that would exceed the image's
+// pixel count (blocks larger than the image, at high zoom) builds no template for
+// that size, and its blocks intersect rays directly, taking the same samples.
 //
 // Pixels near the template's rim are hit by some offsets and missed by others; a
 // block that misses such a pixel would have its whole pasted interval scanned by the
@@ -40,7 +49,14 @@ class RcTemplate {
     KInterval span;        // samples of the extended block along this pixel's ray
     bool certain = false;  // the block is hit here whatever its offset
   };
-  RcTemplate(const ViewGrid& grid, int log2Size);
+  // The template of blocks of edge 2^log2Size, over the pixels of `window` (relative
+  // to the block's integer displacement) that lie in fullRect(grid, log2Size).
+  RcTemplate(const ViewGrid& grid, int log2Size, const PixelRect& window);
+  // Every pixel any offset of such a block may cover, relative to its displacement,
+  // clamped to +-kFarPixel (so a huge zoom gives a huge rectangle, not an overflow).
+  static PixelRect fullRect(const ViewGrid& grid, int log2Size);
+  // Entries a template over `window` would hold (64-bit: windows may be huge).
+  static uint64_t entries(const PixelRect& window);
   int log2Size() const { return log2_; }
   // Pixel rectangle relative to the block's integer displacement.
   const PixelRect& rect() const { return rect_; }
@@ -57,7 +73,9 @@ class RcTemplate {
   std::vector<Entry> entries_;
 };
 
-// The integer grid displacement (pixel i, pixel j, sample k) of a block's box corner.
-glm::ivec3 placeBlock(const ViewGrid& grid, const format::BlockRecord& b);
+// The integer grid displacement (pixel i, pixel j, sample k) of a block's box corner;
+// nullopt where it lies beyond +-kFarPixel on some axis (a template cannot be
+// placed there: such a block is intersected directly).
+std::optional<glm::ivec3> placeBlock(const ViewGrid& grid, const format::BlockRecord& b);
 
 }  // namespace octvol

@@ -10,6 +10,7 @@
 #endif
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstring>
 #include <glm/common.hpp>
@@ -47,11 +48,12 @@ inline uint64_t ticks() {
 
 // One block as this frame projects it.
 struct BlockJob {
-  uint32_t block;    // index into the scene's blocks
-  uint32_t brick;    // the brick holding it
-  ClipBox box;       // its box, clipped
-  PixelRect rect;    // pixels it may cover, clipped to the image
-  glm::ivec3 shift;  // template displacement (kTemplate)
+  uint32_t block;       // index into the scene's blocks
+  uint32_t brick;       // the brick holding it
+  ClipBox box;          // its box, clipped
+  PixelRect rect;       // pixels it may cover, clipped to the image
+  glm::ivec3 shift;     // template displacement (kTemplate)
+  bool placed = false;  // shift is set, and until templates are chosen rect is a window
   const RcTemplate* tmpl = nullptr;
 };
 
@@ -212,23 +214,34 @@ struct Renderer::Impl {
               tilesY = int(grid.height + kTile - 1) / kTile;
     std::vector<BlockJob> jobs;
     std::vector<std::vector<uint32_t>> tileLists(size_t(tilesX) * tilesY);
-    std::vector<std::unique_ptr<RcTemplate>> templates(8);
+    constexpr int kSizes = 8;  // block edges 1 .. 128 (a block never exceeds a brick)
+    std::vector<std::unique_ptr<RcTemplate>> templates(kSizes);
     BrickCache& cache = scene->cache();
     const std::vector<format::BlockRecord>& records = scene->blocks();
     const std::vector<uint32_t> order = scene->frontToBack(glm::dvec3(grid.ez));
+    const PixelRect imageRect{glm::ivec2(0), glm::ivec2(int(grid.width) - 1, int(grid.height) - 1)};
     // The reference intersects every brick-sized block with every ray (no template).
     const bool templated = setup.method == RcMethod::kTemplate;
+    // Each size's full template rectangle; a size whose rectangle reaches the clamp
+    // (a zoom far beyond any image) gets no template.
+    std::array<PixelRect, kSizes> full{};
+    std::array<bool, kSizes> placeable{};
     if (templated) {
-      auto t = Clock::now();
-      for (const auto& r : records)
-        if (!templates[r.log2Size])
-          templates[r.log2Size] = std::make_unique<RcTemplate>(grid, r.log2Size);
-      st.templateSeconds += since(t);
-      for (const auto& tmpl : templates)
-        if (tmpl) st.templateBytes += tmpl->bytes();
+      std::array<bool, kSizes> present{};
+      for (const auto& r : records) {
+        OCTVOL_CHECK(r.log2Size < kSizes);
+        present[r.log2Size] = true;
+      }
+      for (int n = 0; n < kSizes; ++n) {
+        if (!present[size_t(n)]) continue;
+        full[size_t(n)] = RcTemplate::fullRect(grid, n);
+        const PixelRect& f = full[size_t(n)];
+        placeable[size_t(n)] =
+            f.lo.x > -kFarPixel && f.lo.y > -kFarPixel && f.hi.x < kFarPixel && f.hi.y < kFarPixel;
+      }
     }
-    // Each block's footprint (in parallel), then the tiles it reaches, in
-    // front-to-back order.
+    // Each block's footprint (in parallel): for a template, the window of its
+    // template the image shows (template coordinates); otherwise its pixels.
     auto t = Clock::now();
     jobs.resize(order.size());
     tbb::parallel_for(size_t(0), order.size(), [&](size_t n) {
@@ -237,17 +250,59 @@ struct Renderer::Impl {
       job.block = order[n];
       job.brick = scene->brickOf(order[n]);
       job.box = blockBox(r, scene->clip());
-      if (templated) {
-        job.tmpl = templates[r.log2Size].get();
-        job.shift = placeBlock(grid, r);
-        job.rect.lo = glm::max(job.tmpl->rect().lo + glm::ivec2(job.shift), glm::ivec2(0));
-        job.rect.hi = glm::min(job.tmpl->rect().hi + glm::ivec2(job.shift),
-                               glm::ivec2(int(grid.width) - 1, int(grid.height) - 1));
+      std::optional<glm::ivec3> shift;
+      if (templated && placeable[r.log2Size]) shift = placeBlock(grid, r);
+      if (shift) {
+        job.shift = *shift;
+        const PixelRect& f = full[r.log2Size];
+        job.rect.lo = glm::max(f.lo, imageRect.lo - glm::ivec2(job.shift));
+        job.rect.hi = glm::min(f.hi, imageRect.hi - glm::ivec2(job.shift));
+        job.placed = true;
       } else {
         job.rect = boxFootprint(grid, job.box);
       }
     });
     st.projectionSeconds += since(t);
+    if (templated) {
+      // Templates over the windows their blocks show, smallest blocks first, while
+      // they hold no more entries in all than the image has pixels; blocks of a size
+      // left without one intersect their rays instead (the same samples).
+      t = Clock::now();
+      std::array<PixelRect, kSizes> window{};
+      for (const BlockJob& job : jobs) {
+        if (!job.placed || job.rect.empty()) continue;
+        PixelRect& w = window[records[job.block].log2Size];
+        if (w.empty()) {
+          w = job.rect;
+        } else {
+          w.lo = glm::min(w.lo, job.rect.lo);
+          w.hi = glm::max(w.hi, job.rect.hi);
+        }
+      }
+      uint64_t room = uint64_t(grid.width) * grid.height;
+      for (int n = 0; n < kSizes; ++n) {
+        const uint64_t entries = RcTemplate::entries(window[size_t(n)]);
+        if (entries == 0 || entries > room) continue;
+        room -= entries;
+        templates[size_t(n)] = std::make_unique<RcTemplate>(grid, n, window[size_t(n)]);
+        st.templateBytes += templates[size_t(n)]->bytes();
+      }
+      st.templateSeconds += since(t);
+      t = Clock::now();
+      tbb::parallel_for(size_t(0), jobs.size(), [&](size_t n) {
+        BlockJob& job = jobs[n];
+        if (!job.placed) return;
+        job.tmpl = templates[records[job.block].log2Size].get();
+        if (job.rect.empty()) return;  // outside the image
+        if (job.tmpl) {
+          job.rect.lo += glm::ivec2(job.shift);
+          job.rect.hi += glm::ivec2(job.shift);
+        } else {
+          job.rect = boxFootprint(grid, job.box);
+        }
+      });
+      st.projectionSeconds += since(t);
+    }
     // The bricks of the blocks that reach the image, front to back: as many as the
     // budget holds are loaded now, in parallel; tiles load the rest when they reach
     // them.

@@ -234,7 +234,8 @@ class Templates {
   explicit Templates(const ViewGrid& g) : grid_(g) {}
   const RcTemplate& get(int log2Size) {
     auto& t = templates_.at(size_t(log2Size));
-    if (!t) t = std::make_unique<RcTemplate>(grid_, log2Size);
+    if (!t)
+      t = std::make_unique<RcTemplate>(grid_, log2Size, RcTemplate::fullRect(grid_, log2Size));
     return *t;
   }
 
@@ -253,7 +254,7 @@ struct Placed {
   ClipBox box;
 
   Placed(const ViewGrid& g, const RcTemplate& t, const format::BlockRecord& b, const ClipBox& clip)
-      : grid(&g), tmpl(&t), shift(placeBlock(g, b)), box(blockBox(b, clip)) {}
+      : grid(&g), tmpl(&t), shift(*placeBlock(g, b)), box(blockBox(b, clip)) {}
   // The template's rect moved to the block, not yet clipped to the image.
   PixelRect rect() const {
     return {tmpl->rect().lo + glm::ivec2(shift), tmpl->rect().hi + glm::ivec2(shift)};
