@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <glm/common.hpp>
+#include <glm/vector_relational.hpp>
 #include <limits>
 #include <sstream>
 
@@ -46,95 +47,125 @@ void visit(std::span<const format::BlockRecord> blocks, size_t first, size_t las
 
 // Blocks covering every voxel the selection rule could call non-empty for [lo, hi]:
 // a leaf qualifies when it or one of its 26 neighbours has a value in the range, or
-// the range of the 27 straddles it. Conservative, from nodes only.
-std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, double lo,
-                                                 double hi) {
-  const int leafLog2 = file.header().leafLog2;
-  const uint32_t leaf = 1u << leafLog2;
-  const glm::u32vec3 dims = file.dims();
-  const glm::ivec3 n((dims + leaf - 1u) / leaf);
-  const float inf = std::numeric_limits<float>::infinity();
-  std::vector<float> mn(size_t(n.x) * n.y * n.z, inf), mx(mn.size(), -inf);
-  // Paint every node that has no children over the leaves it covers.
-  struct Item {
-    uint32_t node;
-    glm::ivec3 origin;
-    int log2;
-  };
-  std::vector<Item> stack{{0, glm::ivec3(0), file.header().rootLog2}};
-  while (!stack.empty()) {
-    Item it = stack.back();
-    stack.pop_back();
-    const format::Node& node = file.nodes()[it.node];
-    if (node.flags & format::kNodeOutside) continue;
-    if (node.firstChild != format::kNoChildren && it.log2 > leafLog2) {
-      const int h = 1 << (it.log2 - 1);
-      for (int c = 0; c < 8; ++c)
-        stack.push_back({file.child(it.node, c),
-                         it.origin + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, it.log2 - 1});
-      continue;
-    }
-    if (!(node.min <= node.max)) continue;  // all NaN
-    const glm::ivec3 l0 = it.origin >> leafLog2;
-    const glm::ivec3 l1 = glm::min(l0 + glm::ivec3(1 << std::max(0, it.log2 - leafLog2)), n);
-    for (int z = l0.z; z < l1.z; ++z)
-      for (int y = l0.y; y < l1.y; ++y)
-        for (int x = l0.x; x < l1.x; ++x) {
-          const size_t i = (size_t(z) * n.y + y) * n.x + x;
-          mn[i] = std::min(mn[i], node.min);
-          mx[i] = std::max(mx[i], node.max);
-        }
+// the range of the 27 straddles it. Conservative, from nodes only. A leaf's range is
+// that of the node without children (or of leaf size) covering it.
+//
+// Memory and time follow the tree and the blocks found, not the volume: an octant is
+// skipped whole when the nodes around it (it and one leaf more on each side) hold no
+// value meeting the range in their min/max, taken whole when it lies in one node
+// whose range meets it, and split otherwise (a 137 G-voxel volume of one value costs
+// one node visit, not a per-leaf grid of gigabytes).
+class NodeDerivation {
+ public:
+  NodeDerivation(const format::OctvFile& file, double lo, double hi)
+      : file_(file), lo_(lo), hi_(hi), leafLog2_(file.header().leafLog2) {
+    const uint32_t leaf = 1u << leafLog2_;
+    const glm::u32vec3 dims = file.dims();
+    n_ = glm::ivec3((dims + leaf - 1u) / leaf);
+    maxMerge_ = file.header().brickLog2 - leafLog2_;
+    rootK_ = std::max(0, file.header().rootLog2 - leafLog2_);
   }
-  std::vector<uint8_t> qualifies(mn.size(), 0);
-  for (int z = 0; z < n.z; ++z)
-    for (int y = 0; y < n.y; ++y)
-      for (int x = 0; x < n.x; ++x) {
-        float a = inf, b = -inf;
-        for (int dz = -1; dz <= 1; ++dz)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-              const int xx = x + dx, yy = y + dy, zz = z + dz;
-              if (xx < 0 || yy < 0 || zz < 0 || xx >= n.x || yy >= n.y || zz >= n.z) continue;
-              const size_t i = (size_t(zz) * n.y + yy) * n.x + xx;
-              a = std::min(a, mn[i]);
-              b = std::max(b, mx[i]);
-            }
-        qualifies[(size_t(z) * n.y + y) * n.x + x] = a <= hi && b >= lo;
-      }
-  // The qualifying leaves in depth-first order, eight of them merged into their
-  // parent wherever all eight qualify (up to the brick size: the renderers split
-  // larger blocks again), so a dense volume gives bricks, not millions of leaves.
-  std::vector<format::BlockRecord> out;
-  const int maxMerge = file.header().brickLog2 - leafLog2;
-  auto leafBlock = [&](const glm::ivec3& l, int k) {
-    format::BlockRecord r{};
-    r.x = uint32_t(l.x) * leaf;
-    r.y = uint32_t(l.y) * leaf;
-    r.z = uint32_t(l.z) * leaf;
-    r.log2Size = uint8_t(leafLog2 + k);
-    return r;
+
+  std::vector<format::BlockRecord> run() {
+    if (!file_.nodes().empty()) visit(glm::ivec3(0), rootK_, 0, false);
+    return std::move(out_);
+  }
+
+ private:
+  struct Range {
+    float a = std::numeric_limits<float>::infinity(), b = -std::numeric_limits<float>::infinity();
+    void add(const format::Node& node) {
+      if (!(node.min <= node.max)) return;  // all NaN (or outside): no value
+      a = std::min(a, node.min);
+      b = std::max(b, node.max);
+    }
   };
-  // Appends the blocks of the octant of 2^k leaves at l; true when it is one whole
-  // block of that size.
-  auto visitOctant = [&](auto&& self, const glm::ivec3& l, int k) -> bool {
-    if (l.x >= n.x || l.y >= n.y || l.z >= n.z) return false;
-    if (k == 0) {
-      if (!qualifies[(size_t(l.z) * n.y + l.y) * n.x + l.x]) return false;
-      out.push_back(leafBlock(l, 0));
+  // Whether `node` (covering 2^k leaves a side) is read as a whole: no children, or
+  // of leaf size.
+  bool terminal(uint32_t node, int k) const {
+    return k == 0 || file_.nodes()[node].firstChild == format::kNoChildren;
+  }
+  // The min/max of the leaves of [elo, ehi) (leaf indices, clipped to the grid) that
+  // the subtree of `node` at `origin` (2^k leaves a side) covers.
+  void query(uint32_t node, const glm::ivec3& origin, int k, const glm::ivec3& elo,
+             const glm::ivec3& ehi, Range& r) const {
+    const glm::ivec3 end = origin + (1 << k);
+    if (glm::any(glm::lessThanEqual(end, elo)) || glm::any(glm::greaterThanEqual(origin, ehi)))
+      return;
+    const format::Node& nd = file_.nodes()[node];
+    if (nd.flags & format::kNodeOutside) return;
+    const bool inside =
+        glm::all(glm::greaterThanEqual(origin, elo)) && glm::all(glm::lessThanEqual(end, ehi));
+    if (terminal(node, k) || inside) {
+      r.add(nd);  // an inner node's min and max are its subtree's
+      return;
+    }
+    const int h = 1 << (k - 1);
+    for (int c = 0; c < 8; ++c)
+      query(file_.child(node, c), origin + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, k - 1,
+            elo, ehi, r);
+  }
+  format::BlockRecord block(const glm::ivec3& l, int k) const {
+    format::BlockRecord r{};
+    r.x = uint32_t(l.x) << leafLog2_;
+    r.y = uint32_t(l.y) << leafLog2_;
+    r.z = uint32_t(l.z) << leafLog2_;
+    r.log2Size = uint8_t(leafLog2_ + k);
+    return r;
+  }
+  // Every leaf of the octant qualifies: its blocks of at most 2^maxMerge leaves, in
+  // depth-first order; true when it is one block.
+  bool whole(const glm::ivec3& l, int k) {
+    if (k == 0 || k <= maxMerge_) {
+      out_.push_back(block(l, k));
       return true;
     }
     const int h = 1 << (k - 1);
-    const size_t first = out.size();
-    bool whole = true;
+    for (int c = 0; c < 8; ++c) whole(l + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, k - 1);
+    return false;
+  }
+  // Appends the blocks of the octant of 2^k leaves at l, whose node is `node` (or,
+  // with `inTerminal`, the node without children holding it); true when it is one
+  // whole block of that size.
+  bool visit(const glm::ivec3& l, int k, uint32_t node, bool inTerminal) {
+    if (glm::any(glm::greaterThanEqual(l, n_))) return false;
+    const glm::ivec3 size(1 << k);
+    Range around;
+    query(0, glm::ivec3(0), rootK_, glm::max(l - 1, glm::ivec3(0)), glm::min(l + size + 1, n_),
+          around);
+    if (!(around.a <= hi_ && around.b >= lo_)) return false;  // no leaf of it qualifies
+    if (k == 0) {
+      out_.push_back(block(l, 0));
+      return true;
+    }
+    const format::Node& nd = file_.nodes()[node];
+    const bool term = inTerminal || terminal(node, k);
+    if (term && !(nd.flags & format::kNodeOutside) && nd.min <= hi_ && nd.max >= lo_ &&
+        glm::all(glm::lessThanEqual(l + size, n_)))
+      return whole(l, k);  // each leaf's own range meets [lo, hi]
+    const int h = 1 << (k - 1);
+    const size_t first = out_.size();
+    bool all = true;
     for (int c = 0; c < 8; ++c)
-      whole &= self(self, l + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, k - 1);
-    if (!whole || k > maxMerge) return false;
-    out.resize(first);
-    out.push_back(leafBlock(l, k));
+      all &= visit(l + glm::ivec3(c & 1, c >> 1 & 1, c >> 2 & 1) * h, k - 1,
+                   term ? node : file_.child(node, c), term);
+    if (!all || k > maxMerge_) return false;
+    out_.resize(first);
+    out_.push_back(block(l, k));
     return true;
-  };
-  visitOctant(visitOctant, glm::ivec3(0), file.header().rootLog2 - leafLog2);
-  return out;
+  }
+
+  const format::OctvFile& file_;
+  const double lo_, hi_;
+  const int leafLog2_;
+  glm::ivec3 n_;
+  int maxMerge_ = 0, rootK_ = 0;
+  std::vector<format::BlockRecord> out_;
+};
+
+std::vector<format::BlockRecord> deriveFromNodes(const format::OctvFile& file, double lo,
+                                                 double hi) {
+  return NodeDerivation(file, lo, hi).run();
 }
 
 std::string nameOf(const format::SelectionRecord& s) {

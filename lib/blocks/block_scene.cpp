@@ -1,8 +1,12 @@
 #include "lib/blocks/block_scene.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <glm/common.hpp>
+#include <glm/vector_relational.hpp>
 
+#include "format/error.h"
 #include "format/morton.h"
 #include "lib/blocks/block_order.h"
 
@@ -29,15 +33,50 @@ void splitToBricks(const format::BlockRecord& b, int brickLog2,
   }
 }
 
-// One block per brick of the volume, in depth-first (Morton) order.
-std::vector<format::BlockRecord> everyBrick(const format::OctvFile& file) {
+// Bytes the reference's per-brick lists take in all: the keyed list sorted here,
+// the scene's blocks and bricks, and a frame's order, footprints and flags.
+constexpr uint64_t kReferenceBytesPerBrick = 160;
+
+// The lists must be whole for a frame, unlike bricks, which stream through the
+// cache under any budget: a budget below this still renders (streaming bricks).
+constexpr uint64_t kListBudgetFloor = uint64_t(64) << 20;
+
+std::string inUnits(uint64_t bytes) {
+  char text[32];
+  if (bytes >= uint64_t(1) << 30)
+    std::snprintf(text, sizeof(text), "%.1f GiB", double(bytes) / double(uint64_t(1) << 30));
+  else
+    std::snprintf(text, sizeof(text), "%.1f MiB", double(bytes) / double(uint64_t(1) << 20));
+  return text;
+}
+
+// One block per brick of the volume meeting `clip`, in depth-first (Morton) order.
+// Throws UsageError, before allocating, when their lists would exceed `budget` (or
+// kListBudgetFloor, if larger).
+std::vector<format::BlockRecord> everyBrick(const format::OctvFile& file, const ClipBox& clip,
+                                            uint64_t budget) {
   const glm::u32vec3 g = file.brickGrid();
   const int log2 = file.header().brickLog2;
+  const double edge = double(1u << log2);
+  // Bricks whose voxel box [b B - 0.5, (b + 1) B - 0.5) meets the clip box.
+  glm::u32vec3 lo, hi;
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = uint32_t(std::clamp(std::floor((double(clip.lo[a]) + 0.5) / edge), 0.0, double(g[a])));
+    hi[a] = uint32_t(std::clamp(std::ceil((double(clip.hi[a]) + 0.5) / edge), 0.0, double(g[a])));
+  }
+  const uint64_t count = uint64_t(hi.x - std::min(lo.x, hi.x)) * (hi.y - std::min(lo.y, hi.y)) *
+                         (hi.z - std::min(lo.z, hi.z));
+  const uint64_t limit = std::max(budget, kListBudgetFloor);
+  if (count * kReferenceBytesPerBrick > limit)
+    throw UsageError("rendering this frame needs " + inUnits(count * kReferenceBytesPerBrick) +
+                     " (the reference's list of " + std::to_string(count) +
+                     " bricks, every brick of the volume), more than the memory budget of " +
+                     inUnits(limit) + "; raise --memory or render a --subvolume");
   std::vector<std::pair<uint64_t, format::BlockRecord>> keyed;
-  keyed.reserve(size_t(g.x) * g.y * g.z);
-  for (uint32_t z = 0; z < g.z; ++z)
-    for (uint32_t y = 0; y < g.y; ++y)
-      for (uint32_t x = 0; x < g.x; ++x) {
+  keyed.reserve(count);
+  for (uint32_t z = lo.z; z < hi.z; ++z)
+    for (uint32_t y = lo.y; y < hi.y; ++y)
+      for (uint32_t x = lo.x; x < hi.x; ++x) {
         format::BlockRecord r{};
         r.x = x << log2;
         r.y = y << log2;
@@ -62,7 +101,8 @@ BlockScene::BlockScene(const format::OctvFile& file, const BlockSceneSetup& setu
   const int brickLog2 = file.header().brickLog2;
   std::vector<format::BlockRecord> chosen;
   if (setup.wholeVolume) {
-    chosen = everyBrick(file);
+    chosen =
+        everyBrick(file, clip_, setup.memoryBudget ? setup.memoryBudget : defaultMemoryBudget());
     note_ = "reference: the whole volume, no octree selection";
   } else {
     ChosenSelection c = chooseSelection(file, setup.selection, setup.supportLo, setup.supportHi);
@@ -82,6 +122,26 @@ BlockScene::BlockScene(const format::OctvFile& file, const BlockSceneSetup& setu
   for (size_t i = 0; i < blocks_.size(); ++i) {
     const format::BlockRecord& b = blocks_[i];
     bricks_[i] = uint32_t(file.brickIndex(glm::u32vec3(b.x, b.y, b.z) >> uint32_t(brickLog2)));
+  }
+  if (setup.wholeVolume) {
+    // Blocks every voxel of whose padded brick (it and its neighbours) is the
+    // background: a sample there is exactly the background value.
+    const std::span<const format::BrickRef> refs = file.bricks();
+    const glm::ivec3 grid(file.brickGrid());
+    auto fill = [&](const glm::ivec3& c) {
+      if (glm::any(glm::lessThan(c, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(c, grid)))
+        return true;  // past the volume: clamped to the bricks inside
+      return (refs[file.brickIndex(glm::u32vec3(c))].flags & format::kBrickFill) != 0;
+    };
+    background_.resize(blocks_.size());
+    for (size_t i = 0; i < blocks_.size(); ++i) {
+      const glm::ivec3 c =
+          glm::ivec3(blocks_[i].x, blocks_[i].y, blocks_[i].z) >> glm::ivec3(brickLog2);
+      bool all = true;
+      for (int d = 0; d < 27 && all; ++d)
+        all = fill(c + glm::ivec3(d % 3 - 1, d / 3 % 3 - 1, d / 9 - 1));
+      background_[i] = all;
+    }
   }
   BrickCacheSetup cs;
   cs.budgetBytes = setup.memoryBudget;

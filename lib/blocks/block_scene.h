@@ -58,13 +58,18 @@ BlockSceneSetup sceneSetupFor(const RendererSetup& s) {
 
 class BlockScene {
  public:
-  // Throws UsageError (no such selection, subvolume outside the volume) and
-  // FormatError (a damaged selection).
+  // Throws UsageError (no such selection, subvolume outside the volume, the
+  // reference's per-brick lists beyond the memory budget) and FormatError (a
+  // damaged selection).
   BlockScene(const format::OctvFile& file, const BlockSceneSetup& setup);
 
   // Depth-first order, each inside one brick.
   const std::vector<format::BlockRecord>& blocks() const { return blocks_; }
   uint32_t brickOf(size_t block) const { return bricks_[block]; }
+  // The reference's scene only: every voxel that block `block`'s samples read (its
+  // brick and the neighbours its apron comes from) is a fill brick's, so each of
+  // its samples is exactly the background value. False in any other scene.
+  bool backgroundOnly(size_t block) const { return !background_.empty() && background_[block]; }
   // Indices into blocks() in front-to-back order along `direction` (volume space).
   std::vector<uint32_t> frontToBack(const glm::dvec3& direction) const;
   // The distinct bricks of `blocks` (indices into blocks()), first use first.
@@ -82,6 +87,7 @@ class BlockScene {
   ClipBox clip_;
   std::vector<format::BlockRecord> blocks_;
   std::vector<uint32_t> bricks_;
+  std::vector<bool> background_;  // the reference's scene: backgroundOnly()
   std::string note_;
   size_t selected_ = 0;
   int rootLog2_ = 0;

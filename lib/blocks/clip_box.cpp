@@ -19,9 +19,17 @@ ClipBox subvolumeClip(const glm::u32vec3& dims, const std::optional<glm::ivec3>&
   glm::ivec3 lo(0), hi(dims);
   if (subLo) lo = glm::max(lo, *subLo);
   if (subHi) hi = glm::min(hi, *subHi);
-  if (glm::any(glm::greaterThanEqual(lo, hi)))
-    throw UsageError("--subvolume does not meet the volume (dims " + std::to_string(dims.x) + "x" +
-                     std::to_string(dims.y) + "x" + std::to_string(dims.z) + ")");
+  if (glm::any(glm::greaterThanEqual(lo, hi))) {
+    auto corner = [](const std::optional<glm::ivec3>& c, const std::string& otherwise) {
+      return c ? std::to_string(c->x) + "," + std::to_string(c->y) + "," + std::to_string(c->z)
+               : otherwise;
+    };
+    throw UsageError("--subvolume " + corner(subLo, "0,0,0") + ":" + corner(subHi, "(the end)") +
+                     " does not meet the volume (dims " + std::to_string(dims.x) + "x" +
+                     std::to_string(dims.y) + "x" + std::to_string(dims.z) +
+                     "): on every axis lo must be below hi and below the dim (corners past the "
+                     "volume are clamped to it)");
+  }
   return {glm::vec3(lo) - 0.5f, glm::vec3(hi) - 0.5f};
 }
 

@@ -240,6 +240,16 @@ struct Renderer::Impl {
             f.lo.x > -kFarPixel && f.lo.y > -kFarPixel && f.hi.x < kFarPixel && f.hi.y < kFarPixel;
       }
     }
+    // The reference takes every brick, but a block that is background throughout
+    // (see BlockScene::backgroundOnly), where the background classifies to alpha 0,
+    // adds exactly nothing to a composited pixel: it is not projected, so a volume
+    // of mostly unstored bricks is not streamed through the cache brick by brick.
+    bool skipBackground = false;
+    if (!frame.mip) {
+      Classifier::Lookup at;
+      const float background = float(scene->file().header().background);
+      skipBackground = !ctx.classify->locate(background, at) || ctx.classify->alpha(at) <= 0.0f;
+    }
     // Each block's footprint (in parallel): for a template, the window of its
     // template the image shows (template coordinates); otherwise its pixels.
     auto t = Clock::now();
@@ -250,6 +260,7 @@ struct Renderer::Impl {
       job.block = order[n];
       job.brick = scene->brickOf(order[n]);
       job.box = blockBox(r, scene->clip());
+      if (skipBackground && scene->backgroundOnly(order[n])) return;  // rect stays empty
       std::optional<glm::ivec3> shift;
       if (templated && placeable[r.log2Size]) shift = placeBlock(grid, r);
       if (shift) {

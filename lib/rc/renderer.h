@@ -47,7 +47,9 @@ struct RenderSetup {
   // projected, and samples outside it are not taken. Default: the whole volume.
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;
   // Bytes the brick cache may hold (decompressed bricks and what is derived from
-  // them); 0: the default share of physical memory.
+  // them); 0: the default share of physical memory. The reference's per-brick lists,
+  // which cannot stream, are refused beyond it (or beyond 64 MiB, if larger) before
+  // they are allocated.
   uint64_t memoryBudget = 0;
 };
 

@@ -16,6 +16,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <glm/common.hpp>
 #include <glm/vec4.hpp>
@@ -31,6 +32,9 @@ namespace {
 constexpr std::string_view kMagic = "octvol-tf";
 constexpr int kFormatVersion = 1;
 constexpr const char* kChannelNames[4] = {"red", "green", "blue", "alpha"};
+// Renderers classify in float: values beyond this, or a span of two of them, would
+// overflow it (and every sample would classify to transparent: a blank image).
+constexpr double kMaxValue = 1e38;
 
 // --- Text helpers -----------------------------------------------------------
 
@@ -76,6 +80,9 @@ std::string formatNumber(double v) {
 // Why point `p` cannot follow `previous` (null for the first point); empty if it can.
 std::string pointProblem(const TfPoint& p, const TfPoint* previous) {
   if (!std::isfinite(p.value)) return "control point value is not finite (expected a number)";
+  if (std::abs(p.value) > kMaxValue)
+    return "value " + formatNumber(p.value) + " is beyond +-1e38 (expected values within the " +
+           "range of float voxels, which the renderers classify in float)";
   const float channels[4] = {p.r, p.g, p.b, p.a};
   for (int c = 0; c < 4; ++c) {
     if (!(channels[c] >= 0.0f && channels[c] <= 1.0f)) {
@@ -86,6 +93,11 @@ std::string pointProblem(const TfPoint& p, const TfPoint* previous) {
   if (previous != nullptr && !(p.value > previous->value)) {
     return "value " + formatNumber(p.value) + " does not exceed the previous value " +
            formatNumber(previous->value) + " (expected strictly ascending values)";
+  }
+  if (previous != nullptr && !(float(p.value) > float(previous->value))) {
+    return "value " + formatNumber(p.value) + " is the previous value " +
+           formatNumber(previous->value) +
+           " once rounded to float, as the renderers classify (expected values further apart)";
   }
   return {};
 }
@@ -142,7 +154,9 @@ TransferFunction TransferFunction::parse(const std::string& text, const std::str
   TfInterpolation interpolation = TfInterpolation::kLinear;
   std::vector<TfPoint> points;
 
-  std::istringstream in(text);
+  // A UTF-8 byte-order mark, as some editors write, is no part of the first line.
+  constexpr std::string_view kBom = "\xEF\xBB\xBF";
+  std::istringstream in(std::string_view(text).starts_with(kBom) ? text.substr(kBom.size()) : text);
   std::string line;
   int lineNumber = 0;
   while (std::getline(in, line)) {
@@ -235,6 +249,10 @@ TransferFunction TransferFunction::parse(const std::string& text, const std::str
 }
 
 TransferFunction TransferFunction::load(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw IoError(path + ": is a folder, not a transfer-function file (give the file's path, or " +
+                  "name a preset: " + joinedPresetNames() + ")");
   std::ifstream in(path, std::ios::binary);
   if (!in) {
     throw IoError(path + ": cannot open transfer function: " + std::strerror(errno) +

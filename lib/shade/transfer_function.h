@@ -32,13 +32,15 @@ enum class TfInterpolation { kLinear, kQuadratic };
 class TransferFunction {
  public:
   TransferFunction() = default;
-  // Throws UsageError unless there are at least 2 points, values are finite and
-  // strictly ascending, and colours and alphas lie in [0, 1].
+  // Throws UsageError unless there are at least 2 points, values are finite, within
+  // +-1e38 and strictly ascending (also once rounded to float), and colours and
+  // alphas lie in [0, 1].
   TransferFunction(std::vector<TfPoint> points, TfInterpolation interpolation);
 
   // Parses the documented text format; throws UsageError naming the file and line.
   static TransferFunction parse(const std::string& text, const std::string& fileName);
-  static TransferFunction load(const std::string& path);  // IoError if unreadable
+  // IoError if unreadable or a folder. A leading UTF-8 byte-order mark is skipped.
+  static TransferFunction load(const std::string& path);
   // Built-in presets: "surface", "bone", "translucent", "ramp" (for the VolPack
   // comparison), scaled to the value range [lo, hi] of the data.
   static TransferFunction preset(const std::string& name, double lo, double hi);

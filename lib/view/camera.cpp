@@ -15,6 +15,20 @@ namespace octvol {
 
 namespace {
 constexpr int kMaxHalfSamples = 1 << 22;  // 8 Mi samples along one ray
+// Grid vectors and positions are floats: a pixel or step beyond these (in voxels)
+// would underflow or overflow them, and every ray would be NaN (a blank image).
+constexpr double kMinPixelVoxels = 1e-30, kMaxStepVoxels = 1e30, kMaxPanVoxels = 1e30;
+
+// The unit vector along `v` (finite components, not all zero), scaled before it is
+// normalised so that neither a tiny nor a huge vector underflows or overflows; a
+// zero vector stays zero. Throws UsageError naming `flag` for a non-finite one.
+glm::dvec3 unitAlong(const glm::dvec3& v, const char* flag) {
+  if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z))
+    throw UsageError(std::string(flag) + " must have finite components");
+  const double m = std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)});
+  if (m == 0) return glm::dvec3(0);
+  return glm::normalize(v / m);
+}
 }  // namespace
 
 ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm::dvec3& spacing) {
@@ -30,21 +44,23 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   if (!std::isfinite(cam.elevationDeg))
     throw UsageError("--elevation must be a finite number of degrees");
   if (!std::isfinite(cam.rollDeg)) throw UsageError("--roll must be a finite number of degrees");
+  if (!std::isfinite(cam.pan.x) || !std::isfinite(cam.pan.y))
+    throw UsageError("--pan must be two finite numbers of pixels");
 
   // Camera frame in world axes: forward (eye to scene), right, up.
   glm::dvec3 forward;
   if (cam.direction) {
-    if (glm::length(*cam.direction) == 0) throw UsageError("--direction must not be zero");
-    forward = glm::normalize(*cam.direction);
+    forward = unitAlong(*cam.direction, "--direction");
+    if (forward == glm::dvec3(0)) throw UsageError("--direction must not be zero");
   } else {
     const double az = glm::radians(cam.azimuthDeg), el = glm::radians(cam.elevationDeg);
     forward = -glm::dvec3(std::sin(az) * std::cos(el), std::cos(az) * std::cos(el), std::sin(el));
   }
-  if (glm::length(cam.up) == 0) throw UsageError("--up must not be the zero vector");
-  glm::dvec3 up = cam.up;
-  glm::dvec3 right = glm::cross(forward, up);
   // Up counts by its direction only: parallel means parallel whatever its length.
-  if (glm::length(right) < 1e-9 * glm::length(up)) {
+  glm::dvec3 up = unitAlong(cam.up, "--up");
+  if (up == glm::dvec3(0)) throw UsageError("--up must not be the zero vector");
+  glm::dvec3 right = glm::cross(forward, up);
+  if (glm::length(right) < 1e-9) {
     if (cam.direction) throw UsageError("--direction is parallel to --up; give another --up");
     up = glm::dvec3(0, 1, 0);  // looking straight down or up: any horizontal up will do
     right = glm::cross(forward, up);
@@ -62,6 +78,26 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   const double pixel = diameter / double(std::min(cam.width, cam.height)) / cam.zoom;
   const double minSpacing = std::min({spacing.x, spacing.y, spacing.z});
   const double stepWorld = cam.step * minSpacing;
+  const double maxSpacing = std::max({spacing.x, spacing.y, spacing.z});
+  if (!(pixel / maxSpacing >= kMinPixelVoxels)) {
+    char text[200];
+    std::snprintf(text, sizeof(text),
+                  "--zoom %g makes a pixel %.3g voxels wide, below the %g that sample positions "
+                  "can hold; give a smaller --zoom",
+                  cam.zoom, pixel / maxSpacing, kMinPixelVoxels);
+    throw UsageError(text);
+  }
+  if (!(stepWorld / minSpacing <= kMaxStepVoxels)) {
+    char text[160];
+    std::snprintf(text, sizeof(text),
+                  "--step %g is beyond %g voxels (a step longer than the volume takes at most "
+                  "one sample per ray); give a smaller --step",
+                  cam.step, kMaxStepVoxels);
+    throw UsageError(text);
+  }
+  if (!(std::max(std::abs(cam.pan.x), std::abs(cam.pan.y)) * pixel / minSpacing <= kMaxPanVoxels))
+    throw UsageError(
+        "--pan moves the view more than 1e30 voxels off the volume; give a smaller --pan");
 
   // World point of pixel (i, j) at depth k: centre + x r2 + y u2 + z forward.
   const double x0 = (0.5 - 0.5 * cam.width) * pixel + cam.pan.x * pixel;

@@ -1,6 +1,7 @@
 // octrender render: flags to RenderOptions, one call to renderFrames().
 #include "octrender/render_command.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -54,8 +55,17 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
     throw UsageError("--gradient '" + a.gradient + "': expected zh or central");
   if (!a.subvolume.empty()) {
     const auto v = parseNumbers(a.subvolume, 6, "--subvolume");
-    o.subvolumeLo = glm::ivec3(int(v[0]), int(v[1]), int(v[2]));
-    o.subvolumeHi = glm::ivec3(int(v[3]), int(v[4]), int(v[5]));
+    // Corners past the volume are clamped to it (by the renderer, which knows its
+    // dims): here only to what an int holds, so 1e10 means "to the far side".
+    int c[6];
+    for (int i = 0; i < 6; ++i) {
+      if (v[size_t(i)] != std::floor(v[size_t(i)]))
+        throw UsageError("--subvolume '" + a.subvolume +
+                         "': corners must be whole voxel indices x0,y0,z0:x1,y1,z1");
+      c[i] = int(std::clamp(v[size_t(i)], -2147483647.0, 2147483647.0));
+    }
+    o.subvolumeLo = glm::ivec3(c[0], c[1], c[2]);
+    o.subvolumeHi = glm::ivec3(c[3], c[4], c[5]);
   }
   if (a.memoryMB) o.memoryMB = *a.memoryMB;
   if (a.lod != "auto") {
