@@ -33,6 +33,39 @@ struct DrawJob {
   ClipBox box;
 };
 
+// GL takes vertices as floats: a polygon reaching farther than this many pixels
+// from the image (a zoom of thousands) would place its edges, hence its pixels, to
+// within a float's step at that distance (1000 pixels at 1e10). Such polygons are
+// clipped, in double, to the image grown by kClipMargin pixels.
+constexpr double kFarPixels = double(1 << 20), kClipMargin = 64;
+
+// Clips the convex polygon `in` (in the plane of constant grid z) to the rectangle
+// [lo, hi] in grid x and y. Position inside the box is affine in grid position, so
+// interpolating both along an edge is exact.
+void clipPolygon(std::vector<TmVertex>& in, const glm::dvec2& lo, const glm::dvec2& hi,
+                 std::vector<TmVertex>& scratch) {
+  for (int side = 0; side < 4 && !in.empty(); ++side) {
+    const int axis = side / 2;
+    const double bound = side % 2 ? hi[axis] : lo[axis];
+    auto inside = [&](const TmVertex& v) {
+      return side % 2 ? v.grid[axis] <= bound : v.grid[axis] >= bound;
+    };
+    scratch.clear();
+    for (size_t i = 0; i < in.size(); ++i) {
+      const TmVertex& a = in[i];
+      const TmVertex& b = in[(i + 1) % in.size()];
+      if (inside(a)) scratch.push_back(a);
+      if (inside(a) != inside(b)) {
+        const double t = (bound - a.grid[axis]) / (b.grid[axis] - a.grid[axis]);
+        TmVertex v{a.grid + t * (b.grid - a.grid), a.local + t * (b.local - a.local)};
+        v.grid[axis] = bound;
+        scratch.push_back(v);
+      }
+    }
+    in.swap(scratch);
+  }
+}
+
 }  // namespace
 
 const char* tmMethodName(TmMethod m) { return m == TmMethod::kTemplate ? "tm" : "tm-brute"; }
@@ -55,6 +88,7 @@ struct TmRenderer::Impl {
   std::vector<float> vertices;
   std::vector<uint32_t> indices;
   std::vector<DrawJob> jobs;
+  std::vector<TmVertex> clipped, clipScratch;
 
   Impl(const format::OctvFile& f, TmSetup s)
       : levelFrame(f.levelZeroDims(), f.header().spacing, f.level()), setup(std::move(s)) {}
@@ -253,15 +287,36 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     job.block = b;
     job.firstIndex = uint32_t(m.indices.size());
     job.box = blockBox(r, m.scene->clip());
-    const uint32_t base = uint32_t(m.vertices.size() / 6);
-    for (const TmVertex& v : m.polygons.vertices) {
+    auto emit = [&](const TmVertex& v) {
       const glm::dvec3 tc = (v.local - margin + border) / texSize;
       m.vertices.insert(m.vertices.end(), {float(v.grid.x), float(v.grid.y), float(v.grid.z),
                                            float(tc.x), float(tc.y), float(tc.z)});
-    }
-    for (const TmPolygon& p : m.polygons.polygons) {
-      for (uint32_t i = 0; i < p.count; ++i) m.indices.push_back(base + p.first + i);
-      m.indices.push_back(0xffffffffu);
+    };
+    const bool far = lo.x < -kFarPixels || lo.y < -kFarPixels ||
+                     hi.x > double(grid.width) + kFarPixels ||
+                     hi.y > double(grid.height) + kFarPixels;
+    if (!far) {
+      const uint32_t base = uint32_t(m.vertices.size() / 6);
+      for (const TmVertex& v : m.polygons.vertices) emit(v);
+      for (const TmPolygon& p : m.polygons.polygons) {
+        for (uint32_t i = 0; i < p.count; ++i) m.indices.push_back(base + p.first + i);
+        m.indices.push_back(0xffffffffu);
+      }
+    } else {
+      const glm::dvec2 clipLo(-kClipMargin),
+          clipHi(double(grid.width) + kClipMargin, double(grid.height) + kClipMargin);
+      for (const TmPolygon& p : m.polygons.polygons) {
+        m.clipped.assign(m.polygons.vertices.begin() + p.first,
+                         m.polygons.vertices.begin() + p.first + p.count);
+        clipPolygon(m.clipped, clipLo, clipHi, m.clipScratch);
+        if (m.clipped.size() < 3) continue;
+        const uint32_t base = uint32_t(m.vertices.size() / 6);
+        for (uint32_t i = 0; i < m.clipped.size(); ++i) {
+          emit(m.clipped[i]);
+          m.indices.push_back(base + i);
+        }
+        m.indices.push_back(0xffffffffu);
+      }
     }
     job.indexCount = uint32_t(m.indices.size()) - job.firstIndex;
     st.polygons += m.polygons.polygons.size();
