@@ -47,6 +47,7 @@ add_executable(octvol_tests
   hardening/concurrent_test.cpp
   hardening/bad_cli_test.cpp
   hardening/output_target_test.cpp
+  hardening/extreme_render_test.cpp
   fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_render octvol_samples octvol_fuzz_entries octvol_warnings
