@@ -40,7 +40,8 @@ add_executable(octvol_tests
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp
-  # Hardening (issue 6): damaged files, killed builds, concurrent use, bad command lines.
+  # Hardening (issues 6 and 17): damaged files, killed builds, concurrent use, bad command
+  # lines, files never destroyed, full disks, hostile inputs and parameters.
   hardening/process.cpp
   hardening/corruption_test.cpp
   hardening/interruption_test.cpp
@@ -51,6 +52,7 @@ add_executable(octvol_tests
   hardening/truncated_while_open_test.cpp
   hardening/input_test.cpp
   hardening/compare_test.cpp
+  hardening/extreme_render_test.cpp
   fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_render octvol_samples octvol_fuzz_entries octvol_warnings
