@@ -56,7 +56,10 @@ std::optional<std::vector<int64_t>> readWholeList(std::string_view text) {
 std::vector<double> parseNumbers(const std::string& text, size_t n, const std::string& flag) {
   const auto v = readRealList(text);
   if (!v || v->size() != n)
-    throw UsageError(flag + " '" + text + "': expected " + std::to_string(n) + " numbers");
+    throw UsageError(flag + " '" + text + "': expected " +
+                     (n == 1 ? std::string("one finite number")
+                             : std::to_string(n) + " finite numbers separated by commas") +
+                     (v ? "" : " (a number past +-1.8e308 is not finite)"));
   return *v;
 }
 
