@@ -30,7 +30,7 @@ Usage: bench/evaluate.py [--build build] [--out DIR] [--threads 2] [--quick]
 --quick: one image size (256) and fewer cases, for a look in a few minutes.
 Not a test: it measures and reports, asserting nothing.
 """
-from benchlib import build_type, force_flag, git_rev, machine, run
+from benchlib import build_type, force_flag, full_resolution, git_rev, machine, run
 import argparse
 import csv
 import datetime
@@ -60,9 +60,11 @@ METHOD_FLAGS = {"tm-post": ["--method", "tm", "--texture-format", "value"],
                 "rc-lod1": ["--method", "rc", "--lod", "1"]}
 
 
-def method_flags(method):
+def method_flags(method, octrender):
+    """The flags of one series; full resolution (--lod 0) where `octrender` has levels
+    of detail (an older build, raced as a `before:` variant, has none)."""
     flags = METHOD_FLAGS.get(method, ["--method", method])
-    return flags if "--lod" in flags else flags + ["--lod", "0"]
+    return flags if "--lod" in flags else flags + full_resolution(octrender)
 STEPS = (0.5, 1.0, 2.0)
 VIEW = ["--azimuth", "30", "--elevation", "20"]
 TRUTH_STEP, TRUTH_SUPERSAMPLE = 0.125, 4
@@ -159,7 +161,7 @@ class Eval:
     def render(self, d, tag, method, preset, size, step, frames, extra=(), compare=None):
         out = os.path.join(self.images, f"{tag}.png")
         stats = os.path.join(self.work, f"stats_{tag}.json")
-        cmd = [self.octrender, "render", d["octv"], "-o", out] + method_flags(method) + \
+        cmd = [self.octrender, "render", d["octv"], "-o", out] + method_flags(method, self.octrender) + \
             ["--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
              "--frames", str(frames), "--orbit", "0", "--threads", str(self.args.threads),
              "--stats-json", stats, "-q"] + VIEW + list(extra) + force_flag(self.octrender, "render")
@@ -189,8 +191,9 @@ class Eval:
                 force_flag(self.octsample, "truth")
         else:
             # Lit by the formula itself, not rc's default table over normals.
-            cmd = [self.octrender, "render", d["octv"], "-o", path, "--method", "reference",
-                   "--lod", "0", "--preset", preset, "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}",
+            cmd = [self.octrender, "render", d["octv"], "-o", path, "--method", "reference"] + \
+                  full_resolution(self.octrender) + \
+                  ["--preset", preset, "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}",
                    "--supersample", str(TRUTH_SUPERSAMPLE), "--no-early-termination",
                    "--threads", str(self.args.threads), "-q"] + VIEW + \
                   (["--exact-shading"] if shading else shade) + force_flag(self.octrender, "render")

@@ -484,11 +484,11 @@ def cases(B, W, octv):
     @case(cls, "truncated .nii.gz claiming 4096^3")
     def _():
         r = Run(f"{ob} {W}/cut.nii.gz -q -o {fresh('cut.octv')}", W, limit_as=4 << 30)
-        return r.rc == 2 and "truncated" in r.out, r
+        return r.rc == 2 and "truncated" in r.out and r.rss_mb < 1000, r
 
-    @case(cls, "a 240-byte output name")
+    @case(cls, "a 250-byte output name (legal; its temporary's name is longer)")
     def _():
-        r = Run(f"{ob} {small} -q -o {fresh('n' * 235 + '.octv')}", W)
+        r = Run(f"{ob} {small} -q -o {fresh('n' * 245 + '.octv')}", W)
         return r.rc == 0 and "H5" not in r.out, r
 
     @case(cls, "CLI11's own errors: the tool's prefix")
