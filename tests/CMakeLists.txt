@@ -52,6 +52,7 @@ add_executable(octvol_tests
   hardening/truncated_while_open_test.cpp
   hardening/input_test.cpp
   hardening/compare_test.cpp
+  hardening/selection_note_test.cpp
   hardening/extreme_render_test.cpp
   fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})

@@ -208,25 +208,6 @@ TEST_F(OctrenderCli, ATurntableFrameThatCannotBeWrittenFailsWithTheIoExitCode) {
   EXPECT_FALSE(fs::exists(stats));
 }
 
-// A --selection forced by name that leaves part of the transfer function's support
-// out (the ramp starts below the selection's 40) changes the image: that is said on
-// stderr without --stats, and in the statistics (issue 17).
-TEST_F(OctrenderCli, AForcedSelectionThatLeavesVoxelsOutSaysSo) {
-  const std::string stats = tmp_.file("s.json");
-  test::RunResult r =
-      render("a.png", "--size 24x16 --preset ramp --selection vis --stats-json " + shq(stats));
-  ASSERT_EQ(r.exitCode, 0) << r.out;
-  EXPECT_NE(r.out.find("does not cover the transfer function's support"), std::string::npos)
-      << r.out;
-  nlohmann::json j = nlohmann::json::parse(test::readFile(stats));
-  EXPECT_EQ(j["selection_covers_support"], false);
-  r = render("b.png", "--size 24x16 --preset ramp --stats-json " + shq(stats) + " --force");
-  ASSERT_EQ(r.exitCode, 0) << r.out;
-  EXPECT_EQ(r.out.find("does not cover"), std::string::npos) << r.out;
-  j = nlohmann::json::parse(test::readFile(stats));
-  EXPECT_EQ(j["selection_covers_support"], true);
-}
-
 // ---- Statistics ----
 
 TEST_F(OctrenderCli, StatsPrintTheTimeSplitAndWriteJson) {
