@@ -16,6 +16,25 @@
 
 namespace octvol::test {
 
+namespace {
+
+// The tools a sanitized test build runs are sanitized too, and a sanitizer reserves
+// terabytes of shadow memory at start: under one, the address-space cap stays off
+// (gcc says so by __SANITIZE_ADDRESS__, clang 14 by __has_feature).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kChildrenSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr bool kChildrenSanitized = true;
+#else
+constexpr bool kChildrenSanitized = false;
+#endif
+#else
+constexpr bool kChildrenSanitized = false;
+#endif
+
+}  // namespace
+
 pid_t spawnChild(const std::vector<std::string>& argv, const std::string& outPath,
                  uint64_t addressSpaceBytes) {
   std::vector<char*> args;
@@ -30,7 +49,7 @@ pid_t spawnChild(const std::vector<std::string>& argv, const std::string& outPat
     dup2(fd, STDERR_FILENO);
     ::close(fd);
   }
-  if (addressSpaceBytes > 0) {
+  if (addressSpaceBytes > 0 && !kChildrenSanitized) {
     rlimit lim{addressSpaceBytes, addressSpaceBytes};
     setrlimit(RLIMIT_AS, &lim);
   }

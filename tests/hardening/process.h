@@ -13,7 +13,8 @@ namespace octvol::test {
 
 struct ChildRun {
   std::vector<std::string> argv;   // argv[0] is the program's path
-  uint64_t addressSpaceBytes = 0;  // RLIMIT_AS of the child; 0: inherited
+  uint64_t addressSpaceBytes = 0;  // RLIMIT_AS of the child; 0: inherited (and under a
+                                   // sanitizer, whose shadow memory needs terabytes)
   double timeoutSeconds = 60;      // then SIGKILL
   // Results.
   int exitCode = -1;  // exit status, or 128 + signal
