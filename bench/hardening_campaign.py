@@ -362,19 +362,21 @@ def cases(B, W, octv):
                                            lambda: os.truncate(victim, size // 3)))
         return r.rc == 3, r
 
+    # Full resolution (--lod 0) where the build has levels of detail: the same data
+    # as a build without them draws.
     cls = "Runaway resources"
     for args in ("--zoom 100", "--zoom 200", "--step 1e5"):
         @case(cls, f"rc knot 512x512 {args}")
         def _(args=args):
             r = Run(f"{orr} render {W}/knot-{tag_of(B)}.octv --size 512x512 -q -o "
-                    f"{fresh('z.png')} {args}{F}", W, timeout=90, limit_as=6 << 30)
+                    f"{fresh('z.png')} {args}{F}{LOD0}", W, timeout=90, limit_as=6 << 30)
             return r.rc == 0 and r.rss_mb < 500 and r.seconds < 5, r
 
     for method in ("reference", "tm", "rc"):
         @case(cls, f"{method}: 4096x4096x2 volume (32 MB), 512x512")
         def _(method=method):
             r = Run(f"{orr} render {W}/flat-{tag_of(B)}.octv --size 512x512 -q --method {method} "
-                    f"-o {fresh('f.png')}", W, timeout=90, limit_as=8 << 30)
+                    f"-o {fresh('f.png')}{LOD0}", W, timeout=90, limit_as=8 << 30)
             return r.rc == 0 and r.rss_mb < 600, r
 
     @case(cls, "out of memory is worded as such")

@@ -93,9 +93,16 @@ struct TmRenderer::Impl {
   Impl(const format::OctvFile& f, TmSetup s)
       : levelFrame(f.levelZeroDims(), f.header().spacing, f.level()), setup(std::move(s)) {}
 
+  // A block's texture: its voxels inside the volume, and the one-voxel apron with
+  // borders. A block past the volume's far face (a thin volume's, or the last in a
+  // row) holds only what lies inside, so a 4096x4096x2 volume's textures are 4 texels
+  // deep, not 34: samples there are discarded by the box test, and the apron still
+  // holds the clamped voxel beyond the face as the padded brick does.
   glm::ivec3 textureDims(size_t i) const {
-    const int s = 1 << scene->blocks()[i].log2Size;
-    return glm::ivec3(setup.borders ? s + 2 : s);
+    const format::BlockRecord& r = scene->blocks()[i];
+    const glm::ivec3 inside = glm::min(
+        glm::ivec3(1 << r.log2Size), glm::ivec3(scene->file().dims()) - glm::ivec3(r.x, r.y, r.z));
+    return glm::max(inside, glm::ivec3(1)) + (setup.borders ? 2 : 0);
   }
 
   // The voxels a texture holds, read from the block's padded brick: the block and
@@ -281,9 +288,8 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
       hi = glm::max(hi, glm::dvec2(v.grid));
     }
     if (hi.x < -1 || hi.y < -1 || lo.x > double(grid.width) || lo.y > double(grid.height)) continue;
-    const double s = double(1 << r.log2Size);
     const double border = m.setup.borders ? 1.0 : 0.0;
-    const double texSize = s + 2 * border;
+    const glm::dvec3 texSize(m.textureDims(b));
     DrawJob job;
     job.block = b;
     job.firstIndex = uint32_t(m.indices.size());

@@ -213,6 +213,44 @@ TEST(ExtremeRenderFiles, ReferenceSkipsBricksThatAreBackgroundThroughout) {
   EXPECT_LT(st.cache.bricksLoaded, 64u) << "of 256 bricks";
 }
 
+// A thin volume's textures hold the voxels inside it: 4 texels deep for 2 slices
+// (with the apron), not a whole block's 34. The 4096x4096x2 volume of the issue took
+// 190 MB of textures for 32 MB of voxels (831 MB peak); the image is unchanged and
+// within the usual bound of the reference.
+TEST(ExtremeRenderFiles, ThinVolumeTexturesHoldOnlyWhatLiesInside) {
+  test::TempDir dir;
+  const glm::u32vec3 d(256, 256, 2);
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
+  for (uint32_t y = 0; y < d.y; ++y)
+    for (uint32_t x = 0; x < d.x; ++x)
+      for (uint32_t z = 0; z < 2; ++z)
+        v[(size_t(z) * d.y + y) * d.x + x] = uint8_t(60 + (x + y) / 4);  // smooth
+  test::MemorySource src(v, d, VoxelType::kUInt8);
+  BuildOptions opt;
+  opt.overwrite = true;
+  opt.levels = 1;
+  buildOctreeVolume(src, dir.file("thin.octv"), opt);
+  auto file = format::OctvFile::open(dir.file("thin.octv"));
+  TmSetup s;
+  s.transferFunction = TransferFunction::preset("surface", 0, 255);
+  s.threads = 2;
+  TmRenderer tm(*file, s);
+  Renderer ref(*file, test::surfaceSetup(RcMethod::kReference));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 64;
+  f.camera.elevationDeg = 60;
+  const Image a = tm.render(f);
+  EXPECT_GT(coverage(a), 0.0f);
+  FrameOptions all = f;
+  all.earlyTermination = false;
+  all.exactShading = true;
+  EXPECT_LE(test::maxDifference(a, ref.render(all)), 0.05f);
+  // Every block is 32 x 32 x 2 voxels: colour (4 bytes) and gradient (8) per texel of
+  // 34 x 34 x 4, against 34^3 before.
+  const uint64_t blocks = (d.x / 32) * (d.y / 32);
+  EXPECT_LE(tm.textureBytes(), blocks * 34 * 34 * 4 * 12) << "of " << blocks * 34 * 34 * 34 * 12;
+}
+
 // ---- 3. no silent blank frames ----------------------------------------------------
 
 TEST_F(ExtremeRender, TinyAndHugeVectorsAreNormalised) {
