@@ -13,8 +13,10 @@ was counted, over the same classes, with cases the tests do not repeat (peak mem
 and time of runaway frames). It needs root only for the device-file case (mknod).
 """
 import argparse
+import gzip
 import json
 import os
+import random
 import shutil
 import signal
 import stat
@@ -23,8 +25,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import zlib
-import gzip
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -57,7 +57,6 @@ def make_inputs(work, tools):
     subprocess.run([sample, "vessels", "-q", "-o", f"{work}/ves.raw"], check=True)
     subprocess.run([sample, "demo", "--dims", "4096,4096,2", "-q", "-o", f"{work}/flat.raw"],
                    check=True)
-    import random
     rnd = random.Random(5)
     small = bytes(rnd.randrange(256) for _ in range(20 * 18 * 16))
     open(f"{work}/small.raw", "wb").write(small)
@@ -85,7 +84,7 @@ def make_inputs(work, tools):
     os.makedirs(f"{work}/tfdir", exist_ok=True)
 
 
-def nan_exr(path):
+def nan_pfm(path):
     """An all-NaN float image, as a PFM (OpenImageIO reads it)."""
     w = h = 8
     with open(path, "wb") as f:
@@ -149,10 +148,6 @@ class Run:
             f": {first}" if first else "")
 
 
-def temporaries(folder):
-    return [n for n in os.listdir(folder) if ".tmp-" in n]
-
-
 def png_alpha_max(path):
     try:
         from PIL import Image
@@ -190,8 +185,20 @@ def cases(B, W, octv):
                 os.remove(p)
         return p
 
-    def same(path, data):
-        return open(path, "rb").read() == data
+    def expect(cmd, code, text=None, **kw):
+        """Runs `cmd`: ok when it exits `code` and (if given) says `text`."""
+        r = Run(cmd, W, **kw)
+        return r.rc == code and (text is None or text in r.out), r
+
+    def survives(path, run):
+        """Runs `run` (which should refuse to touch `path`); whether `path` kept its
+        bytes, which are put back if not, so later cases find the input whole."""
+        data = open(path, "rb").read()
+        r = run()
+        kept = open(path, "rb").read() == data
+        if not kept:
+            open(path, "wb").write(data)
+        return r.rc != 0 and kept, r
 
     cls = "Files the tools must never destroy"
 
@@ -241,12 +248,8 @@ def cases(B, W, octv):
 
     @case(cls, "render --stats-json INPUT.octv")
     def _():
-        data = open(octv, "rb").read()
-        r = Run(f"{orr} render {octv} --size 16x16 -q -o {fresh('a.png')} --stats-json {octv}", W)
-        ok = r.rc != 0 and same(octv, data)
-        if not same(octv, data):
-            open(octv, "wb").write(data)
-        return ok, r
+        return survives(octv, lambda: Run(f"{orr} render {octv} --size 16x16 -q -o "
+                                          f"{fresh('a.png')} --stats-json {octv}", W))
 
     @case(cls, "render --stats-json EXISTING without --force")
     def _():
@@ -263,27 +266,17 @@ def cases(B, W, octv):
 
     @case(cls, "octbuild --stats-json INPUT")
     def _():
-        data = open(f"{W}/small.raw", "rb").read()
-        r = Run(f"{ob} {small} -q -o {fresh('c.octv')} --stats-json {W}/small.raw", W)
-        ok = r.rc != 0 and same(f"{W}/small.raw", data)
-        open(f"{W}/small.raw", "wb").write(data)
-        return ok, r
+        return survives(f"{W}/small.raw", lambda: Run(
+            f"{ob} {small} -q -o {fresh('c.octv')} --stats-json {W}/small.raw", W))
 
     @case(cls, "octbuild -o INPUT --force")
     def _():
-        data = open(f"{W}/small.raw", "rb").read()
-        r = Run(f"{ob} {small} -q -o {W}/small.raw --force", W)
-        ok = r.rc != 0 and same(f"{W}/small.raw", data)
-        open(f"{W}/small.raw", "wb").write(data)
-        return ok, r
+        return survives(f"{W}/small.raw",
+                        lambda: Run(f"{ob} {small} -q -o {W}/small.raw --force", W))
 
     @case(cls, "export -o INPUT.octv --force")
     def _():
-        data = open(octv, "rb").read()
-        r = Run(f"{ob} export {octv} -q -o {octv} --force", W)
-        ok = r.rc != 0 and same(octv, data)
-        open(octv, "wb").write(data)
-        return ok, r
+        return survives(octv, lambda: Run(f"{ob} export {octv} -q -o {octv} --force", W))
 
     @case(cls, "render -o EXISTING.png without --force")
     def _():
@@ -368,20 +361,20 @@ def cases(B, W, octv):
     for args in ("--zoom 100", "--zoom 200", "--step 1e5"):
         @case(cls, f"rc knot 512x512 {args}")
         def _(args=args):
-            r = Run(f"{orr} render {W}/knot-{tag_of(B)}.octv --size 512x512 -q -o "
+            r = Run(f"{orr} render {W}/knot.octv --size 512x512 -q -o "
                     f"{fresh('z.png')} {args}{F}{LOD0}", W, timeout=90, limit_as=6 << 30)
             return r.rc == 0 and r.rss_mb < 500 and r.seconds < 5, r
 
     for method in ("reference", "tm", "rc"):
         @case(cls, f"{method}: 4096x4096x2 volume (32 MB), 512x512")
         def _(method=method):
-            r = Run(f"{orr} render {W}/flat-{tag_of(B)}.octv --size 512x512 -q --method {method} "
+            r = Run(f"{orr} render {W}/flat.octv --size 512x512 -q --method {method} "
                     f"-o {fresh('f.png')}{LOD0}", W, timeout=90, limit_as=8 << 30)
             return r.rc == 0 and r.rss_mb < 600, r
 
     @case(cls, "out of memory is worded as such")
     def _():
-        r = Run(f"{orr} render {W}/knot-{tag_of(B)}.octv --size 4096x4096 -q --method reference "
+        r = Run(f"{orr} render {W}/knot.octv --size 4096x4096 -q --method reference "
                 f"-o {fresh('m.png')}", W, limit_as=700 << 20)
         return r.rc == 4 and "out of memory:" in r.out, r
 
@@ -406,7 +399,7 @@ def cases(B, W, octv):
 
     def nonblank(extra, name):
         p = fresh(name)
-        r = Run(f"{orr} render {W}/knot-{tag_of(B)}.octv --size 64x64 -q -o {p} {extra}", W)
+        r = Run(f"{orr} render {W}/knot.octv --size 64x64 -q -o {p} {extra}", W)
         return (r.rc != 0 and "error" in r.out) or (r.rc == 0 and png_alpha_max(p) > 0), r
 
     for extra in ("--zoom 1e12", f"--tf {W}/huge.tf", "--up 1e300,1e300,1e300",
@@ -417,7 +410,7 @@ def cases(B, W, octv):
 
     @case(cls, "compare all-NaN with itself")
     def _():
-        nan_exr(f"{W}/nan.pfm")
+        nan_pfm(f"{W}/nan.pfm")
         r = Run(f"{orr} compare {W}/nan.pfm {W}/nan.pfm", W)
         return r.rc != 0 or ("identical" not in r.out.replace("never identical", "")
                              and "NaN" in r.out), r
@@ -425,11 +418,10 @@ def cases(B, W, octv):
     @case(cls, "compare RGBA with RGB says how channels matched")
     def _():
         rgba = fresh("ca.png")
-        Run(f"{orr} render {W}/knot-{tag_of(B)}.octv --size 16x16 -q -o {rgba}", W)
+        Run(f"{orr} render {W}/knot.octv --size 16x16 -q -o {rgba}", W)
         from PIL import Image
         Image.open(rgba).convert("RGB").save(fresh("cb.png"))
-        r = Run(f"{orr} compare {rgba} {W}/out/cb.png", W)
-        return r.rc == 0 and "alpha read as 1" in r.out, r
+        return expect(f"{orr} compare {rgba} {W}/out/cb.png", 0, "alpha read as 1")
 
     @case(cls, "forced --selection missing part of the support: said without --stats")
     def _():
@@ -441,8 +433,7 @@ def cases(B, W, octv):
 
     @case(cls, "Inf voxels")
     def _():
-        r = Run(f"{ob} {W}/inf.nii -q -o {fresh('inf.octv')}", W)
-        return r.rc == 2 and "Inf" in r.out, r
+        return expect(f"{ob} {W}/inf.nii -q -o {fresh('inf.octv')}", 2, "Inf")
 
     cls = "Messages"
     for name, what in [("px0", "pixdim 0"), ("pxnan", "pixdim NaN"), ("pxinf", "pixdim Inf"),
@@ -454,13 +445,11 @@ def cases(B, W, octv):
 
     @case(cls, "gzip file named .nii")
     def _():
-        r = Run(f"{ob} {W}/gz_named.nii -q -o {fresh('gz.octv')}", W)
-        return r.rc == 0, r
+        return expect(f"{ob} {W}/gz_named.nii -q -o {fresh('gz.octv')}", 0)
 
     @case(cls, "Analyze/NIfTI pair .hdr/.img")
     def _():
-        r = Run(f"{ob} {W}/pair.hdr -q -o {fresh('pair.octv')}", W)
-        return r.rc == 0, r
+        return expect(f"{ob} {W}/pair.hdr -q -o {fresh('pair.octv')}", 0)
 
     @case(cls, "--subvolume 0,0,0:1e10,1e10,1e10")
     def _():
@@ -470,13 +459,12 @@ def cases(B, W, octv):
 
     @case(cls, "vox_offset 1e20")
     def _():
-        r = Run(f"{ob} {W}/voxoff.nii -q -o {fresh('vo.octv')}", W)
-        return r.rc == 2 and "past the end" in r.out, r
+        return expect(f"{ob} {W}/voxoff.nii -q -o {fresh('vo.octv')}", 2, "past the end")
 
     @case(cls, "transfer function with a UTF-8 BOM")
     def _():
-        r = Run(f"{orr} render {octv} --size 16x16 -q -o {fresh('bom.png')} --tf {W}/bom.tf", W)
-        return r.rc == 0, r
+        return expect(f"{orr} render {octv} --size 16x16 -q -o {fresh('bom.png')} "
+                      f"--tf {W}/bom.tf", 0)
 
     @case(cls, "--tf FOLDER")
     def _():
@@ -495,19 +483,9 @@ def cases(B, W, octv):
 
     @case(cls, "CLI11's own errors: the tool's prefix")
     def _():
-        r = Run(f"{orr} render {octv} --bogus", W)
-        return r.rc == 1 and "octrender: error:" in r.out, r
+        return expect(f"{orr} render {octv} --bogus", 1, "octrender: error:")
 
     return out
-
-
-def tag_of(bin_dir):
-    return hashlib_tag(os.path.abspath(bin_dir))
-
-
-def hashlib_tag(s):
-    import hashlib
-    return hashlib.sha1(s.encode()).hexdigest()[:8]
 
 
 def main():
@@ -533,11 +511,10 @@ def main():
             if os.path.isfile(os.path.join(work, f)):
                 shutil.copy(os.path.join(work, f), W)
         shutil.copytree(os.path.join(work, "tfdir"), os.path.join(W, "tfdir"), dirs_exist_ok=True)
-        t = tag_of(B)
         octv = f"{W}/small.octv"
         for cmd in [f"{B}/octbuild {W}/small.raw --dims 20,18,16 -q -o {octv} --force",
-                    f"{B}/octbuild {W}/knot.raw --dims 256,256,256 -q -o {W}/knot-{t}.octv --force",
-                    f"{B}/octbuild {W}/flat.raw --dims 4096,4096,2 -q -o {W}/flat-{t}.octv --force",
+                    f"{B}/octbuild {W}/knot.raw --dims 256,256,256 -q -o {W}/knot.octv --force",
+                    f"{B}/octbuild {W}/flat.raw --dims 4096,4096,2 -q -o {W}/flat.octv --force",
                     f"{B}/octbuild {W}/ves.raw --dims 419,419,1218 -q -o {W}/vessels.octv "
                     "--force"]:
             subprocess.run(cmd.split(), check=True)

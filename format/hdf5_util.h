@@ -25,15 +25,20 @@ int systemErrorIn(const std::string& stack);
 // "what: <strerror(err)>", with what to do for a full disk or a file-size limit.
 std::string systemErrorMessage(const std::string& what, int err);
 
-// Throws E(what + ": " + stack) when status < 0; IoError(what + ": " + the system's
-// reason) when the cause was a refused read or write (a full disk is not damage).
+// Throws for the HDF5 call that just failed: IoError(what + ": " + the system's
+// reason) when the cause was a refused read or write (a full disk is not damage),
+// else E(what + ": " + stack). Reading the stack clears it.
+template <class E = FormatError>
+[[noreturn]] inline void fail(const std::string& what) {
+  const std::string stack = errorStack();
+  if (const int err = systemErrorIn(stack)) throw IoError(systemErrorMessage(what, err));
+  throw E(what + (stack.empty() ? "" : ": " + stack));
+}
+
+// fail<E>(what) when status < 0.
 template <class E = FormatError>
 inline void check(herr_t status, const std::string& what) {
-  if (status < 0) {
-    const std::string stack = errorStack();  // reading it clears it
-    if (const int err = systemErrorIn(stack)) throw IoError(systemErrorMessage(what, err));
-    throw E(what + (stack.empty() ? "" : ": " + stack));
-  }
+  if (status < 0) fail<E>(what);
 }
 
 // An owned hid_t, closed with the matching H5?close.
@@ -73,11 +78,7 @@ class Handle {
 // Wraps a freshly returned id; throws E(what + stack) if it is negative.
 template <class E = FormatError>
 inline Handle own(hid_t id, Handle::Closer closer, const std::string& what) {
-  if (id < 0) {
-    const std::string stack = errorStack();  // reading it clears it
-    if (const int err = systemErrorIn(stack)) throw IoError(systemErrorMessage(what, err));
-    throw E(what + (stack.empty() ? "" : ": " + stack));
-  }
+  if (id < 0) fail<E>(what);
   return Handle(id, closer);
 }
 

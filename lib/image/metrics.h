@@ -1,6 +1,8 @@
 // Error metrics between two images of the same size, over the RGBA channels (or RGB).
 #pragma once
 
+#include <cmath>
+
 #include "lib/image/image.h"
 
 namespace octvol {
@@ -22,6 +24,10 @@ struct ImageDifference {
 // Throws UsageError if sizes differ. `threshold` is used for fractionOver. includeAlpha
 // picks RGBA or RGB for rmse, psnr, maxAbs and fractionOver; SSIM always uses the
 // luminance 0.299 R + 0.587 G + 0.114 B of the premultiplied colour (see metrics.cpp).
+// PSNR as reports record it: 999 for identical pixels (JSON has no infinity), NaN
+// (JSON null) when no pixel was compared, else the PSNR itself.
+inline double reportedPsnr(double psnr) { return std::isinf(psnr) ? 999.0 : psnr; }
+
 ImageDifference compareImages(const Image& a, const Image& b, double threshold = 1.0 / 255.0,
                               bool includeAlpha = true);
 

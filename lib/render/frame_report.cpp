@@ -122,7 +122,7 @@ void FrameReport::addDifference(const std::string& prefix, const std::string& wh
                                 const ImageDifference& d, bool print) {
   nlohmann::json& record = frames_.back();
   record[prefix + "_rmse"] = d.rmse;
-  record[prefix + "_psnr_db"] = std::isfinite(d.psnr) ? d.psnr : 999.0;
+  record[prefix + "_psnr_db"] = reportedPsnr(d.psnr);
   record[prefix + "_nonfinite_pixels"] = d.nonFiniteA;
   record[prefix + "_ssim"] = d.ssim;
   record[prefix + "_max_abs"] = d.maxAbs;

@@ -481,19 +481,6 @@ class GzSource final : public VolumeSource {
 
 // ---- Opening ----
 
-// "x.hdr" -> "x.img" and back, in the name's case, with or without ".gz"; the first
-// that exists, or the plain name when none does.
-std::string partnerOf(const std::string& path, bool wantImage) {
-  std::string base = path;
-  if (hasGzSuffix(base)) base.resize(base.size() - 3);
-  const std::string stem = base.substr(0, base.size() - 4);
-  const bool upper = std::isupper(static_cast<unsigned char>(base.back()));
-  const std::string ext = wantImage ? (upper ? ".IMG" : ".img") : (upper ? ".HDR" : ".hdr");
-  for (const std::string& candidate : {stem + ext, stem + ext + (upper ? ".GZ" : ".gz")})
-    if (std::filesystem::is_regular_file(candidate)) return candidate;
-  return stem + ext;
-}
-
 bool endsWithNoCase(const std::string& s, const char* suffix) {
   const size_t n = std::strlen(suffix);
   if (s.size() < n) return false;
@@ -511,7 +498,7 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
   const bool givenHeader = endsWithNoCase(base, ".hdr");
   const bool givenImage = endsWithNoCase(base, ".img");
   const bool pair = givenHeader || givenImage;
-  const std::string headerPath = givenImage ? partnerOf(path, false) : path;
+  const std::string headerPath = givenImage ? volume_detail::pairPartner(path, false) : path;
 
   if (givenImage && !std::filesystem::exists(headerPath)) {
     InputFile image(path);  // a missing x.img itself is reported first
@@ -544,7 +531,7 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
     return volume_detail::openContiguousVolume(path, hdr.info, hdr.order, offset);
   }
 
-  const std::string imagePath = givenImage ? path : partnerOf(path, true);
+  const std::string imagePath = givenImage ? path : volume_detail::pairPartner(path, true);
   if (!std::filesystem::exists(imagePath))
     throw InputError(headerPath + " is the header of an " + hdr.info.format +
                      " .hdr/.img pair, but its voxels " + imagePath +
@@ -553,6 +540,17 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
   const uint64_t offset = checkImageSize(image, hdr);
   if (image.gzip) return std::make_unique<GzSource>(openGz(imagePath), imagePath, hdr, offset, 0);
   return volume_detail::openContiguousVolume(imagePath, hdr.info, hdr.order, offset);
+}
+
+std::string volume_detail::pairPartner(const std::string& path, bool wantImage) {
+  std::string base = path;
+  if (hasGzSuffix(base)) base.resize(base.size() - 3);
+  const std::string stem = base.substr(0, base.size() - 4);
+  const bool upper = std::isupper(static_cast<unsigned char>(base.back()));
+  const std::string ext = wantImage ? (upper ? ".IMG" : ".img") : (upper ? ".HDR" : ".hdr");
+  for (const std::string& candidate : {stem + ext, stem + ext + (upper ? ".GZ" : ".gz")})
+    if (std::filesystem::is_regular_file(candidate)) return candidate;
+  return stem + ext;
 }
 
 }  // namespace octvol

@@ -73,12 +73,7 @@ bool isNiftiName(std::string_view path) {
 
 // x.img (or x.img.gz) next to an x.hdr: the image half of an Analyze/NIfTI pair.
 bool hasPairHeader(const std::string& path) {
-  const std::string_view p = withoutGz(path);
-  if (!endsWith(p, ".img")) return false;
-  const std::string stem(p.substr(0, p.size() - 4));
-  for (const char* ext : {".hdr", ".hdr.gz", ".HDR", ".HDR.GZ"})
-    if (isFile(stem + ext)) return true;
-  return false;
+  return endsWith(withoutGz(path), ".img") && isFile(volume_detail::pairPartner(path, false));
 }
 
 // True when the file (plain or gzip-compressed) starts with a single-file NIfTI-1
@@ -223,6 +218,15 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
     raw.spacing = *given.spacing;
   }
   return openRawVolume(spec, raw);
+}
+
+std::vector<std::string> volumeFiles(const std::string& spec) {
+  std::string file, dataset;
+  if (splitHdf5Spec(spec, file, dataset)) return {file};
+  const std::string_view plain = withoutGz(spec);
+  if (endsWith(plain, ".hdr") || endsWith(plain, ".img"))
+    return {spec, volume_detail::pairPartner(spec, endsWith(plain, ".hdr"))};
+  return {spec};
 }
 
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw) {

@@ -12,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "format/layout.h"
 
@@ -96,6 +97,9 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
 // The same for callers with a complete RawParams (a raw volume): nullptr gives
 // nothing; otherwise every field counts as given, dims only when not zero.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
+// The files opening `spec` reads: the file of "file.h5:/path", both halves of a
+// .hdr/.img pair, else `spec` itself (so that no output of a run may replace them).
+std::vector<std::string> volumeFiles(const std::string& spec);
 
 // Pieces the readers in lib/volume/ share; not for other callers.
 namespace volume_detail {
@@ -108,6 +112,10 @@ std::unique_ptr<VolumeSource> openContiguousVolume(const std::string& path, cons
 
 // Puts `count` voxels of `type`, stored in `order`, into host order in place.
 void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order);
+
+// The other half of an Analyze/NIfTI pair: "x.hdr" -> "x.img" (wantImage) and back, in
+// the name's case, with or without ".gz"; the first that exists, or the plain name.
+std::string pairPartner(const std::string& path, bool wantImage);
 
 }  // namespace volume_detail
 

@@ -3,7 +3,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "common/number_list.h"
@@ -19,14 +18,6 @@
 namespace octvol::tools {
 
 namespace {
-
-// The file an input names: FILE of FILE.h5:/dataset, else the whole argument.
-std::string inputFileOf(const std::string& input) {
-  const size_t colon = input.find(":/");
-  if (colon != std::string::npos && std::filesystem::is_regular_file(input.substr(0, colon)))
-    return input.substr(0, colon);
-  return input;
-}
 
 glm::dvec3 parseSpacing(const std::string& text) {
   const auto v = readRealList(text);
@@ -203,7 +194,7 @@ int runBuild(const BuildArgs& a) {
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
   // Every file the build writes, checked before any work against what it reads.
   format::RunFiles files(a.force);
-  files.addInput(inputFileOf(a.input), "the input volume");
+  for (const std::string& f : volumeFiles(a.input)) files.addInput(f, "the input volume");
   files.addOutput(a.output, "-o");
   if (!a.statsJson.empty()) files.addOutput(a.statsJson, "--stats-json");
 

@@ -42,11 +42,6 @@ int runCompare(const CompareArgs& args) {
     throw UsageError("cannot compare " + args.a + " (" + sizeOf(a) + ") with " + args.b + " (" +
                      sizeOf(b) + "): the sizes differ");
   const ImageDifference d = compareImages(a, b, kThreshold, !args.rgb);
-  // JSON has no infinity or NaN: 999 for identical pixels, null for none compared.
-  const nlohmann::json psnr = std::isnan(d.psnr)      ? nlohmann::json()
-                              : std::isfinite(d.psnr) ? nlohmann::json(d.psnr)
-                                                      : nlohmann::json(999.0);
-  const auto number = [](double v) { return std::isnan(v) ? nlohmann::json() : nlohmann::json(v); };
   if (args.json) {
     const nlohmann::json j = {{"a", args.a},
                               {"b", args.b},
@@ -58,11 +53,11 @@ int runCompare(const CompareArgs& args) {
                               {"identical", d.identical()},
                               {"nonfinite_pixels_a", d.nonFiniteA},
                               {"nonfinite_pixels_b", d.nonFiniteB},
-                              {"rmse", number(d.rmse)},
-                              {"psnr_db", psnr},
-                              {"ssim", number(d.ssim)},
-                              {"max_abs", number(d.maxAbs)},
-                              {"fraction_over", number(d.fractionOver)},
+                              {"rmse", d.rmse},  // NaN (none compared) is written as null
+                              {"psnr_db", reportedPsnr(d.psnr)},
+                              {"ssim", d.ssim},
+                              {"max_abs", d.maxAbs},
+                              {"fraction_over", d.fractionOver},
                               {"threshold", kThreshold}};
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
