@@ -7,6 +7,7 @@
 // temporary. SPEC.md describes what lands where.
 #pragma once
 
+#include <functional>
 #include <glm/vec3.hpp>
 #include <memory>
 #include <string>
@@ -37,12 +38,27 @@ struct VolumeLayout {
   size_t brickBytes() const;  // brickSize^3 * voxel size
 };
 
+// A table too large to hold whole: its record count, and a function that hands its
+// records over in file order, in consecutive pieces. The writer calls produce() once,
+// with a sink that takes each piece (the pieces total `count` records).
+struct StreamedTable {
+  using Sink = std::function<void(const void* records, uint64_t count)>;
+  uint64_t count = 0;
+  std::function<void(const Sink&)> produce;
+
+  explicit operator bool() const { return bool(produce); }
+};
+
 // Everything known only once every voxel has been seen (for a coarser level, only
-// nodes, selections and blocks count).
+// nodes, selections and blocks count). Nodes and blocks come either whole (the
+// vectors) or streamed (streamedNodes, streamedBlocks set, the vector then empty);
+// the file's bytes are the same either way.
 struct Tables {
   std::vector<Node> nodes;
+  StreamedTable streamedNodes;
   std::vector<SelectionRecord> selections;
   std::vector<BlockRecord> blocks;
+  StreamedTable streamedBlocks;
   double valueMin = 0.0;
   double valueMax = 0.0;
   uint64_t nanVoxels = 0;
