@@ -15,6 +15,7 @@ add_executable(octvol_tests
   select/block_ratios_test.cpp
   select/region_selector_test.cpp
   build/roundtrip_test.cpp
+  build/file_identity_test.cpp
   build/pyramid_test.cpp
   build/real_volumes_test.cpp
   samples/generators_test.cpp
