@@ -2,6 +2,7 @@
 add_library(octvol_format STATIC
   atomic_output.cpp
   brick_codec.cpp
+  chunk_index.cpp
   hdf5_util.cpp
   mapped_file.cpp
   reader.cpp

@@ -7,6 +7,7 @@ add_library(octvol_lib STATIC
   octree/leaf_grid.cpp
   octree/node_table.cpp
   select/block_ratios.cpp
+  select/block_spool.cpp
   select/range_spec.cpp
   select/region_selector.cpp
   build/builder.cpp
@@ -28,6 +29,7 @@ add_library(octvol_lib STATIC
   rc/renderer.cpp
   rc/sparse_rays.cpp
   util/peak_rss.cpp
+  util/slab_buffer.cpp
   util/text_file.cpp)
 target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(octvol_lib PRIVATE ${HDF5_INCLUDE_DIRS})

@@ -7,6 +7,7 @@ add_executable(octvol_tests
   format/writer_test.cpp
   format/zstd_filter_test.cpp
   format/h5dump_interop_test.cpp
+  format/chunk_index_test.cpp
   format/golden_test.cpp
   volume/raw_source_test.cpp
   volume/nifti_source_test.cpp

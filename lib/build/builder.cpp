@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <filesystem>
 #include <future>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -21,7 +22,9 @@
 #include "lib/build/pyramid.h"
 #include "lib/octree/leaf_grid.h"
 #include "lib/octree/node_table.h"
+#include "lib/select/block_spool.h"
 #include "lib/select/region_selector.h"
+#include "lib/util/slab_buffer.h"
 
 namespace octvol {
 
@@ -45,16 +48,10 @@ struct BrickState {
   uint64_t nanVoxels = 0;
 };
 
-// Blocks of one region for one range, with the region's depth-first key.
-struct RegionBlocks {
-  uint64_t key = 0;
-  std::vector<format::BlockRecord> blocks;
-};
-
 struct RangeState {
   RangeSpec spec;
   SelectionStats stats;
-  std::vector<RegionBlocks> regions;
+  std::unique_ptr<BlockSpool> blocks;
 };
 
 // What every level's builder shares: the options, the writer, the report.
@@ -64,29 +61,35 @@ struct BuildShared {
   format::Writer& writer;
   BuildReport& report;
   std::vector<RangeSpec> ranges;
+  std::string scratchFolder;  // the output's folder: unnamed scratch files go there
 };
 
+// Raw bricks compressed between two writes: bounds the frames held at once.
+constexpr size_t kCompressGroupBytes = size_t(32) << 20;
+
 // One level of the file: its leaves (octree creation), block selection for every
-// range and its bricks, fed one slab at a time (processSlab), then its tables.
+// range and its bricks, fed one slab at a time (processSlab), then its tables. What
+// grows with the volume (the octree below the slab level, the blocks) goes to
+// scratch files as it is made; the tables stream from them.
 template <class T>
 class LevelBuilder {
  public:
   LevelBuilder(BuildShared& shared, const format::VolumeLayout& layout, int level)
-      : shared_(shared),
-        options_(shared.options),
-        layout_(layout),
-        level_(level),
-        leaves_(layout.dims, layout.leafLog2) {
+      : shared_(shared), options_(shared.options), layout_(layout), level_(level) {
     regionLog2_ = options_.ratios.maxLog2();
     brick_ = 1u << layout_.brickLog2;
     slab_ = std::max(brick_, 1u << regionLog2_);
-    for (const RangeSpec& r : shared.ranges) ranges_.push_back({r, {}, {}});
+    nodes_ = std::make_unique<NodeTableBuilder>(layout.dims, layout.leafLog2, layout.rootLog2,
+                                                std::max(layout_.brickLog2, regionLog2_),
+                                                shared.scratchFolder);
+    for (const RangeSpec& r : shared.ranges)
+      ranges_.push_back({r, {}, std::make_unique<BlockSpool>(shared.scratchFolder)});
     const glm::u32vec3 grid = layout_.brickGrid();
     const uint32_t layers = slab_ / brick_;
     const size_t brickVoxels = size_t(brick_) * brick_ * brick_;
-    bricks_.resize(size_t(grid.x) * grid.y * layers * brickVoxels);
     states_.resize(size_t(grid.x) * grid.y * layers);
-    frames_.resize(states_.size());
+    groupBricks_ = std::max<size_t>(1, kCompressGroupBytes / layout_.brickBytes());
+    frames_.resize(std::min(groupBricks_, states_.size()));
     backgroundBrick_.assign(brickVoxels, T(options_.background));
   }
 
@@ -100,53 +103,41 @@ class LevelBuilder {
     const uint32_t layers = slab_ / brick_;
     auto t = Clock::now();
     const uint32_t bz0 = z0 / brick_, bz1 = std::min(grid.z, bz0 + layers);
-    summariseBricks(view, bz0, bz1);
+    LeafGrid leaves(layout_.dims, layout_.leafLog2, z0, slab_);
+    summariseBricks(view, bz0, bz1, leaves);
+    nodes_->addSlab(leaves, z0);
     sec.octree += secondsSince(t);
 
     t = Clock::now();
     selectRegions(view, z0);
     sec.select += secondsSince(t);
 
-    t = Clock::now();
-    compressBricks(bz0, bz1);
-    sec.compress += secondsSince(t);
-
-    t = Clock::now();
-    writeBricks(bz0, bz1);
-    sec.write += secondsSince(t);
+    compressAndWriteBricks(view, bz0, bz1);
   }
 
-  // The level's node and selection tables, once every slab has been processed.
+  // The level's node and selection tables, once every slab has been processed. The
+  // node and block tables are streamed from the scratch files when the writer asks,
+  // so this builder must outlive Writer::finish().
   format::Tables tables(LevelSummary& summary) {
     PhaseSeconds& sec = shared_.report.seconds;
     auto t = Clock::now();
     format::Tables tables;
-    tables.nodes = buildNodeTable(leaves_, layout_.rootLog2);
-    const format::Node& root = tables.nodes[0];
-    tables.valueMin = root.min;
-    tables.valueMax = root.max;
+    tables.streamedNodes = nodes_->table();
+    tables.valueMin = nodes_->root().min;
+    tables.valueMax = nodes_->root().max;
     sec.octree += secondsSince(t);
-    t = Clock::now();
     collectSelections(tables, summary.selections);
-    sec.select += secondsSince(t);
     summary.dims = layout_.dims;
     summary.bricks = layout_.brickCount();
     summary.storedBricks = storedBricks_;
-    summary.nodes = tables.nodes.size();
+    summary.nodes = tables.streamedNodes.count;
     return tables;
   }
 
  private:
-  T* brickData(size_t slot) { return bricks_.data() + slot * size_t(brick_) * brick_ * brick_; }
-
-  size_t slotOf(uint32_t bx, uint32_t by, uint32_t layer) const {
-    const glm::u32vec3 grid = layout_.brickGrid();
-    return bx + size_t(grid.x) * (by + size_t(grid.y) * layer);
-  }
-
-  // Pass A: summarise each brick's leaves straight from the slab, decide whether it
-  // is stored at all, and gather only the bricks that are (padding = background).
-  void summariseBricks(const SlabView<T>& view, uint32_t bz0, uint32_t bz1) {
+  // Pass A: summarise each brick's leaves straight from the slab, and decide whether
+  // it is stored at all (and whether it is one constant).
+  void summariseBricks(const SlabView<T>& view, uint32_t bz0, uint32_t bz1, LeafGrid& leaves) {
     const glm::u32vec3 grid = layout_.brickGrid();
     const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
     const uint32_t leaf = 1u << layout_.leafLog2;
@@ -159,16 +150,16 @@ class LevelBuilder {
             const glm::u32vec3 origin = glm::u32vec3(bx, by, bz0 + layer) * brick_;
             const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), layout_.dims - origin);
             BrickState& s = states_[i];
-            s.nanVoxels = summariseOctant(view, origin, extent, leaves_);
+            s.nanVoxels = summariseOctant(view, origin, extent, leaves);
             // Constant when every leaf holds the same single value; fill when that value
             // is, bit for bit, the background.
-            const LeafRange& first = leaves_.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
+            const LeafRange& first = leaves.at(origin.x / leaf, origin.y / leaf, origin.z / leaf);
             bool constant = s.nanVoxels == 0 && first.min == first.max;
             for (uint32_t z = 0; constant && z < extent.z; z += leaf)
               for (uint32_t y = 0; constant && y < extent.y; y += leaf)
                 for (uint32_t x = 0; constant && x < extent.x; x += leaf) {
-                  const LeafRange& l = leaves_.at((origin.x + x) / leaf, (origin.y + y) / leaf,
-                                                  (origin.z + z) / leaf);
+                  const LeafRange& l = leaves.at((origin.x + x) / leaf, (origin.y + y) / leaf,
+                                                 (origin.z + z) / leaf);
                   constant = l.min == first.min && l.max == first.min;
                 }
             bool fill = constant && first.min == float(background);
@@ -180,14 +171,6 @@ class LevelBuilder {
             s.kind = fill       ? BrickState::kFill
                      : constant ? BrickState::kConstant
                                 : BrickState::kData;
-            if (fill) continue;
-            T* dst = brickData(i);
-            if (extent != glm::u32vec3(brick_))
-              std::copy(backgroundBrick_.begin(), backgroundBrick_.end(), dst);
-            for (uint32_t z = 0; z < extent.z; ++z)
-              for (uint32_t y = 0; y < extent.y; ++y)
-                std::memcpy(dst + (size_t(z) * brick_ + y) * brick_,
-                            view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
           }
         });
     uint64_t nans = 0;  // NaN and +-Inf: one class under --nan
@@ -274,54 +257,79 @@ class LevelBuilder {
             }
           }
         });
-    for (size_t i = 0; i < count; ++i)
-      for (size_t j = 0; j < ranges_.size(); ++j) {
+    std::vector<RegionBlocks> held;
+    for (size_t j = 0; j < ranges_.size(); ++j) {
+      held.clear();
+      for (size_t i = 0; i < count; ++i) {
         RegionBlocks& rb = results[i * ranges_.size() + j];
         ranges_[j].stats.add(stats[i * ranges_.size() + j]);
-        if (!rb.blocks.empty()) ranges_[j].regions.push_back(std::move(rb));
+        if (!rb.blocks.empty()) held.push_back(std::move(rb));
       }
+      ranges_[j].blocks->addSlab(held);
+    }
   }
 
-  // Pass C: compress every stored brick of the slab.
-  void compressBricks(uint32_t bz0, uint32_t bz1) {
+  // Passes C and D, a group of bricks at a time (kCompressGroupBytes of raw voxels):
+  // gather and compress the group's stored bricks in parallel (padding = background),
+  // then hand their frames to HDF5 in brick order.
+  void compressAndWriteBricks(const SlabView<T>& view, uint32_t bz0, uint32_t bz1) {
+    PhaseSeconds& sec = shared_.report.seconds;
     const glm::u32vec3 grid = layout_.brickGrid();
     const size_t count = size_t(grid.x) * grid.y * (bz1 - bz0);
-    const size_t bytes = layout_.brickBytes();
-    tbb::parallel_for(
-        tbb::blocked_range<size_t>(0, count), [&](const tbb::blocked_range<size_t>& r) {
-          for (size_t i = r.begin(); i != r.end(); ++i)
-            if (states_[i].kind != BrickState::kFill)
-              format::compressBrick(brickData(i), bytes, layout_.zstdLevel, frames_[i]);
-        });
+    for (size_t g0 = 0; g0 < count; g0 += groupBricks_) {
+      const size_t g1 = std::min(count, g0 + groupBricks_);
+      auto t = Clock::now();
+      tbb::parallel_for(tbb::blocked_range<size_t>(g0, g1),
+                        [&](const tbb::blocked_range<size_t>& r) {
+                          std::vector<T>& brick = gather_.local();
+                          for (size_t i = r.begin(); i != r.end(); ++i)
+                            if (states_[i].kind != BrickState::kFill) {
+                              gatherBrick(view, bz0, i, brick);
+                              format::compressBrick(brick.data(), layout_.brickBytes(),
+                                                    layout_.zstdLevel, frames_[i - g0]);
+                            }
+                        });
+      sec.compress += secondsSince(t);
+      t = Clock::now();
+      for (size_t i = g0; i < g1; ++i) {
+        if (states_[i].kind == BrickState::kFill) continue;
+        const uint32_t bx = uint32_t(i % grid.x), by = uint32_t(i / grid.x % grid.y);
+        const uint32_t bz = bz0 + uint32_t(i / (size_t(grid.x) * grid.y));
+        shared_.writer.putBrick(level_, {bx, by, bz}, frames_[i - g0],
+                                states_[i].kind == BrickState::kConstant);
+        ++storedBricks_;
+      }
+      sec.write += secondsSince(t);
+    }
   }
 
-  // Pass D: hand the frames to HDF5, in brick order.
-  void writeBricks(uint32_t bz0, uint32_t bz1) {
+  // The voxels of slab brick `slot` (of the slab whose first brick layer is bz0), x
+  // fastest, padded with the background outside the volume.
+  void gatherBrick(const SlabView<T>& view, uint32_t bz0, size_t slot, std::vector<T>& dst) {
     const glm::u32vec3 grid = layout_.brickGrid();
-    for (uint32_t bz = bz0; bz < bz1; ++bz)
-      for (uint32_t by = 0; by < grid.y; ++by)
-        for (uint32_t bx = 0; bx < grid.x; ++bx) {
-          const size_t i = slotOf(bx, by, bz - bz0);
-          if (states_[i].kind == BrickState::kFill) continue;
-          shared_.writer.putBrick(level_, {bx, by, bz}, frames_[i],
-                                  states_[i].kind == BrickState::kConstant);
-          ++storedBricks_;
-        }
+    const glm::u32vec3 brick(uint32_t(slot % grid.x), uint32_t(slot / grid.x % grid.y),
+                             bz0 + uint32_t(slot / (size_t(grid.x) * grid.y)));
+    const glm::u32vec3 origin = brick * brick_;
+    const glm::u32vec3 extent = glm::min(glm::u32vec3(brick_), layout_.dims - origin);
+    if (dst.size() != backgroundBrick_.size() || extent != glm::u32vec3(brick_))
+      dst = backgroundBrick_;
+    for (uint32_t z = 0; z < extent.z; ++z)
+      for (uint32_t y = 0; y < extent.y; ++y)
+        std::memcpy(dst.data() + (size_t(z) * brick_ + y) * brick_,
+                    view.row(origin.y + y, origin.z + z) + origin.x, extent.x * sizeof(T));
   }
 
   void collectSelections(format::Tables& tables, std::vector<SelectionSummary>& summaries) {
+    uint64_t blocks = 0;
     for (RangeState& s : ranges_) {
-      std::sort(s.regions.begin(), s.regions.end(),
-                [](const RegionBlocks& a, const RegionBlocks& b) { return a.key < b.key; });
       format::SelectionRecord rec{};
       std::memcpy(rec.name, s.spec.name.data(), std::min(s.spec.name.size(), sizeof(rec.name) - 1));
       rec.lo = s.spec.lo;
       rec.hi = s.spec.hi;
       for (size_t k = 0; k < size_t(format::kRatioSlots); ++k) rec.ratio[k] = options_.ratios.r[k];
-      rec.blockBegin = tables.blocks.size();
-      for (const RegionBlocks& rb : s.regions)
-        tables.blocks.insert(tables.blocks.end(), rb.blocks.begin(), rb.blocks.end());
-      rec.blockCount = tables.blocks.size() - rec.blockBegin;
+      rec.blockBegin = blocks;
+      rec.blockCount = s.blocks->count();
+      blocks += rec.blockCount;
       for (size_t k = 0; k < size_t(format::kRatioSlots); ++k)
         rec.blocksPerLog2[k] = s.stats.blocksPerLog2[k];
       rec.nonEmptyVoxels = s.stats.nonEmptyVoxels;
@@ -337,24 +345,27 @@ class LevelBuilder {
       sum.nonEmptyVoxels = rec.nonEmptyVoxels;
       sum.coveredVoxels = rec.coveredVoxels;
       summaries.push_back(sum);
-      s.regions.clear();
-      s.regions.shrink_to_fit();
     }
+    tables.streamedBlocks.count = blocks;
+    tables.streamedBlocks.produce = [this](const format::StreamedTable::Sink& sink) {
+      for (RangeState& s : ranges_) s.blocks->produce(sink);
+    };
   }
 
   BuildShared& shared_;
   const BuildOptions& options_;
   const format::VolumeLayout layout_;
   const int level_;
-  LeafGrid leaves_;
+  std::unique_ptr<NodeTableBuilder> nodes_;
   int regionLog2_ = 5;
   uint32_t brick_ = 32, slab_ = 32;
   std::vector<RangeState> ranges_;
   std::vector<RangeClassifier<T>> classifiers_;
-  std::vector<T> bricks_;
   std::vector<T> backgroundBrick_;
+  tbb::enumerable_thread_specific<std::vector<T>> gather_;  // one brick per thread
   std::vector<BrickState> states_;
-  std::vector<format::CompressedBrick> frames_;
+  size_t groupBricks_ = 1;
+  std::vector<format::CompressedBrick> frames_;  // of the group being compressed
   uint64_t storedBricks_ = 0;
 };
 
@@ -364,7 +375,7 @@ template <class T>
 struct LevelFeed {
   glm::u32vec3 dims{0}, finer{0};  // of this level and of the one it is made from
   uint32_t slab = 32;
-  std::vector<T> buffer;       // position p holds slice z0 - 1 + p, as the reader's buffers
+  SlabBuffer<T> buffer;        // position p holds slice z0 - 1 + p, as the reader's buffers
   const T* pending = nullptr;  // an even slice of the finer level, waiting for the odd one
   uint32_t z0 = 0;
   int64_t received = -1;  // the last slice made
@@ -416,8 +427,10 @@ class PyramidBuilder {
       layouts_.push_back(l);
     }
     writer_ = std::make_unique<format::Writer>(outPath, layouts_, options.overwrite);
-    shared_ = std::make_unique<BuildShared>(
-        BuildShared{options_, info_, *writer_, report_, effectiveRanges(options, info_.type)});
+    std::string folder = std::filesystem::path(outPath).parent_path().string();
+    shared_ = std::make_unique<BuildShared>(BuildShared{options_, info_, *writer_, report_,
+                                                        effectiveRanges(options, info_.type),
+                                                        folder.empty() ? "." : folder});
     for (size_t k = 0; k < layouts_.size(); ++k)
       levels_.push_back(std::make_unique<LevelBuilder<T>>(*shared_, layouts_[k], int(k)));
     slab_ = levels_[0]->slab();
@@ -427,7 +440,7 @@ class PyramidBuilder {
       f.dims = layouts_[k].dims;
       f.finer = layouts_[k - 1].dims;
       f.slab = levels_[k]->slab();
-      f.buffer.resize((size_t(f.slab) + 2) * f.slice());
+      f.buffer = SlabBuffer<T>((size_t(f.slab) + 2) * f.slice());
     }
   }
 
@@ -435,7 +448,10 @@ class PyramidBuilder {
     const auto start = Clock::now();
     const glm::u32vec3 dims = info_.dims;
     const size_t slice = size_t(dims.x) * dims.y;
-    for (std::vector<T>& b : buffers_) b.resize((size_t(slab_) + 2) * slice);
+    // A source the kernel reads ahead for needs one buffer; others get a second,
+    // filled by a reader thread while the current slab is processed.
+    buffers_[0] = SlabBuffer<T>((size_t(slab_) + 2) * slice);
+    if (!source_.canPrefetch()) buffers_[1] = SlabBuffer<T>(buffers_[0].size());
 
     for (uint32_t z0 = 0; z0 < dims.z; z0 += slab_) {
       auto t = Clock::now();
@@ -448,11 +464,12 @@ class PyramidBuilder {
     }
     for (size_t k = 1; k < feeds_.size(); ++k) OCTVOL_CHECK(feeds_[k].z0 >= feeds_[k].dims.z);
 
+    buffers_ = {};  // the level builders stay: the tables stream from them
+    for (LevelFeed<T>& f : feeds_) f.buffer = SlabBuffer<T>();
     std::vector<format::Tables> tables;
     for (size_t k = 0; k < levels_.size(); ++k) {
       report_.levels.emplace_back();
       tables.push_back(levels_[k]->tables(report_.levels.back()));
-      levels_[k].reset();  // its slab buffers are no longer needed
     }
     tables[0].nanVoxels = report_.nanVoxels;
     report_.selections = report_.levels[0].selections;
@@ -480,7 +497,7 @@ class PyramidBuilder {
   // the previous slab's buffer (its last two positions); the rest are fresh, read
   // ahead by a second thread into the other buffer while this slab is processed.
   // The read phase counts only the time spent waiting for input.
-  void readFresh(uint32_t z0, std::vector<T>& buffer) {
+  void readFresh(uint32_t z0, SlabBuffer<T>& buffer) {
     const size_t slice = size_t(info_.dims.x) * info_.dims.y;
     const uint32_t last = std::min<uint32_t>(z0 + slab_, info_.dims.z - 1);
     const uint32_t from = z0 == 0 ? 0 : z0 + 1;
@@ -489,9 +506,47 @@ class PyramidBuilder {
   }
 
   SlabView<T> loadSlab(uint32_t z0) {
+    return source_.canPrefetch() ? loadPrefetched(z0) : loadReadAhead(z0);
+  }
+
+  // One buffer: the slab's last two slices move to its front, the fresh ones are read
+  // (from the page cache, where the kernel was asked to fetch them during the last
+  // slab), the next slab's slices are asked for, and the ones just read let go.
+  SlabView<T> loadPrefetched(uint32_t z0) {
     const glm::u32vec3 dims = info_.dims;
     const size_t slice = size_t(dims.x) * dims.y;
-    std::vector<T>& buffer = buffers_[current_];
+    SlabBuffer<T>& buffer = buffers_[0];
+    if (prefetch_.valid()) prefetch_.get();
+    if (z0 > 0)
+      std::memmove(buffer.data(), buffer.data() + size_t(slab_) * slice, 2 * slice * sizeof(T));
+    readFresh(z0, buffer);
+    const uint32_t from = z0 == 0 ? 0 : z0 + 1;
+    const uint32_t last = std::min<uint32_t>(z0 + slab_, dims.z - 1);
+    if (uint32_t next = last + 1; next < dims.z) {
+      const uint32_t count = std::min<uint32_t>(slab_, dims.z - next);
+      // Asking may block while the requests queue up: another thread asks.
+      prefetch_ =
+          std::async(std::launch::async, [this, next, count] { source_.prefetch(next, count); });
+    }
+    if (from <= last) source_.release(from, last - from + 1);
+    return viewOf(buffer, z0);
+  }
+
+  SlabView<T> viewOf(const SlabBuffer<T>& buffer, uint32_t z0) const {
+    const glm::u32vec3 dims = info_.dims;
+    const size_t slice = size_t(dims.x) * dims.y;
+    SlabView<T> v;
+    v.dims = dims;
+    v.firstZ = z0 == 0 ? 0 : z0 - 1;
+    v.data = buffer.data() + (z0 == 0 ? slice : 0);
+    v.slices = std::min<uint32_t>(z0 + slab_, dims.z - 1) - v.firstZ + 1;
+    return v;
+  }
+
+  SlabView<T> loadReadAhead(uint32_t z0) {
+    const glm::u32vec3 dims = info_.dims;
+    const size_t slice = size_t(dims.x) * dims.y;
+    SlabBuffer<T>& buffer = buffers_[current_];
     if (readAhead_.valid())
       readAhead_.get();  // rethrows what the reader threw
     else
@@ -504,12 +559,7 @@ class PyramidBuilder {
         readFresh(next, ahead);
       });
     current_ = 1 - current_;
-    SlabView<T> v;
-    v.dims = dims;
-    v.firstZ = z0 == 0 ? 0 : z0 - 1;
-    v.data = buffer.data() + (z0 == 0 ? slice : 0);
-    v.slices = std::min<uint32_t>(z0 + slab_, dims.z - 1) - v.firstZ + 1;
-    return v;
+    return viewOf(buffer, z0);
   }
 
   // Hands the slices of level k's slab at z0 (without its halo) to level k + 1.
@@ -576,9 +626,10 @@ class PyramidBuilder {
   std::vector<std::unique_ptr<LevelBuilder<T>>> levels_;
   std::vector<LevelFeed<T>> feeds_;  // feeds_[k] for k >= 1
   uint32_t slab_ = 32;
-  std::array<std::vector<T>, 2> buffers_;  // this slab's and the one read ahead
+  std::array<SlabBuffer<T>, 2> buffers_;  // this slab's and the one read ahead
   int current_ = 0;
   std::future<void> readAhead_;
+  std::future<void> prefetch_;
 };
 
 template <class T>

@@ -3,11 +3,22 @@
 // The volume is read once, in z-slabs as thick as the larger of a brick and the
 // largest block (32 voxels by default), plus one slice of halo on each side for the
 // selection rule. Per slab, in parallel over bricks or regions: summarise leaves
-// (octree creation), select blocks for every range, compress the bricks that are
-// not pure background; then write the frames in order. The next slab is read
-// meanwhile on a second thread. Memory is bounded by a few slabs plus 12 bytes per
-// 8^3 leaf, whatever the volume size. The output appears
-// at the target path only when complete (format::Writer writes atomically).
+// (octree creation), select blocks for every range, then compress the bricks that
+// are not pure background and write their frames in order, a group of bricks at a
+// time. A raw or .nii input is read ahead by the kernel (one slab buffer); other
+// sources are read ahead into a second buffer by a thread.
+//
+// Memory does not grow with the volume's depth: what does (the octree below the
+// slab level, the block lists) goes to unnamed scratch files in the output's
+// folder as it is made, and the node and block tables stream from them when the
+// file is written. The bound, for an X x Y x Z volume of B-byte voxels and slab
+// thickness S (32): the slab buffer(s), (S + 2) * X * Y * B once or twice, plus the
+// pyramid's own slab buffers (a third of that), plus about 40 bytes per 8^3 leaf of
+// one slab, plus 32 MiB of bricks being compressed; what still grows with the volume
+// is small: 25 bytes per 32^3 brick (the brick index) and 12 bytes per 64^3 voxels
+// (the octree above the slab level). The output appears at the target path only when
+// complete (format::Writer writes atomically); the scratch files need about as much
+// disk as the node and block tables they become.
 #pragma once
 
 #include <cstdint>
@@ -43,7 +54,8 @@ struct BuildOptions {
   NanPolicy nan = NanPolicy::kReject;
   bool overwrite = false;
   std::string commandLine;  // recorded in the file's provenance
-  // Called after each slab with the fraction of the input done, in [0, 1].
+  // Called after each slab with the fraction of the input read, in [0, 1]; 1 once the
+  // tables are being written.
   std::function<void(double)> progress;
 };
 

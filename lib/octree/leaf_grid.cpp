@@ -14,9 +14,15 @@ void LeafRange::merge(const LeafRange& o) {
   nan = (nan == 2 && o.nan == 2) ? 2 : (nan == 0 && o.nan == 0) ? 0 : 1;
 }
 
-LeafGrid::LeafGrid(const glm::u32vec3& volumeDims, int leafLog2) : leafLog2_(leafLog2) {
-  uint32_t s = 1u << leafLog2;
-  dims_ = (volumeDims + glm::u32vec3(s - 1)) / s;
+LeafGrid::LeafGrid(const glm::u32vec3& volumeDims, int leafLog2, uint32_t firstSlice,
+                   uint32_t slices)
+    : leafLog2_(leafLog2) {
+  const uint64_t s = uint64_t(1) << leafLog2;
+  const uint64_t last = std::min<uint64_t>(uint64_t(firstSlice) + slices, volumeDims.z);
+  dims_.x = uint32_t((volumeDims.x + s - 1) / s);
+  dims_.y = uint32_t((volumeDims.y + s - 1) / s);
+  firstZ_ = uint32_t(firstSlice / s);
+  dims_.z = uint32_t((last + s - 1) / s) - firstZ_;
   leaves_.resize(size_t(dims_.x) * dims_.y * dims_.z);
 }
 

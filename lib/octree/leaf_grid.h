@@ -1,9 +1,9 @@
 // The octree's bottom level: the value range of every leaf cube of the volume.
 //
-// octbuild fills it brick by brick while streaming, reading the slab in place
-// (leaves never straddle bricks, so bricks can be summarised in parallel); buildNodeTable() then
-// folds it into the node table. It costs 12 bytes per leaf, i.e. 12 / 8^3 bytes per voxel with the
-// default 8^3 leaves: 24 MiB for a 1 GiB volume.
+// octbuild fills one slab's leaves brick by brick while streaming, reading the slab in
+// place (leaves never straddle bricks, so bricks can be summarised in parallel);
+// NodeTableBuilder then folds them into the node table. 12 bytes per leaf: 6 MiB for a
+// 32-slice slab of 2048 x 2048.
 #pragma once
 
 #include <cstdint>
@@ -27,18 +27,23 @@ struct LeafRange {
 
 class LeafGrid {
  public:
-  LeafGrid(const glm::u32vec3& volumeDims, int leafLog2);
+  // The leaves of slices [firstSlice, firstSlice + slices) of the volume, clipped to it
+  // (firstSlice a multiple of the leaf size).
+  LeafGrid(const glm::u32vec3& volumeDims, int leafLog2, uint32_t firstSlice, uint32_t slices);
 
-  const glm::u32vec3& dims() const { return dims_; }  // leaves per axis
+  const glm::u32vec3& dims() const { return dims_; }  // leaves per axis held
+  uint32_t firstLeafZ() const { return firstZ_; }
   int leafLog2() const { return leafLog2_; }
+  // Leaf (x, y, z) of the volume; z within [firstLeafZ(), firstLeafZ() + dims().z).
   LeafRange& at(uint32_t x, uint32_t y, uint32_t z) { return leaves_[index(x, y, z)]; }
   const LeafRange& at(uint32_t x, uint32_t y, uint32_t z) const { return leaves_[index(x, y, z)]; }
 
  private:
   size_t index(uint32_t x, uint32_t y, uint32_t z) const {
-    return x + size_t(dims_.x) * (y + size_t(dims_.y) * z);
+    return x + size_t(dims_.x) * (y + size_t(dims_.y) * (z - firstZ_));
   }
   glm::u32vec3 dims_;
+  uint32_t firstZ_ = 0;
   int leafLog2_;
   std::vector<LeafRange> leaves_;
 };

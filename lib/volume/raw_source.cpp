@@ -1,7 +1,11 @@
 // Headerless raw volumes, and the contiguous pread() reader that NIfTI .nii shares.
 //
 // The file is never mapped or read whole: each slab is one pread() at its offset, so
-// a volume larger than memory streams in slab-sized pieces.
+// a volume larger than memory streams in slab-sized pieces. The next slab is asked
+// of the kernel ahead of time (posix_fadvise WILLNEED, in pieces); a file larger than
+// half the machine's memory has each
+// slab dropped from the page cache once read (DONTNEED), so that reading it does not
+// evict the output the writer is working on.
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -10,6 +14,7 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <vector>
 
 #include "format/error.h"
 #include "format/voxel_type.h"
@@ -30,12 +35,34 @@ class RawSource final : public VolumeSource {
     fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd_ < 0)
       throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
+    const long pages = ::sysconf(_SC_PHYS_PAGES), pageBytes = ::sysconf(_SC_PAGESIZE);
+    dropBehind_ = pages > 0 && pageBytes > 0 &&
+                  info_.voxelCount() * format::voxelBytes(info_.type) >
+                      uint64_t(pages) * uint64_t(pageBytes) / 2;
   }
   ~RawSource() override { ::close(fd_); }
   RawSource(const RawSource&) = delete;
   RawSource& operator=(const RawSource&) = delete;
 
   const VolumeInfo& info() const override { return info_; }
+  bool canPrefetch() const override { return true; }
+
+  // Advice only: a kernel that ignores it costs speed, never correctness. Asked in
+  // pieces, because the kernel reads at most its read-ahead window (read_ahead_kb,
+  // often 128 KiB to 8 MiB) per request.
+  void prefetch(uint32_t z0, uint32_t nz) override {
+    constexpr uint64_t kPiece = uint64_t(1) << 20;
+    const uint64_t start = offset_ + uint64_t(z0) * info_.sliceBytes();
+    const uint64_t bytes = uint64_t(nz) * info_.sliceBytes();
+    for (uint64_t done = 0; done < bytes; done += kPiece)
+      ::posix_fadvise(fd_, off_t(start + done), off_t(std::min(kPiece, bytes - done)),
+                      POSIX_FADV_WILLNEED);
+  }
+  void release(uint32_t z0, uint32_t nz) override {
+    if (dropBehind_)
+      ::posix_fadvise(fd_, off_t(offset_ + uint64_t(z0) * info_.sliceBytes()),
+                      off_t(uint64_t(nz) * info_.sliceBytes()), POSIX_FADV_DONTNEED);
+  }
 
   void readSlab(uint32_t z0, uint32_t nz, void* dst) override {
     OCTVOL_CHECK(uint64_t(z0) + nz <= info_.dims.z);
@@ -67,6 +94,7 @@ class RawSource final : public VolumeSource {
   ByteOrder order_;
   uint64_t offset_;
   int fd_ = -1;
+  bool dropBehind_ = false;
 };
 
 }  // namespace

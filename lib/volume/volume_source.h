@@ -40,6 +40,18 @@ class VolumeSource {
   // Fills dst with slices [z0, z0 + nz), nz * info().sliceBytes() bytes. Slabs are
   // requested in increasing z; a source may rely on that (gzip streams do).
   virtual void readSlab(uint32_t z0, uint32_t nz, void* dst) = 0;
+
+  // Sources that are a plain file region the kernel can read ahead (raw, .nii) say
+  // so; octbuild then holds one slab buffer and asks for the next slab with
+  // prefetch() instead of reading it into a second buffer on a thread.
+  virtual bool canPrefetch() const { return false; }
+  // Asks the kernel to read slices [z0, z0 + nz) into the page cache; may block
+  // while the requests queue up, so call it from another thread.
+  virtual void prefetch(uint32_t /*z0*/, uint32_t /*nz*/) {}
+  // Slices [z0, z0 + nz) have been read and will not be asked for again: a source
+  // larger than memory drops them from the page cache, so that streaming it does not
+  // push out what the writer works on.
+  virtual void release(uint32_t /*z0*/, uint32_t /*nz*/) {}
 };
 
 enum class ByteOrder { kLittle, kBig };

@@ -1,6 +1,7 @@
 // octbuild INPUT -o OUT: flags to BuildOptions, one call to buildOctreeVolume().
 #include <tbb/global_control.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -222,7 +223,21 @@ int runBuild(const BuildArgs& a) {
   auto source = openVolume(a.input, given);
   {
     ProgressBar bar("octbuild " + a.output, !a.quiet);
-    opt.progress = [&bar](double f) { bar.update(f); };
+    // The rate is of input read, and the fraction too (time left follows from both);
+    // once the last slab is in, what remains is the tables, which the note says.
+    const double inputMB =
+        double(source->info().voxelCount()) * double(format::voxelBytes(source->info().type)) / 1e6;
+    const auto started = std::chrono::steady_clock::now();
+    opt.progress = [&bar, inputMB, started](double f) {
+      const double s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      char note[64];
+      if (f >= 1.0)
+        std::snprintf(note, sizeof(note), "writing the tables");
+      else
+        std::snprintf(note, sizeof(note), "%.0f MB/s read", s > 0 ? f * inputMB / s : 0.0);
+      bar.update(f, note);
+    };
     BuildReport r = buildOctreeVolume(*source, a.output, opt);
     bar.finish();
     if (!a.quiet)
