@@ -6,6 +6,7 @@ add_library(octvol_format STATIC
   mapped_file.cpp
   reader.cpp
   run_files.cpp
+  spool.cpp
   version.cpp
   voxel_type.cpp
   writer.cpp

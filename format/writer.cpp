@@ -3,9 +3,12 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <xxhash.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <new>
 
 #include "format/atomic_output.h"
 #include "format/error.h"
@@ -152,23 +155,47 @@ void verifyLayout(const std::string& path, const FileHeader& h,
     throw FormatError("internal: HDF5 put the bricks of " + path + " elsewhere than reported");
 }
 
-// XXH3-64 of the `ref.bytes` bytes at `ref.offset` of the file at `path`.
+// XXH3-64 over bytes handed over in pieces: the same value as checksum64() of them all.
+class StreamChecksum {
+ public:
+  StreamChecksum() : state_(XXH3_createState(), XXH3_freeState) {
+    if (!state_ || XXH3_64bits_reset(state_.get()) != XXH_OK) throw std::bad_alloc();
+  }
+  void update(const void* data, size_t bytes) {
+    if (bytes) XXH3_64bits_update(state_.get(), data, bytes);
+  }
+  uint64_t digest() const { return XXH3_64bits_digest(state_.get()); }
+
+ private:
+  std::unique_ptr<XXH3_state_t, XXH_errorcode (*)(XXH3_state_t*)> state_;
+};
+
+// Tables are read back, and streamed ones written, in pieces of about this size.
+constexpr size_t kTablePieceBytes = size_t(4) << 20;
+
+// XXH3-64 of the `ref.bytes` bytes at `ref.offset` of the file at `path`, read in
+// pieces so that no table is ever held whole.
 uint64_t tableChecksum(const std::string& path, const TableRef& ref) {
-  std::vector<uint8_t> bytes(ref.bytes);
+  StreamChecksum sum;
+  if (ref.bytes == 0) return sum.digest();
+  std::vector<uint8_t> buffer(size_t(std::min<uint64_t>(ref.bytes, kTablePieceBytes)));
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) throw IoError("cannot reopen " + path + ": " + std::strerror(errno));
-  size_t done = 0;
-  while (done < bytes.size()) {
-    ssize_t n = ::pread(fd, bytes.data() + done, bytes.size() - done, off_t(ref.offset + done));
+  uint64_t done = 0;
+  while (done < ref.bytes) {
+    const size_t want = size_t(std::min<uint64_t>(ref.bytes - done, buffer.size()));
+    ssize_t n = ::pread(fd, buffer.data(), want, off_t(ref.offset + done));
+    if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       int e = errno;
       ::close(fd);
       throw IoError("cannot read back " + path + ": " + (n == 0 ? "short file" : std::strerror(e)));
     }
-    done += size_t(n);
+    sum.update(buffer.data(), size_t(n));
+    done += uint64_t(n);
   }
   ::close(fd);
-  return checksum64(bytes.data(), bytes.size());
+  return sum.digest();
 }
 
 }  // namespace
@@ -220,24 +247,119 @@ struct Writer::Impl {
 
   Impl(const std::string& path, bool overwrite) : out(path, overwrite) {}
 
+  // A 1-D contiguous dataset of the records `space` counts, its space allocated at
+  // creation: a table written in pieces then lies where one written at once would.
+  static h5::Handle createTable(hid_t parent, const char* name, hid_t type,
+                                const h5::Handle& space) {
+    auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
+    h5::check(H5Pset_layout(dcpl, H5D_CONTIGUOUS), "H5Pset_layout");
+    h5::check(H5Pset_alloc_time(dcpl, H5D_ALLOC_TIME_EARLY), "H5Pset_alloc_time");
+    return h5::ownDataset(H5Dcreate2(parent, name, type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
+                          std::string("cannot create dataset ") + name);
+  }
+
+  static uint64_t fileOffset(const h5::Handle& ds, const char* name) {
+    haddr_t addr = H5Dget_offset(ds);
+    if (addr == HADDR_UNDEF) throw FormatError(std::string("no file offset for ") + name);
+    return uint64_t(addr);
+  }
+
+  // The dataset's path in the file, for messages.
+  static std::string pathOf(hid_t parent, const char* name) {
+    char buf[256] = {};
+    const ssize_t n = H5Iget_name(parent, buf, sizeof(buf));
+    std::string p = n > 0 ? std::string(buf, size_t(std::min<ssize_t>(n, sizeof(buf) - 1))) : "";
+    return (p.empty() || p.back() != '/' ? p + "/" : p) + name;
+  }
+
   // Writes a 1-D contiguous dataset and returns where its bytes lie in the file.
   TableRef writeTable(hid_t parent, const char* name, hid_t type, const void* data, uint64_t count,
                       size_t recordBytes) {
     hsize_t n = count;
     auto space = h5::ownSpace(H5Screate_simple(1, &n, nullptr), "H5Screate_simple");
-    auto dcpl = h5::ownPlist(H5Pcreate(H5P_DATASET_CREATE), "H5Pcreate");
-    h5::check(H5Pset_layout(dcpl, H5D_CONTIGUOUS), "H5Pset_layout");
-    h5::check(H5Pset_alloc_time(dcpl, H5D_ALLOC_TIME_EARLY), "H5Pset_alloc_time");
-    auto ds = h5::ownDataset(H5Dcreate2(parent, name, type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
-                             std::string("cannot create dataset ") + name);
+    auto ds = createTable(parent, name, type, space);
     TableRef ref{0, count * recordBytes, count};
     if (count == 0) return ref;
     h5::check(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data),
               std::string("cannot write dataset ") + name);
-    haddr_t addr = H5Dget_offset(ds);
-    if (addr == HADDR_UNDEF) throw FormatError(std::string("no file offset for ") + name);
-    ref.offset = uint64_t(addr);
+    ref.offset = fileOffset(ds, name);
     return ref;
+  }
+
+  // The same for a table handed over in pieces: the dataset is created as above with
+  // `table.count` records, and the pieces are written at their place with hyperslab
+  // selections, so the file's bytes are those of one write of them all. Small pieces
+  // are gathered into a buffer of about 4 MiB first; a piece at least that large is
+  // written from where it lies. `given` receives the XXH3-64 of the records as they
+  // were handed over. Throws FormatError when they are not `table.count` records.
+  TableRef writeTable(hid_t parent, const char* name, hid_t type, const StreamedTable& table,
+                      size_t recordBytes, uint64_t& given) {
+    hsize_t n = table.count;
+    auto space = h5::ownSpace(H5Screate_simple(1, &n, nullptr), "H5Screate_simple");
+    auto ds = createTable(parent, name, type, space);
+    TableRef ref{0, table.count * recordBytes, table.count};
+
+    const uint64_t capacity = std::max<uint64_t>(1, kTablePieceBytes / recordBytes);
+    std::vector<uint8_t> buffer;
+    uint64_t buffered = 0;  // records in `buffer`
+    uint64_t written = 0;   // records written to the dataset
+    uint64_t delivered = 0;
+    StreamChecksum sum;
+    auto write = [&](const void* records, uint64_t count) {
+      hsize_t start = written, cnt = count;
+      h5::check(H5Sselect_hyperslab(space, H5S_SELECT_SET, &start, nullptr, &cnt, nullptr),
+                "H5Sselect_hyperslab");
+      auto memory = h5::ownSpace(H5Screate_simple(1, &cnt, nullptr), "H5Screate_simple");
+      h5::check(H5Dwrite(ds, type, memory, space, H5P_DEFAULT, records),
+                std::string("cannot write dataset ") + name);
+      written += count;
+    };
+    auto flush = [&] {
+      if (buffered) write(buffer.data(), buffered);
+      buffered = 0;
+    };
+    table.produce([&](const void* records, uint64_t count) {
+      if (count > table.count - delivered)
+        throw FormatError("internal: the records handed over for " + pathOf(parent, name) +
+                          " pass the " + std::to_string(table.count) + " announced");
+      sum.update(records, size_t(count * recordBytes));
+      delivered += count;
+      const uint8_t* p = static_cast<const uint8_t*>(records);
+      while (count) {
+        if (buffered == 0 && count >= capacity) {
+          write(p, count);
+          return;
+        }
+        if (buffer.empty())
+          buffer.resize(size_t(std::min(capacity, table.count - written) * recordBytes));
+        const uint64_t take = std::min(count, capacity - buffered);
+        std::memcpy(buffer.data() + buffered * recordBytes, p, size_t(take * recordBytes));
+        buffered += take;
+        p += take * recordBytes;
+        count -= take;
+        if (buffered == capacity) flush();
+      }
+    });
+    flush();
+    if (delivered != table.count)
+      throw FormatError("internal: " + std::to_string(delivered) + " records handed over for " +
+                        pathOf(parent, name) + ", " + std::to_string(table.count) + " announced");
+    given = sum.digest();
+    if (table.count) ref.offset = fileOffset(ds, name);
+    return ref;
+  }
+
+  // A table given whole (`records`) or streamed (`stream` set, `records` then empty);
+  // `given` receives the XXH3-64 of the records handed to HDF5.
+  template <class T>
+  TableRef writeTable(hid_t parent, const char* name, hid_t type, const std::vector<T>& records,
+                      const StreamedTable& stream, uint64_t& given) {
+    if (stream) {
+      OCTVOL_CHECK(records.empty());
+      return writeTable(parent, name, type, stream, sizeof(T), given);
+    }
+    given = checksum64(records.data(), records.size() * sizeof(T));
+    return writeTable(parent, name, type, records.data(), records.size(), sizeof(T));
   }
 
   // The chunked voxels dataset of one level, at `name` under `parent`: chunk = brick,
@@ -389,24 +511,27 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   h.zstdLevel = uint32_t(l.zstdLevel);
   HeaderExtension ext{};
   std::vector<LevelRecord> records(m.levels.size() - 1);
+  uint64_t given[kTableCount] = {};  // XXH3-64 of each level-0 table as handed to HDF5
 
   // H5Dget_offset counts from the start of the file (user block included), unlike
   // chunk addresses; verifyLayout() below checks both.
   {
     auto octree = h5::ownGroup(H5Gcreate2(m.file, "octree", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                                "cannot create /octree");
-    h.nodes = m.writeTable(octree, "nodes", nodeType(), tables.nodes.data(), tables.nodes.size(),
-                           sizeof(Node));
-    h.bricks = m.writeTable(octree, "bricks", brickType(), m.levels[0].bricks.data(),
-                            m.levels[0].bricks.size(), sizeof(BrickRef));
+    h.nodes = m.writeTable(octree, "nodes", nodeType(), tables.nodes, tables.streamedNodes,
+                           given[kTableNodes]);
+    h.bricks = m.writeTable(octree, "bricks", brickType(), m.levels[0].bricks, StreamedTable{},
+                            given[kTableBricks]);
     auto sel = h5::ownGroup(H5Gcreate2(m.file, "selections", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                             "cannot create /selections");
-    h.selections = m.writeTable(sel, "table", selectionType(), tables.selections.data(),
-                                tables.selections.size(), sizeof(SelectionRecord));
-    h.blocks = m.writeTable(sel, "blocks", blockType(), tables.blocks.data(), tables.blocks.size(),
-                            sizeof(BlockRecord));
+    h.selections = m.writeTable(sel, "table", selectionType(), tables.selections, StreamedTable{},
+                                given[kTableSelections]);
+    h.blocks = m.writeTable(sel, "blocks", blockType(), tables.blocks, tables.streamedBlocks,
+                            given[kTableBlocks]);
     h.provenance = m.writeTable(m.file, "provenance", H5T_STD_U8LE, tables.provenanceJson.data(),
                                 tables.provenanceJson.size(), 1);
+    given[kTableProvenance] =
+        checksum64(tables.provenanceJson.data(), tables.provenanceJson.size());
     for (size_t k = 1; k < m.levels.size(); ++k) {
       const WriterLevel& lv = m.levels[k];
       const Tables& t = levelTables[k];
@@ -422,23 +547,14 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
       r.level = uint8_t(k);
       r.rootLog2 = uint8_t(lv.layout.rootLog2);
       r.reduction = uint8_t(lv.layout.reduction);
-      r.nodes =
-          m.writeTable(group, "nodes", nodeType(), t.nodes.data(), t.nodes.size(), sizeof(Node));
-      r.bricks = m.writeTable(group, "bricks", brickType(), lv.bricks.data(), lv.bricks.size(),
-                              sizeof(BrickRef));
-      r.selections = m.writeTable(group, "selections", selectionType(), t.selections.data(),
-                                  t.selections.size(), sizeof(SelectionRecord));
-      r.blocks = m.writeTable(group, "blocks", blockType(), t.blocks.data(), t.blocks.size(),
-                              sizeof(BlockRecord));
-      const struct {
-        const TableRef& ref;
-        const void* data;
-      } written[kTableProvenance] = {{r.nodes, t.nodes.data()},
-                                     {r.bricks, lv.bricks.data()},
-                                     {r.selections, t.selections.data()},
-                                     {r.blocks, t.blocks.data()}};
-      for (int i = 0; i < kTableProvenance; ++i)
-        r.tableChecksums[i] = checksum64(written[i].data, written[i].ref.bytes);
+      r.nodes = m.writeTable(group, "nodes", nodeType(), t.nodes, t.streamedNodes,
+                             r.tableChecksums[kTableNodes]);
+      r.bricks = m.writeTable(group, "bricks", brickType(), lv.bricks, StreamedTable{},
+                              r.tableChecksums[kTableBricks]);
+      r.selections = m.writeTable(group, "selections", selectionType(), t.selections,
+                                  StreamedTable{}, r.tableChecksums[kTableSelections]);
+      r.blocks = m.writeTable(group, "blocks", blockType(), t.blocks, t.streamedBlocks,
+                              r.tableChecksums[kTableBlocks]);
     }
     if (!records.empty()) {
       auto group = h5::ownGroup(H5Gopen2(m.file, "levels", H5P_DEFAULT), "cannot open /levels");
@@ -474,18 +590,12 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
     throw IoError("cannot stat " + m.out.tempPath() + ": " + std::strerror(errno));
   h.fileBytes = uint64_t(st.st_size);
   // Checksums of the tables as they lie in the file (what readers verify), each
-  // compared with the bytes handed to HDF5.
-  const struct {
-    const TableRef& ref;
-    const void* data;
-  } written[kTableCount] = {{h.nodes, tables.nodes.data()},
-                            {h.bricks, m.levels[0].bricks.data()},
-                            {h.selections, tables.selections.data()},
-                            {h.blocks, tables.blocks.data()},
-                            {h.provenance, tables.provenanceJson.data()}};
+  // compared with that of the records handed to HDF5.
+  const TableRef* tableRefs[kTableCount] = {&h.nodes, &h.bricks, &h.selections, &h.blocks,
+                                            &h.provenance};
   for (int t = 0; t < kTableCount; ++t) {
-    h.tableChecksums[t] = tableChecksum(m.out.tempPath(), written[t].ref);
-    if (h.tableChecksums[t] != checksum64(written[t].data, written[t].ref.bytes))
+    h.tableChecksums[t] = tableChecksum(m.out.tempPath(), *tableRefs[t]);
+    if (h.tableChecksums[t] != given[t])
       throw FormatError("internal: HDF5 stored a table of " + m.out.tempPath() +
                         " other than it was given");
   }

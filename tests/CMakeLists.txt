@@ -5,6 +5,7 @@ add_executable(octvol_tests
   scenes.cpp
   format/reader_test.cpp
   format/writer_test.cpp
+  format/spool_test.cpp
   format/zstd_filter_test.cpp
   format/h5dump_interop_test.cpp
   format/golden_test.cpp
