@@ -11,6 +11,7 @@
 #include <new>
 
 #include "format/atomic_output.h"
+#include "format/chunk_index.h"
 #include "format/error.h"
 #include "format/hdf5_util.h"
 #include "format/version.h"
@@ -198,6 +199,26 @@ uint64_t tableChecksum(const std::string& path, const TableRef& ref) {
   return sum.digest();
 }
 
+// Writes `ref.bytes` bytes of `data` over the table at `ref.offset` of the closed file.
+void patchTable(const std::string& path, const TableRef& ref, const void* data) {
+  if (ref.bytes == 0) return;
+  int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) throw IoError("cannot reopen " + path + ": " + std::strerror(errno));
+  const auto* bytes = static_cast<const uint8_t*>(data);
+  for (uint64_t done = 0; done < ref.bytes;) {
+    const ssize_t n =
+        ::pwrite(fd, bytes + done, size_t(ref.bytes - done), off_t(ref.offset + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int e = errno;
+      ::close(fd);
+      throw IoError("cannot write " + path + ": " + std::strerror(e));
+    }
+    done += uint64_t(n);
+  }
+  if (::close(fd) != 0) throw IoError("cannot write " + path + ": " + std::strerror(errno));
+}
+
 }  // namespace
 
 // ---- Writer -----------------------------------------------------------------------
@@ -233,8 +254,10 @@ h5::Handle levelRecordType() {
 struct WriterLevel {
   VolumeLayout layout;
   h5::Handle voxels;
+  uint64_t objectHeader = 0;  // of the voxels dataset, for forEachChunk()
   std::vector<BrickRef> bricks;
   std::vector<uint8_t> stored;  // 1 where putBrick() wrote the brick
+  uint64_t storedCount = 0;
 };
 
 struct Writer::Impl {
@@ -388,9 +411,45 @@ struct Writer::Impl {
     return ds;
   }
 
-  // Where HDF5 put each chunk of a level: recorded once, so readers need no HDF5 per brick.
-  void locateBricks(WriterLevel& lv) {
-    h5::check(H5Dflush(lv.voxels), "H5Dflush");
+  // Where HDF5 put each chunk of every level, once the file is closed: recorded in
+  // the brick tables so that readers need no HDF5 per brick. The chunk index is read
+  // in one pass (format::forEachChunk); where it is not the structure expected, HDF5
+  // is asked per brick, which costs a walk of the whole index per brick in HDF5 1.10.
+  void locateBricks(const std::string& path) {
+    for (size_t k = 0; k < levels.size(); ++k) {
+      WriterLevel& lv = levels[k];
+      const glm::u32vec3 g = lv.layout.brickGrid();
+      const uint64_t b = uint64_t(1) << lv.layout.brickLog2;
+      std::vector<uint8_t> found(lv.stored.size(), 0);
+      uint64_t count = 0;
+      bool consistent = true;
+      auto record = [&](const ChunkLocation& c) {
+        const uint64_t x = c.offset[2] / b, y = c.offset[1] / b, z = c.offset[0] / b;
+        const uint64_t i = x + uint64_t(g.x) * (y + uint64_t(g.y) * z);
+        if (x >= g.x || y >= g.y || z >= g.z || !lv.stored[i] || found[i] ||
+            c.bytes != lv.bricks[i].bytes || c.filterMask != 0) {
+          consistent = false;
+          return;
+        }
+        found[i] = 1;
+        ++count;
+        // HDF5 addresses count from the superblock, which follows the user block.
+        lv.bricks[i].offset = c.address + kUserBlockSize;
+      };
+      const bool read = forEachChunk(path, kUserBlockSize, lv.objectHeader, record);
+      if (read && (!consistent || count != lv.storedCount))
+        throw FormatError("internal: the chunk index of " + path + " (level " + std::to_string(k) +
+                          ") does not list the bricks written");
+      if (!read) locateBricksThroughHdf5(path, k);
+    }
+  }
+
+  void locateBricksThroughHdf5(const std::string& path, size_t k) {
+    WriterLevel& lv = levels[k];
+    auto file = h5::own<IoError>(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
+                                 "cannot reopen " + path);
+    const std::string name = k == 0 ? "voxels" : "levels/" + std::to_string(k) + "/voxels";
+    auto ds = h5::ownDataset(H5Dopen2(file, name.c_str(), H5P_DEFAULT), "cannot open /" + name);
     const glm::u32vec3 g = lv.layout.brickGrid();
     const uint32_t b = 1u << lv.layout.brickLog2;
     for (uint32_t z = 0; z < g.z; ++z)
@@ -402,12 +461,11 @@ struct Writer::Impl {
           unsigned mask = 0;
           haddr_t addr = HADDR_UNDEF;
           hsize_t size = 0;
-          h5::check(H5Dget_chunk_info_by_coord(lv.voxels, offset, &mask, &addr, &size),
+          h5::check(H5Dget_chunk_info_by_coord(ds, offset, &mask, &addr, &size),
                     "H5Dget_chunk_info_by_coord");
           if (addr == HADDR_UNDEF || size != lv.bricks[i].bytes)
             throw FormatError("HDF5 reports an unexpected chunk layout for brick " +
                               std::to_string(i));
-          // HDF5 addresses count from the superblock, which follows the user block.
           lv.bricks[i].offset = uint64_t(addr) + kUserBlockSize;
         }
   }
@@ -471,6 +529,7 @@ void Writer::putBrick(int level, const glm::u32vec3& brick, const CompressedBric
       H5Dwrite_chunk(lv.voxels, H5P_DEFAULT, 0, offset, frame.bytes.size(), frame.bytes.data()),
       "cannot write brick to " + m.out.tempPath());
   lv.stored[i] = 1;
+  ++lv.storedCount;
   lv.bricks[i] =
       BrickRef{0, uint32_t(frame.bytes.size()), constant ? kBrickConstant : 0u, frame.checksum};
   ++m.storedCount;
@@ -481,7 +540,13 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   OCTVOL_CHECK(!m.finished && levelTables.size() == m.levels.size());
   const VolumeLayout& l = m.levels[0].layout;
   const Tables& tables = levelTables[0];
-  for (WriterLevel& lv : m.levels) m.locateBricks(lv);
+  // The brick tables are written with their offsets still zero: HDF5 is asked where
+  // the chunks went only once the file is closed, and the tables patched then.
+  for (WriterLevel& lv : m.levels) {
+    H5O_info_t info;
+    h5::check(H5Oget_info2(lv.voxels, &info, H5O_INFO_BASIC), "H5Oget_info2");
+    lv.objectHeader = uint64_t(info.addr);
+  }
   glm::u32vec3 g = l.brickGrid();
 
   FileHeader h{};
@@ -584,6 +649,16 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   // Closed once, whatever the outcome: after a failed close (a full disk) the id is
   // not valid for a second H5Fclose.
   h5::check<IoError>(H5Fclose(m.file.release()), "cannot close " + m.out.tempPath());
+
+  m.locateBricks(m.out.tempPath());
+  given[kTableBricks] = checksum64(m.levels[0].bricks.data(), h.bricks.bytes);
+  patchTable(m.out.tempPath(), h.bricks, m.levels[0].bricks.data());
+  for (size_t k = 1; k < m.levels.size(); ++k) {
+    LevelRecord& r = records[k - 1];
+    r.tableChecksums[kTableBricks] = checksum64(m.levels[k].bricks.data(), r.bricks.bytes);
+    patchTable(m.out.tempPath(), r.bricks, m.levels[k].bricks.data());
+  }
+  if (!records.empty()) patchTable(m.out.tempPath(), ext.levels, records.data());
 
   struct stat st {};
   if (::stat(m.out.tempPath().c_str(), &st) != 0)
