@@ -109,7 +109,7 @@ class LevelBuilder {
     sec.octree += secondsSince(t);
 
     t = Clock::now();
-    selectRegions(view, z0);
+    selectRegions(view, leaves, z0);
     sec.select += secondsSince(t);
 
     compressAndWriteBricks(view, bz0, bz1);
@@ -213,7 +213,7 @@ class LevelBuilder {
   }
 
   // Pass B: block selection for every range, region by region.
-  void selectRegions(const SlabView<T>& view, uint32_t z0) {
+  void selectRegions(const SlabView<T>& view, const LeafGrid& leaves, uint32_t z0) {
     const uint32_t r = 1u << regionLog2_;
     const glm::u32vec3 dims = layout_.dims;
     const glm::u32vec3 rgrid = (dims + glm::u32vec3(r - 1)) / r;
@@ -232,22 +232,7 @@ class LevelBuilder {
             const glm::u32vec3 cell(uint32_t(i % rgrid.x), uint32_t(i / rgrid.x % rgrid.y),
                                     rz0 + uint32_t(i / (size_t(rgrid.x) * rgrid.y)));
             const glm::u32vec3 origin = cell * r;
-            // Value range of the region and its one-voxel shell: skips ranges it misses.
-            double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-            const int64_t x0 = std::max<int64_t>(0, int64_t(origin.x) - 1);
-            const int64_t x1 = std::min<int64_t>(dims.x, int64_t(origin.x) + r + 1);
-            for (int64_t z = int64_t(origin.z) - 1; z <= int64_t(origin.z) + r; ++z)
-              for (int64_t y = int64_t(origin.y) - 1; y <= int64_t(origin.y) + r; ++y) {
-                const T* row = view.row(y, z);
-                // Written so that NaN compares false and drops out (it is never non-empty).
-                T mn = std::numeric_limits<T>::max(), mx = std::numeric_limits<T>::lowest();
-                for (int64_t x = x0; x < x1; ++x) {
-                  mn = row[x] < mn ? row[x] : mn;
-                  mx = row[x] > mx ? row[x] : mx;
-                }
-                lo = std::min(lo, double(mn));
-                hi = std::max(hi, double(mx));
-              }
+            const auto [lo, hi] = shellRange(view, leaves, origin, z0);
             for (size_t j = 0; j < ranges_.size(); ++j) {
               const RangeSpec& spec = ranges_[j].spec;
               RegionBlocks& out = results[i * ranges_.size() + j];
@@ -267,6 +252,56 @@ class LevelBuilder {
       }
       ranges_[j].blocks->addSlab(held);
     }
+  }
+
+  // The value range of the region at `origin` and its one-voxel shell, or a range
+  // that holds it: it only skips the ranges a region misses, and a region it does not
+  // skip selects no blocks when the true range would have skipped it, so the tables
+  // are the same. Integer volumes take it from the slab's leaves around the region
+  // (they reach up to a leaf beyond the shell) and read only the shell's z-planes
+  // outside the slab. Float volumes scan the voxels, because the leaves leave out
+  // +-Inf, which the selection rule sees; NaN compares false and drops out.
+  std::pair<double, double> shellRange(const SlabView<T>& view, const LeafGrid& leaves,
+                                       const glm::u32vec3& origin, uint32_t z0) const {
+    const int64_t r = int64_t(1) << regionLog2_;
+    const glm::i64vec3 dims(layout_.dims);
+    const int64_t x0 = std::max<int64_t>(0, int64_t(origin.x) - 1);
+    const int64_t x1 = std::min<int64_t>(dims.x, int64_t(origin.x) + r + 1);
+    const int64_t y0 = std::max<int64_t>(0, int64_t(origin.y) - 1);
+    const int64_t y1 = std::min<int64_t>(dims.y, int64_t(origin.y) + r + 1);
+    const int64_t zA = std::max<int64_t>(0, int64_t(origin.z) - 1);
+    const int64_t zB = std::min<int64_t>(dims.z, int64_t(origin.z) + r + 1);
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    auto scan = [&](int64_t za, int64_t zb, int64_t ya, int64_t yb, int64_t xa, int64_t xb) {
+      for (int64_t z = za; z < zb; ++z)
+        for (int64_t y = ya; y < yb; ++y) {
+          const T* row = view.row(y, z);
+          T mn = std::numeric_limits<T>::max(), mx = std::numeric_limits<T>::lowest();
+          for (int64_t x = xa; x < xb; ++x) {
+            mn = row[x] < mn ? row[x] : mn;
+            mx = row[x] > mx ? row[x] : mx;
+          }
+          lo = std::min(lo, double(mn));
+          hi = std::max(hi, double(mx));
+        }
+    };
+    if constexpr (std::is_floating_point_v<T>) {
+      scan(int64_t(origin.z) - 1, int64_t(origin.z) + r + 1, int64_t(origin.y) - 1,
+           int64_t(origin.y) + r + 1, x0, x1);  // rows clamp to the volume, as before
+    } else {
+      const int64_t s0 = z0, s1 = std::min<int64_t>(dims.z, int64_t(z0) + slab_);
+      if (zA < s0) scan(zA, s0, y0, y1, x0, x1);
+      if (zB > s1) scan(s1, zB, y0, y1, x0, x1);
+      const int leaf = layout_.leafLog2;
+      for (int64_t lz = std::max(zA, s0) >> leaf; lz <= (std::min(zB, s1) - 1) >> leaf; ++lz)
+        for (int64_t ly = y0 >> leaf; ly <= (y1 - 1) >> leaf; ++ly)
+          for (int64_t lx = x0 >> leaf; lx <= (x1 - 1) >> leaf; ++lx) {
+            const LeafRange& l = leaves.at(uint32_t(lx), uint32_t(ly), uint32_t(lz));
+            lo = std::min(lo, double(l.min));
+            hi = std::max(hi, double(l.max));
+          }
+    }
+    return {lo, hi};
   }
 
   // Passes C and D, a group of bricks at a time (kCompressGroupBytes of raw voxels):
@@ -486,7 +521,7 @@ class PyramidBuilder {
     report_.bricks = layouts_[0].brickCount();
     report_.storedBricks = report_.levels[0].storedBricks;
     report_.staleTemporariesRemoved = writer_->staleTemporariesRemoved();
-    report_.nodes = tables[0].nodes.size();
+    report_.nodes = tables[0].streamedNodes.count;
     report_.valueMin = tables[0].valueMin;
     report_.valueMax = tables[0].valueMax;
     return report_;
@@ -517,6 +552,8 @@ class PyramidBuilder {
     const size_t slice = size_t(dims.x) * dims.y;
     SlabBuffer<T>& buffer = buffers_[0];
     if (prefetch_.valid()) prefetch_.get();
+    if (z0 == 0)  // asked all at once, the kernel reads at the disk's speed, not read-ahead's
+      source_.prefetch(0, std::min<uint32_t>(slab_ + 1, dims.z));
     if (z0 > 0)
       std::memmove(buffer.data(), buffer.data() + size_t(slab_) * slice, 2 * slice * sizeof(T));
     readFresh(z0, buffer);

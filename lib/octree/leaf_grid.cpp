@@ -4,6 +4,9 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <type_traits>
+
+#include "format/error.h"
 
 namespace octvol {
 
@@ -26,9 +29,54 @@ LeafGrid::LeafGrid(const glm::u32vec3& volumeDims, int leafLog2, uint32_t firstS
   leaves_.resize(size_t(dims_.x) * dims_.y * dims_.z);
 }
 
+namespace {
+
+// Integer voxels hold neither NaN nor Inf: per leaf row of the octant, a running
+// min and max per x over the leaf's rows (one vector instruction per few voxels),
+// then each leaf's share of the row reduced.
+template <class T>
+void summariseIntegerOctant(const SlabView<T>& view, const glm::u32vec3& origin,
+                            const glm::u32vec3& extent, LeafGrid& grid) {
+  const uint32_t s = 1u << grid.leafLog2();
+  const glm::u32vec3 leaves = (extent + glm::u32vec3(s - 1)) / s;
+  constexpr size_t kMaxWidth = 64 * 8;  // 64 leaves of 8
+  OCTVOL_CHECK(extent.x <= kMaxWidth);
+  std::array<T, kMaxWidth> mn, mx;
+  for (uint32_t lz = 0; lz < leaves.z; ++lz)
+    for (uint32_t ly = 0; ly < leaves.y; ++ly) {
+      std::fill_n(mn.begin(), extent.x, std::numeric_limits<T>::max());
+      std::fill_n(mx.begin(), extent.x, std::numeric_limits<T>::lowest());
+      const uint32_t z1 = std::min((lz + 1) * s, extent.z), y1 = std::min((ly + 1) * s, extent.y);
+      for (uint32_t z = lz * s; z < z1; ++z)
+        for (uint32_t y = ly * s; y < y1; ++y) {
+          const T* __restrict row = view.row(origin.y + y, origin.z + z) + origin.x;
+          T* __restrict lo = mn.data();
+          T* __restrict hi = mx.data();
+          for (uint32_t x = 0; x < extent.x; ++x) {
+            const T v = row[x];
+            lo[x] = v < lo[x] ? v : lo[x];
+            hi[x] = v > hi[x] ? v : hi[x];
+          }
+        }
+      for (uint32_t lx = 0; lx < leaves.x; ++lx) {
+        const uint32_t x0 = lx * s, x1 = std::min(x0 + s, extent.x);
+        LeafRange r;
+        r.min = float(*std::min_element(mn.begin() + x0, mn.begin() + x1));
+        r.max = float(*std::max_element(mx.begin() + x0, mx.begin() + x1));
+        grid.at(origin.x / s + lx, origin.y / s + ly, origin.z / s + lz) = r;
+      }
+    }
+}
+
+}  // namespace
+
 template <class T>
 uint64_t summariseOctant(const SlabView<T>& view, const glm::u32vec3& origin,
                          const glm::u32vec3& extent, LeafGrid& grid) {
+  if constexpr (std::is_integral_v<T>) {
+    summariseIntegerOctant(view, origin, extent, grid);
+    return 0;
+  }
   const uint32_t s = 1u << grid.leafLog2();
   const glm::u32vec3 leaves = (extent + glm::u32vec3(s - 1)) / s;
   // Running min/max per leaf of the octant, in the voxel type; non-finite voxels
