@@ -27,6 +27,7 @@ import datetime
 import json
 import os
 import statistics
+import signal
 import subprocess
 import sys
 import threading
@@ -261,7 +262,7 @@ class FreeSampler(threading.Thread):
                 break
 
 
-def one_run(b, inp, src, work, run_no, threads, warm):
+def one_run(b, inp, src, work, run_no, threads, warm, timeout=None):
     out = os.path.join(work, f"out_{b.name}.octv")
     stats = os.path.join(work, f"stats_{b.name}.json")
     timef = os.path.join(work, f"time_{b.name}.txt")
@@ -278,8 +279,21 @@ def one_run(b, inp, src, work, run_no, threads, warm):
     sampler = FreeSampler(work)
     sampler.start()
     t0 = time.monotonic()
-    p = subprocess.run(["/usr/bin/time", "-v", "-o", timef] + cmd, env=env,
-                       stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace")
+    proc = subprocess.Popen(["/usr/bin/time", "-v", "-o", timef] + cmd, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            errors="replace", start_new_session=True)
+    stopped = False
+    try:
+        output, _ = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        # --timeout: the whole process group (time and octbuild), then its temporary.
+        os.killpg(proc.pid, signal.SIGKILL)
+        output, _ = proc.communicate()
+        stopped = True
+        for name in os.listdir(work):
+            if name.startswith(f".out_{b.name}.octv.tmp"):
+                os.remove(os.path.join(work, name))
+    p = subprocess.CompletedProcess(proc.args, proc.returncode, output)
     wall = time.monotonic() - t0
     sampler.stop.set()
     sampler.join()
@@ -293,7 +307,11 @@ def one_run(b, inp, src, work, run_no, threads, warm):
     except (OSError, ValueError):
         pass
     rec["peak_rss_mib"] = rss_kb / 1024 if rss_kb is not None else None
-    if p.returncode != 0 or not os.path.exists(stats):
+    if stopped:
+        rec["error"] = f"stopped after {timeout:g} s (--timeout)"
+        rec["stopped_after_s"] = timeout
+        log(f"  [{b.name}] run {run_no}: {rec['error']}")
+    elif p.returncode != 0 or not os.path.exists(stats):
         lines = [l for l in p.stdout.splitlines() if l.strip() and not l.startswith("\t")
                  and not l.startswith("Command ")]
         rec["error"] = f"exit {p.returncode}: {lines[-1][:200] if lines else '(no output)'}"
@@ -341,6 +359,9 @@ def medians(runs):
     for k in FIELDS:
         vals = [r[k] for r in ok if r.get(k) is not None]
         m[k] = statistics.median(vals) if vals else None
+    stopped = [r["stopped_after_s"] for r in runs if "stopped_after_s" in r]
+    if stopped and not ok:
+        m["stopped_after_s"] = min(stopped)
     return m
 
 
@@ -427,6 +448,14 @@ def chart(path, inputs, bins, results, subtitle):
                     ax.plot([p[0] for p in pts], [p[1] for p in pts], color=c,
                             label=f"{b.name}: " + ("sparse (vessels)" if kind == "vessels"
                                                    else "dense (Marschner-Lobb)"), **style)
+            if key == "mb_s":  # runs stopped by --timeout: the rate they stayed below
+                bound = [(inp.gib(), inp.bytes / results[inp.spec]["summary"][b.name]
+                          ["stopped_after_s"] / 1e6) for inp in inputs if inp.spec in results
+                         and results[inp.spec]["summary"][b.name].get("stopped_after_s")]
+                if bound:
+                    ax.plot([p[0] for p in bound], [p[1] for p in bound], color=c, marker="v",
+                            linestyle="none", markersize=9,
+                            label=f"{b.name}: stopped at --timeout (below this)")
         ax.axhline(target, color="grey", linestyle="--", linewidth=1.2, label=tlabel)
         if xs_all and max(xs_all) > 2 * min(xs_all):
             ax.set_xscale("log", base=2)
@@ -466,6 +495,8 @@ def main():
                          "(default: <repo>/../scale-work)")
     ap.add_argument("--keep-inputs", action="store_true", help="keep each input after its runs")
     ap.add_argument("--warm", action="store_true", help="do not drop the page cache before each run")
+    ap.add_argument("--timeout", type=float, default=None, metavar="S",
+                    help="stop a run after S seconds; it is reported as stopped, with S as a lower bound")
     ap.add_argument("--threads", type=int, default=0, help="octbuild --threads (default: its own, every core)")
     ap.add_argument("--margin-gib", type=float, default=3.0,
                     help="free space required beyond an input before generating it (default 3)")
@@ -510,7 +541,7 @@ def main():
             order = bins if r % 2 == 0 else list(reversed(bins))
             for b in order:
                 log(f"{inp.label}: run {r + 1}/{a.runs}, {b.name}")
-                rec = one_run(b, inp, src["path"], work, r + 1, a.threads, a.warm)
+                rec = one_run(b, inp, src["path"], work, r + 1, a.threads, a.warm, a.timeout)
                 runs[b.name].append(rec)
                 all_runs.append(rec)
         results[inp.spec] = {"label": inp.label, "kind": inp.kind, "dims": list(inp.dims),

@@ -7,12 +7,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <future>
 #include <limits>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "format/error.h"
 #include "format/morton.h"
@@ -404,6 +407,67 @@ class LevelBuilder {
   uint64_t storedBricks_ = 0;
 };
 
+// For a source that can prefetch: a thread that asks it for the volume's slices in
+// the pieces octbuild reads them in (slab + 1 slices, then slab at a time), running up
+// to two pieces ahead of what has been asked for, so that a slow moment of the disk
+// is absorbed by two slabs' processing rather than one.
+class ReadAhead {
+ public:
+  ReadAhead(VolumeSource& source, uint32_t slab)
+      : source_(source), slab_(slab), slices_(source.info().dims.z), thread_([this] { run(); }) {}
+  ~ReadAhead() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+  }
+  ReadAhead(const ReadAhead&) = delete;
+  ReadAhead& operator=(const ReadAhead&) = delete;
+
+  // Returns once slices [0, end) have been prefetched, and lets the thread go on to
+  // two pieces past `end`.
+  void waitFor(uint32_t end) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    allowed_ = std::max(allowed_, std::min<uint64_t>(slices_, uint64_t(end) + 2 * slab_));
+    changed_.notify_all();
+    changed_.wait(lock, [&] { return done_ >= end; });
+  }
+
+ private:
+  void run() {
+    uint32_t at = 0;
+    while (at < slices_) {
+      const uint32_t count = std::min<uint32_t>(at == 0 ? slab_ + 1 : slab_, slices_ - at);
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        changed_.wait(lock, [&] { return stop_ || at + count <= allowed_ || at == 0; });
+        if (stop_) return;
+      }
+      try {
+        source_.prefetch(at, count);
+      } catch (...) {  // speed only: readSlab() reports what is wrong with the file
+      }
+      at += count;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        done_ = at;
+      }
+      changed_.notify_all();
+    }
+  }
+
+  VolumeSource& source_;
+  const uint32_t slab_, slices_;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  uint64_t allowed_ = 0;  // slices the thread may prefetch up to
+  uint32_t done_ = 0;     // slices prefetched
+  bool stop_ = false;
+  std::thread thread_;  // last: starts once the rest is set
+};
+
 // Feeds level k >= 1: slices of level k-1 come in order, pairs of them make one slice
 // of level k, and once a slab of level k is complete (with its halo) it is processed.
 template <class T>
@@ -544,27 +608,20 @@ class PyramidBuilder {
     return source_.canPrefetch() ? loadPrefetched(z0) : loadReadAhead(z0);
   }
 
-  // One buffer: the slab's last two slices move to its front, the fresh ones are read
-  // (from the page cache, where the kernel was asked to fetch them during the last
-  // slab), the next slab's slices are asked for, and the ones just read let go.
+  // One buffer: the slab's last two slices move to its front, and the fresh ones are
+  // read from the page cache, where the read-ahead thread has put them (it runs up to
+  // two slabs ahead); the ones just read are let go.
   SlabView<T> loadPrefetched(uint32_t z0) {
     const glm::u32vec3 dims = info_.dims;
     const size_t slice = size_t(dims.x) * dims.y;
     SlabBuffer<T>& buffer = buffers_[0];
-    if (prefetch_.valid()) prefetch_.get();
-    if (z0 == 0)  // asked all at once, the kernel reads at the disk's speed, not read-ahead's
-      source_.prefetch(0, std::min<uint32_t>(slab_ + 1, dims.z));
+    if (!readAhead_) readAhead_ = std::make_unique<ReadAhead>(source_, slab_);
+    const uint32_t from = z0 == 0 ? 0 : z0 + 1;
+    const uint32_t last = std::min<uint32_t>(z0 + slab_, dims.z - 1);
+    readAhead_->waitFor(last + 1);
     if (z0 > 0)
       std::memmove(buffer.data(), buffer.data() + size_t(slab_) * slice, 2 * slice * sizeof(T));
     readFresh(z0, buffer);
-    const uint32_t from = z0 == 0 ? 0 : z0 + 1;
-    const uint32_t last = std::min<uint32_t>(z0 + slab_, dims.z - 1);
-    if (uint32_t next = last + 1; next < dims.z) {
-      const uint32_t count = std::min<uint32_t>(slab_, dims.z - next);
-      // Asking may block while the requests queue up: another thread asks.
-      prefetch_ =
-          std::async(std::launch::async, [this, next, count] { source_.prefetch(next, count); });
-    }
     if (from <= last) source_.release(from, last - from + 1);
     return viewOf(buffer, z0);
   }
@@ -584,15 +641,15 @@ class PyramidBuilder {
     const glm::u32vec3 dims = info_.dims;
     const size_t slice = size_t(dims.x) * dims.y;
     SlabBuffer<T>& buffer = buffers_[current_];
-    if (readAhead_.valid())
-      readAhead_.get();  // rethrows what the reader threw
+    if (readThread_.valid())
+      readThread_.get();  // rethrows what the reader threw
     else
       readFresh(z0, buffer);
     if (z0 > 0)
       std::memcpy(buffer.data(), buffers_[1 - current_].data() + size_t(slab_) * slice,
                   2 * slice * sizeof(T));
     if (uint32_t next = z0 + slab_; next < dims.z)
-      readAhead_ = std::async(std::launch::async, [this, next, &ahead = buffers_[1 - current_]] {
+      readThread_ = std::async(std::launch::async, [this, next, &ahead = buffers_[1 - current_]] {
         readFresh(next, ahead);
       });
     current_ = 1 - current_;
@@ -665,8 +722,8 @@ class PyramidBuilder {
   uint32_t slab_ = 32;
   std::array<SlabBuffer<T>, 2> buffers_;  // this slab's and the one read ahead
   int current_ = 0;
-  std::future<void> readAhead_;
-  std::future<void> prefetch_;
+  std::future<void> readThread_;  // for sources that cannot prefetch
+  std::unique_ptr<ReadAhead> readAhead_;
 };
 
 template <class T>
