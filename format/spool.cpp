@@ -14,8 +14,9 @@ namespace octvol::format {
 
 namespace {
 
-// Appends are gathered into this much memory before each write.
-constexpr size_t kAppendBufferBytes = size_t(1) << 20;
+// Appends are gathered into this much memory before each write (octbuild holds five
+// spools per pyramid level, so a larger buffer shows in its peak memory).
+constexpr size_t kAppendBufferBytes = size_t(256) << 10;
 
 // What to do about a refused create, write or read, for the message's end.
 std::string adviceFor(int err) {

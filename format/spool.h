@@ -38,7 +38,7 @@ class Spool {
   Spool(Spool&& o) noexcept;
   Spool& operator=(Spool&& o) noexcept;
 
-  // Adds `count` records after the last. Buffered (about 1 MiB); a large append is
+  // Adds `count` records after the last. Buffered (256 KiB); a large append is
   // written directly. Throws IoError (a full disk, a file-size limit, a failing disk).
   void append(const void* records, uint64_t count);
   // Writes the buffered records to the file now (reads do not need it; it only makes a

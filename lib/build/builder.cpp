@@ -65,6 +65,9 @@ struct BuildShared {
   BuildReport& report;
   std::vector<RangeSpec> ranges;
   std::string scratchFolder;  // the output's folder: unnamed scratch files go there
+  // The frames of the group of bricks being compressed, for every level: levels run
+  // one at a time on one thread, so one set of buffers serves them all.
+  std::vector<format::CompressedBrick> frames;
 };
 
 // Raw bricks compressed between two writes: bounds the frames held at once.
@@ -92,7 +95,8 @@ class LevelBuilder {
     const size_t brickVoxels = size_t(brick_) * brick_ * brick_;
     states_.resize(size_t(grid.x) * grid.y * layers);
     groupBricks_ = std::max<size_t>(1, kCompressGroupBytes / layout_.brickBytes());
-    frames_.resize(std::min(groupBricks_, states_.size()));
+    if (shared.frames.size() < std::min(groupBricks_, states_.size()))
+      shared.frames.resize(std::min(groupBricks_, states_.size()));
     backgroundBrick_.assign(brickVoxels, T(options_.background));
   }
 
@@ -324,7 +328,7 @@ class LevelBuilder {
                             if (states_[i].kind != BrickState::kFill) {
                               gatherBrick(view, bz0, i, brick);
                               format::compressBrick(brick.data(), layout_.brickBytes(),
-                                                    layout_.zstdLevel, frames_[i - g0]);
+                                                    layout_.zstdLevel, shared_.frames[i - g0]);
                             }
                         });
       sec.compress += secondsSince(t);
@@ -333,7 +337,7 @@ class LevelBuilder {
         if (states_[i].kind == BrickState::kFill) continue;
         const uint32_t bx = uint32_t(i % grid.x), by = uint32_t(i / grid.x % grid.y);
         const uint32_t bz = bz0 + uint32_t(i / (size_t(grid.x) * grid.y));
-        shared_.writer.putBrick(level_, {bx, by, bz}, frames_[i - g0],
+        shared_.writer.putBrick(level_, {bx, by, bz}, shared_.frames[i - g0],
                                 states_[i].kind == BrickState::kConstant);
         ++storedBricks_;
       }
@@ -403,7 +407,6 @@ class LevelBuilder {
   tbb::enumerable_thread_specific<std::vector<T>> gather_;  // one brick per thread
   std::vector<BrickState> states_;
   size_t groupBricks_ = 1;
-  std::vector<format::CompressedBrick> frames_;  // of the group being compressed
   uint64_t storedBricks_ = 0;
 };
 
@@ -527,9 +530,13 @@ class PyramidBuilder {
     }
     writer_ = std::make_unique<format::Writer>(outPath, layouts_, options.overwrite);
     std::string folder = std::filesystem::path(outPath).parent_path().string();
-    shared_ = std::make_unique<BuildShared>(BuildShared{options_, info_, *writer_, report_,
+    shared_ = std::make_unique<BuildShared>(BuildShared{options_,
+                                                        info_,
+                                                        *writer_,
+                                                        report_,
                                                         effectiveRanges(options, info_.type),
-                                                        folder.empty() ? "." : folder});
+                                                        folder.empty() ? "." : folder,
+                                                        {}});
     for (size_t k = 0; k < layouts_.size(); ++k)
       levels_.push_back(std::make_unique<LevelBuilder<T>>(*shared_, layouts_[k], int(k)));
     slab_ = levels_[0]->slab();

@@ -16,7 +16,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// 24-byte records (1 MiB is not a multiple of them), each telling its index apart.
+// 24-byte records (the 256 KiB append buffer is not a multiple of them), each telling its index
+// apart.
 struct Record {
   uint64_t index;
   uint64_t a, b;
