@@ -26,8 +26,8 @@ int main(int argc, char** argv) {
 
 Memory follows the slices, not the depth: about 34 slices of the input (twice that for
 .nii.gz and HDF5 inputs), a third more for the pyramid, and a small rest that grows
-with the volume. Measured with 4096 x 4096 uint8 slices: 823 MiB at 4 GiB and 974 MiB
-at 64 GiB of sparse data, 1193 MiB at 32 GiB of dense data. Scratch files beside
+with the volume. Measured with 4096 x 4096 uint8 slices: 890 MiB at 32 GiB and 933 MiB
+at 64 GiB of sparse data, 1101 MiB at 32 GiB of dense data. Scratch files beside
 OUTPUT, unnamed and gone when octbuild ends, take about as much disk as the node and
 block tables (0.3 GiB for 64 GiB sparse, 1.4 GiB for 32 GiB dense).
 
