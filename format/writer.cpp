@@ -446,10 +446,10 @@ struct Writer::Impl {
 
   void locateBricksThroughHdf5(const std::string& path, size_t k) {
     WriterLevel& lv = levels[k];
-    auto file = h5::own<IoError>(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
-                                 "cannot reopen " + path);
+    auto reopened = h5::own<IoError>(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
+                                     "cannot reopen " + path);
     const std::string name = k == 0 ? "voxels" : "levels/" + std::to_string(k) + "/voxels";
-    auto ds = h5::ownDataset(H5Dopen2(file, name.c_str(), H5P_DEFAULT), "cannot open /" + name);
+    auto ds = h5::ownDataset(H5Dopen2(reopened, name.c_str(), H5P_DEFAULT), "cannot open /" + name);
     const glm::u32vec3 g = lv.layout.brickGrid();
     const uint32_t b = 1u << lv.layout.brickLog2;
     for (uint32_t z = 0; z < g.z; ++z)
