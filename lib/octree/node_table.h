@@ -87,7 +87,6 @@ class NodeTableBuilder {
   std::vector<format::Node> aboveNodes_;
   std::vector<glm::u32vec3> splitAboveCells_;
   uint64_t slabLevelCount_ = 0;
-  uint64_t splitSlabCells_ = 0;
   uint64_t total_ = 0;
   format::Node root_{};
   bool finished_ = false;
