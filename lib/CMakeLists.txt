@@ -23,6 +23,7 @@ add_library(octvol_lib STATIC
   blocks/brick_cache.cpp
   blocks/block_scene.cpp
   blocks/block_order.cpp
+  blocks/block_partition.cpp
   blocks/clip_box.cpp
   rc/ray_box.cpp
   rc/rc_template.cpp
@@ -38,7 +39,7 @@ target_link_libraries(octvol_lib
   PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json)
 
 # lib/image/: image buffers, output through OpenImageIO (only here), error metrics.
-add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp)
+add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp image/composite.cpp)
 target_include_directories(octvol_image PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings PkgConfig::OIIO)
 

@@ -33,6 +33,7 @@ add_executable(octvol_tests
   shade/lighting_test.cpp
   shade/frame_shading_test.cpp
   blocks/brick_cache_test.cpp
+  blocks/block_partition_test.cpp
   rc/renderer_test.cpp
   rc/rc_template_test.cpp
   rc/sparse_rays_test.cpp

@@ -119,6 +119,17 @@ BlockScene::BlockScene(const format::OctvFile& file, const BlockSceneSetup& setu
   // Only blocks meeting the subvolume, still in depth-first order.
   blocks_ = blocksMeeting(split, clip_);
   selected_ = setup.wholeVolume ? blocks_.size() : blocksMeeting(chosen, clip_).size();
+  if (setup.share) {
+    const BlockShare& share = *setup.share;
+    OCTVOL_CHECK(share.count >= 1 && share.index >= 0 && share.index < share.count);
+    partition_ = std::make_unique<BlockPartition>(blocks_, clip_, brickLog2,
+                                                  glm::ivec3(file.brickGrid()), share.count);
+    // This part's blocks, still in depth-first order.
+    const BrickBox& mine = partition_->box(share.index);
+    std::erase_if(blocks_, [&](const format::BlockRecord& b) {
+      return !mine.contains(glm::ivec3(int(b.x), int(b.y), int(b.z)) >> brickLog2);
+    });
+  }
   bricks_.resize(blocks_.size());
   for (size_t i = 0; i < blocks_.size(); ++i) {
     const format::BlockRecord& b = blocks_[i];

@@ -17,6 +17,7 @@
 
 #include "format/layout.h"
 #include "format/reader.h"
+#include "lib/blocks/block_partition.h"
 #include "lib/blocks/brick_cache.h"
 #include "lib/blocks/clip_box.h"
 #include "lib/shade/classifier.h"
@@ -36,6 +37,9 @@ struct BlockSceneSetup {
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels, lo inclusive, hi exclusive
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   uint64_t memoryBudget = 0;  // bytes; 0: defaultMemoryBudget()
+  // Set: the scene is cut into share->count parts (block_partition.h) and keeps only
+  // the blocks of part share->index (its cache then loads only their bricks).
+  std::optional<BlockShare> share;
 };
 
 // The scene of a renderer's setup (RenderSetup, TmSetup: any struct with these
@@ -76,6 +80,8 @@ class BlockScene {
   std::vector<uint32_t> bricksOf(const std::vector<uint32_t>& blocks) const;
 
   const ClipBox& clip() const { return clip_; }
+  // The parts the scene was cut into (BlockSceneSetup::share); null when not cut.
+  const BlockPartition* partition() const { return partition_.get(); }
   const std::string& note() const { return note_; }
   // False when the selection leaves out part of the transfer function's support.
   bool coversSupport() const { return coversSupport_; }
@@ -95,6 +101,7 @@ class BlockScene {
   size_t selected_ = 0;
   int rootLog2_ = 0;
   std::unique_ptr<BrickCache> cache_;
+  std::unique_ptr<BlockPartition> partition_;
 };
 
 }  // namespace octvol

@@ -31,6 +31,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr int kTile = 32;
 
+// Early termination: a ray stops once it has less than 1/512 of its light left to
+// gather, under half of one 8-bit step (1/255). What it leaves out then changes no
+// channel by more than 1/255, and the same holds for a ray marched in parts by
+// several processes, each part stopping on its own (lib/image/composite.h): so an
+// image composited from parts matches the one-process image within 1/255.
+constexpr float kOpaque = 1.0f - 1.0f / 512.0f;
+
 double since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -79,6 +86,11 @@ void RayDensity::validate() const {
 double RayDensity::pixels(const ViewGrid& grid) const {
   const double s = spacing > 0 ? spacing : grid.pixelsPerVoxel;
   return std::max(1.0, s);
+}
+
+void classifyMaximum(const TransferFunction& tf, float taken, float value, float* out) {
+  const std::array<float, 4> c = taken > 0 ? tf.at(value) : std::array<float, 4>{0, 0, 0, 0};
+  out[0] = c[0] * c[3], out[1] = c[1] * c[3], out[2] = c[2] * c[3], out[3] = c[3];
 }
 
 const char* rcMethodName(RcMethod m) {
@@ -194,10 +206,10 @@ struct Renderer::Impl {
         if (skip[y * kTile + x]) continue;
         const PixelAccum& p = acc[y * kTile + x];
         float* out = image.pixel(uint32_t(x0 + x), uint32_t(y0 + y));
-        if (frame.mip) {
-          const std::array<float, 4> c =
-              p.r > 0 ? setup.transferFunction.at(p.a) : std::array<float, 4>{0, 0, 0, 0};
-          out[0] = c[0] * c[3], out[1] = c[1] * c[3], out[2] = c[2] * c[3], out[3] = c[3];
+        if (frame.mip && setup.share) {
+          out[0] = p.r, out[1] = 0, out[2] = 0, out[3] = p.a;  // raw, for compositing
+        } else if (frame.mip) {
+          classifyMaximum(setup.transferFunction, p.r, p.a, out);
         } else {
           out[0] = p.r, out[1] = p.g, out[2] = p.b, out[3] = p.a;
         }
@@ -368,6 +380,7 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
   const auto start = Clock::now();
   BlockSceneSetup bs = sceneSetupFor(m.setup);
   bs.wholeVolume = m.setup.method == RcMethod::kReference;
+  bs.share = m.setup.share;
   m.scene = std::make_unique<BlockScene>(file, bs);
   setupStats_.selectionNote = m.scene->note();
   setupStats_.selectionCoversSupport = m.scene->coversSupport();
@@ -378,6 +391,14 @@ Renderer::Renderer(const format::OctvFile& file, RenderSetup setup)
 }
 
 Renderer::~Renderer() = default;
+
+const BlockPartition* Renderer::partition() const { return impl_->scene->partition(); }
+
+std::vector<int> Renderer::partOrder(const CameraSpec& camera) const {
+  const BlockPartition* p = partition();
+  OCTVOL_CHECK(p);
+  return p->frontToBack(glm::dvec3(impl_->levelFrame.viewGrid(camera).ez));
+}
 
 uint64_t Renderer::sceneBytes() const {
   const BlockScene& scene = *impl_->scene;
@@ -415,12 +436,17 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     ctx.shading = &*shading;
   }
   ctx.mip = frame.mip;
-  ctx.opaque = frame.earlyTermination ? 0.99f : 2.0f;
+  ctx.opaque = frame.earlyTermination ? kOpaque : 2.0f;
   ctx.prepareSkips();
   BrickCache& cache = m.scene->cache();
   const CacheStats before = cache.stats();
 
   st.raySpacing = frame.rays.pixels(grid);
+  // Which pixels cast their own rays depends on the whole image, which no part sees.
+  if (m.setup.share && st.raySpacing > 1)
+    throw UsageError(
+        "rays sparser than pixels (--ray-spacing) need the whole image to choose "
+        "the pixels that cast their own rays; across processes use --ray-spacing 1");
   if (st.raySpacing > 1) {
     // The sparse rays (same view, same samples along each), then the pixels whose
     // four rays disagree, each on its own ray of the full grid.

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "format/reader.h"
+#include "lib/blocks/block_partition.h"
 #include "lib/blocks/brick_cache.h"
 #include "lib/image/image.h"
 #include "lib/shade/gradient.h"
@@ -51,7 +52,18 @@ struct RenderSetup {
   // which cannot stream, are refused beyond it (or beyond 64 MiB, if larger) before
   // they are allocated.
   uint64_t memoryBudget = 0;
+  // Sort-last parallel rendering (lib/mpi/): draw only part share->index of the
+  // scene cut into share->count parts (lib/blocks/block_partition.h). The image is
+  // then a partial one, to be composited with the other parts' in the order
+  // Renderer::partition() gives: premultiplied RGBA of this part's samples, and for
+  // MIP the raw maximum as (1 where a sample was taken else 0, 0, 0, the maximum
+  // value), combined by maximum and coloured by classifyMaximum().
+  std::optional<BlockShare> share;
 };
+
+// A MIP pixel's colour (premultiplied RGBA into out[0..3]): the transfer function at
+// the maximum `value` where a sample was taken (`taken` > 0), else transparent.
+void classifyMaximum(const TransferFunction& tf, float taken, float value, float* out);
 
 // How many rays a frame casts. Where pixels are smaller than the data's voxels, one
 // ray per pixel models more than the data holds: rays `spacing` pixels apart, with
@@ -134,6 +146,10 @@ class Renderer {
   // then allocates nothing per frame). Not to be called concurrently on one Renderer.
   void render(const FrameOptions& frame, Image& image, FrameStats* stats = nullptr);
   const SetupStats& setupStats() const { return setupStats_; }
+  // The parts of RenderSetup::share (null without one).
+  const BlockPartition* partition() const;
+  // With a share: the parts in the order the rays of a frame with `camera` meet them.
+  std::vector<int> partOrder(const CameraSpec& camera) const;
   // The padded bricks of every projected block, without gradients: what the cache
   // holds once a turntable has seen them all. One pass over the blocks.
   uint64_t sceneBytes() const;

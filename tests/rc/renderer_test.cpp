@@ -238,7 +238,7 @@ TEST_F(RendererTest, EarlyTerminationSkipsWorkNotPixels) {
   FrameStats a, b;
   const Image ia = rc.render(on, &a), ib = rc.render(off, &b);
   EXPECT_LT(a.samples, b.samples);
-  EXPECT_LE(maxDifference(ia, ib), 0.011f);  // rays stop at opacity 0.99
+  EXPECT_LE(maxDifference(ia, ib), 1.0f / 255.0f);  // rays stop with under 1/512 left
 }
 
 TEST_F(RendererTest, SubvolumeProjectsOnlyItsBlocks) {
