@@ -52,6 +52,20 @@ pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 # Mesa's offscreen OpenGL, for texture mapping (lib/tm/ only).
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+# MPI (Debian's OpenMPI), for octrender-mpi and lib/mpi/ only: on when found, except
+# in the sanitized and fuzz trees (OpenMPI's own allocations would fill the leak
+# reports). Nothing else depends on it.
+find_package(MPI COMPONENTS C QUIET)
+set(_octvol_mpi_default OFF)
+if(MPI_C_FOUND AND NOT OCTVOL_SANITIZE AND NOT OCTVOL_FUZZ)
+  set(_octvol_mpi_default ON)
+endif()
+option(OCTVOL_MPI "Build octrender-mpi: sort-last parallel rendering over MPI" ${_octvol_mpi_default})
+if(OCTVOL_MPI AND NOT MPI_C_FOUND)
+  message(FATAL_ERROR "OCTVOL_MPI is on but no MPI was found: install libopenmpi-dev and "
+                      "openmpi-bin (scripts/setup.sh does), or configure with -DOCTVOL_MPI=OFF")
+endif()
+message(STATUS "octvol: OCTVOL_MPI=${OCTVOL_MPI} (octrender-mpi)")
 
 # The git revision each file's provenance records, refreshed on every build.
 add_custom_target(octvol_git_revision

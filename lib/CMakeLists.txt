@@ -65,3 +65,16 @@ add_library(octvol_render STATIC
 target_include_directories(octvol_render PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_render PUBLIC octvol_lib
   PRIVATE octvol_tm octvol_warnings nlohmann_json::nlohmann_json TBB::tbb Threads::Threads)
+
+# lib/mpi/: sort-last parallel rendering over MPI (OCTVOL_MPI); the only target that sees MPI.
+if(OCTVOL_MPI)
+  add_library(octvol_mpi STATIC
+    mpi/image_compositor.cpp
+    mpi/mpi_render_job.cpp
+    mpi/rank_failure.cpp)
+  target_include_directories(octvol_mpi PUBLIC ${CMAKE_SOURCE_DIR})
+  # The C API from C++: without these, OpenMPI's mpi.h pulls in its deprecated C++ bindings.
+  target_compile_definitions(octvol_mpi PUBLIC OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+  target_link_libraries(octvol_mpi PUBLIC octvol_render octvol_lib MPI::MPI_C
+    PRIVATE octvol_warnings nlohmann_json::nlohmann_json TBB::tbb)
+endif()

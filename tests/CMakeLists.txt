@@ -82,3 +82,30 @@ if(OCTVOL_SANITIZE OR OCTVOL_FUZZ)
 else()
   gtest_discover_tests(octvol_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endif()
+
+# Sort-last rendering over MPI (OCTVOL_MPI): the same GoogleTest binary under
+# mpirun with 1, 2, 3, 4 and 8 ranks (more ranks than cores: --oversubscribe), and a
+# run whose rank is killed mid-frame. OpenMPI refuses root unless told; CI runs as root.
+if(OCTVOL_MPI)
+  add_executable(octvol_mpi_tests mpi/mpi_render_test.cpp test_util.cpp scenes.cpp)
+  target_include_directories(octvol_mpi_tests PRIVATE ${CMAKE_SOURCE_DIR})
+  target_link_libraries(octvol_mpi_tests PRIVATE octvol_mpi octvol_render octvol_lib
+    octvol_warnings GTest::gtest nlohmann_json::nlohmann_json MPI::MPI_C)
+  target_compile_definitions(octvol_mpi_tests PRIVATE
+    OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin" OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"
+    OCTVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  set(OCTVOL_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
+  foreach(ranks 1 2 3 4 8)
+    add_test(NAME MpiRender.ranks${ranks}
+      COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} ${ranks}
+              $<TARGET_FILE:octvol_mpi_tests>)
+    set_tests_properties(MpiRender.ranks${ranks} PROPERTIES TIMEOUT 600 PROCESSORS 2
+      ENVIRONMENT "${OCTVOL_MPI_ENV}")
+  endforeach()
+  add_test(NAME MpiRender.aKilledRankEndsTheJob
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/killed_rank_test.sh ${MPIEXEC_EXECUTABLE}
+            ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(MpiRender.aKilledRankEndsTheJob PROPERTIES TIMEOUT 300 PROCESSORS 2
+    ENVIRONMENT "${OCTVOL_MPI_ENV}")
+  add_dependencies(octvol_mpi_tests octrender-mpi octbuild octsample)
+endif()

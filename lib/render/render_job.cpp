@@ -24,12 +24,6 @@
 
 namespace octvol {
 
-namespace {
-
-// Frames handed to the writer and not yet written: one is written while the next
-// renders (measured in bench/turntable_bench.py).
-constexpr int kFramesInFlight = 1;
-
 // "out.png" -> "out_0003.png" for frame 3 of several.
 std::string framePath(const std::string& output, int frame, int frames) {
   if (frames == 1) return output;
@@ -47,8 +41,6 @@ void checkImageExtension(const std::string& output) {
     throw UsageError("-o " + output + ": the extension must be .png, .tif, .tiff or .exr");
 }
 
-// The raycaster's setup; for texture mapping, the choices TmSetup copies. Loads the
-// transfer function (a preset spans the file's value range).
 RenderSetup renderSetup(const RenderOptions& o, const format::FileHeader& h) {
   RenderSetup setup;
   setup.method = o.method == RenderMethod::kRcBrute     ? RcMethod::kBrute
@@ -65,6 +57,12 @@ RenderSetup renderSetup(const RenderOptions& o, const format::FileHeader& h) {
   if (o.memoryMB > 0) setup.memoryBudget = std::max<uint64_t>(1, uint64_t(o.memoryMB * 1048576.0));
   return setup;
 }
+
+namespace {
+
+// Frames handed to the writer and not yet written: one is written while the next
+// renders (measured in bench/turntable_bench.py).
+constexpr int kFramesInFlight = 1;
 
 // The texture mapper's setup: the raycaster's choices plus the texture options.
 TmSetup tmSetup(const RenderOptions& o, const RenderSetup& setup) {

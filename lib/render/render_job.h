@@ -9,6 +9,9 @@
 // image and the output's extension, so a bad one costs no rendering.
 #pragma once
 
+#include <string>
+
+#include "format/reader.h"
 #include "lib/render/render_console.h"
 #include "lib/render/render_options.h"
 
@@ -21,5 +24,14 @@ namespace octvol {
 // in the loop (after the frames before it are complete, with no later frame written),
 // though frame n's error may arrive once frame n+1 has rendered.
 void renderFrames(const RenderOptions& options, const RenderConsole& console = {});
+
+// Shared with the parallel run (lib/mpi/mpi_render_job.h):
+// "out.png" -> "out_0003.png" for frame 3 of several (`output` itself for one frame).
+std::string framePath(const std::string& output, int frame, int frames);
+// Throws UsageError unless `output` ends in .png, .tif, .tiff or .exr.
+void checkImageExtension(const std::string& output);
+// The raycaster's setup of a run; for texture mapping, the choices TmSetup copies.
+// Loads the transfer function (a preset spans the file's value range).
+RenderSetup renderSetup(const RenderOptions& options, const format::FileHeader& header);
 
 }  // namespace octvol

@@ -57,11 +57,11 @@ void removeOutputsOnSignal() {
   std::signal(SIGXFSZ, SIG_IGN);
 }
 
-int runTool(const char* tool, const std::function<int()>& body) {
+int runTool(const char* tool, const std::function<int()>& body, bool report) {
   std::snprintf(gToolName, sizeof(gToolName), "%s", tool);
   removeOutputsOnSignal();
-  auto fail = [tool](int code, const char* what) {
-    std::fprintf(stderr, "%s: error: %s\n", tool, what);
+  auto fail = [tool, report](int code, const char* what) {
+    if (report) std::fprintf(stderr, "%s: error: %s\n", tool, what);
     return code;
   };
   try {

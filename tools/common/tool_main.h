@@ -21,9 +21,10 @@ inline constexpr const char* kExitCodeHelp =
     "Exit codes: 0 success, 1 bad command line, 2 unusable input volume,\n"
     "3 damaged or unknown .octv file, 4 I/O error or out of memory, 5 internal error.";
 
-// Runs body; turns octvol's exceptions into "<tool>: error: <message>" and the exit
-// code above. Installs the handlers of removeOutputsOnSignal().
-int runTool(const char* tool, const std::function<int()>& body);
+// Runs body; turns octvol's exceptions into "<tool>: error: <message>" (printed
+// only when `report`: the ranks of a parallel run other than rank 0 stay silent) and
+// the exit code above. Installs the handlers of removeOutputsOnSignal().
+int runTool(const char* tool, const std::function<int()>& body, bool report = true);
 
 // What a tool returns when CLI11 refuses its command line: --help (and the like,
 // CLI11's exit code 0) prints as CLI11 prints it and returns 0; any other error prints

@@ -123,6 +123,8 @@ FrameOptions frameFromArgs(const RenderArgs& a) {
   return frame;
 }
 
+}  // namespace
+
 RenderOptions optionsFromArgs(const RenderArgs& a) {
   if (a.frames < 1 || a.frames > 100000) throw UsageError("--frames must lie in 1..100000");
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
@@ -150,6 +152,8 @@ RenderOptions optionsFromArgs(const RenderArgs& a) {
   o.quiet = a.quiet;
   return o;
 }
+
+namespace {
 
 // On a terminal, once a run has taken a second: frames done of N, and while the
 // first frame loads its data, that it does.
@@ -274,15 +278,23 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   return cmd;
 }
 
-int runRender(const RenderArgs& a) {
+int runWithConsole(const RenderArgs& a, bool speak,
+                   const std::function<void(const RenderOptions&, const RenderConsole&)>& run) {
   const RenderOptions options = optionsFromArgs(a);
-  FrameProgressBar progress(a.output, !a.quiet);
+  FrameProgressBar progress(a.output, speak && !a.quiet);
   RenderConsole console;
-  console.out = stdout;
-  console.note = [](const std::string& s) { std::fprintf(stderr, "octrender: %s\n", s.c_str()); };
-  console.progress = &progress;
-  renderFrames(options, console);
+  if (speak) {
+    console.out = stdout;
+    console.note = [](const std::string& s) { std::fprintf(stderr, "octrender: %s\n", s.c_str()); };
+    console.progress = &progress;
+  }
+  run(options, console);
   return 0;
+}
+
+int runRender(const RenderArgs& a) {
+  return runWithConsole(a, true,
+                        [](const RenderOptions& o, const RenderConsole& c) { renderFrames(o, c); });
 }
 
 }  // namespace octvol::tools

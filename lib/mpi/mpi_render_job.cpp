@@ -1,0 +1,320 @@
+#include "lib/mpi/mpi_render_job.h"
+
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+#include <numeric>
+
+#include "format/error.h"
+#include "format/reader.h"
+#include "format/run_files.h"
+#include "lib/image/downsample.h"
+#include "lib/image/metrics.h"
+#include "lib/mpi/rank_failure.h"
+#include "lib/rc/renderer.h"
+#include "lib/render/frame_report.h"
+#include "lib/render/frame_writer.h"
+#include "lib/render/level_of_detail.h"
+#include "lib/render/render_job.h"
+#include "lib/render/supersample.h"
+#include "lib/util/peak_rss.h"
+#include "lib/util/text_file.h"
+
+namespace octvol::mpi {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// One rank's figures, gathered on rank 0 (all doubles: one MPI type). Per frame, then
+// summed over the run.
+struct RankFigures {
+  double renderSeconds = 0, compositeSeconds = 0;
+  double bytesSent = 0, messages = 0, pixelsComposited = 0;
+  double bricksLoaded = 0, blockTiles = 0, samples = 0;
+  // The part (fixed for the run) and the process.
+  double blocks = 0, cost = 0, peakRssMiB = 0;
+
+  void add(const RankFigures& f) {
+    renderSeconds += f.renderSeconds, compositeSeconds += f.compositeSeconds;
+    bytesSent += f.bytesSent, messages += f.messages, pixelsComposited += f.pixelsComposited;
+    bricksLoaded += f.bricksLoaded, blockTiles += f.blockTiles, samples += f.samples;
+    blocks = f.blocks, cost = f.cost, peakRssMiB = std::max(peakRssMiB, f.peakRssMiB);
+  }
+};
+constexpr int kFigures = int(sizeof(RankFigures) / sizeof(double));
+static_assert(sizeof(RankFigures) == kFigures * sizeof(double));
+
+std::vector<RankFigures> gather(MPI_Comm comm, int rank, int ranks, const RankFigures& mine) {
+  std::vector<RankFigures> all(rank == 0 ? size_t(ranks) : 0);
+  MPI_Gather(&mine, kFigures, MPI_DOUBLE, rank == 0 ? all.data() : nullptr, kFigures, MPI_DOUBLE, 0,
+             comm);
+  return all;
+}
+
+// max / mean of one figure over the ranks (1 when all are 0).
+double imbalance(const std::vector<RankFigures>& ranks, double RankFigures::*field) {
+  double most = 0, sum = 0;
+  for (const RankFigures& r : ranks) most = std::max(most, r.*field), sum += r.*field;
+  return sum > 0 ? most / (sum / double(ranks.size())) : 1.0;
+}
+
+void refuseWhatPartsCannotDraw(const RenderOptions& o) {
+  if (isTextureMapping(o.method))
+    throw UsageError("--method " + std::string(renderMethodName(o.method)) +
+                     ": texture mapping renders on one process (octrender render); across "
+                     "processes use rc, rc-brute or reference");
+  if (o.progressive) throw UsageError("--progressive draws on one process (octrender render)");
+  if (o.frame.rays.spacing != 1)
+    throw UsageError(
+        "--ray-spacing: rays sparser than pixels need the whole image to choose the "
+        "pixels that cast their own rays; across processes use --ray-spacing 1");
+}
+
+// The MIP result composited raw (renderer.h), coloured by the transfer function.
+void classifyMaxima(const TransferFunction& tf, Image& image) {
+  std::vector<float>& d = image.data();
+  for (size_t i = 0; i < d.size(); i += 4) classifyMaximum(tf, d[i], d[i + 3], &d[i]);
+}
+
+// One raycaster drawing this rank's part, and the frame composited from every part.
+class PartRenderer {
+ public:
+  PartRenderer(const format::OctvFile& file, RenderSetup setup, int rank, int ranks)
+      : tf_(setup.transferFunction) {
+    setup.share = BlockShare{rank, ranks};
+    renderer_ = std::make_unique<Renderer>(file, std::move(setup));
+  }
+  Renderer& renderer() { return *renderer_; }
+  // Collective: this rank's part (inside together(), so a failure reaches every
+  // rank), then the composite; `whole` is the frame on rank 0.
+  void render(MPI_Comm comm, int rank, const FrameOptions& frame, CompositeSchedule schedule,
+              Image& whole, FrameStats& stats, RankFigures& figures) {
+    together(comm, [&] { renderer_->render(frame, part_, &stats); });
+    figures.renderSeconds += stats.wallSeconds;  // its own work, not the wait for others
+    CompositeStats cs;
+    composite(comm, part_, renderer_->partOrder(frame.camera), frame.mip, schedule, whole, cs);
+    if (rank == 0 && frame.mip) classifyMaxima(tf_, whole);
+    figures.compositeSeconds += cs.seconds;
+    figures.bytesSent += double(cs.bytesSent);
+    figures.messages += double(cs.messages);
+    figures.pixelsComposited += double(cs.pixelsComposited);
+    figures.bricksLoaded += double(stats.cache.bricksLoaded);
+    figures.blockTiles += double(stats.blocksProjected);
+    figures.samples += double(stats.samples);
+  }
+
+ private:
+  TransferFunction tf_;
+  std::unique_ptr<Renderer> renderer_;
+  Image part_;
+};
+
+void printRanks(const RenderConsole& console, const std::vector<RankFigures>& ranks, int frames,
+                CompositeSchedule schedule) {
+  console.print(
+      "ranks: %d, composited by %s; imbalance (max/mean): render %.2f, blocks %.2f, "
+      "cost %.2f, samples %.2f\n",
+      int(ranks.size()), scheduleName(schedule), imbalance(ranks, &RankFigures::renderSeconds),
+      imbalance(ranks, &RankFigures::blocks), imbalance(ranks, &RankFigures::cost),
+      imbalance(ranks, &RankFigures::samples));
+  for (size_t r = 0; r < ranks.size(); ++r) {
+    const RankFigures& f = ranks[r];
+    console.print(
+        "rank %zu: %.0f blocks, %.0f bricks loaded, %.0f samples; render %.1f ms, "
+        "composite %.1f ms, sent %.2f MB in %.0f messages (per frame); peak RSS "
+        "%.0f MiB\n",
+        r, f.blocks, f.bricksLoaded, f.samples, 1e3 * f.renderSeconds / frames,
+        1e3 * f.compositeSeconds / frames, f.bytesSent / frames / 1e6, f.messages / frames,
+        f.peakRssMiB);
+  }
+}
+
+nlohmann::json ranksJson(const std::vector<RankFigures>& ranks, int frames,
+                         CompositeSchedule schedule) {
+  nlohmann::json per = nlohmann::json::array();
+  for (size_t r = 0; r < ranks.size(); ++r) {
+    const RankFigures& f = ranks[r];
+    per.push_back({{"rank", r},
+                   {"blocks", uint64_t(f.blocks)},
+                   {"part_cost", f.cost},
+                   {"bricks_loaded", uint64_t(f.bricksLoaded)},
+                   {"block_tiles", uint64_t(f.blockTiles)},
+                   {"samples", uint64_t(f.samples)},
+                   {"render_ms", 1e3 * f.renderSeconds / frames},
+                   {"composite_ms", 1e3 * f.compositeSeconds / frames},
+                   {"bytes_sent", f.bytesSent / frames},
+                   {"messages", f.messages / frames},
+                   {"pixels_composited", f.pixelsComposited / frames},
+                   {"peak_rss_mib", f.peakRssMiB}});
+  }
+  return {{"ranks", ranks.size()},
+          {"composite", scheduleName(schedule)},
+          {"imbalance",
+           {{"render", imbalance(ranks, &RankFigures::renderSeconds)},
+            {"blocks", imbalance(ranks, &RankFigures::blocks)},
+            {"cost", imbalance(ranks, &RankFigures::cost)},
+            {"samples", imbalance(ranks, &RankFigures::samples)}}},
+          {"per_rank", per}};
+}
+
+}  // namespace
+
+void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Comm comm,
+                     const RenderConsole& console) {
+  OCTVOL_CHECK(o.frames >= 1 && o.supersample >= 1 && o.supersample <= 8);
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &ranks);
+  const bool lead = rank == 0;
+  const CompositeSchedule schedule = scheduleFor(requested, ranks);
+  refuseWhatPartsCannotDraw(o);  // the same options on every rank: all refuse alike
+
+  // Rank 0 writes: its outputs are checked against the inputs before anything renders.
+  together(comm, [&] {
+    if (!lead) return;
+    format::RunFiles files(o.force);
+    files.addInput(o.file, "the volume rendered");
+    files.addInput(o.compare, "the --compare image");
+    files.addInput(o.transferFunctionFile, "the --tf transfer function");
+    for (int f = 0; f < o.frames; ++f)
+      files.addOutput(framePath(o.output, f, o.frames),
+                      o.frames > 1 ? "-o (frame " + std::to_string(f) + ")" : std::string("-o"));
+    if (!o.statsJson.empty()) files.addOutput(o.statsJson, "--stats-json");
+    checkImageExtension(o.output);
+  });
+  if (lead && console.progress) console.progress->framesDone(0, o.frames);
+  std::unique_ptr<tbb::global_control> threads;
+  if (o.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                    size_t(o.threads));
+  const auto t0 = Clock::now();
+  const int n = o.supersample;
+  FrameOptions frame = o.frame;
+  frame.camera = supersampledCamera(o.frame.camera, n);
+
+  std::unique_ptr<format::OctvFile> file;
+  std::unique_ptr<PartRenderer> rc, reference;
+  Image compareTo;
+  LodChoice lod;
+  double openSeconds = 0;
+  RankFigures mine;
+  together(comm, [&] {
+    file = format::OctvFile::open(o.file);
+    openSeconds = since(t0);
+    const RenderSetup full = renderSetup(o, file->header());
+    lod = chooseLevel(*file, frame.camera, o.lod);
+    const format::OctvFile& level = file->levelOf(lod.level);
+    rc = std::make_unique<PartRenderer>(level, setupForLevel(*file, full, lod.level), rank, ranks);
+    if (o.compareReference) {
+      RenderSetup rs = setupForLevel(*file, full, lod.level);
+      rs.method = RcMethod::kReference;
+      reference = std::make_unique<PartRenderer>(level, rs, rank, ranks);
+    }
+    if (lead && !o.compare.empty()) {
+      const CameraSpec& c = o.frame.camera;
+      compareTo = readImage(o.compare);
+      if (compareTo.width() != c.width || compareTo.height() != c.height)
+        throw UsageError("--compare " + o.compare + " is " + std::to_string(compareTo.width()) +
+                         "x" + std::to_string(compareTo.height()) + " but the frames are " +
+                         std::to_string(c.width) + "x" + std::to_string(c.height) + " (--size)");
+    }
+    const BlockPartition& parts = *rc->renderer().partition();
+    mine.blocks = double(rc->renderer().setupStats().projectedBlocks);
+    mine.cost = parts.cost(rank);
+  });
+  const format::OctvFile& level = file->levelOf(lod.level);
+  const SetupStats& ss = rc->renderer().setupStats();
+  if (lead && !o.quiet)
+    if (const auto remark = selectionRemark(ss, o.stats)) console.tell(*remark);
+
+  FrameReport report(console, lead && o.stats && !o.quiet);
+  FrameWriter writer(1, [&](const Image& image, const std::string& path) {
+    writeImage(image, path, {.overwrite = o.force});
+  });
+  int reported = 0;
+  auto reportWritten = [&](int written) {
+    while (console.progress && reported < written)
+      console.progress->framesDone(++reported, o.frames);
+  };
+  std::vector<RankFigures> perRank(lead ? size_t(ranks) : 0);
+  Image img, truth, rendered;
+  const auto framesStart = Clock::now();
+  for (int f = 0; f < o.frames; ++f) {
+    FrameOptions fr = frame;
+    fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
+    FrameStats st;
+    RankFigures figures;
+    rc->render(comm, rank, fr, schedule, n > 1 ? rendered : img, st, figures);
+    together(comm, [&] { file->checkIntact(); });  // zeros read from a file cut short
+    if (lead && n > 1) img = downsample(rendered, n);
+    if (reference) {
+      FrameOptions all = fr;
+      all.earlyTermination = false;  // the truth marches every ray to its end
+      FrameStats rst;
+      RankFigures unused;
+      reference->render(comm, rank, all, schedule, n > 1 ? rendered : truth, rst, unused);
+      if (lead && n > 1) truth = downsample(rendered, n);
+    }
+    figures.blocks = mine.blocks, figures.cost = mine.cost, figures.peakRssMiB = peakRssMiB();
+    const std::vector<RankFigures> frameRanks = gather(comm, rank, ranks, figures);
+    together(comm, [&] {
+      if (!lead) return;
+      for (int r = 0; r < ranks; ++r) perRank[size_t(r)].add(frameRanks[size_t(r)]);
+      report.addFrame(f, st);  // rank 0's own part
+      if (reference)
+        report.addDifference("reference", "the reference raycaster", compareImages(img, truth),
+                             !o.quiet && (o.stats || o.compareReference));
+      if (!o.compare.empty())
+        report.addDifference("compare", o.compare, compareImages(img, compareTo), !o.quiet);
+      writer.write(img, framePath(o.output, f, o.frames));
+      reportWritten(writer.framesWritten());
+    });
+  }
+  together(comm, [&] {
+    if (!lead) return;
+    writer.finish();
+    reportWritten(o.frames);
+    RunFigures run;
+    run.file = o.file;
+    run.level = lod.level;
+    run.levels = file->levelCount();
+    run.lod = o.lod.level ? std::to_string(*o.lod.level) : "auto";
+    run.voxelPixels = lod.voxelPixels;
+    run.ruleLevel = lod.level;
+    run.method = renderMethodName(o.method);
+    run.openSeconds = openSeconds;
+    run.supersample = n;
+    run.octreeBytes = level.header().nodes.bytes;
+    run.voxels = uint64_t(level.dims().x) * level.dims().y * level.dims().z;
+    run.imageBytes = uint64_t(frame.camera.width) * frame.camera.height * 16;
+    run.framesSeconds = since(framesStart);
+    const std::vector<FrameWriter::FrameTimes> times = writer.times();
+    for (size_t k = 0; k < times.size(); ++k) {
+      report.addWriteTimes(int(k), times[k].writeSeconds, times[k].writeCpuSeconds,
+                           times[k].waitSeconds);
+      run.writeSeconds += times[k].writeSeconds;
+      run.writeCpuSeconds += times[k].writeCpuSeconds;
+      run.writeWaitSeconds += times[k].waitSeconds;
+    }
+    run.writeWaitSeconds += writer.drainSeconds();
+    if (o.stats && !o.quiet) {
+      report.printSetup(run, ss);
+      printRanks(console, perRank, o.frames, schedule);
+      report.printWriting(run, o.frames);
+    }
+    if (!o.statsJson.empty()) {
+      nlohmann::json j = report.json(run, ss);
+      j.update(ranksJson(perRank, o.frames, schedule));
+      writeTextAtomically(o.statsJson, j.dump(2) + "\n", o.force);
+    }
+  });
+}
+
+}  // namespace octvol::mpi
