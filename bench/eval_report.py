@@ -229,7 +229,7 @@ def write(ev):
             early.append(f"{key[0]} {key[1]} (rc {e['rc']:.4f}, tm-post {e['tm-post']:.4f})")
     if early:
         L.append("\nWhere tm-post's error at step 0.5 is clearly below rc's, the difference is rc's "
-                 "early ray termination at opacity 0.99: tm-post samples the same positions and "
+                 "early ray termination (at opacity 0.99 before issue 16, 1 - 1/512 since): tm-post samples the same positions and "
                  "classifies the same way, but composites every slice, as the truth does. Those "
                  "cases: " + "; ".join(early) + ".")
     if flat:

@@ -56,7 +56,7 @@ sums to 0.15 over the lights. What differs:
     highlights; gradients are central differences of the interpolated texture
     (octrender: Zucker-Hummel), and a zero gradient gets the ambient term only
     (octrender: ambient + diffuse); rays stop at opacity 1 - 1/255 (octrender:
-    0.99).
+    1 - 1/512 since issue 16, 0.99 before).
   - cpu: gradients are central differences encoded into quantised directions
     (vtkRecursiveSphereDirectionEncoder) and magnitudes; two-sided lighting flips
     a normal facing away from the viewer and then counts N.L > 0 only (octrender:

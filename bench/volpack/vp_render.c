@@ -20,7 +20,8 @@
  *     (ambient + diffuse) weighted by the ramp, and material 1 (specular only)
  *     weighted 1, which gives rgb * (ambient + diffuse sum) + specular sum with
  *     rgb = ramp, as octrender does;
- *   - a ray stops at opacity 0.99 (octrender's early termination).
+ *   - a ray stops at opacity 0.99 (octrender's early termination until issue 16;
+ *     octrender now stops at 1 - 1/512, more work than VolPack's 0.99).
  * Differences that remain: VolPack samples once per slice along the major axis
  * and warps (octrender samples every voxel step along the ray, trilinearly),
  * uses central differences on 8-bit data with 13-bit quantised normals

@@ -70,7 +70,6 @@ void refuseWhatPartsCannotDraw(const RenderOptions& o) {
     throw UsageError("--method " + std::string(renderMethodName(o.method)) +
                      ": texture mapping renders on one process (octrender render); across "
                      "processes use rc, rc-brute or reference");
-  if (o.progressive) throw UsageError("--progressive draws on one process (octrender render)");
   if (o.frame.rays.spacing != 1)
     throw UsageError(
         "--ray-spacing: rays sparser than pixels need the whole image to choose the "
@@ -164,6 +163,42 @@ nlohmann::json ranksJson(const std::vector<RankFigures>& ranks, int frames,
           {"per_rank", per}};
 }
 
+// --progressive: frame 0 from coarser levels first, each composited and written to
+// the first frame's path by rank 0 as soon as it is drawn, from two levels above
+// `chosen` (or the coarsest) down to the one above it (as renderFrames() does).
+std::vector<RunFigures::Refinement> renderPreviews(
+    const RenderOptions& o, const format::OctvFile& file, const RenderSetup& full, int chosen,
+    const FrameOptions& frame, CompositeSchedule schedule, MPI_Comm comm, Clock::time_point t0,
+    const RenderConsole& console) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &ranks);
+  std::vector<RunFigures::Refinement> done;
+  const int first = std::min(file.levelCount() - 1, chosen + 2);
+  Image rendered, img;
+  for (int k = first; k > chosen; --k) {
+    std::unique_ptr<PartRenderer> r;
+    together(comm, [&] {
+      r = std::make_unique<PartRenderer>(file.levelOf(k), setupForLevel(file, full, k), rank,
+                                         ranks);
+    });
+    FrameStats st;
+    RankFigures unused;
+    r->render(comm, rank, frame, schedule, o.supersample > 1 ? rendered : img, st, unused);
+    together(comm, [&] {
+      if (rank != 0) return;
+      if (o.supersample > 1) img = downsample(rendered, o.supersample);
+      const std::string path = framePath(o.output, 0, o.frames);
+      writeImage(img, path, {.overwrite = o.force || !done.empty()});
+      done.push_back({k, since(t0)});
+      if (!o.quiet)
+        console.tell(path + ": level " + std::to_string(k) + " drawn and written after " +
+                     std::to_string(int(1e3 * done.back().seconds)) + " ms; refining");
+    });
+  }
+  return done;
+}
+
 }  // namespace
 
 void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Comm comm,
@@ -205,13 +240,36 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   LodChoice lod;
   double openSeconds = 0;
   RankFigures mine;
+  RenderSetup full;
   together(comm, [&] {
     file = format::OctvFile::open(o.file);
     openSeconds = since(t0);
-    const RenderSetup full = renderSetup(o, file->header());
+    full = renderSetup(o, file->header());
     lod = chooseLevel(*file, frame.camera, o.lod);
+    rc = std::make_unique<PartRenderer>(file->levelOf(lod.level),
+                                        setupForLevel(*file, full, lod.level), rank, ranks);
+  });
+  const int ruleLevel = lod.level;
+  // Progressive frames draw the level whose bricks every rank's part holds whole
+  // in its budget (as one process does with its whole scene).
+  const uint64_t budget = full.memoryBudget ? full.memoryBudget : defaultMemoryBudget();
+  while (o.progressive && lod.level + 1 < file->levelCount()) {
+    int over = rc->renderer().sceneBytes() > budget;
+    MPI_Allreduce(MPI_IN_PLACE, &over, 1, MPI_INT, MPI_MAX, comm);
+    if (!over) break;
+    if (lead && !o.quiet)
+      console.tell("level " + std::to_string(lod.level) +
+                   "'s bricks exceed a rank's memory budget (" + std::to_string(budget >> 20) +
+                   " MiB): frames draw level " + std::to_string(lod.level + 1));
+    ++lod.level;
+    lod.voxelPixels *= 2;
+    together(comm, [&] {
+      rc = std::make_unique<PartRenderer>(file->levelOf(lod.level),
+                                          setupForLevel(*file, full, lod.level), rank, ranks);
+    });
+  }
+  together(comm, [&] {
     const format::OctvFile& level = file->levelOf(lod.level);
-    rc = std::make_unique<PartRenderer>(level, setupForLevel(*file, full, lod.level), rank, ranks);
     if (o.compareReference) {
       RenderSetup rs = setupForLevel(*file, full, lod.level);
       rs.method = RcMethod::kReference;
@@ -234,9 +292,14 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   if (lead && !o.quiet)
     if (const auto remark = selectionRemark(ss, o.stats)) console.tell(*remark);
 
+  RunFigures run;
+  if (o.progressive)
+    run.refinements = renderPreviews(o, *file, full, lod.level, frame, schedule, comm, t0, console);
+  const std::string firstPath = framePath(o.output, 0, o.frames);
+  const bool previewed = !run.refinements.empty();
   FrameReport report(console, lead && o.stats && !o.quiet);
   FrameWriter writer(1, [&](const Image& image, const std::string& path) {
-    writeImage(image, path, {.overwrite = o.force});
+    writeImage(image, path, {.overwrite = o.force || (previewed && path == firstPath)});
   });
   int reported = 0;
   auto reportWritten = [&](int written) {
@@ -246,6 +309,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   std::vector<RankFigures> perRank(lead ? size_t(ranks) : 0);
   Image img, truth, rendered;
   const auto framesStart = Clock::now();
+  auto firstHandedOver = framesStart;
   for (int f = 0; f < o.frames; ++f) {
     FrameOptions fr = frame;
     fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
@@ -273,6 +337,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
                              !o.quiet && (o.stats || o.compareReference));
       if (!o.compare.empty())
         report.addDifference("compare", o.compare, compareImages(img, compareTo), !o.quiet);
+      if (f == 0) firstHandedOver = Clock::now();
       writer.write(img, framePath(o.output, f, o.frames));
       reportWritten(writer.framesWritten());
     });
@@ -281,13 +346,12 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
     if (!lead) return;
     writer.finish();
     reportWritten(o.frames);
-    RunFigures run;
     run.file = o.file;
     run.level = lod.level;
     run.levels = file->levelCount();
     run.lod = o.lod.level ? std::to_string(*o.lod.level) : "auto";
     run.voxelPixels = lod.voxelPixels;
-    run.ruleLevel = lod.level;
+    run.ruleLevel = ruleLevel;
     run.method = renderMethodName(o.method);
     run.openSeconds = openSeconds;
     run.supersample = n;
@@ -304,6 +368,10 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
       run.writeWaitSeconds += times[k].waitSeconds;
     }
     run.writeWaitSeconds += writer.drainSeconds();
+    if (o.progressive && !times.empty())
+      run.refinements.push_back(
+          {lod.level, std::chrono::duration<double>(firstHandedOver - t0).count() +
+                          times[0].waitSeconds + times[0].writeSeconds});
     if (o.stats && !o.quiet) {
       report.printSetup(run, ss);
       printRanks(console, perRank, o.frames, schedule);

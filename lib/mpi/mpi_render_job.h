@@ -14,9 +14,12 @@
 // opaque, so the image does not depend on the timing of any rank.
 //
 // What it draws: the raycaster's paths (rc, rc-brute, reference) with every option of
-// one process except --ray-spacing other than 1 (which pixels cast their own rays
-// depends on the whole image) and --progressive; texture mapping renders on one
-// process (tm composites slices of the whole volume through one GL context).
+// one process (turntables, zoom, subvolume, levels of detail and --progressive,
+// supersampling, comparisons, statistics) except --ray-spacing other than 1: which
+// pixels cast their own rays is decided on the whole image, and a decision that
+// flips on a rounding difference would change a pixel by up to the refinement
+// threshold, far beyond 1/255. Texture mapping renders on one process (tm slices the
+// whole volume through one GL context).
 #pragma once
 
 #include <mpi.h>

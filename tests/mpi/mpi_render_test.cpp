@@ -141,6 +141,40 @@ TEST_F(MpiRender, TheRunWritesTheOneProcessImages) {
   EXPECT_EQ(j.at("per_rank").size(), size_t(ranks()));
 }
 
+// --progressive: coarser levels first, then the chosen one, as one process draws them.
+TEST(MpiProgressive, PreviewsThenTheChosenLevel) {
+  test::TempDir dir;
+  const glm::u32vec3 d(96, 80, 72);
+  const std::vector<uint8_t> v = test::blobs(d, 5, {.count = 6, .minRadius = 4});
+  test::MemorySource src(v, d, VoxelType::kUInt8);
+  BuildOptions opt;
+  opt.brickLog2 = 4;
+  opt.overwrite = true;  // levels auto: 96 -> 48 -> 24 -> 12
+  const std::string path = dir.file("pyramid.octv");
+  buildOctreeVolume(src, path, opt);
+  RenderOptions o;
+  o.file = path;
+  o.output = dir.file("mpi.png");
+  o.progressive = true;
+  o.lod.level = 0;
+  o.frame.camera.width = o.frame.camera.height = 64;
+  o.quiet = true;
+  o.statsJson = dir.file("mpi.json");
+  mpi::renderFramesMpi(o, mpi::CompositeSchedule::kAuto, MPI_COMM_WORLD);
+  if (rankOf() != 0) return;
+  RenderOptions one = o;
+  one.output = dir.file("one.png");
+  one.statsJson = dir.file("one.json");
+  renderFrames(one);
+  EXPECT_LE(test::maxDifference(readImage(o.output), readImage(one.output)), 1.0f / 255.0f);
+  std::ifstream a(o.statsJson), b(one.statsJson);
+  const nlohmann::json ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
+  ASSERT_TRUE(ja.contains("progressive"));
+  ASSERT_EQ(ja["progressive"].size(), jb["progressive"].size());
+  for (size_t k = 0; k < ja["progressive"].size(); ++k)
+    EXPECT_EQ(ja["progressive"][k]["level"], jb["progressive"][k]["level"]);
+}
+
 TEST(MpiFailure, OneRanksErrorStopsEveryRank) {
   const int last = ranks() - 1;
   try {

@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   mpirun -np 8 octrender-mpi render ct.octv -o mip.exr --mip --stats-json ranks.json
 
 Every flag of `octrender render` applies, except --method tm/tm-brute (texture
-mapping renders on one process), --progressive, and --ray-spacing other than 1.
+mapping renders on one process) and --ray-spacing other than 1.
 With --stats, rank 0 prints each rank's blocks, bricks loaded, render and composite
 time and bytes sent, and the imbalance (max/mean); --stats-json records them under
 "ranks", "composite", "imbalance" and "per_rank". Each rank's --memory budget is its
