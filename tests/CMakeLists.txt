@@ -84,7 +84,7 @@ else()
 endif()
 
 # Sort-last rendering over MPI (OCTVOL_MPI): the same GoogleTest binary under
-# mpirun with 1, 2, 3, 4 and 8 ranks (more ranks than cores: --oversubscribe), and a
+# mpirun with 1, 2, 3, 4, 6 and 8 ranks (more ranks than cores: --oversubscribe), and a
 # run whose rank is killed mid-frame. OpenMPI refuses root unless told; CI runs as root.
 if(OCTVOL_MPI)
   add_executable(octvol_mpi_tests mpi/mpi_render_test.cpp test_util.cpp scenes.cpp)
@@ -95,7 +95,7 @@ if(OCTVOL_MPI)
     OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin" OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"
     OCTVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
   set(OCTVOL_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
-  foreach(ranks 1 2 3 4 8)
+  foreach(ranks 1 2 3 4 6 8)
     add_test(NAME MpiRender.ranks${ranks}
       COMMAND ${MPIEXEC_EXECUTABLE} --oversubscribe --bind-to none ${MPIEXEC_NUMPROC_FLAG} ${ranks}
               $<TARGET_FILE:octvol_mpi_tests>)

@@ -316,15 +316,19 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
     FrameStats st;
     RankFigures figures;
     rc->render(comm, rank, fr, schedule, n > 1 ? rendered : img, st, figures);
-    together(comm, [&] { file->checkIntact(); });  // zeros read from a file cut short
-    if (lead && n > 1) img = downsample(rendered, n);
+    together(comm, [&] {
+      file->checkIntact();  // zeros read from a file cut short are no image
+      if (lead && n > 1) img = downsample(rendered, n);
+    });
     if (reference) {
       FrameOptions all = fr;
       all.earlyTermination = false;  // the truth marches every ray to its end
       FrameStats rst;
       RankFigures unused;
       reference->render(comm, rank, all, schedule, n > 1 ? rendered : truth, rst, unused);
-      if (lead && n > 1) truth = downsample(rendered, n);
+      together(comm, [&] {
+        if (lead && n > 1) truth = downsample(rendered, n);
+      });
     }
     figures.blocks = mine.blocks, figures.cost = mine.cost, figures.peakRssMiB = peakRssMiB();
     const std::vector<RankFigures> frameRanks = gather(comm, rank, ranks, figures);

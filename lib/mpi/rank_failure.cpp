@@ -1,5 +1,6 @@
 #include "lib/mpi/rank_failure.h"
 
+#include <atomic>
 #include <new>
 #include <string>
 #include <vector>
@@ -9,6 +10,8 @@
 namespace octvol::mpi {
 
 namespace {
+
+std::atomic<bool> gAgreed{false};
 
 // The kinds an error travels as between ranks.
 enum Kind : int { kUsage = 1, kInput, kFormat, kIo, kMemory, kOther };
@@ -51,6 +54,8 @@ std::pair<int, std::string> describe(const std::exception_ptr& failure) {
 
 }  // namespace
 
+bool failureAgreed() { return gAgreed; }
+
 void agreeOnFailure(MPI_Comm comm, const std::exception_ptr& failure) {
   int rank = 0, size = 1;
   MPI_Comm_rank(comm, &rank);
@@ -70,6 +75,7 @@ void agreeOnFailure(MPI_Comm comm, const std::exception_ptr& failure) {
   MPI_Bcast(head, 2, MPI_INT, first, comm);
   message.resize(size_t(head[1]));
   MPI_Bcast(message.data(), head[1], MPI_CHAR, first, comm);
+  gAgreed = true;
   if (failure) std::rethrow_exception(failure);
   throwAs(head[0],
           "rank " + std::to_string(first) + " of " + std::to_string(size) + ": " + message);

@@ -24,6 +24,11 @@ namespace octvol::mpi {
 // of the lowest failing rank, as "rank R of N: <message>".
 void agreeOnFailure(MPI_Comm comm, const std::exception_ptr& failure);
 
+// True once agreeOnFailure() has thrown on this rank: the exception in flight is one
+// every rank throws. Any other exception reached only this rank, whose peers may be
+// waiting for it in MPI: the caller must then end the job (MPI_Abort).
+bool failureAgreed();
+
 // Runs `step` on this rank, then agreeOnFailure() with what it threw.
 template <class Step>
 void together(MPI_Comm comm, Step&& step) {

@@ -138,7 +138,8 @@ struct FrameContext {
   const Classifier* classify = nullptr;
   const FrameShading* shading = nullptr;  // null: classify only
   bool mip = false;
-  float opaque = 0.99f;  // a ray stops once its opacity reaches this (1 disables)
+  float opaque =
+      2.0f;  // a ray stops once its opacity reaches this (above 1: never; renderer.cpp's kOpaque)
 
   // Skipping transparent regions: how many steps after the sample at `p` surely lie
   // in the box [lo, lo + K) that holds p. Exact arithmetic would allow every step

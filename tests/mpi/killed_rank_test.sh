@@ -11,13 +11,19 @@ dir="$(mktemp -d)"; trap 'rm -rf "$dir"' EXIT
 "$mpiexec" --oversubscribe --bind-to none -np 3 "$bin/octrender-mpi" render "$dir/knot.octv" \
   -o "$dir/turn.png" --frames 2000 --size 256x256 -j1 -q &
 job=$!
-# Wait for the first frame, then kill rank 2 (the newest octrender-mpi process) mid-run.
+# Wait for the first frame, then kill rank 2 mid-run (found by the rank OpenMPI puts
+# in each process's environment).
 for _ in $(seq 600); do
   [ -e "$dir/turn_0000.png" ] && break
   sleep 0.1
 done
 [ -e "$dir/turn_0000.png" ] || { echo "FAIL: no frame written in 60 s"; kill -9 $job; exit 1; }
-victim="$(pgrep -n -f "octrender-mpi render $dir")"
+victim=""
+for pid in $(pgrep -f "octrender-mpi render $dir"); do
+  if tr '\0' '\n' < "/proc/$pid/environ" 2>/dev/null | grep -qx 'OMPI_COMM_WORLD_RANK=2'; then
+    victim=$pid
+  fi
+done
 [ -n "$victim" ] || { echo "FAIL: no rank to kill"; exit 1; }
 kill -9 "$victim"
 echo "killed rank process $victim"

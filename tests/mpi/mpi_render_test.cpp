@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <mpi.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -61,7 +62,12 @@ class MpiRender : public testing::Test {
     Renderer whole(*file_, s);
     s.share = BlockShare{rankOf(), ranks()};
     Renderer part(*file_, s);
-    for (const CameraSpec& c : test::hardViews(48, 4)) {
+    std::vector<CameraSpec> views = test::hardViews(48, 4);
+    // Fewer rows than ranks: empty bands and swap regions.
+    CameraSpec flat = views.back();
+    flat.width = 48, flat.height = 3;
+    views.push_back(flat);
+    for (const CameraSpec& c : views) {
       FrameOptions f;
       f.camera = c;
       f.earlyTermination = earlyTermination;
@@ -96,6 +102,34 @@ TEST_F(MpiRender, EveryPathMatchesOneProcessOnTheHardViews) {
       EXPECT_LE(off, 2e-6f) << rcMethodName(m) << " " << mpi::scheduleName(sc);
       EXPECT_LE(on, 1.0f / 255.0f) << rcMethodName(m) << " " << mpi::scheduleName(sc);
     }
+}
+
+// All the blocks in one brick: every other rank's part is empty and renders nothing.
+TEST_F(MpiRender, PartsWithNoBlocks) {
+  const glm::u32vec3 d(64, 64, 64);
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
+  for (uint32_t z = 0; z < d.z; ++z)
+    for (uint32_t y = 0; y < d.y; ++y)
+      for (uint32_t x = 0; x < d.x; ++x) {
+        const double r = std::sqrt(
+            double((x - 8.0) * (x - 8.0) + (y - 8.0) * (y - 8.0) + (z - 7.0) * (z - 7.0)));
+        if (r < 5) v[x + size_t(d.x) * (y + size_t(d.y) * z)] = uint8_t(250 - 40 * r);
+      }
+  test::MemorySource src(v, d, VoxelType::kUInt8);
+  BuildOptions opt;
+  opt.brickLog2 = 4;
+  opt.levels = 1;
+  opt.overwrite = true;
+  path_ = dir_.file("corner.octv");
+  buildOctreeVolume(src, path_, opt);
+  file_ = format::OctvFile::open(path_);
+  const RenderSetup s = test::surfaceSetup(RcMethod::kTemplate);
+  for (mpi::CompositeSchedule sc : kSchedules) {
+    const float off = worst(s, false, false, sc), on = worst(s, true, false, sc);
+    if (rankOf() != 0) continue;
+    EXPECT_LE(off, 2e-6f) << mpi::scheduleName(sc);
+    EXPECT_LE(on, 1.0f / 255.0f) << mpi::scheduleName(sc);
+  }
 }
 
 TEST_F(MpiRender, TranslucentAndMaximumIntensity) {
@@ -181,7 +215,7 @@ TEST(MpiFailure, OneRanksErrorStopsEveryRank) {
     mpi::together(MPI_COMM_WORLD, [&] {
       if (rankOf() == last) throw FormatError("brick 7 is damaged");
     });
-    FAIL() << "no rank threw";
+    ADD_FAILURE() << "no rank threw";  // not FAIL(): every rank must reach the next call
   } catch (const FormatError& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find("brick 7 is damaged"), std::string::npos) << what;
@@ -224,8 +258,17 @@ TEST_F(MpiRender, ADamagedBrickFailsEveryRank) {
 }  // namespace octvol
 
 int main(int argc, char** argv) {
-  MPI_Init(&argc, &argv);
+  int provided = 0;
+  MPI_Init_thread(&argc, &argv, MPI_THREAD_FUNNELED, &provided);  // as octrender-mpi
   testing::InitGoogleTest(&argc, argv);
+  // Every rank must run the same tests in the same order (they call MPI together).
+  if (testing::GTEST_FLAG(shuffle)) {
+    std::fprintf(stderr,
+                 "octvol_mpi_tests: --gtest_shuffle would run the ranks' tests in "
+                 "different orders and hang; run without it\n");
+    MPI_Finalize();
+    return 1;
+  }
   // Only rank 0 prints GoogleTest's report; every rank's result sets the exit code.
   if (octvol::rankOf() != 0) {
     testing::TestEventListeners& l = testing::UnitTest::GetInstance()->listeners();

@@ -7,6 +7,7 @@
 
 #include "common/tool_main.h"
 #include "lib/mpi/mpi_render_job.h"
+#include "lib/mpi/rank_failure.h"
 #include "octrender/render_command.h"
 
 int main(int argc, char** argv) {
@@ -58,10 +59,22 @@ own (by default a quarter of the machine's memory, per rank).
       "octrender-mpi",
       [&] {
         const mpi::CompositeSchedule schedule = mpi::scheduleNamed(composite);
-        return runWithConsole(render, rank == 0,
-                              [&](const RenderOptions& o, const RenderConsole& console) {
-                                mpi::renderFramesMpi(o, schedule, MPI_COMM_WORLD, console);
-                              });
+        try {
+          return runWithConsole(render, rank == 0,
+                                [&](const RenderOptions& o, const RenderConsole& console) {
+                                  mpi::renderFramesMpi(o, schedule, MPI_COMM_WORLD, console);
+                                });
+        } catch (...) {
+          if (mpi::failureAgreed()) throw;  // every rank stops with it
+          // This rank alone failed (outside an agreement point, e.g. out of memory
+          // while compositing): its peers may wait for it in MPI, so it says why and
+          // ends the whole job.
+          const std::exception_ptr e = std::current_exception();
+          const std::string who = "octrender-mpi (rank " + std::to_string(rank) + ")";
+          MPI_Abort(MPI_COMM_WORLD,
+                    runTool(who.c_str(), [&]() -> int { std::rethrow_exception(e); }));
+          return int(kExitInternal);
+        }
       },
       rank == 0);
   MPI_Finalize();
