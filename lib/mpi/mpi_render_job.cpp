@@ -118,7 +118,8 @@ class PartRenderer {
 void printRanks(const RenderConsole& console, const std::vector<RankFigures>& ranks, int frames,
                 CompositeSchedule schedule) {
   console.print(
-      "ranks: %d, composited by %s; imbalance (max/mean): render %.2f, blocks %.2f, "
+      "ranks: %d (the frame and setup lines are rank 0's part), composited by %s; "
+      "imbalance (max/mean): render %.2f, blocks %.2f, "
       "cost %.2f, samples %.2f\n",
       int(ranks.size()), scheduleName(schedule), imbalance(ranks, &RankFigures::renderSeconds),
       imbalance(ranks, &RankFigures::blocks), imbalance(ranks, &RankFigures::cost),
