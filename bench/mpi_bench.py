@@ -168,11 +168,17 @@ def compositing(a, bin_dir, work):
                 st = os.path.join(work, "comp.json")
                 ms, by, msg, px = [], [], [], []
                 for _ in range(a.runs):
-                    _, j = render_mpi(bin_dir, octv, os.path.join(work, "comp.exr"), n,
-                                      ["--size", f"{size}x{size}", "--frames", "2", "-j", "1"],
-                                      st, sched)
+                    # A frame's steady cost: runs of 2 and 10 frames, the difference
+                    # per frame (the first frames touch fresh buffers and MPI's
+                    # shared-memory segments: a page fault per 4 KiB on this VM).
+                    per = {}
+                    for frames in (2, 10):
+                        _, j = render_mpi(bin_dir, octv, os.path.join(work, "comp.png"), n,
+                                          ["--size", f"{size}x{size}", "--frames", str(frames),
+                                           "-j", "1"], st, sched)
+                        per[frames] = statistics.mean(p["composite_ms"] for p in j["per_rank"])
                     pr = j["per_rank"]
-                    ms.append(statistics.mean(p["composite_ms"] for p in pr))
+                    ms.append(max(0.0, (10 * per[10] - 2 * per[2]) / 8))
                     by.append(statistics.mean(p["bytes_sent"] for p in pr))
                     msg.append(statistics.mean(p["messages"] for p in pr))
                     px.append(statistics.mean(p["pixels_composited"] for p in pr))
@@ -191,13 +197,17 @@ def fit_and_predict(samples, a):
     # Only runs with no more ranks than cores: a rank sharing a core waits for its
     # peer's time slice, which no network model holds.
     fit = [s for s in samples if s["ranks"] <= (os.cpu_count() or 1)]
-    A = np.array([[s["messages_per_rank"], s["bytes_per_rank"], s["pixels_per_rank"]]
-                  for s in fit])
+    # Direct send also scans the whole image for its covered rectangle: a cost per
+    # image pixel, whatever N. Shared-memory latency (about a microsecond) is below
+    # what these runs resolve, so this machine's per-message cost is taken as 0.
+    A = np.array([[s["bytes_per_rank"], s["pixels_per_rank"],
+                   s["size"] ** 2 if s["schedule"] == "direct-send" else 0.0] for s in fit])
     t = np.array([s["composite_ms"] * 1e-3 for s in fit])
-    (alpha, beta, gamma), *_ = np.linalg.lstsq(A, t, rcond=None)
-    alpha, beta, gamma = max(alpha, 0.0), max(beta, 0.0), max(gamma, 0.0)
-    print(f"\nfit on {len(fit)} runs of at most {os.cpu_count()} ranks on this machine: {alpha * 1e6:.1f} us a message, {beta * 1e9:.3f} ns a byte "
-          f"({1 / beta / 1e9 if beta else float('inf'):.1f} GB/s), {gamma * 1e9:.2f} ns a pixel composited")
+    (beta, gamma, delta), *_ = np.linalg.lstsq(A, t, rcond=None)
+    alpha, beta, gamma, delta = 0.0, max(beta, 0.0), max(gamma, 0.0), max(delta, 0.0)
+    print(f"\nfit on {len(fit)} runs of at most {os.cpu_count()} ranks: {beta * 1e9:.3f} ns a byte "
+          f"({1 / beta / 1e9 if beta else float('inf'):.2f} GB/s), {gamma * 1e9:.2f} ns a pixel "
+          f"composited, {delta * 1e9:.2f} ns an image pixel scanned (direct send)")
     # Direct send's covered fraction of the image outside a rank's band, against N.
     ds = [s for s in samples if s["schedule"] == "direct-send"]
     # Pieces sent, as a fraction of the image: the bytes less the average gather
@@ -207,19 +217,19 @@ def fit_and_predict(samples, a):
     cover = [max(k, 1e-6) * s["ranks"] ** (2 / 3) for k, s in zip(ks, ds)]
     c = statistics.median(cover)
     predictions = []
-    for n in (8, 16, 64):
-        for size in (1024, 2048, 4096):
+    for n in (8, 16, 64, 256):
+        for size in (256, 1024, 4096):
             image = 16 * size * size
             gather = image / n
-            bs = {"messages": math.ceil(math.log2(n)) + 1,
+            bs = {"messages": math.ceil(math.log2(n)) + 1, "scan": 0,
                   "bytes": image * (1 - 1 / n) + gather, "pixels": size * size * (1 - 1 / n)}
             dsent = min(image * (1 - 1 / n), c * n ** (-2 / 3) * image)
-            ds_ = {"messages": n, "bytes": dsent + gather,
+            ds_ = {"messages": n, "bytes": dsent + gather, "scan": size * size,
                    "pixels": min(size * size, (c * n ** (-2 / 3) + 1 / n) * size * size)}
             for name, m in (("binary-swap", bs), ("direct-send", ds_)):
-                here = alpha * m["messages"] + beta * m["bytes"] + gamma * m["pixels"]
-                net = (a.net_latency_us * 1e-6 * m["messages"] + m["bytes"] / (a.net_gbps * 1e9 / 8)
-                       + gamma * m["pixels"])
+                work = gamma * m["pixels"] + delta * m["scan"]
+                here = alpha * m["messages"] + beta * m["bytes"] + work
+                net = a.net_latency_us * 1e-6 * m["messages"] + m["bytes"] / (a.net_gbps * 1e9 / 8) + work
                 predictions.append({"ranks": n, "size": size, "schedule": name,
                                     "messages": m["messages"], "bytes_per_rank": m["bytes"],
                                     "ms_this_machine": 1e3 * here, "ms_network": 1e3 * net})
@@ -231,6 +241,7 @@ def fit_and_predict(samples, a):
               f"{p['bytes_per_rank'] / 1e6:8.2f} MB: {p['ms_this_machine']:8.2f} ms here, "
               f"{p['ms_network']:8.2f} ms on the network")
     return {"alpha_s_per_message": alpha, "beta_s_per_byte": beta, "gamma_s_per_pixel": gamma,
+            "delta_s_per_scanned_pixel": delta,
             "direct_send_cover_c": c, "network": {"latency_us": a.net_latency_us, "gbps": a.net_gbps},
             "predictions": predictions}
 

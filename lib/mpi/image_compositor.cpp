@@ -78,7 +78,19 @@ void gatherBands(MPI_Comm comm, int rank, int ranks, const std::vector<int>& row
               displs.data(), MPI_FLOAT, 0, comm);
 }
 
-void directSend(MPI_Comm comm, int rank, int ranks, const Image& part,
+}  // namespace
+
+// Buffers kept from frame to frame: a fresh buffer of an image's size costs a page
+// fault per 4 KiB on first touch, which on this project's VM made compositing a
+// 2048^2 frame 10x slower than the copying itself.
+struct ImageCompositor::Scratch {
+  std::vector<std::vector<float>> out, in;  // direct send: pieces to and from each rank
+  std::vector<float> band, cur, other;      // the band or region composited, the partner's
+};
+
+namespace {
+
+void directSend(MPI_Comm comm, int rank, int ranks, const Image& part, ImageCompositor::Scratch& sc,
                 const std::vector<int>& order, bool maximum, Image& whole, CompositeStats& st) {
   const int w = int(part.width()), h = int(part.height());
   const Rect mine = coverage(part);
@@ -94,7 +106,9 @@ void directSend(MPI_Comm comm, int rank, int ranks, const Image& part,
   const int lo = rows[size_t(rank)], hi = rows[size_t(rank) + 1];
 
   // Pieces of other bands go to their owners; pieces of this band come in.
-  std::vector<std::vector<float>> out(static_cast<size_t>(ranks)), in(static_cast<size_t>(ranks));
+  std::vector<std::vector<float>>&out = sc.out, &in = sc.in;
+  out.resize(static_cast<size_t>(ranks));
+  in.resize(static_cast<size_t>(ranks));
   std::vector<MPI_Request> requests;
   for (int b = 0; b < ranks; ++b) {
     if (b == rank) continue;
@@ -123,7 +137,8 @@ void directSend(MPI_Comm comm, int rank, int ranks, const Image& part,
   MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE);
 
   // This band, composited from transparent in the parts' order.
-  std::vector<float> band(size_t(hi - lo) * w * 4, 0.0f);
+  std::vector<float>& band = sc.band;
+  band.assign(size_t(hi - lo) * w * 4, 0.0f);
   for (int r : order) {
     const Rect p = intersect(rectOf(r), lo, hi);
     if (p.empty()) continue;
@@ -138,7 +153,7 @@ void directSend(MPI_Comm comm, int rank, int ranks, const Image& part,
   gatherBands(comm, rank, ranks, rows, band.data(), w, whole, st);
 }
 
-void binarySwap(MPI_Comm comm, int rank, int ranks, const Image& part,
+void binarySwap(MPI_Comm comm, int rank, int ranks, const Image& part, ImageCompositor::Scratch& sc,
                 const std::vector<int>& order, bool maximum, Image& whole, CompositeStats& st) {
   const int w = int(part.width()), h = int(part.height());
   const size_t rowFloats = size_t(w) * 4;
@@ -152,7 +167,8 @@ void binarySwap(MPI_Comm comm, int rank, int ranks, const Image& part,
     return j < extra ? order[size_t(2 * j)] : order[size_t(j + extra)];
   };
 
-  std::vector<float> cur(part.data());
+  std::vector<float>& cur = sc.cur;
+  cur.assign(part.data().begin(), part.data().end());
   int lo = 0, hi = 0;  // the rows this rank ends with
   bool active = true;
   int j = pos - extra;
@@ -166,7 +182,8 @@ void binarySwap(MPI_Comm comm, int rank, int ranks, const Image& part,
       ++st.messages;
       active = false;
     } else {
-      std::vector<float> behind(cur.size());
+      std::vector<float>& behind = sc.other;
+      behind.resize(cur.size());
       MPI_Recv(behind.data(), sendCount(behind.size()), MPI_FLOAT, order[size_t(pos + 1)], kTagFold,
                comm, MPI_STATUS_IGNORE);
       combine(cur.data(), behind.data(), size_t(w) * h, maximum);
@@ -175,7 +192,7 @@ void binarySwap(MPI_Comm comm, int rank, int ranks, const Image& part,
   }
   if (active) {
     hi = h;
-    std::vector<float> theirs;
+    std::vector<float>& theirs = sc.other;
     for (int bit = 1; bit < pow2; bit <<= 1) {
       const int partnerJ = j ^ bit;
       const int partner = participant(partnerJ);
@@ -243,11 +260,18 @@ CompositeSchedule scheduleNamed(std::string_view name) {
 
 CompositeSchedule scheduleFor(CompositeSchedule s, int ranks) {
   if (s != CompositeSchedule::kAuto) return s;
-  return ranks < 8 ? CompositeSchedule::kDirectSend : CompositeSchedule::kBinarySwap;
+  return ranks <= 64 ? CompositeSchedule::kDirectSend : CompositeSchedule::kBinarySwap;
 }
 
-void composite(MPI_Comm comm, const Image& part, const std::vector<int>& order, bool maximum,
-               CompositeSchedule schedule, Image& whole, CompositeStats& stats) {
+ImageCompositor::ImageCompositor(MPI_Comm comm, CompositeSchedule schedule)
+    : comm_(comm), schedule_(schedule), scratch_(std::make_unique<Scratch>()) {}
+
+ImageCompositor::~ImageCompositor() = default;
+
+void ImageCompositor::composite(const Image& part, const std::vector<int>& order, bool maximum,
+                                Image& whole, CompositeStats& stats) {
+  MPI_Comm comm = comm_;
+  const CompositeSchedule schedule = schedule_;
   const auto start = Clock::now();
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
@@ -259,9 +283,9 @@ void composite(MPI_Comm comm, const Image& part, const std::vector<int>& order, 
   if (ranks == 1) {
     whole = part;
   } else if (scheduleFor(schedule, ranks) == CompositeSchedule::kDirectSend) {
-    directSend(comm, rank, ranks, part, order, maximum, whole, stats);
+    directSend(comm, rank, ranks, part, *scratch_, order, maximum, whole, stats);
   } else {
-    binarySwap(comm, rank, ranks, part, order, maximum, whole, stats);
+    binarySwap(comm, rank, ranks, part, *scratch_, order, maximum, whole, stats);
   }
   stats.seconds = std::chrono::duration<double>(Clock::now() - start).count();
 }

@@ -21,13 +21,14 @@
 // pixels combine by maximum instead; order does not matter for them.
 //
 // Every rank must call composite() for every frame with the same arguments but its
-// own image; it is collective over `comm`. MPI errors abort the job (MPI's default
-// handler): a failure here is a broken network, not a user's mistake.
+// own image; it is collective over the compositor's communicator. MPI errors abort the job (MPI's
+// default handler): a failure here is a broken network, not a user's mistake.
 #pragma once
 
 #include <mpi.h>
 
 #include <cstdint>
+#include <memory>
 #include <string_view>
 #include <vector>
 
@@ -41,8 +42,11 @@ enum class CompositeSchedule { kAuto, kDirectSend, kBinarySwap };
 const char* scheduleName(CompositeSchedule s);
 // Throws UsageError for another name.
 CompositeSchedule scheduleNamed(std::string_view name);
-// What kAuto takes for `ranks` ranks: direct send below 8 ranks (few messages, and
-// only the pieces parts cover), binary swap from 8 (bench/mpi_bench.py's model).
+// What kAuto takes for `ranks` ranks: direct send up to 64 ranks, binary swap beyond.
+// Direct send never sends more bytes than binary swap (a rank sends at most the
+// image outside its band, and only what its part covers), but N - 1 messages
+// instead of log2 N; by bench/mpi_bench.py's model the messages' latency outweighs
+// the bytes saved only beyond about 64 ranks on small images.
 CompositeSchedule scheduleFor(CompositeSchedule s, int ranks);
 
 struct CompositeStats {
@@ -52,11 +56,27 @@ struct CompositeStats {
   uint64_t pixelsComposited = 0;  // pixels this rank combined
 };
 
-// Composites `part` (this rank's partial image; every rank's has the same size)
-// with the other ranks' in `order` (ranks, front to back), by maximum when
-// `maximum` (MIP). On rank 0, `whole` receives the result (same size; the MIP
-// result still raw, see renderer.h); elsewhere it is left alone.
-void composite(MPI_Comm comm, const Image& part, const std::vector<int>& order, bool maximum,
-               CompositeSchedule schedule, Image& whole, CompositeStats& stats);
+// One rank's compositor; it keeps its buffers from frame to frame.
+class ImageCompositor {
+ public:
+  ImageCompositor(MPI_Comm comm, CompositeSchedule schedule);
+  ~ImageCompositor();
+  ImageCompositor(const ImageCompositor&) = delete;
+  ImageCompositor& operator=(const ImageCompositor&) = delete;
+
+  // Composites `part` (this rank's partial image; every rank's has the same size)
+  // with the other ranks' in `order` (ranks, front to back), by maximum when
+  // `maximum` (MIP). On rank 0, `whole` receives the result (same size; the MIP
+  // result still raw, see renderer.h); elsewhere it is left alone.
+  void composite(const Image& part, const std::vector<int>& order, bool maximum, Image& whole,
+                 CompositeStats& stats);
+
+  struct Scratch;
+
+ private:
+  MPI_Comm comm_;
+  CompositeSchedule schedule_;
+  std::unique_ptr<Scratch> scratch_;
+};
 
 }  // namespace octvol::mpi

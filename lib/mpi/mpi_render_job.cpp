@@ -93,12 +93,12 @@ class PartRenderer {
   Renderer& renderer() { return *renderer_; }
   // Collective: this rank's part (inside together(), so a failure reaches every
   // rank), then the composite; `whole` is the frame on rank 0.
-  void render(MPI_Comm comm, int rank, const FrameOptions& frame, CompositeSchedule schedule,
+  void render(MPI_Comm comm, int rank, const FrameOptions& frame, ImageCompositor& compositor,
               Image& whole, FrameStats& stats, RankFigures& figures) {
     together(comm, [&] { renderer_->render(frame, part_, &stats); });
     figures.renderSeconds += stats.wallSeconds;  // its own work, not the wait for others
     CompositeStats cs;
-    composite(comm, part_, renderer_->partOrder(frame.camera), frame.mip, schedule, whole, cs);
+    compositor.composite(part_, renderer_->partOrder(frame.camera), frame.mip, whole, cs);
     if (rank == 0 && frame.mip) classifyMaxima(tf_, whole);
     figures.compositeSeconds += cs.seconds;
     figures.bytesSent += double(cs.bytesSent);
@@ -169,7 +169,7 @@ nlohmann::json ranksJson(const std::vector<RankFigures>& ranks, int frames,
 // `chosen` (or the coarsest) down to the one above it (as renderFrames() does).
 std::vector<RunFigures::Refinement> renderPreviews(
     const RenderOptions& o, const format::OctvFile& file, const RenderSetup& full, int chosen,
-    const FrameOptions& frame, CompositeSchedule schedule, MPI_Comm comm, Clock::time_point t0,
+    const FrameOptions& frame, ImageCompositor& compositor, MPI_Comm comm, Clock::time_point t0,
     const RenderConsole& console) {
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
@@ -185,7 +185,7 @@ std::vector<RunFigures::Refinement> renderPreviews(
     });
     FrameStats st;
     RankFigures unused;
-    r->render(comm, rank, frame, schedule, o.supersample > 1 ? rendered : img, st, unused);
+    r->render(comm, rank, frame, compositor, o.supersample > 1 ? rendered : img, st, unused);
     together(comm, [&] {
       if (rank != 0) return;
       if (o.supersample > 1) img = downsample(rendered, o.supersample);
@@ -210,6 +210,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   MPI_Comm_size(comm, &ranks);
   const bool lead = rank == 0;
   const CompositeSchedule schedule = scheduleFor(requested, ranks);
+  ImageCompositor compositor(comm, schedule);
   refuseWhatPartsCannotDraw(o);  // the same options on every rank: all refuse alike
 
   // Rank 0 writes: its outputs are checked against the inputs before anything renders.
@@ -295,7 +296,8 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
 
   RunFigures run;
   if (o.progressive)
-    run.refinements = renderPreviews(o, *file, full, lod.level, frame, schedule, comm, t0, console);
+    run.refinements =
+        renderPreviews(o, *file, full, lod.level, frame, compositor, comm, t0, console);
   const std::string firstPath = framePath(o.output, 0, o.frames);
   const bool previewed = !run.refinements.empty();
   FrameReport report(console, lead && o.stats && !o.quiet);
@@ -316,7 +318,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
     fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
     FrameStats st;
     RankFigures figures;
-    rc->render(comm, rank, fr, schedule, n > 1 ? rendered : img, st, figures);
+    rc->render(comm, rank, fr, compositor, n > 1 ? rendered : img, st, figures);
     together(comm, [&] {
       file->checkIntact();  // zeros read from a file cut short are no image
       if (lead && n > 1) img = downsample(rendered, n);
@@ -326,7 +328,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
       all.earlyTermination = false;  // the truth marches every ray to its end
       FrameStats rst;
       RankFigures unused;
-      reference->render(comm, rank, all, schedule, n > 1 ? rendered : truth, rst, unused);
+      reference->render(comm, rank, all, compositor, n > 1 ? rendered : truth, rst, unused);
       together(comm, [&] {
         if (lead && n > 1) truth = downsample(rendered, n);
       });

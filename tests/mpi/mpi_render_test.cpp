@@ -62,6 +62,7 @@ class MpiRender : public testing::Test {
     Renderer whole(*file_, s);
     s.share = BlockShare{rankOf(), ranks()};
     Renderer part(*file_, s);
+    mpi::ImageCompositor compositor(MPI_COMM_WORLD, schedule);
     std::vector<CameraSpec> views = test::hardViews(48, 4);
     // Fewer rows than ranks: empty bands and swap regions.
     CameraSpec flat = views.back();
@@ -74,7 +75,7 @@ class MpiRender : public testing::Test {
       f.mip = mip;
       Image mine = part.render(f), composited;
       mpi::CompositeStats st;
-      mpi::composite(MPI_COMM_WORLD, mine, part.partOrder(c), mip, schedule, composited, st);
+      compositor.composite(mine, part.partOrder(c), mip, composited, st);
       if (rankOf() != 0) continue;
       if (mip)
         for (size_t i = 0; i < composited.data().size(); i += 4)

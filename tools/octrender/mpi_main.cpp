@@ -43,7 +43,7 @@ own (by default a quarter of the machine's memory, per rank).
   cmd->add_option("--composite", composite,
                   "how partial images are composited: direct-send (each rank sends the pieces\n"
                   "it covers to the owner of each band of rows), binary-swap (log2 N rounds of\n"
-                  "half-image exchanges), or auto (direct-send below 8 ranks)")
+                  "half-image exchanges), or auto (direct-send up to 64 ranks)")
       ->capture_default_str();
   int code = 0;
   try {
