@@ -79,13 +79,19 @@ def render_mpi(bin_dir, octv, out, ranks, args, stats, composite="auto"):
     return wall, json.load(open(stats))
 
 
-def max_diff(bin_dir, a, b):
-    p = subprocess.run([f"{bin_dir}/octrender", "compare", a, b, "--json"], capture_output=True,
-                       text=True, env=ENV)
-    try:
-        return json.loads(p.stdout)["max_abs"]
-    except (ValueError, KeyError):
-        return None
+def max_diff(bin_dir, a, b, frames):
+    """The largest per-channel difference over the frames of two turntables
+    (OUT_0000.exr, ...)."""
+    worst = None
+    for f in range(frames):
+        fa, fb = (x.replace(".exr", f"_{f:04d}.exr") if frames > 1 else x for x in (a, b))
+        p = subprocess.run([f"{bin_dir}/octrender", "compare", fa, fb, "--json"],
+                           capture_output=True, text=True, env=ENV)
+        if p.returncode != 0:
+            sys.exit(f"octrender compare {fa} {fb} failed: {p.stdout}{p.stderr}")
+        d = json.loads(p.stdout)["max_abs"]
+        worst = d if worst is None else max(worst, d)
+    return worst
 
 
 def scaling(a, bin_dir, octv, work):
@@ -108,8 +114,11 @@ def scaling(a, bin_dir, octv, work):
             else:
                 threads = max(1, cores // who)
                 wall, j = render_mpi(bin_dir, octv, out, who, base + ["-j", str(threads)], st)
-                rows[who].append({"wall": wall, "json": j,
-                                  "diff": max_diff(bin_dir, os.path.join(work, "scale_one.exr"), out)})
+                rows[who].append({"wall": wall, "json": j})
+    # The last run of each against the last one-process run (the same frames).
+    for n in a.ranks:
+        rows[n][-1]["diff"] = max_diff(bin_dir, os.path.join(work, "scale_one.exr"),
+                                       os.path.join(work, f"scale_{n}.exr"), a.frames)
     return rows
 
 
@@ -138,7 +147,7 @@ def summarise_scaling(rows):
                 for k in range(n)]
         sent = [statistics.median(x["json"]["per_rank"][k]["bytes_sent"] for x in runs)
                 for k in range(n)]
-        diffs = [x["diff"] for x in runs if x["diff"] is not None]
+        diffs = [x["diff"] for x in runs if x.get("diff") is not None]
         out[str(n)] = {"frame_ms": 1e3 * fr, "speedup": base / fr, "render_ms": rend,
                        "composite_ms": comp, "bytes_sent": sent, "peak_rss_mib": rss,
                        "bricks_loaded": bricks, "imbalance": runs[-1]["json"]["imbalance"],
@@ -203,11 +212,29 @@ def fit_and_predict(samples, a):
     A = np.array([[s["bytes_per_rank"], s["pixels_per_rank"],
                    s["size"] ** 2 if s["schedule"] == "direct-send" else 0.0] for s in fit])
     t = np.array([s["composite_ms"] * 1e-3 for s in fit])
-    (beta, gamma, delta), *_ = np.linalg.lstsq(A, t, rcond=None)
-    alpha, beta, gamma, delta = 0.0, max(beta, 0.0), max(gamma, 0.0), max(delta, 0.0)
+    # Non-negative least squares over the column subsets (bytes and pixels are
+    # nearly collinear, so an unconstrained fit gives one of them a negative cost).
+    best, coef = None, np.zeros(3)
+    for mask in range(1, 8):
+        cols = [k for k in range(3) if mask >> k & 1]
+        x, *_ = np.linalg.lstsq(A[:, cols], t, rcond=None)
+        if (x < 0).any():
+            continue
+        full = np.zeros(3)
+        full[cols] = x
+        r = float(np.sum((A @ full - t) ** 2))
+        if best is None or r < best:
+            best, coef = r, full
+    alpha, (beta, gamma, delta) = 0.0, coef
+    for s in fit:
+        s["model_ms"] = 1e3 * (beta * s["bytes_per_rank"] + gamma * s["pixels_per_rank"] +
+                               (delta * s["size"] ** 2 if s["schedule"] == "direct-send" else 0))
     print(f"\nfit on {len(fit)} runs of at most {os.cpu_count()} ranks: {beta * 1e9:.3f} ns a byte "
           f"({1 / beta / 1e9 if beta else float('inf'):.2f} GB/s), {gamma * 1e9:.2f} ns a pixel "
           f"composited, {delta * 1e9:.2f} ns an image pixel scanned (direct send)")
+    for s in fit:
+        print(f"  {s['size']}^2 {s['ranks']} ranks {s['schedule']}: measured {s['composite_ms']:.2f} ms, "
+              f"model {s['model_ms']:.2f} ms")
     # Direct send's covered fraction of the image outside a rank's band, against N.
     ds = [s for s in samples if s["schedule"] == "direct-send"]
     # Pieces sent, as a fraction of the image: the bytes less the average gather
@@ -263,14 +290,26 @@ def main():
     p.add_argument("--skip-scaling", action="store_true")
     p.add_argument("--skip-compositing", action="store_true")
     p.add_argument("--json", default=None)
+    p.add_argument("--model-only", default=None, metavar="JSON",
+                   help="recompute the model from a saved run's compositing samples (updates it)")
     a = p.parse_args()
+    if a.model_only:
+        saved = json.load(open(a.model_only))
+        saved["model"] = fit_and_predict(saved["compositing"], a)
+        with open(a.model_only, "w") as f:
+            json.dump(saved, f, indent=2)
+        return
     a.ranks = [int(x) for x in a.ranks.split(",")]
     bin_dir = os.path.join(a.build, "bin")
     work = a.work or tempfile.mkdtemp(prefix="mpi_bench_")
     os.makedirs(work, exist_ok=True)
     print(f"machine: {machine()}; build {build_type(a.build)}; revision {git_rev(ROOT)}")
-    result = {"machine": machine(), "build_type": build_type(a.build), "revision": git_rev(ROOT),
-              "date": datetime.datetime.now().isoformat(timespec="seconds")}
+    result = {}
+    if a.json and os.path.exists(a.json) and (a.skip_scaling or a.skip_compositing):
+        result = json.load(open(a.json))  # keep the part not rerun
+    result.update({"machine": machine(), "build_type": build_type(a.build),
+                   "revision": git_rev(ROOT),
+                   "date": datetime.datetime.now().isoformat(timespec="seconds")})
     if not a.skip_scaling:
         octv = a.octv
         if not octv:
