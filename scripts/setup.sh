@@ -19,6 +19,7 @@ packages=(
   mricron-data                    # real input: ch2.nii.gz MRI head
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
   libopenmpi-dev openmpi-bin      # octrender-mpi: sort-last parallel rendering over MPI (OCTVOL_MPI)
+  procps                          # pgrep, for the killed-rank test (tests/mpi/killed_rank_test.sh)
   python3                         # bench/ scripts
   python3-matplotlib              # bench/evaluate.py and cache_bench.py: charts
   python3-vtk9                    # VTK's volume mappers, a peer raced in bench/ only (vtk_render.py)

@@ -211,7 +211,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   const bool lead = rank == 0;
   const CompositeSchedule schedule = scheduleFor(requested, ranks);
   ImageCompositor compositor(comm, schedule);
-  refuseWhatPartsCannotDraw(o);  // the same options on every rank: all refuse alike
+  together(comm, [&] { refuseWhatPartsCannotDraw(o); });  // every rank refuses alike
 
   // Rank 0 writes: its outputs are checked against the inputs before anything renders.
   together(comm, [&] {

@@ -58,7 +58,12 @@ own (by default a quarter of the machine's memory, per rank).
   code = runTool(
       "octrender-mpi",
       [&] {
-        const mpi::CompositeSchedule schedule = mpi::scheduleNamed(composite);
+        // The flags' checks, agreed: every rank refuses the same line alike.
+        mpi::CompositeSchedule schedule = mpi::CompositeSchedule::kAuto;
+        mpi::together(MPI_COMM_WORLD, [&] {
+          (void)optionsFromArgs(render);
+          schedule = mpi::scheduleNamed(composite);
+        });
         try {
           return runWithConsole(render, rank == 0,
                                 [&](const RenderOptions& o, const RenderConsole& console) {
