@@ -76,6 +76,17 @@ void refuseWhatPartsCannotDraw(const RenderOptions& o) {
         "pixels that cast their own rays; across processes use --ray-spacing 1");
 }
 
+// Without --memory, the ranks on one machine share its default budget (a quarter
+// of its memory), rather than each taking a quarter.
+uint64_t defaultBudgetPerRank(MPI_Comm comm) {
+  MPI_Comm node;
+  MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
+  int local = 1;
+  MPI_Comm_size(node, &local);
+  MPI_Comm_free(&node);
+  return std::max<uint64_t>(1, defaultMemoryBudget() / uint64_t(std::max(local, 1)));
+}
+
 // The MIP result composited raw (renderer.h), coloured by the transfer function.
 void classifyMaxima(const TransferFunction& tf, Image& image) {
   std::vector<float>& d = image.data();
@@ -243,10 +254,12 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   double openSeconds = 0;
   RankFigures mine;
   RenderSetup full;
+  const uint64_t rankBudget = defaultBudgetPerRank(comm);  // collective: outside together()
   together(comm, [&] {
     file = format::OctvFile::open(o.file);
     openSeconds = since(t0);
     full = renderSetup(o, file->header());
+    if (full.memoryBudget == 0) full.memoryBudget = rankBudget;
     lod = chooseLevel(*file, frame.camera, o.lod);
     rc = std::make_unique<PartRenderer>(file->levelOf(lod.level),
                                         setupForLevel(*file, full, lod.level), rank, ranks);

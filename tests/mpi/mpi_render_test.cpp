@@ -174,6 +174,8 @@ TEST_F(MpiRender, TheRunWritesTheOneProcessImages) {
   const nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_EQ(j.at("ranks").get<int>(), ranks());
   EXPECT_EQ(j.at("per_rank").size(), size_t(ranks()));
+  // Without --memory the ranks of one machine (all of them here) share its default budget.
+  EXPECT_EQ(j.at("memory_budget_bytes").get<uint64_t>(), defaultMemoryBudget() / uint64_t(ranks()));
 }
 
 // --progressive: coarser levels first, then the chosen one, as one process draws them.

@@ -33,8 +33,8 @@ Every flag of `octrender render` applies, except --method tm/tm-brute (texture
 mapping renders on one process) and --ray-spacing other than 1.
 With --stats, rank 0 prints each rank's blocks, bricks loaded, render and composite
 time and bytes sent, and the imbalance (max/mean); --stats-json records them under
-"ranks", "composite", "imbalance" and "per_rank". Each rank's --memory budget is its
-own (by default a quarter of the machine's memory, per rank).
+"ranks", "composite", "imbalance" and "per_rank". --memory is each rank's budget;
+without it the ranks on one machine share its default (a quarter of its memory).
 )") + kExitCodeHelp);
   app.require_subcommand(1);
   RenderArgs render;
