@@ -9,9 +9,23 @@
 
 #include "format/brick_codec.h"
 #include "format/layout.h"
+#include "lib/build/builder.h"
+#include "tests/memory_source.h"
 #include "tests/test_util.h"
 
 namespace octvol::test {
+
+void buildPartsScene(const std::string& path, int levels) {
+  const glm::u32vec3 d(64, 56, 60);
+  const std::vector<uint8_t> voxels = blobs(d, 11, {.count = 6, .minRadius = 3, .slope = 1.2});
+  MemorySource src(voxels, d, VoxelType::kUInt8);
+  BuildOptions opt;
+  opt.brickLog2 = 4;
+  opt.ranges = {parseRangeSpec("vis=40:255")};
+  opt.overwrite = true;
+  opt.levels = levels;
+  buildOctreeVolume(src, path, opt);
+}
 
 std::vector<uint8_t> blobs(const glm::u32vec3& d, uint64_t seed, const BlobShape& shape) {
   std::mt19937_64 rng(seed);

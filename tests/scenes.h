@@ -30,6 +30,11 @@ std::vector<uint8_t> blobs(const glm::u32vec3& dims, uint64_t seed, const BlobSh
 // lies inside visible material.
 std::vector<uint8_t> wave(const glm::u32vec3& dims);
 
+// The scene the sort-last tests cut into parts: seeded blobs in 64x56x60 voxels,
+// bricks of 16^3 (4x4x4 of them: room for 8 parts), one selection vis=40:255, and
+// `levels` pyramid levels (0: auto). Built at `path`.
+void buildPartsScene(const std::string& path, int levels);
+
 // The views that templates and texture slicing find hard, square images of `size`:
 // all six axis-aligned directions and some with one zero component, 45-degree
 // diagonals, directions 1e-7..1e-5 off an axis, zoom x8 and x1/8, two fixed oblique

@@ -64,13 +64,18 @@ int sendCount(size_t floats) {
   return int(floats);
 }
 
-// Every rank's band [rows[r], rows[r + 1]) goes to rank 0's `whole`.
-void gatherBands(MPI_Comm comm, int rank, int ranks, const std::vector<int>& rows,
-                 const float* mine, int width, Image& whole, CompositeStats& st) {
+// Every rank's finished rows [lo, hi) (`mine`, full width) go to rank 0's `whole`;
+// rank 0 learns each rank's rows first.
+void gatherRows(MPI_Comm comm, int rank, int ranks, int lo, int hi, const float* mine, int width,
+                Image& whole, CompositeStats& st) {
+  std::vector<int> spans(static_cast<size_t>(ranks) * 2);
+  const int span[2] = {lo, hi};
+  MPI_Allgather(span, 2, MPI_INT, spans.data(), 2, MPI_INT, comm);
+  const size_t rowFloats = size_t(width) * 4;
   std::vector<int> counts(static_cast<size_t>(ranks)), displs(static_cast<size_t>(ranks));
-  for (int r = 0; r < ranks; ++r) {
-    counts[size_t(r)] = sendCount(size_t(rows[size_t(r) + 1] - rows[size_t(r)]) * width * 4);
-    displs[size_t(r)] = sendCount(size_t(rows[size_t(r)]) * width * 4);
+  for (size_t r = 0; r < size_t(ranks); ++r) {
+    counts[r] = sendCount(size_t(spans[2 * r + 1] - spans[2 * r]) * rowFloats);
+    displs[r] = sendCount(size_t(spans[2 * r]) * rowFloats);
   }
   const int count = counts[size_t(rank)];
   if (rank != 0 && count > 0) st.bytesSent += uint64_t(count) * 4, ++st.messages;
@@ -150,7 +155,7 @@ void directSend(MPI_Comm comm, int rank, int ranks, const Image& part, ImageComp
     }
     st.pixelsComposited += p.pixels();
   }
-  gatherBands(comm, rank, ranks, rows, band.data(), w, whole, st);
+  gatherRows(comm, rank, ranks, lo, hi, band.data(), w, whole, st);
 }
 
 void binarySwap(MPI_Comm comm, int rank, int ranks, const Image& part, ImageCompositor::Scratch& sc,
@@ -219,21 +224,7 @@ void binarySwap(MPI_Comm comm, int rank, int ranks, const Image& part, ImageComp
       lo = k0, hi = k1;
     }
   }
-  // Rank 0 learns every rank's rows, then gathers them.
-  std::vector<int> spans(static_cast<size_t>(ranks) * 2);
-  const int span[2] = {lo, hi};
-  MPI_Allgather(span, 2, MPI_INT, spans.data(), 2, MPI_INT, comm);
-  std::vector<int> counts(static_cast<size_t>(ranks)), displs(static_cast<size_t>(ranks));
-  for (int r = 0; r < ranks; ++r) {
-    counts[size_t(r)] =
-        sendCount(size_t(spans[2 * size_t(r) + 1] - spans[2 * size_t(r)]) * rowFloats);
-    displs[size_t(r)] = sendCount(size_t(spans[2 * size_t(r)]) * rowFloats);
-  }
-  const int count = counts[size_t(rank)];
-  if (rank != 0 && count > 0) st.bytesSent += uint64_t(count) * 4, ++st.messages;
-  MPI_Gatherv(cur.data() + size_t(lo) * rowFloats, count, MPI_FLOAT,
-              rank == 0 ? whole.data().data() : nullptr, counts.data(), displs.data(), MPI_FLOAT, 0,
-              comm);
+  gatherRows(comm, rank, ranks, lo, hi, cur.data() + size_t(lo) * rowFloats, w, whole, st);
 }
 
 }  // namespace

@@ -302,7 +302,6 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
     mine.blocks = double(rc->renderer().setupStats().projectedBlocks);
     mine.cost = parts.cost(rank);
   });
-  const format::OctvFile& level = file->levelOf(lod.level);
   const SetupStats& ss = rc->renderer().setupStats();
   if (lead && !o.quiet)
     if (const auto remark = selectionRemark(ss, o.stats)) console.tell(*remark);
@@ -366,32 +365,8 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
     if (!lead) return;
     writer.finish();
     reportWritten(o.frames);
-    run.file = o.file;
-    run.level = lod.level;
-    run.levels = file->levelCount();
-    run.lod = o.lod.level ? std::to_string(*o.lod.level) : "auto";
-    run.voxelPixels = lod.voxelPixels;
-    run.ruleLevel = ruleLevel;
-    run.method = renderMethodName(o.method);
-    run.openSeconds = openSeconds;
-    run.supersample = n;
-    run.octreeBytes = level.header().nodes.bytes;
-    run.voxels = uint64_t(level.dims().x) * level.dims().y * level.dims().z;
-    run.imageBytes = uint64_t(frame.camera.width) * frame.camera.height * 16;
-    run.framesSeconds = since(framesStart);
-    const std::vector<FrameWriter::FrameTimes> times = writer.times();
-    for (size_t k = 0; k < times.size(); ++k) {
-      report.addWriteTimes(int(k), times[k].writeSeconds, times[k].writeCpuSeconds,
-                           times[k].waitSeconds);
-      run.writeSeconds += times[k].writeSeconds;
-      run.writeCpuSeconds += times[k].writeCpuSeconds;
-      run.writeWaitSeconds += times[k].waitSeconds;
-    }
-    run.writeWaitSeconds += writer.drainSeconds();
-    if (o.progressive && !times.empty())
-      run.refinements.push_back(
-          {lod.level, std::chrono::duration<double>(firstHandedOver - t0).count() +
-                          times[0].waitSeconds + times[0].writeSeconds});
+    addRunFigures(o, *file, lod, ruleLevel, frame.camera, openSeconds, since(framesStart),
+                  std::chrono::duration<double>(firstHandedOver - t0).count(), writer, report, run);
     if (o.stats && !o.quiet) {
       report.printSetup(run, ss);
       printRanks(console, perRank, o.frames, schedule);

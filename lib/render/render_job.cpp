@@ -58,6 +58,39 @@ RenderSetup renderSetup(const RenderOptions& o, const format::FileHeader& h) {
   return setup;
 }
 
+void addRunFigures(const RenderOptions& o, const format::OctvFile& file, const LodChoice& lod,
+                   int ruleLevel, const CameraSpec& camera, double openSeconds,
+                   double framesSeconds, double firstHandedOver, const FrameWriter& writer,
+                   FrameReport& report, RunFigures& run) {
+  const format::OctvFile& level = file.levelOf(lod.level);
+  run.file = o.file;
+  run.level = lod.level;
+  run.levels = file.levelCount();
+  run.lod = o.lod.level ? std::to_string(*o.lod.level) : "auto";
+  run.voxelPixels = lod.voxelPixels;
+  run.ruleLevel = ruleLevel;
+  run.method = renderMethodName(o.method);
+  run.openSeconds = openSeconds;
+  run.supersample = o.supersample;
+  run.octreeBytes = level.header().nodes.bytes;
+  run.voxels = uint64_t(level.dims().x) * level.dims().y * level.dims().z;
+  run.imageBytes = uint64_t(camera.width) * camera.height * 16;
+  run.framesSeconds = framesSeconds;
+  run.writeWaitSeconds = writer.drainSeconds();
+  const std::vector<FrameWriter::FrameTimes> times = writer.times();
+  for (size_t f = 0; f < times.size(); ++f) {
+    report.addWriteTimes(int(f), times[f].writeSeconds, times[f].writeCpuSeconds,
+                         times[f].waitSeconds);
+    run.writeSeconds += times[f].writeSeconds;
+    run.writeCpuSeconds += times[f].writeCpuSeconds;
+    run.writeWaitSeconds += times[f].waitSeconds;
+  }
+  // The chosen level's first image is complete once the writer has written it.
+  if (o.progressive && !times.empty())
+    run.refinements.push_back(
+        {lod.level, firstHandedOver + times[0].waitSeconds + times[0].writeSeconds});
+}
+
 namespace {
 
 // Frames handed to the writer and not yet written: one is written while the next
@@ -264,34 +297,9 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - framesStart).count();
   reportWritten(o.frames);
 
-  run.file = o.file;
-  run.level = lod.level;
-  run.levels = file->levelCount();
-  run.lod = o.lod.level ? std::to_string(*o.lod.level) : "auto";
-  run.voxelPixels = lod.voxelPixels;
-  run.ruleLevel = ruleLevel;
-  run.method = renderMethodName(o.method);
-  run.openSeconds = openSeconds;
-  run.supersample = n;
-  run.octreeBytes = level.header().nodes.bytes;
-  run.voxels = uint64_t(level.dims().x) * level.dims().y * level.dims().z;
-  run.imageBytes = uint64_t(frame.camera.width) * frame.camera.height * 16;
+  addRunFigures(o, *file, lod, ruleLevel, frame.camera, openSeconds, framesSeconds,
+                std::chrono::duration<double>(firstHandedOver - t0).count(), writer, report, run);
   if (tm) run.textureBytes = tmr->textureBytes();
-  run.framesSeconds = framesSeconds;
-  run.writeWaitSeconds = writer.drainSeconds();
-  const std::vector<FrameWriter::FrameTimes> times = writer.times();
-  for (size_t f = 0; f < times.size(); ++f) {
-    report.addWriteTimes(int(f), times[f].writeSeconds, times[f].writeCpuSeconds,
-                         times[f].waitSeconds);
-    run.writeSeconds += times[f].writeSeconds;
-    run.writeCpuSeconds += times[f].writeCpuSeconds;
-    run.writeWaitSeconds += times[f].waitSeconds;
-  }
-  // The chosen level's first image is complete once the writer has written it.
-  if (o.progressive && !times.empty())
-    run.refinements.push_back(
-        {lod.level, std::chrono::duration<double>(firstHandedOver - t0).count() +
-                        times[0].waitSeconds + times[0].writeSeconds});
   if (o.stats && !o.quiet) {
     report.printSetup(run, ss);
     report.printWriting(run, o.frames);

@@ -12,6 +12,9 @@
 #include <string>
 
 #include "format/reader.h"
+#include "lib/render/frame_report.h"
+#include "lib/render/frame_writer.h"
+#include "lib/render/level_of_detail.h"
 #include "lib/render/render_console.h"
 #include "lib/render/render_options.h"
 
@@ -33,5 +36,15 @@ void checkImageExtension(const std::string& output);
 // The raycaster's setup of a run; for texture mapping, the choices TmSetup copies.
 // Loads the transfer function (a preset spans the file's value range).
 RenderSetup renderSetup(const RenderOptions& options, const format::FileHeader& header);
+
+// When a run's frames are written, the summary's figures into `run`: what was drawn
+// (file, level, method, sizes of `camera`'s frame), `openSeconds` and `framesSeconds`,
+// the writer's times (also each frame's, into `report`), and for a progressive run the
+// time the chosen level's first image was complete (`firstHandedOver` seconds after
+// the run began, plus its wait and write). Texture bytes are the caller's.
+void addRunFigures(const RenderOptions& options, const format::OctvFile& file, const LodChoice& lod,
+                   int ruleLevel, const CameraSpec& camera, double openSeconds,
+                   double framesSeconds, double firstHandedOver, const FrameWriter& writer,
+                   FrameReport& report, RunFigures& run);
 
 }  // namespace octvol

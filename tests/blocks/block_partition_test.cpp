@@ -148,15 +148,8 @@ Image compositeOfParts(const format::OctvFile& file, RenderSetup s, const FrameO
 class PartitionedRender : public testing::Test {
  protected:
   void SetUp() override {
-    const glm::u32vec3 d(64, 56, 60);
-    voxels_ = test::blobs(d, 11, {.count = 6, .minRadius = 3, .slope = 1.2});
-    test::MemorySource src(voxels_, d, VoxelType::kUInt8);
-    BuildOptions opt;
-    opt.brickLog2 = 4;  // 4x4x4 bricks: room for 8 parts
-    opt.ranges = {parseRangeSpec("vis=40:255")};
-    opt.overwrite = true;
     path_ = dir_.file("parts.octv");
-    buildOctreeVolume(src, path_, opt);
+    test::buildPartsScene(path_, 0);
     file_ = format::OctvFile::open(path_);
   }
   // The largest difference from the one-process image over the hard views.
@@ -174,7 +167,6 @@ class PartitionedRender : public testing::Test {
     return most;
   }
   test::TempDir dir_;
-  std::vector<uint8_t> voxels_;
   std::string path_;
   std::unique_ptr<format::OctvFile> file_;
 };

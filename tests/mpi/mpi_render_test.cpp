@@ -43,16 +43,8 @@ int ranks() {
 class MpiRender : public testing::Test {
  protected:
   void SetUp() override {
-    const glm::u32vec3 d(64, 56, 60);
-    voxels_ = test::blobs(d, 11, {.count = 6, .minRadius = 3, .slope = 1.2});
-    test::MemorySource src(voxels_, d, VoxelType::kUInt8);
-    BuildOptions opt;
-    opt.brickLog2 = 4;  // 4x4x4 bricks: room for 8 parts
-    opt.ranges = {parseRangeSpec("vis=40:255")};
-    opt.overwrite = true;
-    opt.levels = 1;
     path_ = dir_.file("parts.octv");
-    buildOctreeVolume(src, path_, opt);
+    test::buildPartsScene(path_, 1);
     file_ = format::OctvFile::open(path_);
   }
   // The composite of every rank's part on rank 0, and rank 0's own one-process image.
@@ -86,7 +78,6 @@ class MpiRender : public testing::Test {
     return most;
   }
   test::TempDir dir_;
-  std::vector<uint8_t> voxels_;
   std::string path_;
   std::unique_ptr<format::OctvFile> file_;
 };
