@@ -4,6 +4,7 @@ add_library(octvol_lib STATIC
   volume/nifti_source.cpp
   volume/open_volume.cpp
   volume/raw_source.cpp
+  volume/wide_source.cpp
   octree/leaf_grid.cpp
   octree/node_table.cpp
   select/block_ratios.cpp

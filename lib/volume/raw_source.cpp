@@ -132,9 +132,13 @@ std::unique_ptr<VolumeSource> openContiguousVolume(const std::string& path, cons
 }
 
 void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order) {
+  toHostOrder(data, count, format::voxelBytes(type), order);
+}
+
+void toHostOrder(void* data, uint64_t count, size_t valueBytes, ByteOrder order) {
   if (order == ByteOrder::kLittle) return;  // the host is little-endian (format/layout.h)
   auto* bytes = static_cast<unsigned char*>(data);
-  switch (format::voxelBytes(type)) {
+  switch (valueBytes) {
     case 2:
       for (uint64_t i = 0; i < count; ++i) {
         uint16_t v;
@@ -149,6 +153,14 @@ void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order) {
         std::memcpy(&v, bytes + 4 * i, 4);
         v = __builtin_bswap32(v);
         std::memcpy(bytes + 4 * i, &v, 4);
+      }
+      break;
+    case 8:
+      for (uint64_t i = 0; i < count; ++i) {
+        uint64_t v;
+        std::memcpy(&v, bytes + 8 * i, 8);
+        v = __builtin_bswap64(v);
+        std::memcpy(bytes + 8 * i, &v, 8);
       }
       break;
     default:

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <glm/common.hpp>
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 #include <memory>
 #include <optional>
@@ -20,17 +21,44 @@ namespace octvol {
 
 using format::VoxelType;
 
+// The unit of world coordinates and spacing (NIfTI xyzt_units, DICOM's mm, NRRD's
+// space units); kUnknown where the input does not say.
+enum class SpaceUnit : uint8_t { kUnknown = 0, kMetre = 1, kMillimetre = 2, kMicrometre = 3 };
+
+// Voxel types that inputs hold but the format does not store. A reader that meets one
+// delivers its values as they are (host order) and says so in VolumeInfo::wide;
+// openVolume() then hands out a source that stores them losslessly in one of the
+// format's types, or refuses them naming the conversion to ask for (see
+// lib/volume/wide_source.cpp).
+enum class WideType : uint8_t { kNone = 0, kInt32, kUInt32, kFloat64 };
+size_t wideBytes(WideType t);
+const char* wideTypeName(WideType t);
+
 struct VolumeInfo {
   glm::u32vec3 dims{0};  // voxels in x, y, z; each >= 1
   VoxelType type = VoxelType::kUInt8;
-  glm::dvec3 spacing{1.0};  // voxel spacing in x, y, z
-  double sclSlope = 1.0;    // physical = stored * sclSlope + sclInter
+  WideType wide = WideType::kNone;  // when set, readSlab() delivers this type and `type`
+                                    // is not yet meaningful (see WideType)
+  glm::dvec3 spacing{1.0};          // voxel spacing in x, y, z (positive)
+  double sclSlope = 1.0;            // physical = stored * sclSlope + sclInter
   double sclInter = 0.0;
+  // Index to world: (i, j, k, 1) of a voxel centre (0-based; x, y, z) to world
+  // coordinates in spaceUnit, RAS+ as in NIfTI (+x toward the subject's Right, +y
+  // Anterior, +z Superior); column-major, as glm stores it. Inputs in LPS (DICOM,
+  // most NRRD) are converted. Unset: the input says nothing of orientation, and the
+  // world is diag(spacing) (the format's default).
+  std::optional<glm::dmat4> affine;
+  std::string affineSource;  // where affine came from: "sform", "qform", "DICOM", ...
+  SpaceUnit spaceUnit = SpaceUnit::kUnknown;
   std::string description;  // e.g. "NIfTI-1 ch2.nii.gz" for messages and provenance
-  std::string format;       // "raw", "NIfTI-1", "NIfTI-1 pair", "Analyze 7.5" or "HDF5"
+  std::string format;       // "raw", "NIfTI-1", "NIfTI-2", "NRRD", "DICOM", "TIFF", "HDF5"...
 
   uint64_t voxelCount() const { return uint64_t(dims.x) * dims.y * dims.z; }
-  uint64_t sliceBytes() const { return uint64_t(dims.x) * dims.y * format::voxelBytes(type); }
+  // Bytes of one voxel as readSlab() delivers it (the wide type's when set).
+  size_t sampleBytes() const {
+    return wide != WideType::kNone ? wideBytes(wide) : format::voxelBytes(type);
+  }
+  uint64_t sliceBytes() const { return uint64_t(dims.x) * dims.y * sampleBytes(); }
 };
 
 class VolumeSource {
@@ -124,6 +152,8 @@ std::unique_ptr<VolumeSource> openContiguousVolume(const std::string& path, cons
 
 // Puts `count` voxels of `type`, stored in `order`, into host order in place.
 void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order);
+// The same for values of `bytes` bytes each (1, 2, 4 or 8): wide types included.
+void toHostOrder(void* data, uint64_t count, size_t bytes, ByteOrder order);
 
 // The other half of an Analyze/NIfTI pair: "x.hdr" -> "x.img" (wantImage) and back, in
 // the name's case, with or without ".gz"; the first that exists, or the plain name.
