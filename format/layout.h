@@ -21,6 +21,9 @@ inline constexpr uint64_t kUserBlockSize = 4096;
 
 enum class VoxelType : uint8_t { kUInt8 = 1, kUInt16 = 2, kInt16 = 3, kFloat32 = 4 };
 
+// The unit of world coordinates and of the spacing (format 1.3's WorldExtension).
+enum class SpaceUnit : uint8_t { kUnknown = 0, kMetre = 1, kMillimetre = 2, kMicrometre = 3 };
+
 // Where a table lies in the file: a contiguous HDF5 dataset's raw data.
 struct TableRef {
   uint64_t offset;  //  0: byte offset from the start of the file (0 when count == 0)
@@ -178,6 +181,21 @@ struct HeaderExtension {
 };
 static_assert(sizeof(HeaderExtension) == 40 && alignof(HeaderExtension) == 8);
 inline constexpr uint32_t kHeaderExtensionOffset = 304;
+
+// Bytes [344, 456) of the user block from format 1.3 on (FileHeader::headerBytes = 456):
+// where the volume lies in the world. Readers of 1.0 .. 1.2 ignore it.
+struct WorldExtension {
+  double affine[12];  // 344: world = A (i, j, k, 1) for voxel centre (i, j, k) of level 0:
+                      //      the 3x4 matrix A, row-major; RAS+ as NIfTI has it
+  uint8_t spaceUnit;  // 440: SpaceUnit of the world and of FileHeader::spacing
+  uint8_t oriented;   // 441: 1 when the input stated an orientation (NIfTI sform or qform,
+                      //      DICOM, NRRD space directions, an affine given); 0 when A is the
+                      //      default diag(spacing) with zero origin
+  uint8_t pad[6];     // 442: zero
+  uint64_t checksum;  // 448: XXH3-64 of bytes [344, 448)
+};
+static_assert(sizeof(WorldExtension) == 112 && alignof(WorldExtension) == 8);
+inline constexpr uint32_t kWorldExtensionOffset = 344;
 inline constexpr int kMaxLevels = 32;  // level 0 and at most 31 coarser ones
 
 inline constexpr size_t voxelBytes(VoxelType t) {

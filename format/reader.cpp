@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <glm/common.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
 
 #include "format/brick_codec.h"
 #include "format/error.h"
@@ -95,6 +98,7 @@ void OctvFile::validate() {
       throw FormatError(p + ": brick grid does not match dims");
 
   validateTables("");
+  validateWorld();
   validateLevels();
   // Checking read every table once; the pages go back to the page cache (a large
   // volume's node table is hundreds of MiB) and come back where they are used.
@@ -140,6 +144,49 @@ void OctvFile::validateTables(const char* prefix) {
   validateNodes();
 }
 
+// Format 1.3's world extension: a finite, invertible affine and a known unit.
+void OctvFile::validateWorld() {
+  const FileHeader& h = header_;
+  world_.affine = glm::dmat4(1.0);
+  for (int a = 0; a < 3; ++a) world_.affine[a][a] = h.spacing[a];
+  if (h.minor < kMinorWorld) return;
+  const std::string& p = path();
+  if (h.headerBytes < kWorldExtensionOffset + sizeof(WorldExtension))
+    throw FormatError(p + ": header size " + std::to_string(h.headerBytes) +
+                      " is too small for format 1." + std::to_string(h.minor) +
+                      ", the file is damaged");
+  WorldExtension w;
+  std::memcpy(&w, map_->data() + kWorldExtensionOffset, sizeof(w));
+  if (checksum64(&w, offsetof(WorldExtension, checksum)) != w.checksum)
+    throw FormatError(p +
+                      ": world extension (bytes 344..455) checksum mismatch, the file is damaged");
+  if (w.spaceUnit > uint8_t(SpaceUnit::kMicrometre) || w.oriented > 1)
+    throw FormatError(p +
+                      ": world extension holds an unknown space unit or flag, the file is damaged");
+  glm::dmat4 a(1.0);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      if (!std::isfinite(w.affine[4 * r + c]))
+        throw FormatError(p + ": the index-to-world affine holds a value that is not finite");
+      a[c][r] = w.affine[4 * r + c];  // glm: a[column][row]
+    }
+  const double det = glm::determinant(glm::dmat3(a));
+  if (!(std::abs(det) > 0) || !std::isfinite(det))
+    throw FormatError(p + ": the index-to-world affine is singular, the file is damaged");
+  world_ = World{a, w.oriented == 1, SpaceUnit(w.spaceUnit)};
+}
+
+World OctvFile::world() const {
+  if (level_ == 0) return world_;
+  // world_ is level 0's in every level (copied from the parent).
+  World w = world_;
+  const double scale = double(uint64_t(1) << level_);
+  glm::dmat4 toLevelZero(scale);
+  toLevelZero[3] = glm::dvec4(glm::dvec3((scale - 1) / 2), 1.0);
+  w.affine = world_.affine * toLevelZero;
+  return w;
+}
+
 // Format 1.2's header extension and the level table it points to; each level is then
 // checked as a volume of its own.
 void OctvFile::validateLevels() {
@@ -182,7 +229,11 @@ void OctvFile::validateLevels() {
 }
 
 OctvFile::OctvFile(const OctvFile& parent, const LevelRecord& r, const glm::u32vec3& finer)
-    : map_(parent.map_), header_(parent.header_), level_(r.level), levelZeroDims_(parent.dims()) {
+    : map_(parent.map_),
+      header_(parent.header_),
+      level_(r.level),
+      levelZeroDims_(parent.dims()),
+      world_(parent.world_) {
   const std::string where = path() + ": level " + std::to_string(r.level);
   FileHeader& h = header_;
   for (int a = 0; a < 3; ++a) {

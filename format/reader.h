@@ -9,6 +9,7 @@
 // path is replaced meanwhile. All const members are thread-safe.
 #pragma once
 
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 #include <memory>
 #include <span>
@@ -20,6 +21,14 @@
 #include "format/mapped_file.h"
 
 namespace octvol::format {
+
+// Where a level's voxels lie in the world (format 1.3; earlier files: diag(spacing),
+// not oriented, unit unknown).
+struct World {
+  glm::dmat4 affine{1.0};  // world = affine * (i, j, k, 1) for voxel centre (i, j, k), RAS+
+  bool oriented = false;   // the input stated an orientation (WorldExtension::oriented)
+  SpaceUnit unit = SpaceUnit::kUnknown;
+};
 
 class OctvFile {
  public:
@@ -57,6 +66,9 @@ class OctvFile {
   // a block breaks SPEC.md's rules (aligned, inside the volume, depth-first, disjoint).
   std::span<const BlockRecord> blocks(const SelectionRecord& s) const;
   std::string_view provenance() const { return provenance_; }
+  // This level's index-to-world map: level 0's, composed with where this level's voxel
+  // centres lie in level 0 (2^k v + (2^k - 1) / 2 per axis).
+  World world() const;
   // nullptr when no selection has that name.
   const SelectionRecord* findSelection(std::string_view name) const;
 
@@ -86,6 +98,7 @@ class OctvFile {
   OctvFile(const OctvFile& parent, const LevelRecord& record, const glm::u32vec3& finerDims);
   void validate();
   void validateLevels();
+  void validateWorld();
   void validateTables(const char* prefix);
   void validateNodes() const;
   template <class T>
@@ -102,6 +115,7 @@ class OctvFile {
   std::span<const SelectionRecord> selections_;
   std::span<const BlockRecord> blocks_;
   std::string_view provenance_;
+  World world_;  // level 0's
 };
 
 // Voxels inside the volume for brick `brick` (the rest of the brick is padding).

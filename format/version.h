@@ -13,7 +13,7 @@ inline constexpr char kMagic[8] = {'O', 'C', 'T', 'V', 'O', 'L', '\r', '\n'};
 // A reader refuses a major version it does not know; minor versions only add
 // fields that an older reader may ignore.
 inline constexpr uint16_t kMajorVersion = 1;
-inline constexpr uint16_t kMinorVersion = 2;
+inline constexpr uint16_t kMinorVersion = 3;
 
 // Changes that alter reading, named so that readers test features, not numbers.
 // 1.0: first release (user-block directory, node/brick/selection tables).
@@ -22,6 +22,8 @@ inline constexpr uint16_t kMinorFirstRelease = 0;
 inline constexpr uint16_t kMinorTableChecksums = 1;
 // 1.2: HeaderExtension (bytes 304..343) points to a table of coarser levels.
 inline constexpr uint16_t kMinorLevels = 2;
+// 1.3: WorldExtension (bytes 344..455): the index-to-world affine and the space unit.
+inline constexpr uint16_t kMinorWorld = 3;
 
 }  // namespace octvol::format
 

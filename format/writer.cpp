@@ -7,13 +7,17 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
 #include <new>
 
 #include "format/atomic_output.h"
 #include "format/chunk_index.h"
 #include "format/error.h"
 #include "format/hdf5_util.h"
+#include "format/space_unit.h"
 #include "format/version.h"
 #include "format/voxel_type.h"
 #include "format/zstd_filter.h"
@@ -120,6 +124,29 @@ void writeAttr(hid_t obj, const char* name, hid_t type, hsize_t n, const void* d
   auto attr = h5::ownAttr(H5Acreate2(obj, name, type, space, H5P_DEFAULT, H5P_DEFAULT),
                           std::string("attribute ") + name);
   h5::check(H5Awrite(attr, type, data), std::string("attribute ") + name);
+}
+
+constexpr size_t kMaxProvenanceAttribute = 60000;
+
+// Level 0's world as the header stores it: the given affine, else diag(spacing).
+WorldExtension worldExtension(const VolumeLayout& l) {
+  glm::dmat4 a(1.0);
+  for (int i = 0; i < 3; ++i) a[i][i] = l.spacing[i];
+  if (l.affine) a = *l.affine;
+  WorldExtension w{};
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      w.affine[4 * r + c] = a[c][r];
+      if (!std::isfinite(a[c][r]))
+        throw FormatError("the index-to-world affine holds a value that is not finite");
+    }
+  const double det = glm::determinant(glm::dmat3(a));
+  if (!(std::abs(det) > 0) || !std::isfinite(det))
+    throw FormatError("the index-to-world affine is singular (its 3x3 part has determinant 0)");
+  w.spaceUnit = uint8_t(l.spaceUnit);
+  w.oriented = l.affine ? 1 : 0;
+  w.checksum = checksum64(&w, offsetof(WorldExtension, checksum));
+  return w;
 }
 
 void writeStringAttr(hid_t obj, const char* name, const std::string& value) {
@@ -408,6 +435,14 @@ struct Writer::Impl {
         std::string("cannot create dataset ") + name);
     double spacing[3] = {layout.spacing.x, layout.spacing.y, layout.spacing.z};
     writeAttr(ds, "spacing_xyz", H5T_IEEE_F64LE, 3, spacing);
+    // For h5py and HDF5 tools: the axes of the HDF5 shape, slowest first, and (when the
+    // unit is known) the voxel size in micrometres in that order, as ilastik and
+    // Fiji's HDF5 readers look for it.
+    writeStringAttr(ds, "axis_order", "zyx");
+    if (const double um = micrometresPer(layout.spaceUnit); um > 0) {
+      double size[3] = {layout.spacing.z * um, layout.spacing.y * um, layout.spacing.x * um};
+      writeAttr(ds, "element_size_um", H5T_IEEE_F64LE, 3, size);
+    }
     return ds;
   }
 
@@ -478,6 +513,7 @@ Writer::Writer(const std::string& path, const std::vector<VolumeLayout>& levels,
     : impl_(std::make_unique<Impl>(path, overwrite)) {
   OCTVOL_CHECK(!levels.empty() && levels.size() <= size_t(kMaxLevels));
   h5::quietErrors();
+  worldExtension(levels.at(0));  // an affine that cannot be stored fails before any work
   if (octvol_register_zstd_filter() != 0)
     throw FormatError("cannot register the zstd HDF5 filter: " + h5::errorStack());
   Impl& m = *impl_;
@@ -553,7 +589,8 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   std::memcpy(h.magic, kMagic, sizeof(kMagic));
   h.major = kMajorVersion;
   h.minor = kMinorVersion;
-  h.headerBytes = kHeaderExtensionOffset + sizeof(HeaderExtension);
+  h.headerBytes = kWorldExtensionOffset + sizeof(WorldExtension);
+  const WorldExtension world = worldExtension(l);
   h.dims[0] = l.dims.x;
   h.dims[1] = l.dims.y;
   h.dims[2] = l.dims.z;
@@ -643,6 +680,25 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
     writeAttr(m.file, "background", H5T_IEEE_F64LE, 1, &l.background);
     const uint32_t levelCount = uint32_t(m.levels.size());
     writeAttr(m.file, "levels", H5T_STD_U32LE, 1, &levelCount);
+    // The affine as a 4x4 row-major matrix (HDF5 shape (4, 4)), as nibabel prints it.
+    double affine[16] = {};
+    std::copy(world.affine, world.affine + 12, affine);
+    affine[15] = 1.0;
+    {
+      const hsize_t shape[2] = {4, 4};
+      auto space = h5::ownSpace(H5Screate_simple(2, shape, nullptr), "H5Screate_simple");
+      auto attr =
+          h5::ownAttr(H5Acreate2(m.file, "affine", H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT),
+                      "attribute affine");
+      h5::check(H5Awrite(attr, H5T_NATIVE_DOUBLE, affine), "attribute affine");
+    }
+    writeStringAttr(m.file, "space_unit", spaceUnitName(l.spaceUnit));
+    writeStringAttr(m.file, "oriented", l.affine ? "yes" : "no");
+    // The provenance as text that h5dump prints as JSON (readers use /provenance).
+    // HDF5 1.10 keeps attributes in the object header, which holds 64 KiB: a longer
+    // provenance (a huge command line) is in /provenance only.
+    if (tables.provenanceJson.size() < kMaxProvenanceAttribute)
+      writeStringAttr(m.file, "provenance", tables.provenanceJson);
   }
 
   for (WriterLevel& lv : m.levels) lv.voxels.reset();
@@ -692,7 +748,8 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   if (fd < 0) throw IoError("cannot reopen " + m.out.tempPath() + ": " + std::strerror(errno));
   bool headerWritten =
       ::pwrite(fd, &h, sizeof(h), 0) == ssize_t(sizeof(h)) &&
-      ::pwrite(fd, &ext, sizeof(ext), kHeaderExtensionOffset) == ssize_t(sizeof(ext));
+      ::pwrite(fd, &ext, sizeof(ext), kHeaderExtensionOffset) == ssize_t(sizeof(ext)) &&
+      ::pwrite(fd, &world, sizeof(world), kWorldExtensionOffset) == ssize_t(sizeof(world));
   int e = errno;
   ::close(fd);
   if (!headerWritten)

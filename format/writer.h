@@ -8,8 +8,10 @@
 #pragma once
 
 #include <functional>
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +34,11 @@ struct VolumeLayout {
   int zstdLevel = 3;
   // For the levels after the first (format 1.2): how each was made from the one before.
   Reduction reduction = Reduction::kMean;
+  // Where level 0 lies in the world (format 1.3): world = affine * (i, j, k, 1), RAS+.
+  // Unset: the input stated no orientation, and diag(spacing) is stored, not oriented.
+  // The writer refuses (FormatError) one that is not finite and invertible.
+  std::optional<glm::dmat4> affine;
+  SpaceUnit spaceUnit = SpaceUnit::kUnknown;
 
   glm::u32vec3 brickGrid() const;
   uint64_t brickCount() const;

@@ -15,6 +15,7 @@ add_library(octvol_lib STATIC
   build/pyramid.cpp
   build/export.cpp
   build/file_info.cpp
+  build/xdmf_sidecar.cpp
   shade/gradient.cpp
   shade/lighting.cpp
   shade/transfer_function.cpp

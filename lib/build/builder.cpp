@@ -512,6 +512,8 @@ class PyramidBuilder {
     base.spacing = info_.spacing;
     base.sclSlope = info_.sclSlope;
     base.sclInter = info_.sclInter;
+    base.affine = info_.affine;
+    base.spaceUnit = info_.spaceUnit;
     base.background = options.background;
     base.brickLog2 = options.brickLog2;
     base.leafLog2 = 3;
@@ -708,6 +710,8 @@ class PyramidBuilder {
     j["git_revision"] = octvolGitRevision();
     j["command_line"] = options_.commandLine;
     j["input"] = info_.description;
+    j["input_format"] = info_.format;
+    if (info_.affine) j["affine_source"] = info_.affineSource;
     j["created_utc"] = when;
     j["ratios"] = options_.ratios.toString();
     j["zstd_level"] = options_.zstdLevel;

@@ -13,11 +13,15 @@
 #include <cstring>
 #include <filesystem>
 #include <glm/common.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
 #include <optional>
 #include <vector>
 
 #include "format/error.h"
 #include "format/hdf5_util.h"
+#include "format/space_unit.h"
+#include "format/zstd_filter.h"
 #include "lib/volume/volume_source.h"
 
 namespace octvol {
@@ -75,6 +79,30 @@ bool voxelTypeOf(hid_t type, VoxelType& out) {
     return out = VoxelType::kFloat32, true;
   }
   return false;
+}
+
+// A wider type than the format stores, which openVolume() narrows or refuses.
+bool wideTypeOf(hid_t type, WideType& out) {
+  const H5T_class_t cls = H5Tget_class(type);
+  const size_t size = H5Tget_size(type);
+  if (cls == H5T_INTEGER && size == 4)
+    return out = H5Tget_sign(type) != H5T_SGN_NONE ? WideType::kInt32 : WideType::kUInt32, true;
+  if (cls == H5T_FLOAT && size == 8) return out = WideType::kFloat64, true;
+  return false;
+}
+
+hid_t memTypeOf(WideType t) {
+  switch (t) {
+    case WideType::kInt32:
+      return H5T_NATIVE_INT32;
+    case WideType::kUInt32:
+      return H5T_NATIVE_UINT32;
+    case WideType::kFloat64:
+      return H5T_NATIVE_DOUBLE;
+    case WideType::kNone:
+      break;
+  }
+  return H5T_NATIVE_UINT8;
 }
 
 hid_t memTypeOf(VoxelType t) {
@@ -150,6 +178,9 @@ class Hdf5Source final : public VolumeSource {
              const std::optional<glm::dvec3>& spacing)
       : path_(path), where_(path + ":" + datasetPath) {
     h5::quietErrors();
+    // Our own zstd filter (octbuild's /voxels) needs no HDF5_PLUGIN_PATH.
+    if (octvol_register_zstd_filter() != 0)
+      throw InputError("cannot register the zstd HDF5 filter: " + h5::errorStack());
     // HDF5 says little about why a file cannot be opened; the OS says it exactly.
     const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd < 0)
@@ -170,10 +201,12 @@ class Hdf5Source final : public VolumeSource {
     readType();
     checkFilters();
     checkVirtualSources();
-    if (spacing)
-      info_.spacing = *spacing;  // the user's, checked by openVolume
-    else
+    if (spacing) {
+      info_.spacing = *spacing;  // the user's, checked by openVolume; no affine then
+    } else {
       readSpacing();
+      readWorld(datasetPath);
+    }
     info_.format = "HDF5";
     info_.description =
         "HDF5 " + std::filesystem::path(path).filename().string() + ":" + datasetPath;
@@ -196,7 +229,10 @@ class Hdf5Source final : public VolumeSource {
     const hsize_t n = hsize_t(nz) * info_.dims.y * info_.dims.x;
     h5::Handle memSpace = h5::ownSpace(H5Screate_simple(1, &n, nullptr), what);
     h5::check<InputError>(
-        H5Dread(dataset_, memTypeOf(info_.type), memSpace, fileSpace_, H5P_DEFAULT, dst), what);
+        H5Dread(dataset_,
+                info_.wide != WideType::kNone ? memTypeOf(info_.wide) : memTypeOf(info_.type),
+                memSpace, fileSpace_, H5P_DEFAULT, dst),
+        what);
   }
 
  private:
@@ -229,10 +265,11 @@ class Hdf5Source final : public VolumeSource {
   void readType() {
     h5::Handle type =
         h5::own<InputError>(H5Dget_type(dataset_), H5Tclose, "cannot read the type of " + where_);
-    if (!voxelTypeOf(type, info_.type))
+    if (!voxelTypeOf(type, info_.type) && !wideTypeOf(type, info_.wide))
       throw InputError(where_ + " holds " + typeName(type) +
                        " voxels, which are not supported; the supported types are uint8, "
-                       "uint16, int16 and float32; convert the dataset to one of them");
+                       "uint16, int16 and float32 (and int32, uint32, float64 where their "
+                       "values fit one of those); convert the dataset to one of them");
     validateDims(info_.dims, info_.type, where_);
   }
 
@@ -316,17 +353,22 @@ class Hdf5Source final : public VolumeSource {
     return out;
   }
 
-  // "spacing" is (x, y, z) like VolumeInfo; "element_size_um" (ilastik, Fiji) is
-  // (z, y, x) like the dataset's axes. Zero, NaN, Inf or an absurd size is refused,
-  // not replaced by 1: --spacing is the fix.
+  // "spacing_xyz" (octbuild's own) and "spacing" are (x, y, z) like VolumeInfo;
+  // "element_size_um" (ilastik, Fiji) is (z, y, x) like the dataset's axes, in
+  // micrometres. Zero, NaN, Inf or an absurd size is refused, not replaced by 1:
+  // --spacing is the fix.
   void readSpacing() {
     double v[3];
     const char* name = nullptr;
-    if (readTriple(dataset_, "spacing", where_, v)) {
+    if (readTriple(dataset_, "spacing_xyz", where_, v)) {
+      info_.spacing = glm::abs(glm::dvec3(v[0], v[1], v[2]));
+      name = "spacing_xyz";
+    } else if (readTriple(dataset_, "spacing", where_, v)) {
       info_.spacing = glm::abs(glm::dvec3(v[0], v[1], v[2]));
       name = "spacing";
     } else if (readTriple(dataset_, "element_size_um", where_, v)) {
       info_.spacing = glm::abs(glm::dvec3(v[2], v[1], v[0]));
+      info_.spaceUnit = SpaceUnit::kMicrometre;
       name = "element_size_um";
     } else {
       return;
@@ -336,6 +378,79 @@ class Hdf5Source final : public VolumeSource {
                        numberText(v[1]) + ", " + numberText(v[2]) +
                        ") cannot be the voxel spacing: " + why +
                        "; pass --spacing X,Y,Z with the real spacing");
+  }
+
+  // An "affine" attribute (4x4 or 3x4 numbers, row-major, index (x, y, z) to world)
+  // on the dataset, or for /voxels on the file (octbuild writes it there, with
+  // "oriented" and "space_unit"): the world the volume lies in.
+  void readWorld(const std::string& datasetPath) {
+    const bool octvVoxels = datasetPath == "/voxels" || datasetPath == "voxels";
+    hid_t holder = dataset_;
+    if (H5Aexists(dataset_, "affine") <= 0) {
+      h5::errorStack();
+      if (!octvVoxels || H5Aexists(file_, "affine") <= 0 ||
+          readString(file_, "oriented").value_or("yes") != "yes") {
+        h5::errorStack();
+        readUnit(octvVoxels ? file_ : dataset_);
+        return;
+      }
+      holder = file_;
+    }
+    const std::string what = where_ + ": attribute affine";
+    h5::Handle attr = h5::own<InputError>(H5Aopen(holder, "affine", H5P_DEFAULT), H5Aclose,
+                                          "cannot open " + what);
+    h5::Handle space = h5::ownSpace(H5Aget_space(attr), "cannot read " + what);
+    h5::Handle type = h5::ownType(H5Aget_type(attr), "cannot read " + what);
+    const hssize_t n = H5Sget_simple_extent_npoints(space);
+    const H5T_class_t cls = H5Tget_class(type);
+    if ((cls != H5T_INTEGER && cls != H5T_FLOAT) || (n != 16 && n != 12))
+      throw InputError(what + " should hold a 4x4 or 3x4 matrix of numbers but is " +
+                       typeName(type) + " with " + std::to_string(n) +
+                       " elements; fix it or pass --spacing (which drops it)");
+    double v[16] = {};
+    h5::check<InputError>(H5Aread(attr, H5T_NATIVE_DOUBLE, v), "cannot read " + what);
+    glm::dmat4 a(1.0);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) {
+        if (!std::isfinite(v[4 * r + c]))
+          throw InputError(what + " holds a value that is not finite; fix it or pass --spacing");
+        a[c][r] = v[4 * r + c];
+      }
+    if (!(std::abs(glm::determinant(glm::dmat3(a))) > 0))
+      throw InputError(what +
+                       " is singular (its 3x3 part has determinant 0); fix it or pass "
+                       "--spacing");
+    info_.affine = a;
+    info_.affineSource = "HDF5 attribute affine";
+    readUnit(holder);
+  }
+
+  void readUnit(hid_t holder) {
+    if (std::optional<std::string> unit = readString(holder, "space_unit"))
+      if (std::optional<SpaceUnit> u = format::parseSpaceUnit(*unit)) info_.spaceUnit = *u;
+  }
+
+  // A string attribute's text, or nullopt when it is absent or not a string.
+  static std::optional<std::string> readString(hid_t holder, const char* name) {
+    if (H5Aexists(holder, name) <= 0) {
+      h5::errorStack();
+      return std::nullopt;
+    }
+    h5::Handle attr = h5::own<InputError>(H5Aopen(holder, name, H5P_DEFAULT), H5Aclose,
+                                          std::string("cannot open attribute ") + name);
+    h5::Handle type = h5::ownType(H5Aget_type(attr), std::string("attribute ") + name);
+    if (H5Tget_class(type) != H5T_STRING || H5Tis_variable_str(type) != 0) return std::nullopt;
+    const size_t size = H5Tget_size(type);
+    if (size == 0 || size > 4096) return std::nullopt;
+    std::string text(size, '\0');
+    h5::Handle mem = h5::ownType(H5Tcopy(H5T_C_S1), "H5Tcopy");
+    H5Tset_size(mem, size);
+    if (H5Aread(attr, mem, text.data()) < 0) {
+      h5::errorStack();
+      return std::nullopt;
+    }
+    text.resize(std::strlen(text.c_str()));
+    return text;
   }
 
   std::string path_;   // the file

@@ -167,12 +167,17 @@ void validateDims(const glm::u32vec3& dims, VoxelType type, const std::string& w
                      " come to more than 2^64 bytes; check the dimensions");
 }
 
-std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given) {
+namespace {
+
+// The reader for `spec`, before wide values are dealt with (openVolume()).
+std::unique_ptr<VolumeSource> openReader(const std::string& spec, const VolumeOverrides& given) {
   std::unique_ptr<VolumeSource> source;
   std::string file, dataset;
   bool gzip = false;
   if (splitHdf5Spec(spec, file, dataset)) {
     source = openHdf5Volume(file, dataset, given.spacing);
+  } else if (endsWith(spec, ".octv") && isFile(spec)) {
+    source = openHdf5Volume(spec, "/voxels", given.spacing);  // our own file, level 0
   } else if (isNiftiName(spec) &&
              !(endsWith(withoutGz(spec), ".img") && given.dims && !hasPairHeader(spec))) {
     // (x.img with --dims and no x.hdr beside it is a raw volume of that name.)
@@ -218,6 +223,12 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
     raw.spacing = *given.spacing;
   }
   return openRawVolume(spec, raw);
+}
+
+}  // namespace
+
+std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given) {
+  return storeWide([spec, given] { return openReader(spec, given); }, given.convert);
 }
 
 std::vector<std::string> volumeFiles(const std::string& spec) {

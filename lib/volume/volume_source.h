@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <glm/common.hpp>
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
@@ -23,7 +24,7 @@ using format::VoxelType;
 
 // The unit of world coordinates and spacing (NIfTI xyzt_units, DICOM's mm, NRRD's
 // space units); kUnknown where the input does not say.
-enum class SpaceUnit : uint8_t { kUnknown = 0, kMetre = 1, kMillimetre = 2, kMicrometre = 3 };
+using format::SpaceUnit;
 
 // Voxel types that inputs hold but the format does not store. A reader that meets one
 // delivers its values as they are (host order) and says so in VolumeInfo::wide;
@@ -101,6 +102,7 @@ struct VolumeOverrides {
   std::optional<ByteOrder> byteOrder;   // --endian
   std::optional<uint64_t> headerBytes;  // --header
   std::optional<glm::dvec3> spacing;    // --spacing
+  std::optional<VoxelType> convert;     // --convert: the stored type for wide input
 };
 
 // Checks dims (non-zero, product and byte size without overflow, within the format's
@@ -127,6 +129,14 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
 // whose source files are missing is refused. `spacing` as for NIfTI.
 std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset,
                                              const std::optional<glm::dvec3>& spacing = {});
+
+// Wide input (VolumeInfo::wide, see lib/volume/wide_source.cpp): calls open() for a
+// source; one that is not wide comes back as it is (`convert` set is then a
+// UsageError). A wide one is scanned and comes back stored in the narrowest type
+// that holds every value exactly, or converted to `convert`; InputError when no type
+// holds them and `convert` is not set. open() is called again for each pass.
+std::unique_ptr<VolumeSource> storeWide(std::function<std::unique_ptr<VolumeSource>()> open,
+                                        std::optional<VoxelType> convert);
 
 // Picks the reader: "file.h5:/path" for HDF5; .nii, .nii.gz, .hdr, .img (and their .gz)
 // for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of

@@ -12,6 +12,7 @@
 #include "format/run_files.h"
 #include "format/voxel_type.h"
 #include "lib/build/pyramid.h"
+#include "lib/build/xdmf_sidecar.h"
 #include "lib/util/peak_rss.h"
 #include "lib/util/text_file.h"
 #include "octbuild/commands.h"
@@ -132,6 +133,16 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
                      "voxel spacing x,y,z; for NIfTI and HDF5 it replaces what the file says\n"
                      "(needed when the file's spacing is zero, NaN, Inf or absurd)")
           ->group(raw);
+  a.inputFlags["--convert"] =
+      app.add_option("--convert", a.convert,
+                     "int32, uint32 or float64 input: store it as uint8, uint16, int16 or\n"
+                     "float32 (float32 rounds; an integer type refuses a value it cannot\n"
+                     "hold). Without it such input is stored in the narrowest type that holds\n"
+                     "every value exactly, or refused when none does")
+          ->group(raw);
+  app.add_flag("--no-xdmf", a.noXdmf,
+               "do not write the XDMF sidecar OUT.xdmf (which lets ParaView and VisIt open\n"
+               "the voxels)");
   auto* sel = "Block selection";
   app.add_option("--range", a.ranges,
                  "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI]\n"
@@ -197,6 +208,7 @@ int runBuild(const BuildArgs& a) {
   format::RunFiles files(a.force);
   for (const std::string& f : volumeFiles(a.input)) files.addInput(f, "the input volume");
   files.addOutput(a.output, "-o");
+  if (!a.noXdmf) files.addOutput(xdmfSidecarPath(a.output), "the XDMF sidecar (--no-xdmf: none)");
   if (!a.statsJson.empty()) files.addOutput(a.statsJson, "--stats-json");
 
   // Each input flag goes in only when it was given (count(), not a comparison with its
@@ -216,6 +228,12 @@ int runBuild(const BuildArgs& a) {
     given.headerBytes = uint64_t(a.header);
   }
   if (a.given("--spacing")) given.spacing = parseSpacing(a.spacing);
+  if (a.given("--convert")) {
+    auto type = format::parseVoxelType(a.convert);
+    if (!type)
+      throw UsageError("--convert '" + a.convert + "': expected uint8, uint16, int16 or float32");
+    given.convert = *type;
+  }
   std::unique_ptr<tbb::global_control> threads;
   if (a.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
@@ -240,6 +258,7 @@ int runBuild(const BuildArgs& a) {
     };
     BuildReport r = buildOctreeVolume(*source, a.output, opt);
     bar.finish();
+    if (!a.noXdmf) writeXdmfSidecar(a.output, a.force);
     if (!a.quiet)
       for (const std::string& t : r.staleTemporariesRemoved)
         std::fprintf(stderr, "octbuild: note: removed %s, left by an interrupted run\n", t.c_str());

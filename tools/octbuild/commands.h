@@ -15,12 +15,12 @@ namespace octvol::tools {
 struct BuildArgs {
   std::string input, output;
   std::string dims, type = "uint8", endian = "little", spacing, ratios, nan = "reject";
-  std::string levels = "auto", reduce = "mean";
+  std::string levels = "auto", reduce = "mean", convert;
   std::vector<std::string> ranges;
   int64_t header = 0;  // signed, so that a negative value is refused, not wrapped
   int brick = 32, level = 3, threads = 0;
   double background = 0.0;
-  bool force = false, quiet = false;
+  bool force = false, quiet = false, noXdmf = false;
   std::string statsJson;
   std::string commandLine;
   // The input flags' options, by flag ("--dims"), filled by addBuildOptions: whether a
