@@ -321,11 +321,14 @@ void runNiftiImport(Bytes data) {
   }
   importNifti(scratchFile("input.nii"), data);
   importNifti(scratchFile("input.nii.gz"), gzipped(data));
-  // The same bytes as a .hdr/.img pair (NIfTI "ni1" or Analyze 7.5): the header,
-  // then the rest as the voxels.
-  if (data.size() >= 348) {
-    writeFile(scratchFile("input.img"), data.subspan(348));
-    importNifti(scratchFile("input.hdr"), data.subspan(0, 348));
+  // The same bytes as a .hdr/.img pair (NIfTI-1 "ni1", Analyze 7.5, or NIfTI-2 "ni2"
+  // when sizeof_hdr says 540): the header, then the rest as the voxels.
+  uint32_t sizeofHdr = 0;
+  if (data.size() >= 4) std::memcpy(&sizeofHdr, data.data(), 4);
+  const size_t headerBytes = sizeofHdr == 540 || __builtin_bswap32(sizeofHdr) == 540 ? 540 : 348;
+  if (data.size() >= headerBytes) {
+    writeFile(scratchFile("input.img"), data.subspan(headerBytes));
+    importNifti(scratchFile("input.hdr"), data.subspan(0, headerBytes));
   }
 }
 

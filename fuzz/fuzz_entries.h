@@ -31,8 +31,9 @@ void render(Bytes data);
 // A 6-byte prefix saying dims, type, byte order and header size, then a raw file:
 // import it and read every slab.
 void rawImport(Bytes data);
-// NIfTI-1 bytes, read as .nii and as .nii.gz (a gzip stream as given, otherwise
-// the bytes gzip-compressed here): import and read every slab.
+// NIfTI-1 or NIfTI-2 bytes, read as .nii and as .nii.gz (a gzip stream as given,
+// otherwise the bytes gzip-compressed here), and split into a .hdr/.img pair after
+// the header (348 or 540 bytes, as sizeof_hdr says): import and read every slab.
 void niftiImport(Bytes data);
 // Transfer-function text: parse, then evaluate and tabulate.
 void transferFunction(Bytes data);

@@ -14,6 +14,7 @@ add_library(octvol_lib STATIC
   build/builder.cpp
   build/pyramid.cpp
   build/export.cpp
+  build/nifti_writer.cpp
   build/file_info.cpp
   shade/gradient.cpp
   shade/lighting.cpp

@@ -20,6 +20,7 @@ add_executable(octvol_tests
   build/file_identity_test.cpp
   build/pyramid_test.cpp
   build/real_volumes_test.cpp
+  build/nifti_writer_test.cpp
   samples/generators_test.cpp
   samples/analytic_truth_test.cpp
   tools/cli_test.cpp

@@ -781,6 +781,9 @@ std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::Voxe
 BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
                               const BuildOptions& options) {
   const VolumeInfo& info = source.info();
+  // Wide input types (int32, uint32, float64) reach the builder only converted
+  // (openVolume() wraps them); their slabs would not fit buffers of `info.type`.
+  OCTVOL_CHECK(info.wide == WideType::kNone);
   validateDims(info.dims, info.type, info.description);
   options.ratios.validate();
   if (options.brickLog2 < 3 || options.brickLog2 > 7)

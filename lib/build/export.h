@@ -2,6 +2,8 @@
 #pragma once
 
 #include <functional>
+#include <glm/mat4x4.hpp>
+#include <optional>
 #include <string>
 
 #include "format/reader.h"
@@ -21,5 +23,14 @@ struct ExportOptions {
 // every brick's checksum is verified. Atomic: the output appears only when complete.
 void exportRaw(const format::OctvFile& file, const std::string& outPath,
                const ExportOptions& options);
+
+// Writes every voxel of `file` as a single-file NIfTI-1: .nii, or .nii.gz when
+// `outPath` ends in .gz (see lib/build/nifti_writer.h). The header takes the file's
+// dims, type, spacing and scaling, `affine` (index to world, RAS+; unset writes no
+// orientation) and `unit`; header and voxels in `byteOrder`. Read, checked and
+// atomic as exportRaw; a volume over 32767 voxels on an axis is refused (InputError).
+void exportNifti(const format::OctvFile& file, const std::string& outPath,
+                 const ExportOptions& options, const std::optional<glm::dmat4>& affine,
+                 SpaceUnit unit);
 
 }  // namespace octvol

@@ -1,12 +1,15 @@
-// NIfTI-1 and Analyze 7.5, read without libnifti: single files (.nii, .nii.gz) and
-// header/image pairs (x.hdr + x.img, either of them gzip-compressed).
+// NIfTI-1, NIfTI-2 and Analyze 7.5, read without libnifti: single files (.nii,
+// .nii.gz) and header/image pairs (x.hdr + x.img, either of them gzip-compressed).
 //
-// The 348-byte header is parsed here field by field (offsets from nifti1.h, which
-// keeps Analyze 7.5's layout), in either byte order. Whether a file is compressed is
-// read from its first two bytes (gzip's 1f 8b), never from its name. Plain voxels read
-// like a raw file with a header (the shared pread() reader); compressed ones are one
-// gzip stream read forward, so slabs that arrive in increasing z cost one pass, and a
-// step back rewinds and skips again.
+// The headers are parsed here field by field (offsets from nifti1.h, which keeps
+// Analyze 7.5's 348-byte layout, and nifti2.h, whose 540-byte header widens dims and
+// vox_offset to 64 bits and the real fields to doubles), in either byte order. Both
+// versions are read into one set of values (HeaderValues) that the checks and the
+// world transform work on. Whether a file is compressed is read from its first two
+// bytes (gzip's 1f 8b), never from its name. Plain voxels read like a raw file with a
+// header (the shared pread() reader); compressed ones are one gzip stream read
+// forward, so slabs that arrive in increasing z cost one pass, and a step back
+// rewinds and skips again.
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -20,6 +23,9 @@
 #include <cstring>
 #include <filesystem>
 #include <glm/common.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
 #include <optional>
 #include <vector>
 
@@ -31,16 +37,15 @@ namespace octvol {
 
 namespace {
 
-constexpr size_t kHeaderBytes = 348;  // sizeof(nifti_1_header)
-constexpr size_t kNifti2HeaderBytes = 540;
-constexpr double kMinVoxOffset = 352;  // header + the 4-byte extension flag
+constexpr size_t kHeaderBytes = 348;        // sizeof(nifti_1_header)
+constexpr size_t kNifti2HeaderBytes = 540;  // sizeof(nifti_2_header)
 // Deflate emits at least one bit per 258-byte match, so no gzip stream inflates to
 // more than ~1032 times its size; 1040 plus a little keeps a margin.
 constexpr double kMaxInflation = 1040;
 
 // ---- Header fields ----
 
-// Reads the header's fields at their nifti1.h offsets, swapping for big-endian files.
+// Reads the header's fields at their offsets, swapping for files of the other order.
 class HeaderFields {
  public:
   HeaderFields(const unsigned char* bytes, bool swap) : bytes_(bytes), swap_(swap) {}
@@ -51,12 +56,20 @@ class HeaderFields {
     return int16_t(v);
   }
   int32_t i32(size_t offset) const { return int32_t(u32(offset)); }
+  int64_t i64(size_t offset) const { return int64_t(u64(offset)); }
   float f32(size_t offset) const {
     const uint32_t v = u32(offset);
     float f;
     std::memcpy(&f, &v, 4);
     return f;
   }
+  double f64(size_t offset) const {
+    const uint64_t v = u64(offset);
+    double d;
+    std::memcpy(&d, &v, 8);
+    return d;
+  }
+  uint8_t u8(size_t offset) const { return bytes_[offset]; }
 
  private:
   uint32_t u32(size_t offset) const {
@@ -64,19 +77,48 @@ class HeaderFields {
     std::memcpy(&v, bytes_ + offset, 4);
     return swap_ ? __builtin_bswap32(v) : v;
   }
+  uint64_t u64(size_t offset) const {
+    uint64_t v;
+    std::memcpy(&v, bytes_ + offset, 8);
+    return swap_ ? __builtin_bswap64(v) : v;
+  }
   const unsigned char* bytes_;
   bool swap_;
 };
 
-// Offsets in nifti_1_header.
-constexpr size_t kSizeofHdr = 0;
-constexpr size_t kDim = 40;         // short dim[8]
-constexpr size_t kDatatype = 70;    // short
-constexpr size_t kPixdim = 76;      // float pixdim[8]
-constexpr size_t kVoxOffset = 108;  // float
-constexpr size_t kSclSlope = 112;   // float
-constexpr size_t kSclInter = 116;   // float
-constexpr size_t kMagic = 344;      // char magic[4]
+// Offsets in nifti_1_header (nifti1.h).
+namespace n1 {
+constexpr size_t kDim = 40;            // short dim[8]
+constexpr size_t kDatatype = 70;       // short
+constexpr size_t kPixdim = 76;         // float pixdim[8]; pixdim[0] is qfac
+constexpr size_t kVoxOffset = 108;     // float
+constexpr size_t kSclSlope = 112;      // float
+constexpr size_t kSclInter = 116;      // float
+constexpr size_t kXyztUnits = 123;     // char
+constexpr size_t kQformCode = 252;     // short
+constexpr size_t kSformCode = 254;     // short
+constexpr size_t kQuaternB = 256;      // float quatern_b, c, d, qoffset_x, y, z
+constexpr size_t kSrowX = 280;         // float srow_x[4], srow_y[4], srow_z[4]
+constexpr size_t kMagic = 344;         // char magic[4]
+constexpr double kMinVoxOffset = 352;  // header + the 4-byte extension flag
+}  // namespace n1
+
+// Offsets in nifti_2_header (nifti2.h).
+namespace n2 {
+constexpr size_t kMagic = 4;           // char magic[8]: "n+2\0" or "ni2\0", then \r\n\032\n
+constexpr size_t kDatatype = 12;       // int16
+constexpr size_t kDim = 16;            // int64 dim[8]
+constexpr size_t kPixdim = 104;        // double pixdim[8]
+constexpr size_t kVoxOffset = 168;     // int64
+constexpr size_t kSclSlope = 176;      // double
+constexpr size_t kSclInter = 184;      // double
+constexpr size_t kQformCode = 344;     // int32
+constexpr size_t kSformCode = 348;     // int32
+constexpr size_t kQuaternB = 352;      // double quatern_b, c, d, qoffset_x, y, z
+constexpr size_t kSrowX = 400;         // double srow_x[4], srow_y[4], srow_z[4]
+constexpr size_t kXyztUnits = 500;     // int32
+constexpr double kMinVoxOffset = 544;  // header + the 4-byte extension flag
+}  // namespace n2
 
 const char* datatypeName(int code) {
   switch (code) {
@@ -136,8 +178,76 @@ std::string magicText(const unsigned char* m) {
 
 std::string floatText(double v) {
   char text[32];
-  std::snprintf(text, sizeof text, "%g", v);
+  std::snprintf(text, sizeof text, "%.9g", v);
   return text;
+}
+
+// Which header a file starts with and in which byte order, from sizeof_hdr (348 or
+// 540, as written or byte-swapped); 0 when it is neither.
+struct HeaderVersion {
+  int version = 0;  // 1 (NIfTI-1 or Analyze 7.5) or 2
+  bool swap = false;
+  size_t bytes() const { return version == 2 ? kNifti2HeaderBytes : kHeaderBytes; }
+};
+
+HeaderVersion headerVersion(const unsigned char* h) {
+  uint32_t size;
+  std::memcpy(&size, h, 4);
+  for (const bool swap : {false, true}) {
+    const uint32_t v = swap ? __builtin_bswap32(size) : size;
+    if (v == kHeaderBytes) return {1, swap};
+    if (v == kNifti2HeaderBytes) return {2, swap};
+  }
+  return {};
+}
+
+// The fields this reader uses, from either version, in NIfTI-2's wider types.
+struct HeaderValues {
+  int64_t dim[8] = {};
+  int datatype = 0;
+  double pixdim[8] = {};
+  double voxOffset = 0;
+  double sclSlope = 0, sclInter = 0;
+  int qformCode = 0, sformCode = 0;
+  double quatern[3] = {};  // b, c, d
+  double qoffset[3] = {};
+  double srow[3][4] = {};
+  int xyztUnits = 0;
+};
+
+HeaderValues readValues(const HeaderFields& f, int version) {
+  HeaderValues v;
+  if (version == 1) {
+    for (size_t i = 0; i < 8; ++i) v.dim[i] = f.i16(n1::kDim + 2 * i);
+    v.datatype = f.i16(n1::kDatatype);
+    for (size_t i = 0; i < 8; ++i) v.pixdim[i] = f.f32(n1::kPixdim + 4 * i);
+    v.voxOffset = f.f32(n1::kVoxOffset);
+    v.sclSlope = f.f32(n1::kSclSlope);
+    v.sclInter = f.f32(n1::kSclInter);
+    v.qformCode = f.i16(n1::kQformCode);
+    v.sformCode = f.i16(n1::kSformCode);
+    for (size_t i = 0; i < 3; ++i) v.quatern[i] = f.f32(n1::kQuaternB + 4 * i);
+    for (size_t i = 0; i < 3; ++i) v.qoffset[i] = f.f32(n1::kQuaternB + 12 + 4 * i);
+    for (size_t r = 0; r < 3; ++r)
+      for (size_t c = 0; c < 4; ++c) v.srow[r][c] = f.f32(n1::kSrowX + 16 * r + 4 * c);
+    v.xyztUnits = f.u8(n1::kXyztUnits);
+  } else {
+    for (size_t i = 0; i < 8; ++i) v.dim[i] = f.i64(n2::kDim + 8 * i);
+    v.datatype = f.i16(n2::kDatatype);
+    for (size_t i = 0; i < 8; ++i) v.pixdim[i] = f.f64(n2::kPixdim + 8 * i);
+    // Exact up to 2^53; a larger offset is past the end of any file and refused so.
+    v.voxOffset = double(f.i64(n2::kVoxOffset));
+    v.sclSlope = f.f64(n2::kSclSlope);
+    v.sclInter = f.f64(n2::kSclInter);
+    v.qformCode = f.i32(n2::kQformCode);
+    v.sformCode = f.i32(n2::kSformCode);
+    for (size_t i = 0; i < 3; ++i) v.quatern[i] = f.f64(n2::kQuaternB + 8 * i);
+    for (size_t i = 0; i < 3; ++i) v.qoffset[i] = f.f64(n2::kQuaternB + 24 + 8 * i);
+    for (size_t r = 0; r < 3; ++r)
+      for (size_t c = 0; c < 4; ++c) v.srow[r][c] = f.f64(n2::kSrowX + 32 * r + 8 * c);
+    v.xyztUnits = f.i32(n2::kXyztUnits);
+  }
+  return v;
 }
 
 // What the header is: where its voxels are follows from it.
@@ -151,58 +261,152 @@ struct NiftiHeader {
   uint64_t dataBytes = 0;
 };
 
-// `pair`: the header came from an x.hdr (its voxels in x.img), not a single file.
-NiftiHeader parseHeader(const unsigned char* h, const std::string& path, bool pair,
-                        const std::optional<glm::dvec3>& spacing) {
-  NiftiHeader out;
+// ---- World transform ----
 
-  // sizeof_hdr tells the byte order: 348 read as-is or byte-swapped.
-  uint32_t sizeofHdr;
-  std::memcpy(&sizeofHdr, h + kSizeofHdr, 4);
-  bool swap;
-  if (sizeofHdr == kHeaderBytes) {
-    swap = false;
-  } else if (__builtin_bswap32(sizeofHdr) == kHeaderBytes) {
-    swap = true;
-  } else if (sizeofHdr == kNifti2HeaderBytes ||
-             __builtin_bswap32(sizeofHdr) == kNifti2HeaderBytes) {
-    throw InputError(path + " is a NIfTI-2 file, which is not supported; convert it to NIfTI-1");
+// The NIfTI world transform (nifti1.h, "3D IMAGE (VOLUME) ORIENTATION AND LOCATION IN
+// SPACE"): method 3, the sform, when sform_code > 0; else method 2, the qform, when
+// qform_code > 0; else none (method 1, the pixdim diagonal, is the format's default).
+// NIfTI's world is already RAS+ with voxel centres at integer indices, as
+// VolumeInfo::affine wants. A transform the header selects but whose fields are NaN
+// or infinite, or whose 3x3 part is singular, is refused rather than skipped: the
+// file says where it lies and that cannot be read, so building it without would
+// silently misplace it; --spacing ignores the header's geometry and builds without.
+std::string transformProblem(const glm::dmat4& m) {
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 3; ++r)
+      if (!std::isfinite(m[c][r])) return "has a NaN or infinite entry";
+  const glm::dmat3 linear(m);
+  const double scale = glm::length(linear[0]) * glm::length(linear[1]) * glm::length(linear[2]);
+  const double det = glm::determinant(linear);
+  if (!(std::abs(det) > 1e-12 * scale) || !std::isfinite(det))
+    return "maps the voxels onto a plane, a line or a point (its 3x3 part is singular)";
+  return {};
+}
+
+// The qform: the rotation from quaternion (b, c, d) with a = sqrt(1 - b^2 - c^2 - d^2),
+// then pixdim[1..3] as the voxel size, the third axis negated when qfac (pixdim[0]) is
+// negative, then the offset. As nifti1_io does, a quaternion with b^2 + c^2 + d^2 >= 1
+// is taken as a 180-degree rotation (a = 0, (b, c, d) normalised).
+glm::dmat4 qformAffine(const HeaderValues& v, const glm::dvec3& voxelSize) {
+  double b = v.quatern[0], c = v.quatern[1], d = v.quatern[2];
+  double a = 1.0 - (b * b + c * c + d * d);
+  if (a < 1e-7) {
+    const double norm = std::sqrt(b * b + c * c + d * d);
+    b /= norm, c /= norm, d /= norm;
+    a = 0;
   } else {
-    throw InputError(path + " is not a NIfTI-1 file: its header size field is " +
-                     std::to_string(sizeofHdr) + ", not 348");
+    a = std::sqrt(a);
   }
-  out.order = swap ? ByteOrder::kBig : ByteOrder::kLittle;
-  const HeaderFields f(h, swap);
+  // nifti1.h's R is the rotation matrix of the unit quaternion (a, b, c, d).
+  const glm::dmat3 rotation = glm::mat3_cast(glm::dquat(a, b, c, d));
+  const double qfac = v.pixdim[0] < 0 ? -1.0 : 1.0;
+  glm::dmat4 m(1.0);
+  m[0] = glm::dvec4(rotation[0] * voxelSize.x, 0);
+  m[1] = glm::dvec4(rotation[1] * voxelSize.y, 0);
+  m[2] = glm::dvec4(rotation[2] * (voxelSize.z * qfac), 0);
+  m[3] = glm::dvec4(v.qoffset[0], v.qoffset[1], v.qoffset[2], 1);
+  return m;
+}
 
-  const unsigned char* magic = h + kMagic;
+void fillWorld(const HeaderValues& v, const std::string& path, VolumeInfo& info) {
+  // xyzt_units: the low 3 bits are the space unit; 4..7 are not defined.
+  switch (v.xyztUnits & 7) {
+    case 1:
+      info.spaceUnit = SpaceUnit::kMetre;
+      break;
+    case 2:
+      info.spaceUnit = SpaceUnit::kMillimetre;
+      break;
+    case 3:
+      info.spaceUnit = SpaceUnit::kMicrometre;
+      break;
+    default:
+      info.spaceUnit = SpaceUnit::kUnknown;
+  }
+
+  glm::dmat4 m(1.0);
+  std::string what;
+  if (v.sformCode > 0) {
+    // srow_x, srow_y, srow_z are the rows of the transform.
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) m[c][r] = v.srow[r][c];
+    info.affineSource = "sform";
+    what = "sform_code is " + std::to_string(v.sformCode) + " but srow_x/y/z";
+  } else if (v.qformCode > 0) {
+    for (int i = 0; i < 3; ++i)
+      if (!std::isfinite(v.quatern[i]) || !std::isfinite(v.qoffset[i]))
+        throw InputError(path + ": qform_code is " + std::to_string(v.qformCode) +
+                         " but quatern_b/c/d or qoffset_x/y/z is NaN or infinite; the header "
+                         "is damaged (pass --spacing to build without its orientation)");
+    m = qformAffine(v, info.spacing);
+    info.affineSource = "qform";
+    what = "qform_code is " + std::to_string(v.qformCode) + " but the quaternion and pixdim";
+  } else {
+    return;
+  }
+  if (const std::string why = transformProblem(m); !why.empty())
+    throw InputError(path + ": " + what + " give a transform that " + why +
+                     "; the header is damaged (pass --spacing to build without its "
+                     "orientation)");
+  info.affine = m;
+}
+
+// ---- Parsing ----
+
+// `pair`: the header came from an x.hdr (its voxels in x.img), not a single file.
+// `h` holds ver.bytes() bytes.
+NiftiHeader parseHeader(const unsigned char* h, const HeaderVersion& ver, const std::string& path,
+                        bool pair, const std::optional<glm::dvec3>& spacing) {
+  NiftiHeader out;
+  out.order = ver.swap ? ByteOrder::kBig : ByteOrder::kLittle;
+  const HeaderFields f(h, ver.swap);
+  const std::string name = ver.version == 2 ? "NIfTI-2" : "NIfTI-1";
+
+  const unsigned char* magic = h + (ver.version == 2 ? n2::kMagic : n1::kMagic);
+  const char* singleMagic = ver.version == 2 ? "n+2" : "n+1";
+  const char* pairMagic = ver.version == 2 ? "ni2" : "ni1";
   const std::string fileName = std::filesystem::path(path).filename().string();
-  if (std::memcmp(magic, "n+1\0", 4) == 0) {
+  if (std::memcmp(magic, singleMagic, 4) == 0) {
     if (pair)
-      throw InputError(path +
-                       " is a single-file NIfTI-1 (magic \"n+1\"), not the header of a "
-                       ".hdr/.img pair; give it as the input itself, renamed to .nii");
+      throw InputError(path + " is a single-file " + name + " (magic \"" + singleMagic +
+                       "\"), not the header of a .hdr/.img pair; give it as the input itself, "
+                       "renamed to .nii");
     out.kind = HeaderKind::kSingle;
-    out.info.format = "NIfTI-1";
-  } else if (std::memcmp(magic, "ni1\0", 4) == 0) {
+    out.info.format = name;
+  } else if (std::memcmp(magic, pairMagic, 4) == 0) {
     if (!pair)
-      throw InputError(path +
-                       " is the header of a NIfTI-1 .hdr/.img pair (magic \"ni1\"), its voxels "
-                       "in a separate file; name it x.hdr next to its voxels x.img and give "
-                       "either as the input");
+      throw InputError(path + " is the header of a " + name + " .hdr/.img pair (magic \"" +
+                       pairMagic +
+                       "\"), its voxels in a separate file; name it x.hdr next to its voxels "
+                       "x.img and give either as the input");
     out.kind = HeaderKind::kPair;
-    out.info.format = "NIfTI-1 pair";
-  } else if (pair) {
+    out.info.format = name + " pair";
+  } else if (pair && ver.version == 1) {
     out.kind = HeaderKind::kAnalyze;  // Analyze 7.5 has no magic
     out.info.format = "Analyze 7.5";
+  } else if (ver.version == 2) {
+    throw InputError(path + " has a NIfTI-2 header size (540) but its magic is \"" +
+                     magicText(magic) + "\", not \"n+2\" (single file) or \"ni2\" (.hdr/.img " +
+                     "pair); the header is damaged or not NIfTI");
   } else {
     throw InputError(path + " is not a single-file NIfTI-1 volume: its magic is \"" +
                      magicText(magic) +
                      "\", not \"n+1\"; an Analyze 7.5 header must be named x.hdr, next to its "
                      "voxels x.img");
   }
+  // NIfTI-2's magic goes on with \r\n\032\n, which a transfer in text mode changes;
+  // all zeros (some writers leave them) is accepted, as nibabel does.
+  if (ver.version == 2) {
+    static const unsigned char kEol[4] = {'\r', '\n', 0x1a, '\n'};
+    static const unsigned char kZeros[4] = {0, 0, 0, 0};
+    if (std::memcmp(magic + 4, kEol, 4) != 0 && std::memcmp(magic + 4, kZeros, 4) != 0)
+      throw InputError(path + ": the NIfTI-2 magic's check bytes are \"" + magicText(magic + 4) +
+                       "\", not \"\\r\\n\\x1a\\n\": the file was altered by a text-mode "
+                       "transfer (line endings converted); copy it again in binary mode");
+  }
 
-  const int code = f.i16(kDatatype);
-  switch (code) {
+  const HeaderValues v = readValues(f, ver.version);
+  switch (v.datatype) {
     case 2:
       out.info.type = VoxelType::kUInt8;
       break;
@@ -215,65 +419,87 @@ NiftiHeader parseHeader(const unsigned char* h, const std::string& path, bool pa
     case 512:
       out.info.type = VoxelType::kUInt16;
       break;
+    // Types the format does not store: delivered as they are, for openVolume() to
+    // convert (see WideType); `type` stays at its default until then.
+    case 8:
+      out.info.wide = WideType::kInt32;
+      break;
+    case 768:
+      out.info.wide = WideType::kUInt32;
+      break;
+    case 64:
+      out.info.wide = WideType::kFloat64;
+      break;
     default: {
-      const char* name = datatypeName(code);
-      throw InputError(path + ": NIfTI datatype " + std::to_string(code) +
-                       (name ? std::string(" (") + name + ")" : std::string(" (unknown)")) +
+      const char* typeName = datatypeName(v.datatype);
+      throw InputError(path + ": NIfTI datatype " + std::to_string(v.datatype) +
+                       (typeName ? std::string(" (") + typeName + ")" : std::string(" (unknown)")) +
                        " is not supported; the supported ones are 2 (uint8), 4 (int16), "
-                       "16 (float32) and 512 (uint16); convert the volume to one of them");
+                       "8 (int32), 16 (float32), 64 (float64), 512 (uint16) and 768 (uint32); "
+                       "convert the volume to one of them");
     }
   }
 
   // A 3D volume, possibly written as 4D/5D with single time points and components.
-  const int rank = f.i16(kDim);
+  const int64_t rank = v.dim[0];
   if (rank < 3 || rank > 7)
     throw InputError(path + ": dim[0] is " + std::to_string(rank) +
                      "; a volume needs 3 dimensions (or more with the extra ones of size 1)");
   for (int i = 1; i <= rank; ++i) {
-    const int d = f.i16(kDim + 2 * size_t(i));
+    const int64_t d = v.dim[i];
     if (i <= 3 && d < 1)
       throw InputError(path + ": dim[" + std::to_string(i) + "] is " + std::to_string(d) +
                        "; every axis needs at least one voxel");
+    if (i <= 3 && d > int64_t(UINT32_MAX))
+      throw InputError(path + ": dim[" + std::to_string(i) + "] is " + std::to_string(d) +
+                       ", beyond the format's limit of 2^31 voxels per axis");
     if (i > 3 && d != 1)
       throw InputError(path + ": dim[" + std::to_string(i) + "] is " + std::to_string(d) +
                        "; only 3D volumes are supported (extract one volume, e.g. with fslroi)");
   }
-  out.info.dims =
-      glm::u32vec3(uint32_t(f.i16(kDim + 2)), uint32_t(f.i16(kDim + 4)), uint32_t(f.i16(kDim + 6)));
+  out.info.dims = glm::u32vec3(uint32_t(v.dim[1]), uint32_t(v.dim[2]), uint32_t(v.dim[3]));
   validateDims(out.info.dims, out.info.type, path);
-  out.dataBytes = out.info.voxelCount() * format::voxelBytes(out.info.type);
+  if (__builtin_mul_overflow(out.info.voxelCount(), uint64_t(out.info.sampleBytes()),
+                             &out.dataBytes))
+    throw InputError(path + ": its dims come to more than 2^64 bytes of voxels; check dim[1..3]");
 
   // Single files need room for the header and extension flag; a pair's .img starts
   // with voxels (vox_offset 0) unless the header says otherwise.
-  const float voxOffset = f.f32(kVoxOffset);
-  const double minOffset = out.kind == HeaderKind::kSingle ? kMinVoxOffset : 0;
-  if (!(voxOffset >= minOffset) || !std::isfinite(voxOffset) || voxOffset != std::floor(voxOffset))
-    throw InputError(path + ": vox_offset is " + floatText(voxOffset) + "; " +
-                     (out.kind == HeaderKind::kSingle
-                          ? "a single-file NIfTI-1 needs a whole number of at least 352"
-                          : "the offset of the voxels in the .img must be a whole number >= 0"));
-  out.voxOffset = voxOffset;
+  const double minOffset = out.kind != HeaderKind::kSingle ? 0
+                           : ver.version == 2              ? n2::kMinVoxOffset
+                                                           : n1::kMinVoxOffset;
+  if (!(v.voxOffset >= minOffset) || !std::isfinite(v.voxOffset) ||
+      v.voxOffset != std::floor(v.voxOffset))
+    throw InputError(
+        path + ": vox_offset is " + floatText(v.voxOffset) + "; " +
+        (out.kind == HeaderKind::kSingle
+             ? "a single-file " + name + " needs a whole number of at least " + floatText(minOffset)
+             : std::string("the offset of the voxels in the .img must be a whole "
+                           "number >= 0")));
+  out.voxOffset = v.voxOffset;
 
   if (spacing) {
-    out.info.spacing = *spacing;  // the user's, checked by openVolume
+    // The user's spacing, checked by openVolume. It replaces the header's geometry
+    // whole: a sform or qform states the voxel size too, so keeping it would give
+    // a world that disagrees with the spacing asked for; the affine stays unset.
+    out.info.spacing = *spacing;
   } else {
     // A negative pixdim is a flipped axis; its size is the spacing. Zero, NaN, Inf or
     // an absurd size is refused here, where --spacing can fix it, rather than turned
     // into 1 or left for the renderer to trip over.
-    const glm::dvec3 pixdim(f.f32(kPixdim + 4), f.f32(kPixdim + 8), f.f32(kPixdim + 12));
+    const glm::dvec3 pixdim(v.pixdim[1], v.pixdim[2], v.pixdim[3]);
     out.info.spacing = glm::abs(pixdim);
     if (const std::string why = spacingProblem(out.info.spacing, out.info.dims); !why.empty())
       throw InputError(path + ": pixdim[1..3] (" + floatText(pixdim.x) + ", " +
                        floatText(pixdim.y) + ", " + floatText(pixdim.z) + ") cannot be the voxel " +
                        "spacing: " + why + "; pass --spacing X,Y,Z with the real spacing");
+    if (out.kind != HeaderKind::kAnalyze) fillWorld(v, path, out.info);
   }
 
   // A zero or NaN slope means "no scaling" (nifti1.h), which takes the intercept too.
-  const float slope = f.f32(kSclSlope);
-  const float inter = f.f32(kSclInter);
-  if (std::isfinite(slope) && slope != 0) {
-    out.info.sclSlope = slope;
-    out.info.sclInter = std::isfinite(inter) ? double(inter) : 0.0;
+  if (std::isfinite(v.sclSlope) && v.sclSlope != 0) {
+    out.info.sclSlope = v.sclSlope;
+    out.info.sclInter = std::isfinite(v.sclInter) ? v.sclInter : 0.0;
   }
 
   out.info.description = out.info.format + " " + fileName;
@@ -372,9 +598,11 @@ std::string sizeText(const InputFile& f) {
 // allocated: a damaged header claiming huge dims is a truncated file, not "out of
 // memory". Returns vox_offset as a byte offset.
 uint64_t checkImageSize(const InputFile& image, const NiftiHeader& hdr) {
-  const std::string dims = std::to_string(hdr.info.dims.x) + "x" + std::to_string(hdr.info.dims.y) +
-                           "x" + std::to_string(hdr.info.dims.z) + " " +
-                           format::voxelTypeName(hdr.info.type);
+  const std::string dims =
+      std::to_string(hdr.info.dims.x) + "x" + std::to_string(hdr.info.dims.y) + "x" +
+      std::to_string(hdr.info.dims.z) + " " +
+      (hdr.info.wide != WideType::kNone ? wideTypeName(hdr.info.wide)
+                                        : format::voxelTypeName(hdr.info.type));
   if (hdr.voxOffset > image.maxBytes())
     throw InputError(image.path + ": vox_offset " + floatText(hdr.voxOffset) +
                      " points past the end of the file (" + sizeText(image) +
@@ -435,7 +663,7 @@ class GzSource final : public VolumeSource {
     if (position_ < start + bytes) throwTruncated(start + bytes);
     if (z0 + nz == hdr_.info.dims.z && !endChecked_) checkEnd();
     volume_detail::toHostOrder(dst, uint64_t(nz) * hdr_.info.dims.x * hdr_.info.dims.y,
-                               hdr_.info.type, hdr_.order);
+                               hdr_.info.sampleBytes(), hdr_.order);
   }
 
  private:
@@ -503,7 +731,7 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
   if (givenImage && !std::filesystem::exists(headerPath)) {
     InputFile image(path);  // a missing x.img itself is reported first
     throw InputError(path +
-                     " is the voxels of an Analyze 7.5 / NIfTI-1 .hdr/.img pair, but its "
+                     " is the voxels of an Analyze 7.5 / NIfTI .hdr/.img pair, but its "
                      "header " +
                      headerPath +
                      " is missing; put it beside the .img (or, if this is a headerless raw "
@@ -511,19 +739,39 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
   }
   const InputFile header(headerPath);
 
-  unsigned char bytes[kHeaderBytes];
+  // Up to a NIfTI-2 header's size; sizeof_hdr then says how much of it is header.
+  unsigned char bytes[kNifti2HeaderBytes];
   GzHandle gz;
   uint64_t got = 0;
-  if (header.gzip) {
-    gz = openGz(headerPath);
-    got = gzReadFully(gz.get(), bytes, kHeaderBytes, headerPath);
-  } else {
-    got = header.preadFully(bytes, kHeaderBytes, 0);
+  auto readHeader = [&](size_t want) {
+    if (header.gzip) {
+      if (!gz) gz = openGz(headerPath);
+      got += gzReadFully(gz.get(), bytes + got, want - got, headerPath);
+    } else {
+      got = header.preadFully(bytes, want, 0);
+    }
+  };
+  readHeader(kHeaderBytes);
+  HeaderVersion ver = got >= 4 ? headerVersion(bytes) : HeaderVersion{};
+  if (ver.version == 0) {
+    if (got < kHeaderBytes)
+      throw InputError(headerPath + (header.gzip ? " is truncated: it inflates to " : " has ") +
+                       std::to_string(got) +
+                       " bytes, too short for a NIfTI-1 header (348 bytes) or a NIfTI-2 one "
+                       "(540 bytes)");
+    uint32_t sizeofHdr;
+    std::memcpy(&sizeofHdr, bytes, 4);
+    throw InputError(headerPath + " is not a NIfTI file: its header size field is " +
+                     std::to_string(sizeofHdr) + ", not 348 (NIfTI-1, Analyze 7.5) or 540 " +
+                     "(NIfTI-2), in either byte order");
   }
-  if (got < kHeaderBytes)
+  if (ver.version == 2 && got == kHeaderBytes) readHeader(kNifti2HeaderBytes);
+  if (got < ver.bytes())
     throw InputError(headerPath + (header.gzip ? " is truncated: it inflates to " : " has ") +
-                     std::to_string(got) + " bytes, too short for a NIfTI-1 header (348 bytes)");
-  const NiftiHeader hdr = parseHeader(bytes, headerPath, pair, spacing);
+                     std::to_string(got) + " bytes, too short for a " +
+                     (ver.version == 2 ? "NIfTI-2 header (540" : "NIfTI-1 header (348") +
+                     " bytes)");
+  const NiftiHeader hdr = parseHeader(bytes, ver, headerPath, pair, spacing);
 
   if (!pair) {
     const uint64_t offset = checkImageSize(header, hdr);

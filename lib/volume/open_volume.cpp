@@ -76,8 +76,9 @@ bool hasPairHeader(const std::string& path) {
   return endsWith(withoutGz(path), ".img") && isFile(volume_detail::pairPartner(path, false));
 }
 
-// True when the file (plain or gzip-compressed) starts with a single-file NIfTI-1
-// header: sizeof_hdr 348 in either byte order and the magic "n+1".
+// True when the file (plain or gzip-compressed) starts with a single-file NIfTI
+// header: sizeof_hdr 348 in either byte order and the magic "n+1" (NIfTI-1), or
+// sizeof_hdr 540 and the magic "n+2" (NIfTI-2).
 bool looksLikeNifti(const std::string& path, bool& gzip) {
   gzip = false;
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -87,13 +88,16 @@ bool looksLikeNifti(const std::string& path, bool& gzip) {
   ::close(fd);
   gzFile gz = gzopen(path.c_str(), "rb");  // reads a plain file as it is
   if (!gz) return false;
-  unsigned char h[348];
+  unsigned char h[540];
   const int got = gzread(gz, h, sizeof h);
   gzclose(gz);
-  if (got != int(sizeof h)) return false;
+  if (got < 348) return false;
   uint32_t size;
   std::memcpy(&size, h, 4);
-  return (size == 348 || __builtin_bswap32(size) == 348) && std::memcmp(h + 344, "n+1\0", 4) == 0;
+  if (size == 348 || __builtin_bswap32(size) == 348) return std::memcmp(h + 344, "n+1\0", 4) == 0;
+  if (size == 540 || __builtin_bswap32(size) == 540)
+    return got == int(sizeof h) && std::memcmp(h + 4, "n+2\0", 4) == 0;
+  return false;
 }
 
 // A flag that describes raw input, given with an input that describes itself, is
@@ -199,7 +203,7 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
       throw IoError("cannot open " + spec + ": " + std::strerror(errno) + "; check the path");
     if (gzip)
       throw InputError(spec +
-                       " is gzip-compressed but holds no NIfTI-1 header; raw volumes are read "
+                       " is gzip-compressed but holds no NIfTI header; raw volumes are read "
                        "uncompressed: gunzip it and pass --dims and --type");
     throw InputError(spec +
                      " is not NIfTI (.nii, .nii.gz, .hdr/.img) or HDF5 (file.h5:/dataset); to "

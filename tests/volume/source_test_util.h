@@ -15,7 +15,7 @@ namespace octvol::test {
 // Reads the whole volume in slabs of `slab` slices (the last one may be shorter).
 inline std::vector<uint8_t> readAll(VolumeSource& src, uint32_t slab) {
   const VolumeInfo& info = src.info();
-  std::vector<uint8_t> out(info.voxelCount() * format::voxelBytes(info.type));
+  std::vector<uint8_t> out(info.voxelCount() * info.sampleBytes());
   for (uint32_t z = 0; z < info.dims.z; z += slab) {
     const uint32_t nz = std::min(slab, info.dims.z - z);
     src.readSlab(z, nz, out.data() + z * info.sliceBytes());
