@@ -329,34 +329,41 @@ bool haveNibabel() { return test::run("/usr/bin/python3 -c 'import nibabel'").ex
 // affine it picks (sform), the qform alone, zooms, scaling and units.
 constexpr const char* kCheckScript = R"(
 import sys, numpy as np, nibabel as nib
-path, raw, dtype, nx, ny, nz = sys.argv[1:7]
-want = np.array([float(v) for v in sys.argv[7:23]]).reshape(4, 4)
-qform_code = int(sys.argv[23])
-img = nib.load(path)
-h = img.header
-data = np.asanyarray(img.dataobj.get_unscaled())
-ref = np.fromfile(raw, dtype=np.dtype(dtype).newbyteorder('<'))
-ref = ref.reshape(int(nz), int(ny), int(nx)).transpose(2, 1, 0)
-problems = []
-if data.shape != ref.shape: problems.append('shape %s' % (data.shape,))
-elif not np.array_equal(data, ref): problems.append('voxels differ')
-if not np.allclose(img.affine, want, atol=1e-4): problems.append('affine\n%s' % img.affine)
-if int(h['sform_code']) != 2: problems.append('sform_code %d' % h['sform_code'])
-if int(h['qform_code']) != qform_code: problems.append('qform_code %d' % h['qform_code'])
-if qform_code and not np.allclose(h.get_qform(), want, atol=1e-4):
-    problems.append('qform\n%s' % h.get_qform())
-if h.get_xyzt_units()[0] != 'mm': problems.append('units %s' % (h.get_xyzt_units(),))
-slope, inter = img.dataobj.slope, img.dataobj.inter  # nibabel moves them off the header
-if (slope, inter) != (0.5, -3.0): problems.append('scaling %s %s' % (slope, inter))
-print('\n'.join(problems) or 'ok')
-sys.exit(1 if problems else 0)
+failed = False
+for line in open(sys.argv[1]):
+    args = line.split()
+    path, raw, dtype, nx, ny, nz = args[0:6]
+    want = np.array([float(v) for v in args[6:22]]).reshape(4, 4)
+    qform_code = int(args[22])
+    img = nib.load(path)
+    h = img.header
+    data = np.asanyarray(img.dataobj.get_unscaled())
+    ref = np.fromfile(raw, dtype=np.dtype(dtype).newbyteorder('<'))
+    ref = ref.reshape(int(nz), int(ny), int(nx)).transpose(2, 1, 0)
+    problems = []
+    if data.shape != ref.shape: problems.append('shape %s' % (data.shape,))
+    elif not np.array_equal(data, ref): problems.append('voxels differ')
+    if not np.allclose(img.affine, want, atol=1e-4): problems.append('affine\n%s' % img.affine)
+    if int(h['sform_code']) != 2: problems.append('sform_code %d' % h['sform_code'])
+    if int(h['qform_code']) != qform_code: problems.append('qform_code %d' % h['qform_code'])
+    if qform_code and not np.allclose(h.get_qform(), want, atol=1e-4):
+        problems.append('qform\n%s' % h.get_qform())
+    if h.get_xyzt_units()[0] != 'mm': problems.append('units %s' % (h.get_xyzt_units(),))
+    # nibabel moves the scaling from the header to the array proxy.
+    if (img.dataobj.slope, img.dataobj.inter) != (0.5, -3.0):
+        problems.append('scaling %s %s' % (img.dataobj.slope, img.dataobj.inter))
+    for p in problems: print('%s: %s' % (path, p))
+    failed = failed or bool(problems)
+print('failed' if failed else 'ok')
+sys.exit(1 if failed else 0)
 )";
 
 TEST(NiftiWriter, NibabelReadsTheSameVoxelsAndAffine) {
   if (!haveNibabel()) GTEST_SKIP() << "nibabel is not installed for /usr/bin/python3";
   test::TempDir dir;
-  const std::string script = dir.file("check.py");
-  { std::ofstream(script) << kCheckScript; }
+  const std::string script = dir.file("check.py"), manifest = dir.file("files.txt");
+  std::ofstream(script) << kCheckScript;
+  std::ofstream list(manifest);
   const glm::u32vec3 dims{6, 4, 5};
   const glm::dvec3 spacing(0.5, 1.25, 2);
   glm::dmat4 shear = glm::scale(glm::dmat4(1.0), spacing);
@@ -365,15 +372,16 @@ TEST(NiftiWriter, NibabelReadsTheSameVoxelsAndAffine) {
       {obliqueAffine(spacing, false), 2}, {obliqueAffine(spacing, true), 2}, {shear, 0}};
   const char* dtypes[] = {"u1", "u2", "i2", "f4"};
   uint64_t seed = 50;
+  int n = 0;
+  // Every combination written first, then one Python run checks them all.
   for (int t = 0; t < 4; ++t) {
     for (const auto& [affine, qformCode] : affines) {
       for (ByteOrder order : {ByteOrder::kLittle, ByteOrder::kBig}) {
-        for (const char* name : {"n.nii", "n.nii.gz"}) {
-          SCOPED_TRACE(std::string(dtypes[t]) + " " + name +
-                       (order == ByteOrder::kBig ? " big" : " little") + " qform " +
-                       std::to_string(qformCode));
+        for (const char* ext : {".nii", ".nii.gz"}) {
+          const std::string name = dir.file("n" + std::to_string(++n) + ext);
+          const std::string raw = dir.file("n" + std::to_string(n) + ".raw");
           const std::vector<uint8_t> voxels = voxelsFor(dims, kTypes[t], ++seed);
-          test::writeFile(dir.file("ref.raw"), voxels);
+          test::writeFile(raw, voxels);
           NiftiWriteHeader h;
           h.dims = dims;
           h.type = kTypes[t];
@@ -384,25 +392,24 @@ TEST(NiftiWriter, NibabelReadsTheSameVoxelsAndAffine) {
           h.affine = affine;
           NiftiWriteOptions options;
           options.byteOrder = order;
-          options.overwrite = true;
-          writeFrom(dir.file(name), h, voxels, options);
-          std::string command = "/usr/bin/python3 " + script + " " + dir.file(name) + " " +
-                                dir.file("ref.raw") + " " + dtypes[t] + " " +
-                                std::to_string(dims.x) + " " + std::to_string(dims.y) + " " +
-                                std::to_string(dims.z);
+          writeFrom(name, h, voxels, options);
+          list << name << " " << raw << " " << dtypes[t] << " " << dims.x << " " << dims.y << " "
+               << dims.z;
           for (int r = 0; r < 4; ++r)
             for (int c = 0; c < 4; ++c) {
               char v[40];
               std::snprintf(v, sizeof v, " %.17g", affine[c][r]);
-              command += v;
+              list << v;
             }
-          command += " " + std::to_string(qformCode);
-          const test::RunResult r = test::run(command);
-          EXPECT_EQ(r.exitCode, 0) << r.out;
+          list << " " << qformCode << "\n";
         }
       }
     }
   }
+  list.close();
+  const test::RunResult r = test::run("/usr/bin/python3 " + script + " " + manifest);
+  EXPECT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_TRUE(contains(r.out, "ok")) << r.out;
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 
 #include "format/error.h"
@@ -925,6 +926,91 @@ TEST(NiftiSource, DamagedSelectedTransformIsRefusedNamingIt) {
   writeVolume(path, h, false);
   msg = messageOf<InputError>([&] { openNiftiVolume(path); });
   EXPECT_TRUE(contains(msg, "qform_code is 1")) << msg;
+}
+
+// ---- Files nibabel writes ----
+
+// Writes NIfTI-2 and NIfTI-1 files of the wide types, in both byte orders, with a
+// sform or only a qform, and for each its voxels (x fastest, little-endian) and the
+// affine nibabel reads from it.
+constexpr const char* kNibabelWriter = R"(
+import sys, numpy as np, nibabel as nib
+out = sys.argv[1]
+oblique = np.array([[0.9, -0.3, 0.1, -40.5], [0.3, 0.9, 0.2, 12.0], [-0.1, -0.2, 1.95, 3.25],
+                    [0, 0, 0, 1]])
+rot = nib.eulerangles.euler2mat(0.3, -0.2, 0.1)
+qonly = np.eye(4)
+qonly[:3, :3] = rot @ np.diag([1.5, 0.75, -2.0])  # a flip: qfac -1
+qonly[:3, 3] = [10, -20, 30]
+cases = [('a.nii', nib.Nifti2Image, nib.Nifti2Header, np.int32, '<', oblique, True),
+         ('b.nii.gz', nib.Nifti2Image, nib.Nifti2Header, np.float64, '>', qonly, False),
+         ('c.nii', nib.Nifti2Image, nib.Nifti2Header, np.uint32, '>', oblique, True),
+         ('d.nii.gz', nib.Nifti1Image, nib.Nifti1Header, np.uint32, '>', qonly, False),
+         ('e.nii', nib.Nifti1Image, nib.Nifti1Header, np.uint16, '<', qonly, False),
+         ('f.img', nib.Nifti2Pair, nib.Nifti2Header, np.int16, '>', oblique, True)]
+rng = np.random.default_rng(5)
+for name, image, header, dtype, order, affine, sform in cases:
+    shape = (5, 4, 3)
+    if np.issubdtype(dtype, np.integer):
+        info = np.iinfo(dtype)
+        data = rng.integers(info.min, info.max, size=shape, dtype=dtype, endpoint=True)
+    else:
+        data = rng.normal(size=shape) * 1e5
+    img = image(data, None, header=header(endianness=order))
+    img.set_data_dtype(dtype)  # else the header's (float32) is taken
+    img.set_qform(affine, code=1)
+    img.set_sform(affine if sform else None, code=2 if sform else 0)
+    img.header.set_xyzt_units('mm')
+    nib.save(img, out + '/' + name)
+    back = nib.load(out + '/' + name)
+    np.ascontiguousarray(data.transpose(2, 1, 0)).astype(np.dtype(dtype).newbyteorder('<')).tofile(
+        out + '/' + name + '.raw')
+    np.savetxt(out + '/' + name + '.affine', back.affine)
+    print(name, back.header['sform_code'], back.header['qform_code'])
+)";
+
+TEST(NiftiSource, ReadsWhatNibabelWritesWithItsAffine) {
+  if (test::run("/usr/bin/python3 -c 'import nibabel'").exitCode != 0)
+    GTEST_SKIP() << "nibabel is not installed for /usr/bin/python3";
+  test::TempDir dir;
+  { std::ofstream(dir.file("write.py")) << kNibabelWriter; }
+  const test::RunResult r =
+      test::run("/usr/bin/python3 " + dir.file("write.py") + " " + dir.path().string());
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  struct Case {
+    const char* name;
+    const char* format;
+    WideType wide;
+    VoxelType type;
+    const char* source;
+  };
+  const Case cases[] = {{"a.nii", "NIfTI-2", WideType::kInt32, VoxelType::kUInt8, "sform"},
+                        {"b.nii.gz", "NIfTI-2", WideType::kFloat64, VoxelType::kUInt8, "qform"},
+                        {"c.nii", "NIfTI-2", WideType::kUInt32, VoxelType::kUInt8, "sform"},
+                        {"d.nii.gz", "NIfTI-1", WideType::kUInt32, VoxelType::kUInt8, "qform"},
+                        {"e.nii", "NIfTI-1", WideType::kNone, VoxelType::kUInt16, "qform"},
+                        {"f.img", "NIfTI-2 pair", WideType::kNone, VoxelType::kInt16, "sform"}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    auto src = openVolume(dir.file(c.name), nullptr);
+    const VolumeInfo& info = src->info();
+    EXPECT_EQ(info.format, c.format);
+    EXPECT_EQ(info.wide, c.wide);
+    if (c.wide == WideType::kNone) {
+      EXPECT_EQ(info.type, c.type);
+    }
+    EXPECT_EQ(info.dims, glm::u32vec3(5, 4, 3));
+    EXPECT_EQ(info.spaceUnit, SpaceUnit::kMillimetre);
+    EXPECT_EQ(info.affineSource, c.source);
+    std::ifstream affineText(dir.file(std::string(c.name) + ".affine"));
+    glm::dmat4 want(1.0);
+    for (int row = 0; row < 4; ++row)
+      for (int col = 0; col < 4; ++col) affineText >> want[col][row];
+    ASSERT_TRUE(affineText) << "no affine from nibabel";
+    ASSERT_TRUE(info.affine.has_value());
+    expectNear(*info.affine, want, 1e-5);
+    EXPECT_EQ(readAll(*src, 2), test::readFile(dir.file(std::string(c.name) + ".raw")));
+  }
 }
 
 TEST(NiftiSource, ReadsCh2Template) {
