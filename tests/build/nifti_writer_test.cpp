@@ -378,8 +378,10 @@ TEST(NiftiWriter, NibabelReadsTheSameVoxelsAndAffine) {
     for (const auto& [affine, qformCode] : affines) {
       for (ByteOrder order : {ByteOrder::kLittle, ByteOrder::kBig}) {
         for (const char* ext : {".nii", ".nii.gz"}) {
-          const std::string name = dir.file("n" + std::to_string(++n) + ext);
-          const std::string raw = dir.file("n" + std::to_string(n) + ".raw");
+          char stem[16];
+          std::snprintf(stem, sizeof stem, "n%d", ++n);
+          const std::string name = dir.file(stem + std::string(ext));
+          const std::string raw = dir.file(stem + std::string(".raw"));
           const std::vector<uint8_t> voxels = voxelsFor(dims, kTypes[t], ++seed);
           test::writeFile(raw, voxels);
           NiftiWriteHeader h;
