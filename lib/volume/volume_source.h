@@ -116,11 +116,14 @@ constexpr double kMinSpacing = 1e-9;
 constexpr double kMaxSpacing = 1e9;
 
 std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawParams& params);
-// NIfTI-1 and Analyze 7.5: a single file (magic "n+1"), or a header x.hdr with its
-// voxels in x.img (magic "ni1", or none for Analyze); each file plain or gzip-compressed,
-// told apart by its first bytes, not by its name. Dims, type, spacing and scaling come
-// from the header; `spacing`, when given, replaces the header's (which is then not
-// checked).
+// NIfTI-1, NIfTI-2 and Analyze 7.5: a single file (magic "n+1" / "n+2"), or a header
+// x.hdr with its voxels in x.img (magic "ni1" / "ni2", or none for Analyze); each file
+// plain or gzip-compressed, told apart by its first bytes, not by its name. Dims, type
+// (int32, uint32 and float64 through `wide`), spacing, scaling, space unit and the
+// world transform (sform, else qform; none for Analyze) come from the header; a
+// selected transform with NaN/Inf or a singular 3x3 part is refused. `spacing`, when
+// given, replaces the header's geometry: spacing (then not checked) and transform
+// (the affine stays unset).
 std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
                                               const std::optional<glm::dvec3>& spacing = {});
 // A 3D dataset in an HDF5 file, stored (z, y, x) with x fastest. A virtual dataset
