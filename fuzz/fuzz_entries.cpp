@@ -302,7 +302,7 @@ std::vector<uint8_t> gzipped(Bytes data) {
   return out;
 }
 
-// Each path is tried even when the other is rejected.
+// Each path is tried even when the other is rejected. (NRRD files go through it too.)
 void importNifti(const std::string& path, Bytes file) {
   writeFile(path, file);
   expectOurErrors([&] {
@@ -327,6 +327,17 @@ void runNiftiImport(Bytes data) {
     writeFile(scratchFile("input.img"), data.subspan(348));
     importNifti(scratchFile("input.hdr"), data.subspan(0, 348));
   }
+}
+
+void runNrrdImport(Bytes data) {
+  importNifti(scratchFile("input.nrrd"), data);
+  static constexpr uint8_t kBlankLine[] = {'\n', '\n'};
+  const auto end =
+      std::search(data.begin(), data.end(), std::begin(kBlankLine), std::end(kBlankLine));
+  if (end == data.end()) return;
+  const auto split = size_t(end - data.begin()) + 2;
+  writeFile(scratchFile("input.data"), data.subspan(split));
+  importNifti(scratchFile("input.nhdr"), data.subspan(0, split));
 }
 
 // ---- Transfer functions ----
@@ -361,17 +372,21 @@ void rawImport(Bytes data) {
 void niftiImport(Bytes data) {
   expectOurErrors([&] { runNiftiImport(data); });
 }
+void nrrdImport(Bytes data) {
+  expectOurErrors([&] { runNrrdImport(data); });
+}
 void transferFunction(Bytes data) {
   expectOurErrors([&] { runTransferFunction(data); });
 }
 
 namespace {
-constexpr std::array<Entry, 6> kEntries = {{
+constexpr std::array<Entry, 7> kEntries = {{
     {"fuzz_octv_open", octvOpen},
     {"fuzz_block_extract", blockExtract},
     {"fuzz_render", render},
     {"fuzz_raw_import", rawImport},
     {"fuzz_nifti_import", niftiImport},
+    {"fuzz_nrrd_import", nrrdImport},
     {"fuzz_transfer_function", transferFunction},
 }};
 }  // namespace

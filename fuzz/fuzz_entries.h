@@ -34,6 +34,10 @@ void rawImport(Bytes data);
 // NIfTI-1 bytes, read as .nii and as .nii.gz (a gzip stream as given, otherwise
 // the bytes gzip-compressed here): import and read every slab.
 void niftiImport(Bytes data);
+// NRRD bytes, read as an attached .nrrd, and split at the header's blank line into
+// input.nhdr and input.data (a header saying "data file: input.data" reads the
+// rest as its detached voxels): import and read every slab.
+void nrrdImport(Bytes data);
 // Transfer-function text: parse, then evaluate and tabulate.
 void transferFunction(Bytes data);
 

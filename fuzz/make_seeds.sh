@@ -11,7 +11,7 @@ work="$out/.work"
 rm -rf "$out"
 mkdir -p "$work"
 for t in fuzz_octv_open fuzz_block_extract fuzz_render fuzz_raw_import fuzz_nifti_import \
-         fuzz_transfer_function; do
+         fuzz_nrrd_import fuzz_transfer_function; do
   mkdir -p "$out/$t"
 done
 
@@ -54,5 +54,20 @@ head -c $((62 + 128 * 128 * 4)) "$brainsmall" |
 cp "$root/samples/demo.nii.gz" "$out/fuzz_nifti_import/"
 gzip -dc "$root/samples/demo.nii.gz" >"$out/fuzz_nifti_import/demo.nii"
 cp "$work/knot.nii" "$work/ml.nii.gz" "$out/fuzz_nifti_import/"
+
+# NRRD: the synthetic volumes behind hand-written headers, attached raw and gzip, and
+# detached (the entry splits at the blank line and names the rest input.data).
+nrrd() {  # nrrd OUT TYPE SIZES ENCODING EXTRA-FIELDS < voxels
+  printf 'NRRD0004\ntype: %s\ndimension: 3\nsizes: %s\nendian: little\nencoding: %s\n%b\n' \
+    "$2" "$3" "$4" "$5" >"$1"
+  cat >>"$1"
+}
+nrrd "$out/fuzz_nrrd_import/knot_raw.nrrd" uchar "20 18 16" raw \
+  'space: LPS\nspace directions: (0.5,0.1,0) (0,0.5,0) (0,0,1)\nspace origin: (1,2,3)\n' \
+  <"$work/knot.raw"
+gzip -c "$work/ml.raw" |
+  nrrd "$out/fuzz_nrrd_import/ml_gzip.nrrd" float "12 12 12" gzip 'spacings: 1 1 2\n'
+nrrd "$out/fuzz_nrrd_import/vessels_detached" uchar "24 24 40" raw \
+  'data file: input.data\nbyte skip: -1\n' <"$work/vessels.raw"
 
 rm -rf "$work"

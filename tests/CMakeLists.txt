@@ -12,6 +12,7 @@ add_executable(octvol_tests
   format/golden_test.cpp
   volume/raw_source_test.cpp
   volume/nifti_source_test.cpp
+  volume/nrrd_source_test.cpp
   volume/hdf5_source_test.cpp
   octree/node_table_test.cpp
   select/block_ratios_test.cpp

@@ -71,6 +71,22 @@ bool isNiftiName(std::string_view path) {
   return endsWith(p, ".nii") || endsWith(p, ".hdr") || endsWith(p, ".img");
 }
 
+bool isNrrdName(std::string_view path) {
+  return endsWith(path, ".nrrd") || endsWith(path, ".nhdr");
+}
+
+// True when the file starts with an NRRD magic line ("NRRD000" and a digit).
+bool looksLikeNrrd(const std::string& path) {
+  if (!isFile(path)) return false;  // opening a FIFO would wait for a writer
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  char magic[8] = {};
+  const bool nrrd = ::pread(fd, magic, 8, 0) == 8 && std::memcmp(magic, "NRRD000", 7) == 0 &&
+                    std::isdigit(static_cast<unsigned char>(magic[7]));
+  ::close(fd);
+  return nrrd;
+}
+
 // x.img (or x.img.gz) next to an x.hdr: the image half of an Analyze/NIfTI pair.
 bool hasPairHeader(const std::string& path) {
   return endsWith(withoutGz(path), ".img") && isFile(volume_detail::pairPartner(path, false));
@@ -173,6 +189,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
   bool gzip = false;
   if (splitHdf5Spec(spec, file, dataset)) {
     source = openHdf5Volume(file, dataset, given.spacing);
+  } else if (isNrrdName(spec)) {
+    source = openNrrdVolume(spec, given.spacing);
   } else if (isNiftiName(spec) &&
              !(endsWith(withoutGz(spec), ".img") && given.dims && !hasPairHeader(spec))) {
     // (x.img with --dims and no x.hdr beside it is a raw volume of that name.)
@@ -182,6 +200,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
                      ":/path/to/dataset (h5ls -r " + spec + " lists them)");
   } else if (!given.dims && looksLikeNifti(spec, gzip)) {
     source = openNiftiVolume(spec, given.spacing);  // a NIfTI file under another name
+  } else if (!given.dims && looksLikeNrrd(spec)) {
+    source = openNrrdVolume(spec, given.spacing);  // an NRRD file under another name
   }
   if (source) {
     refuseRawFlags(spec, given, source->info());
@@ -202,7 +222,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
                        " is gzip-compressed but holds no NIfTI-1 header; raw volumes are read "
                        "uncompressed: gunzip it and pass --dims and --type");
     throw InputError(spec +
-                     " is not NIfTI (.nii, .nii.gz, .hdr/.img) or HDF5 (file.h5:/dataset); to "
+                     " is not NIfTI (.nii, .nii.gz, .hdr/.img), NRRD (.nrrd, .nhdr) or HDF5 "
+                     "(file.h5:/dataset); to "
                      "read it as a raw volume pass --dims and --type (and --header if it has "
                      "one)");
   }
@@ -223,6 +244,11 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
 std::vector<std::string> volumeFiles(const std::string& spec) {
   std::string file, dataset;
   if (splitHdf5Spec(spec, file, dataset)) return {file};
+  if (isNrrdName(spec) || looksLikeNrrd(spec)) {
+    // A detached header's voxels are an input too: no output may replace them.
+    if (std::optional<std::string> data = volume_detail::nrrdDataFile(spec)) return {spec, *data};
+    return {spec};
+  }
   const std::string_view plain = withoutGz(spec);
   if (endsWith(plain, ".hdr") || endsWith(plain, ".img"))
     return {spec, volume_detail::pairPartner(spec, endsWith(plain, ".hdr"))};

@@ -37,9 +37,9 @@ class RawSource final : public VolumeSource {
     if (fd_ < 0)
       throw IoError("cannot open " + path + ": " + std::strerror(errno) + "; check the path");
     const long pages = ::sysconf(_SC_PHYS_PAGES), pageBytes = ::sysconf(_SC_PAGESIZE);
-    dropBehind_ = pages > 0 && pageBytes > 0 &&
-                  info_.voxelCount() * format::voxelBytes(info_.type) >
-                      uint64_t(pages) * uint64_t(pageBytes) / 2;
+    dropBehind_ =
+        pages > 0 && pageBytes > 0 &&
+        info_.voxelCount() * info_.sampleBytes() > uint64_t(pages) * uint64_t(pageBytes) / 2;
   }
   ~RawSource() override { ::close(fd_); }
   RawSource(const RawSource&) = delete;
@@ -109,7 +109,8 @@ class RawSource final : public VolumeSource {
       const uint64_t begin = p * kPiece, end = std::min(bytes, begin + kPiece);
       readBytes(out + begin, start + begin, end - begin, z0, nz);
     });
-    volume_detail::toHostOrder(dst, uint64_t(nz) * info_.dims.x * info_.dims.y, info_.type, order_);
+    volume_detail::toHostOrder(dst, uint64_t(nz) * info_.dims.x * info_.dims.y, info_.sampleBytes(),
+                               order_);
   }
 
  private:

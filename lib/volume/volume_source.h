@@ -123,13 +123,20 @@ std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawPa
 // checked).
 std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
                                               const std::optional<glm::dvec3>& spacing = {});
+// NRRD: a header with its voxels attached (.nrrd) or in the file its "data file" names
+// (.nhdr, or .nrrd), raw, gzip or ascii, in either byte order. Dims, type, spacing and
+// (from "space directions" and "space origin", converted to RAS) the world affine come
+// from the header; int32, uint32 and double voxels are delivered as VolumeInfo::wide.
+// `spacing`, when given, replaces the header's (and rescales the affine's axes).
+std::unique_ptr<VolumeSource> openNrrdVolume(const std::string& path,
+                                             const std::optional<glm::dvec3>& spacing = {});
 // A 3D dataset in an HDF5 file, stored (z, y, x) with x fastest. A virtual dataset
 // whose source files are missing is refused. `spacing` as for NIfTI.
 std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset,
                                              const std::optional<glm::dvec3>& spacing = {});
 
-// Picks the reader: "file.h5:/path" for HDF5; .nii, .nii.gz, .hdr, .img (and their .gz)
-// for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of
+// Picks the reader: "file.h5:/path" for HDF5; .nrrd and .nhdr for NRRD; .nii, .nii.gz, .hdr, .img
+// (and their .gz) for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of
 // `given` is honoured or refused: --spacing replaces what a NIfTI/HDF5 file says;
 // dims, type, byte order and header bytes describe raw input only, and given with a
 // NIfTI or HDF5 input they are refused (UsageError) rather than dropped.
@@ -138,7 +145,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
 // nothing; otherwise every field counts as given, dims only when not zero.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
 // The files opening `spec` reads: the file of "file.h5:/path", both halves of a
-// .hdr/.img pair, else `spec` itself (so that no output of a run may replace them).
+// .hdr/.img pair, an NRRD header and its data file, else `spec` itself (so that no output of a run
+// may replace them).
 std::vector<std::string> volumeFiles(const std::string& spec);
 
 // Pieces the readers in lib/volume/ share; not for other callers.
@@ -158,6 +166,10 @@ void toHostOrder(void* data, uint64_t count, size_t bytes, ByteOrder order);
 // The other half of an Analyze/NIfTI pair: "x.hdr" -> "x.img" (wantImage) and back, in
 // the name's case, with or without ".gz"; the first that exists, or the plain name.
 std::string pairPartner(const std::string& path, bool wantImage);
+
+// The data file an NRRD header at `path` names (resolved against its folder), or
+// nullopt when it names none, several, or cannot be read (the opener reports why).
+std::optional<std::string> nrrdDataFile(const std::string& path);
 
 }  // namespace volume_detail
 
