@@ -510,7 +510,8 @@ SpaceKind parseSpace(const FieldReader& r, const Field& f) {
     return {4, {}};
   r.fail(f,
          "unknown space; expected right-anterior-superior (RAS), left-anterior-superior (LAS), "
-         "left-posterior-superior (LPS), their -time forms, scanner-xyz, 3D-right-handed or "
+         "left-posterior-superior (LPS), their -time forms (RAST, LAST, LPST), scanner-xyz, "
+         "3D-right-handed or "
          "3D-left-handed");
 }
 

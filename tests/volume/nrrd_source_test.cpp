@@ -315,6 +315,18 @@ TEST(NrrdSource, OtherSpacesAndSpacings) {
   EXPECT_EQ(src->info().dims, glm::u32vec3(2, 2, 2));
   EXPECT_EQ((*src->info().affine)[0][0], -1);
   EXPECT_EQ(readAll(*src, 1), voxels);
+
+  // 4D with a single time point last; micrometres.
+  writeAttached(path,
+                "type: uchar\ndimension: 4\nsizes: 2 2 2 1\nencoding: raw\nspace: RAST\n"
+                "space directions: (1,0,0,0) (0,1,0,0) (0,0,1,0) none\n"
+                "space units: \"um\" \"um\" \"um\" \"s\"\n",
+                voxels);
+  src = openNrrdVolume(path);
+  EXPECT_EQ(src->info().dims, glm::u32vec3(2, 2, 2));
+  EXPECT_EQ(src->info().spaceUnit, SpaceUnit::kMicrometre);
+  EXPECT_EQ(*src->info().affine, glm::dmat4(1.0));
+  EXPECT_EQ(readAll(*src, 2), voxels);
 }
 
 TEST(NrrdSource, MalformedHeadersAreRefusedWithAMessage) {
