@@ -2,6 +2,7 @@
 add_library(octvol_lib STATIC
   volume/hdf5_source.cpp
   volume/nifti_source.cpp
+  volume/nrrd_header.cpp
   volume/nrrd_source.cpp
   volume/open_volume.cpp
   volume/raw_source.cpp
