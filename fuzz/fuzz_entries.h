@@ -35,6 +35,10 @@ void rawImport(Bytes data);
 // otherwise the bytes gzip-compressed here), and split into a .hdr/.img pair after
 // the header (348 or 540 bytes, as sizeof_hdr says): import and read every slab.
 void niftiImport(Bytes data);
+// NRRD bytes, read as an attached .nrrd, and split at the header's blank line into
+// input.nhdr and input.data (a header saying "data file: input.data" reads the
+// rest as its detached voxels): import and read every slab.
+void nrrdImport(Bytes data);
 // Transfer-function text: parse, then evaluate and tabulate.
 void transferFunction(Bytes data);
 
