@@ -26,6 +26,7 @@
 #include "format/version.h"
 #include "lib/blocks/brick_cache.h"
 #include "lib/build/file_info.h"
+#include "lib/image/tiff_stack.h"
 #include "lib/rc/renderer.h"
 #include "lib/shade/transfer_function.h"
 #include "lib/volume/volume_source.h"
@@ -329,6 +330,34 @@ void runNiftiImport(Bytes data) {
   }
 }
 
+// ---- TIFF ----
+
+// A file of many small pages is valid but slow to walk with the libtiff releases whose
+// page seek starts from the first page (see lib/image/tiff_stack.h): skipped.
+constexpr uint32_t kMaxTiffPages = 64;
+
+void importTiff(const std::string& spec) {
+  expectOurErrors([&] {
+    const auto source = openVolume(spec, nullptr);
+    readAllSlabs(*source, 32);
+    readAllSlabs(*source, 1);
+  });
+}
+
+void runTiffImport(Bytes data) {
+  const std::string file = scratchFile("input.tif");
+  writeFile(file, data);
+  try {
+    if (tiffPageCount(file) > kMaxTiffPages) return;
+  } catch (const Error&) {
+    // A broken directory chain: the reader must refuse it too.
+  }
+  importTiff(file);
+  writeFile(scratchFile("series_0.tif"), data);
+  writeFile(scratchFile("series_1.tif"), data);
+  importTiff(scratchFile("series_#.tif"));
+}
+
 // ---- Transfer functions ----
 
 void runTransferFunction(Bytes data) {
@@ -361,17 +390,21 @@ void rawImport(Bytes data) {
 void niftiImport(Bytes data) {
   expectOurErrors([&] { runNiftiImport(data); });
 }
+void tiffImport(Bytes data) {
+  expectOurErrors([&] { runTiffImport(data); });
+}
 void transferFunction(Bytes data) {
   expectOurErrors([&] { runTransferFunction(data); });
 }
 
 namespace {
-constexpr std::array<Entry, 6> kEntries = {{
+constexpr std::array<Entry, 7> kEntries = {{
     {"fuzz_octv_open", octvOpen},
     {"fuzz_block_extract", blockExtract},
     {"fuzz_render", render},
     {"fuzz_raw_import", rawImport},
     {"fuzz_nifti_import", niftiImport},
+    {"fuzz_tiff_import", tiffImport},
     {"fuzz_transfer_function", transferFunction},
 }};
 }  // namespace

@@ -34,6 +34,9 @@ void rawImport(Bytes data);
 // NIfTI-1 bytes, read as .nii and as .nii.gz (a gzip stream as given, otherwise
 // the bytes gzip-compressed here): import and read every slab.
 void niftiImport(Bytes data);
+// TIFF bytes, read as one .tif file and as a two-file numbered series of two copies:
+// import and read every slab.
+void tiffImport(Bytes data);
 // Transfer-function text: parse, then evaluate and tabulate.
 void transferFunction(Bytes data);
 

@@ -4,6 +4,7 @@ add_library(octvol_lib STATIC
   volume/nifti_source.cpp
   volume/open_volume.cpp
   volume/raw_source.cpp
+  volume/tiff_source.cpp
   volume/wide_source.cpp
   octree/leaf_grid.cpp
   octree/node_table.cpp
@@ -39,8 +40,10 @@ target_link_libraries(octvol_lib
   PUBLIC octvol_format octvol_image glm::glm TBB::tbb
   PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json)
 
-# lib/image/: image buffers, output through OpenImageIO (only here), error metrics.
-add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp image/composite.cpp)
+# lib/image/: image buffers, output through OpenImageIO (only here), error metrics, and
+# TIFF stacks read as volume slices.
+add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp image/composite.cpp
+  image/tiff_stack.cpp)
 target_include_directories(octvol_image PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings PkgConfig::OIIO)
 

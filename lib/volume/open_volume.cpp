@@ -15,6 +15,7 @@
 
 #include "format/error.h"
 #include "format/voxel_type.h"
+#include "lib/image/tiff_stack.h"
 #include "lib/volume/volume_source.h"
 
 namespace octvol {
@@ -74,6 +75,27 @@ bool isNiftiName(std::string_view path) {
 // x.img (or x.img.gz) next to an x.hdr: the image half of an Analyze/NIfTI pair.
 bool hasPairHeader(const std::string& path) {
   return endsWith(withoutGz(path), ".img") && isFile(volume_detail::pairPartner(path, false));
+}
+
+bool isTiffName(std::string_view path) { return endsWith(path, ".tif") || endsWith(path, ".tiff"); }
+
+bool isFolder(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+// A TIFF stack: a .tif/.tiff name (a file, or a series pattern), or a folder (of slices).
+bool isTiffSpec(const std::string& spec) { return isTiffName(spec) || isFolder(spec); }
+
+// True when the file starts with the TIFF or BigTIFF magic, in either byte order.
+bool looksLikeTiff(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  unsigned char m[4] = {0, 0, 0, 0};
+  const bool got = ::pread(fd, m, 4, 0) == 4;
+  ::close(fd);
+  return got && ((m[0] == 'I' && m[1] == 'I' && (m[2] == 42 || m[2] == 43) && m[3] == 0) ||
+                 (m[0] == 'M' && m[1] == 'M' && m[2] == 0 && (m[3] == 42 || m[3] == 43)));
 }
 
 // True when the file (plain or gzip-compressed) starts with a single-file NIfTI-1
@@ -177,11 +199,15 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
              !(endsWith(withoutGz(spec), ".img") && given.dims && !hasPairHeader(spec))) {
     // (x.img with --dims and no x.hdr beside it is a raw volume of that name.)
     source = openNiftiVolume(spec, given.spacing);
+  } else if (isTiffSpec(spec)) {
+    source = openTiffVolume(spec, given.spacing);
   } else if (isHdf5Name(spec)) {
     throw InputError(spec + " is an HDF5 file; name the dataset as " + spec +
                      ":/path/to/dataset (h5ls -r " + spec + " lists them)");
   } else if (!given.dims && looksLikeNifti(spec, gzip)) {
     source = openNiftiVolume(spec, given.spacing);  // a NIfTI file under another name
+  } else if (!given.dims && isFile(spec) && looksLikeTiff(spec)) {
+    source = openTiffVolume(spec, given.spacing);  // a TIFF under another name
   }
   if (source) {
     refuseRawFlags(spec, given, source->info());
@@ -202,7 +228,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
                        " is gzip-compressed but holds no NIfTI-1 header; raw volumes are read "
                        "uncompressed: gunzip it and pass --dims and --type");
     throw InputError(spec +
-                     " is not NIfTI (.nii, .nii.gz, .hdr/.img) or HDF5 (file.h5:/dataset); to "
+                     " is not NIfTI (.nii, .nii.gz, .hdr/.img), HDF5 (file.h5:/dataset) or "
+                     "TIFF (.tif, slice_%04d.tif, a folder of slices); to "
                      "read it as a raw volume pass --dims and --type (and --header if it has "
                      "one)");
   }
@@ -226,6 +253,7 @@ std::vector<std::string> volumeFiles(const std::string& spec) {
   const std::string_view plain = withoutGz(spec);
   if (endsWith(plain, ".hdr") || endsWith(plain, ".img"))
     return {spec, volume_detail::pairPartner(spec, endsWith(plain, ".hdr"))};
+  if (isTiffSpec(spec)) return tiffStackFiles(spec);
   return {spec};
 }
 

@@ -128,8 +128,18 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
 std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset,
                                              const std::optional<glm::dvec3>& spacing = {});
 
+// A TIFF stack (lib/image/tiff_stack.h): one multi-page file, a numbered series
+// ("slice_%04d.tif", "slice_####.tif") or a folder of numbered .tif slices; every page
+// one z slice of one channel. uint32, int32 and float64 pages are delivered as they are
+// (VolumeInfo::wide). Spacing and unit from ImageJ's description and the resolution
+// tags; `spacing` as for NIfTI. No affine: TIFF has no orientation.
+std::unique_ptr<VolumeSource> openTiffVolume(const std::string& spec,
+                                             const std::optional<glm::dvec3>& spacing = {});
+
 // Picks the reader: "file.h5:/path" for HDF5; .nii, .nii.gz, .hdr, .img (and their .gz)
-// for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of
+// for NIfTI/Analyze; .tif/.tiff names (series patterns included) and folders for TIFF;
+// a file of another name by its first bytes (NIfTI-1, TIFF) when no --dims is given;
+// anything else as raw, which needs `given.dims`. Every field of
 // `given` is honoured or refused: --spacing replaces what a NIfTI/HDF5 file says;
 // dims, type, byte order and header bytes describe raw input only, and given with a
 // NIfTI or HDF5 input they are refused (UsageError) rather than dropped.
@@ -138,7 +148,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
 // nothing; otherwise every field counts as given, dims only when not zero.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
 // The files opening `spec` reads: the file of "file.h5:/path", both halves of a
-// .hdr/.img pair, else `spec` itself (so that no output of a run may replace them).
+// .hdr/.img pair, the files of a TIFF series or folder, else `spec` itself (so that no output of a
+// run may replace them).
 std::vector<std::string> volumeFiles(const std::string& spec);
 
 // Pieces the readers in lib/volume/ share; not for other callers.
