@@ -199,7 +199,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
              !(endsWith(withoutGz(spec), ".img") && given.dims && !hasPairHeader(spec))) {
     // (x.img with --dims and no x.hdr beside it is a raw volume of that name.)
     source = openNiftiVolume(spec, given.spacing);
-  } else if (isTiffSpec(spec)) {
+  } else if (isTiffName(spec) || (!given.dims && isFolder(spec))) {
+    // (A folder with --dims is a mistaken raw input, and is refused as one.)
     source = openTiffVolume(spec, given.spacing);
   } else if (isHdf5Name(spec)) {
     throw InputError(spec + " is an HDF5 file; name the dataset as " + spec +
