@@ -39,6 +39,9 @@ void niftiImport(Bytes data);
 // input.nhdr and input.data (a header saying "data file: input.data" reads the
 // rest as its detached voxels): import and read every slab.
 void nrrdImport(Bytes data);
+// TIFF bytes, read as one .tif file and as a two-file numbered series of two copies:
+// import and read every slab.
+void tiffImport(Bytes data);
 // Transfer-function text: parse, then evaluate and tabulate.
 void transferFunction(Bytes data);
 

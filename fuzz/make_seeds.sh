@@ -11,7 +11,7 @@ work="$out/.work"
 rm -rf "$out"
 mkdir -p "$work"
 for t in fuzz_octv_open fuzz_block_extract fuzz_render fuzz_raw_import fuzz_nifti_import \
-         fuzz_nrrd_import fuzz_transfer_function; do
+         fuzz_nrrd_import fuzz_tiff_import fuzz_transfer_function; do
   mkdir -p "$out/$t"
 done
 

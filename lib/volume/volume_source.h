@@ -140,6 +140,14 @@ std::unique_ptr<VolumeSource> openNrrdVolume(const std::string& path,
 std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset,
                                              const std::optional<glm::dvec3>& spacing = {});
 
+// A TIFF stack (lib/image/tiff_stack.h): one multi-page file, a numbered series
+// ("slice_%04d.tif", "slice_####.tif") or a folder of numbered .tif slices; every page
+// one z slice of one channel. uint32, int32 and float64 pages are delivered as they are
+// (VolumeInfo::wide). Spacing and unit from ImageJ's description and the resolution
+// tags; `spacing` as for NIfTI. No affine: TIFF has no orientation.
+std::unique_ptr<VolumeSource> openTiffVolume(const std::string& spec,
+                                             const std::optional<glm::dvec3>& spacing = {});
+
 // Wide input (VolumeInfo::wide, see lib/volume/wide_source.cpp): calls open() for a
 // source; one that is not wide comes back as it is (`convert` set is then a
 // UsageError). A wide one is scanned and comes back stored in the narrowest type
@@ -148,8 +156,11 @@ std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std:
 std::unique_ptr<VolumeSource> storeWide(std::function<std::unique_ptr<VolumeSource>()> open,
                                         std::optional<VoxelType> convert);
 
-// Picks the reader: "file.h5:/path" for HDF5; .nrrd and .nhdr for NRRD; .nii, .nii.gz, .hdr, .img
-// (and their .gz) for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of
+// Picks the reader: "file.h5:/path" for HDF5; FILE.octv for an .octv's level 0; .nrrd
+// and .nhdr for NRRD; .nii, .nii.gz, .hdr, .img (and their .gz) for NIfTI/Analyze;
+// .tif/.tiff names (series patterns included) and folders for TIFF; a file of another
+// name by its first bytes (NIfTI, NRRD, TIFF) when no --dims is given; anything else
+// as raw, which needs `given.dims`. Every field of
 // `given` is honoured or refused: --spacing replaces what a NIfTI/HDF5 file says;
 // dims, type, byte order and header bytes describe raw input only, and given with a
 // NIfTI or HDF5 input they are refused (UsageError) rather than dropped.
@@ -158,8 +169,8 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
 // nothing; otherwise every field counts as given, dims only when not zero.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
 // The files opening `spec` reads: the file of "file.h5:/path", both halves of a
-// .hdr/.img pair, an NRRD header and its data file, else `spec` itself (so that no output of a run
-// may replace them).
+// .hdr/.img pair, an NRRD header and its data file, the files of a TIFF series or folder,
+// else `spec` itself (so that no output of a run may replace them).
 std::vector<std::string> volumeFiles(const std::string& spec);
 
 // Pieces the readers in lib/volume/ share; not for other callers.
