@@ -1,7 +1,11 @@
 cmake_minimum_required(VERSION 3.22)
-project(octvol VERSION 0.1.0 LANGUAGES C CXX)
+project(octvol VERSION 0.1.0 LANGUAGES C CXX
+  DESCRIPTION "Volume rendering by template-based octree projection")
+include(GNUInstallDirs)
 
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# A parent project that add_subdirectory()s octvol keeps its own build type, and gets
+# the libraries (octvol::lib, ...) and tools without our tests or install rules.
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_CXX_STANDARD 20)
@@ -10,7 +14,9 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(OCTVOL_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(OCTVOL_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
+option(OCTVOL_INSTALL "Install rules, the CMake package (find_package(octvol)) and CPack"
+       ${PROJECT_IS_TOP_LEVEL})
 option(OCTVOL_WERROR "Treat warnings as errors" OFF)
 option(OCTVOL_SANITIZE "Build and link everything with AddressSanitizer and UBSan" OFF)
 option(OCTVOL_FUZZ "Build the libFuzzer targets in fuzz/ (clang; implies OCTVOL_SANITIZE)" OFF)
@@ -69,13 +75,13 @@ message(STATUS "octvol: OCTVOL_MPI=${OCTVOL_MPI} (octrender-mpi)")
 
 # The git revision each file's provenance records, refreshed on every build.
 add_custom_target(octvol_git_revision
-  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
-          -DOUT=${CMAKE_BINARY_DIR}/generated/git_revision.h -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
-  BYPRODUCTS ${CMAKE_BINARY_DIR}/generated/git_revision.h)
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DOUT=${PROJECT_BINARY_DIR}/generated/git_revision.h -P ${PROJECT_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${PROJECT_BINARY_DIR}/generated/git_revision.h)
 
 # HDF5 plugins built here land in one folder, so tests and users can point
 # HDF5_PLUGIN_PATH at it.
-set(OCTVOL_PLUGIN_DIR ${CMAKE_BINARY_DIR}/hdf5-plugins)
+set(OCTVOL_PLUGIN_DIR ${PROJECT_BINARY_DIR}/hdf5-plugins)
 
 add_subdirectory(format)
 add_subdirectory(lib)
@@ -83,8 +89,28 @@ add_subdirectory(samples)
 add_subdirectory(tools/common)
 add_subdirectory(tools/octbuild)
 add_subdirectory(tools/octrender)
-add_subdirectory(fuzz)
+# The fuzz entries serve the fuzz targets and the tests' regression replay only.
+if(OCTVOL_BUILD_TESTS OR OCTVOL_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(OCTVOL_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+
+# The libraries under the names both a parent project (add_subdirectory) and an
+# installed package (find_package) see: octvol::format, octvol::image, octvol::lib,
+# octvol::tm, octvol::render, octvol::samples, and octvol::mpi with OCTVOL_MPI.
+set(OCTVOL_PUBLIC_LIBRARIES octvol_format octvol_image octvol_lib octvol_tm octvol_render
+                            octvol_samples)
+if(OCTVOL_MPI)
+  list(APPEND OCTVOL_PUBLIC_LIBRARIES octvol_mpi)
+endif()
+foreach(target IN LISTS OCTVOL_PUBLIC_LIBRARIES)
+  string(REPLACE "octvol_" "" name ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
+  add_library(octvol::${name} ALIAS ${target})
+endforeach()
+if(OCTVOL_INSTALL)
+  include(cmake/octvol_install.cmake)
 endif()

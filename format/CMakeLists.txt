@@ -12,20 +12,20 @@ add_library(octvol_format STATIC
   voxel_type.cpp
   writer.cpp
   zstd_filter.c)
-target_include_directories(octvol_format PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_format PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_include_directories(octvol_format PRIVATE ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(octvol_format PRIVATE OCTVOL_VERSION="${PROJECT_VERSION}")
-target_include_directories(octvol_format PRIVATE ${CMAKE_BINARY_DIR}/generated)
+target_include_directories(octvol_format PRIVATE ${PROJECT_BINARY_DIR}/generated)
 add_dependencies(octvol_format octvol_git_revision)
 target_link_libraries(octvol_format
   PUBLIC glm::glm
-  PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} PkgConfig::ZSTD PkgConfig::XXHASH
+  PRIVATE octvol_warnings hdf5::hdf5 PkgConfig::ZSTD PkgConfig::XXHASH
           nlohmann_json::nlohmann_json)
 
 # The zstd filter (id 32015) as an HDF5 plugin, so h5dump, h5py and any HDF5 tool
 # read /voxels with HDF5_PLUGIN_PATH pointing at ${OCTVOL_PLUGIN_DIR}.
 add_library(h5zzstd_octvol MODULE plugin/h5z_zstd_plugin.c zstd_filter.c)
-target_include_directories(h5zzstd_octvol PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_include_directories(h5zzstd_octvol PRIVATE ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(h5zzstd_octvol PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::ZSTD)
 set_target_properties(h5zzstd_octvol PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${OCTVOL_PLUGIN_DIR} C_VISIBILITY_PRESET hidden)

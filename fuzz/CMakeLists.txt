@@ -1,7 +1,7 @@
 # fuzz/: the fuzz entries (a library every build has, for the regression replay in
 # tests/fuzz/) and, with OCTVOL_FUZZ, one libFuzzer executable per entry.
 add_library(octvol_fuzz_entries STATIC fuzz_entries.cpp)
-target_include_directories(octvol_fuzz_entries PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_fuzz_entries PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(octvol_fuzz_entries PUBLIC octvol_lib PRIVATE octvol_warnings ZLIB::ZLIB
   nlohmann_json::nlohmann_json)
 
@@ -13,6 +13,6 @@ if(OCTVOL_FUZZ)
     target_compile_definitions(${target} PRIVATE OCTVOL_FUZZ_TARGET="${target}")
     target_link_libraries(${target} PRIVATE octvol_fuzz_entries octvol_warnings)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)
-    set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+    set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
   endforeach()
 endif()

@@ -33,15 +33,15 @@ add_library(octvol_lib STATIC
   util/peak_rss.cpp
   util/slab_buffer.cpp
   util/text_file.cpp)
-target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_include_directories(octvol_lib PRIVATE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_lib
   PUBLIC octvol_format octvol_image glm::glm TBB::tbb
-  PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json)
+  PRIVATE octvol_warnings hdf5::hdf5 ZLIB::ZLIB nlohmann_json::nlohmann_json)
 
 # lib/image/: image buffers, output through OpenImageIO (only here), error metrics.
 add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp image/composite.cpp)
-target_include_directories(octvol_image PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_image PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings PkgConfig::OIIO)
 
 # lib/tm/: texture mapping through OSMesa; the only target that sees GL.
@@ -49,7 +49,7 @@ add_library(octvol_tm STATIC
   tm/gl_backend.cpp
   tm/tm_renderer.cpp
   tm/zplane_template.cpp)
-target_include_directories(octvol_tm PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_tm PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(octvol_tm PUBLIC octvol_lib PRIVATE octvol_warnings PkgConfig::OSMESA)
 
 # lib/render/: a whole render run (the frame loop, supersampling, comparisons, the
@@ -63,7 +63,7 @@ add_library(octvol_render STATIC
   render/render_job.cpp
   render/render_options.cpp
   render/supersample.cpp)
-target_include_directories(octvol_render PUBLIC ${CMAKE_SOURCE_DIR})
+target_include_directories(octvol_render PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(octvol_render PUBLIC octvol_lib
   PRIVATE octvol_tm octvol_warnings nlohmann_json::nlohmann_json TBB::tbb Threads::Threads)
 
@@ -73,7 +73,7 @@ if(OCTVOL_MPI)
     mpi/image_compositor.cpp
     mpi/mpi_render_job.cpp
     mpi/rank_failure.cpp)
-  target_include_directories(octvol_mpi PUBLIC ${CMAKE_SOURCE_DIR})
+  target_include_directories(octvol_mpi PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
   # The C API from C++: without these, OpenMPI's mpi.h pulls in its deprecated C++ bindings.
   target_compile_definitions(octvol_mpi PUBLIC OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
   target_link_libraries(octvol_mpi PUBLIC octvol_render octvol_lib MPI::MPI_C

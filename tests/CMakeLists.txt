@@ -59,13 +59,13 @@ add_executable(octvol_tests
   hardening/selection_note_test.cpp
   hardening/extreme_render_test.cpp
   fuzz/fuzz_regressions_test.cpp)
-target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
+target_include_directories(octvol_tests PRIVATE ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_render octvol_samples octvol_fuzz_entries octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
 target_compile_definitions(octvol_tests PRIVATE
-  OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  OCTVOL_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
   OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"
-  OCTVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  OCTVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(octvol_tests octbuild octrender octsample h5zzstd_octvol)
 include(GoogleTest)
 if(OCTVOL_SANITIZE OR OCTVOL_FUZZ)
@@ -88,12 +88,12 @@ endif()
 # run whose rank is killed mid-frame. OpenMPI refuses root unless told; CI runs as root.
 if(OCTVOL_MPI)
   add_executable(octvol_mpi_tests mpi/mpi_render_test.cpp test_util.cpp scenes.cpp)
-  target_include_directories(octvol_mpi_tests PRIVATE ${CMAKE_SOURCE_DIR})
+  target_include_directories(octvol_mpi_tests PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(octvol_mpi_tests PRIVATE octvol_mpi octvol_render octvol_lib
     octvol_warnings GTest::gtest nlohmann_json::nlohmann_json MPI::MPI_C)
   target_compile_definitions(octvol_mpi_tests PRIVATE
-    OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin" OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"
-    OCTVOL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    OCTVOL_BIN_DIR="${PROJECT_BINARY_DIR}/bin" OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"
+    OCTVOL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set(OCTVOL_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
   foreach(ranks 1 2 3 4 6 8)
     add_test(NAME MpiRender.ranks${ranks}
@@ -104,7 +104,7 @@ if(OCTVOL_MPI)
   endforeach()
   add_test(NAME MpiRender.aKilledRankEndsTheJob
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/killed_rank_test.sh ${MPIEXEC_EXECUTABLE}
-            ${CMAKE_BINARY_DIR}/bin)
+            ${PROJECT_BINARY_DIR}/bin)
   set_tests_properties(MpiRender.aKilledRankEndsTheJob PROPERTIES TIMEOUT 300 PROCESSORS 2
     ENVIRONMENT "${OCTVOL_MPI_ENV}")
   add_dependencies(octvol_mpi_tests octrender-mpi octbuild octsample)
