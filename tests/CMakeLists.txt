@@ -109,3 +109,9 @@ if(OCTVOL_MPI)
     ENVIRONMENT "${OCTVOL_MPI_ENV}")
   add_dependencies(octvol_mpi_tests octrender-mpi octbuild octsample)
 endif()
+
+# Installing, find_package(octvol), add_subdirectory and the .deb (tests/install/). Not in
+# the sanitized trees: a consumer of the instrumented libraries would need their flags.
+if(OCTVOL_INSTALL AND NOT OCTVOL_SANITIZE AND NOT OCTVOL_FUZZ)
+  add_subdirectory(install)
+endif()
