@@ -108,16 +108,17 @@ set(OCTVOL_PACKAGE_MAINTAINER
 set(CPACK_PACKAGE_NAME octvol)
 set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "volume rendering by template-based octree projection")
+# CPack puts the summary on the Description line and indents these lines under it.
 set(CPACK_DEBIAN_PACKAGE_DESCRIPTION
-    "volume rendering by template-based octree projection
- octbuild converts raw, NIfTI-1 and HDF5 volumes into octree-volume files (.octv):
- a min/max octree, lossless zstd-compressed bricks and block selections per
- intensity range. octrender memory-maps such a file and renders it by
- template-based raycasting or 3D texture mapping (OSMesa). octsample writes
- synthetic test volumes.
- .
- Also included: the HDF5 zstd filter plugin (id 32015), so HDF5 tools read .octv
- files, and the static libraries, headers and CMake package (find_package(octvol)).")
+    "octbuild converts raw, NIfTI-1 and HDF5 volumes into octree-volume files (.octv):
+a min/max octree, lossless zstd-compressed bricks and block selections per
+intensity range. octrender memory-maps such a file and renders it by
+template-based raycasting or 3D texture mapping (OSMesa). octsample writes
+synthetic test volumes.
+
+Also included: the HDF5 zstd filter plugin (id 32015), installed where HDF5
+looks by default, so HDF5 tools read .octv files; and the static libraries,
+headers and CMake package for find_package(octvol).")
 set(CPACK_PACKAGE_CONTACT ${OCTVOL_PACKAGE_MAINTAINER})
 set(CPACK_DEBIAN_PACKAGE_MAINTAINER ${OCTVOL_PACKAGE_MAINTAINER})
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
@@ -129,6 +130,4 @@ set(CPACK_DEBIAN_PACKAGE_SUGGESTS
 libxxhash-dev, libopenimageio-dev, libosmesa6-dev, pkg-config")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_GENERATOR DEB)
-set(CPACK_SOURCE_GENERATOR TGZ)
-set(CPACK_SOURCE_IGNORE_FILES "/\\\\.git/" "/build/")
 include(CPack)

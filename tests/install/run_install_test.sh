@@ -155,7 +155,7 @@ deb)
   (cd "$build_dir" && cpack -G DEB -B "$work") >"$work/cpack.log" || fail "cpack -G DEB failed; see $work/cpack.log"
   need_file "$deb"
   info=$(dpkg-deb -I "$deb")
-  echo "$info" | sed -n '/Package:/,$p'
+  echo "$info"
   field() { sed -n "s/^ $1: //p" <<<"$info"; }
   [[ $(field Package) == octvol ]] || fail "Package is '$(field Package)'"
   [[ $(field Version) == "$OCTVOL_TEST_VERSION" ]] || fail "Version is '$(field Version)'"
