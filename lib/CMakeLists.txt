@@ -31,6 +31,7 @@ add_library(octvol_lib STATIC
   rc/renderer.cpp
   rc/sparse_rays.cpp
   util/peak_rss.cpp
+  util/number_list.cpp
   util/slab_buffer.cpp
   util/text_file.cpp)
 target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
@@ -56,10 +57,12 @@ target_link_libraries(octvol_tm PUBLIC octvol_lib PRIVATE octvol_warnings PkgCon
 # report, the writer thread) over either renderer, so it links both; GL stays
 # private to octvol_tm.
 add_library(octvol_render STATIC
+  render/frame_renderer.cpp
   render/frame_report.cpp
   render/frame_writer.cpp
   render/render_console.cpp
   render/level_of_detail.cpp
+  render/render_args.cpp
   render/render_job.cpp
   render/render_options.cpp
   render/supersample.cpp)

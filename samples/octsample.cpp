@@ -17,12 +17,12 @@
 #include <string>
 #include <vector>
 
-#include "common/number_list.h"
 #include "common/progress_bar.h"
 #include "common/tool_main.h"
 #include "format/atomic_output.h"
 #include "format/error.h"
 #include "format/run_files.h"
+#include "lib/util/number_list.h"
 #include "samples/generators.h"
 #include "samples/octsample_commands.h"
 
@@ -248,7 +248,7 @@ int main(int argc, char** argv) {
                        "'; expected knot, vessels, marschner-lobb (ml) or demo");
     }
     options.spec = defaultSpec(*kind);
-    if (!dimsText.empty()) options.spec.dims = tools::parseDims(dimsText);
+    if (!dimsText.empty()) options.spec.dims = parseDims(dimsText);
     options.spec.float32 = float32;
     options.spec.seed = seed;
     writeSample(options);

@@ -4,11 +4,11 @@
 #include <string>
 #include <vector>
 
-#include "common/number_list.h"
 #include "common/tool_main.h"
 #include "format/error.h"
 #include "format/run_files.h"
 #include "lib/image/image.h"
+#include "lib/util/number_list.h"
 #include "samples/analytic_truth.h"
 #include "samples/octsample_commands.h"
 
@@ -31,7 +31,7 @@ TruthOptions optionsFrom(const TruthArgs& a) {
   if (*kind != SampleKind::kMarschnerLobb)
     throw UsageError(std::string("no analytic truth for ") + sampleKindName(*kind) +
                      "; only marschner-lobb (ml) has one");
-  if (!a.dims.empty()) o.volume.dims = tools::parseDims(a.dims);
+  if (!a.dims.empty()) o.volume.dims = parseDims(a.dims);
   if (a.type != "uint8" && a.type != "float32")
     throw UsageError("--type '" + a.type + "': expected uint8 or float32");
   o.volume.float32 = a.type == "float32";
@@ -44,7 +44,7 @@ TruthOptions optionsFrom(const TruthArgs& a) {
     o.transferFunction =
         TransferFunction::preset(a.preset.empty() ? "surface" : a.preset, range.lo, range.hi);
   }
-  const glm::u32vec2 size = tools::parseImageSize(a.size);
+  const glm::u32vec2 size = parseImageSize(a.size);
   o.camera.width = size.x;
   o.camera.height = size.y;
   if (uint64_t(o.camera.width) * uint64_t(a.supersample) > 16384 ||

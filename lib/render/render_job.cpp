@@ -15,6 +15,7 @@
 #include "lib/image/image.h"
 #include "lib/image/metrics.h"
 #include "lib/rc/renderer.h"
+#include "lib/render/frame_renderer.h"
 #include "lib/render/frame_report.h"
 #include "lib/render/frame_writer.h"
 #include "lib/render/level_of_detail.h"
@@ -97,22 +98,6 @@ namespace {
 // renders (measured in bench/turntable_bench.py).
 constexpr int kFramesInFlight = 1;
 
-// The texture mapper's setup: the raycaster's choices plus the texture options.
-TmSetup tmSetup(const RenderOptions& o, const RenderSetup& setup) {
-  TmSetup ts;
-  ts.method = o.method == RenderMethod::kTm ? TmMethod::kTemplate : TmMethod::kBrute;
-  ts.transferFunction = setup.transferFunction;
-  ts.selection = setup.selection;
-  ts.gradient = setup.gradient;
-  ts.subvolumeLo = setup.subvolumeLo;
-  ts.subvolumeHi = setup.subvolumeHi;
-  ts.memoryBudget = setup.memoryBudget;
-  ts.textureMemory = uint64_t(o.textureMemoryMB * 1048576.0);
-  ts.textureFormat = o.textureFormat;
-  ts.threads = o.threads;
-  return ts;
-}
-
 // --progressive: frame 0 from coarser levels first, each written to the first
 // frame's path as soon as it is drawn (atomically: a reader sees one whole image),
 // from two levels above `chosen` (or the coarsest) down to the one above it.
@@ -187,45 +172,15 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
                        std::to_string(c.width) + "x" + std::to_string(c.height) + " (--size)");
   }
   const int n = o.supersample;
-  FrameOptions frame = o.frame;
-  frame.camera = supersampledCamera(o.frame.camera, n);
-  // Every frame draws one level of the pyramid (the same one: see level_of_detail.h).
-  LodChoice lod = chooseLevel(*file, frame.camera, o.lod);
-  const int ruleLevel = lod.level;
-
-  // One of two renderers; the frame loop below is the same for both.
-  std::unique_ptr<Renderer> rc;
-  std::unique_ptr<TmRenderer> tmr;
-  const auto rcOfLevel = [&](int k) {
-    return std::make_unique<Renderer>(file->levelOf(k), setupForLevel(*file, fullSetup, k));
-  };
-  if (tm) {
-    tmr = std::make_unique<TmRenderer>(file->levelOf(lod.level),
-                                       tmSetup(o, setupForLevel(*file, fullSetup, lod.level)));
-  } else {
-    rc = rcOfLevel(lod.level);
-    // Progressive frames draw the level the brick budget holds whole (exact frames
-    // stream any level through any budget, the same image whatever the budget).
-    const uint64_t budget = fullSetup.memoryBudget ? fullSetup.memoryBudget : defaultMemoryBudget();
-    while (o.progressive && lod.level + 1 < file->levelCount()) {
-      const uint64_t bytes = rc->sceneBytes();
-      if (bytes <= budget) break;
-      if (!o.quiet)
-        console.tell("level " + std::to_string(lod.level) + "'s bricks (" +
-                     std::to_string(bytes >> 20) + " MiB) exceed the memory budget (" +
-                     std::to_string(budget >> 20) + " MiB): frames draw level " +
-                     std::to_string(lod.level + 1));
-      ++lod.level;
-      lod.voxelPixels *= 2;
-      rc = rcOfLevel(lod.level);
-    }
-  }
+  FrameRenderer renderer(o, *file, fullSetup, console);
+  const FrameOptions frame = renderer.frameAt(0);
+  const LodChoice& lod = renderer.lod();
   const format::OctvFile& level = file->levelOf(lod.level);
 
   RunFigures run;
   if (o.progressive)
     run.refinements = renderPreviews(o, *file, fullSetup, lod.level, frame, t0, console);
-  const SetupStats& ss = tm ? tmr->setupStats() : rc->setupStats();
+  const SetupStats& ss = renderer.setupStats();
   if (!o.quiet)
     if (const auto remark = selectionRemark(ss, o.stats)) console.tell(*remark);
   // The accuracy yardstick: the whole-volume raycaster with the same settings.
@@ -250,29 +205,12 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
     while (console.progress && reported < written)
       console.progress->framesDone(++reported, o.frames);
   };
-  Image img, truth, rendered;  // rendered: the supersampled frame before downsampling
+  Image img, truth, rendered;  // rendered: the supersampled reference before downsampling
   const auto framesStart = std::chrono::steady_clock::now();
   auto firstHandedOver = framesStart;
   for (int f = 0; f < o.frames; ++f) {
-    FrameOptions fr = frame;
-    fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
-    try {
-      if (tm) {
-        TmFrameStats st;
-        tmr->render(fr, n > 1 ? rendered : img, &st);
-        report.addFrame(f, st);
-      } else {
-        FrameStats st;
-        rc->render(fr, n > 1 ? rendered : img, &st);
-        report.addFrame(f, st);
-      }
-    } catch (const Error&) {
-      file->checkIntact();  // zeros read from a file cut short are not damage of its own
-      throw;
-    }
-    // A file cut short while this frame read it gave zeros, not data: no image.
-    file->checkIntact();
-    if (n > 1) img = downsample(rendered, n);
+    const FrameOptions fr = renderer.frameAt(f);
+    renderer.render(f, img, &report);
     if (reference) {
       // The truth marches every ray to its end, as texture mapping does, and for
       // texture mapping (which shades by the formula in its shader) shades exactly.
@@ -297,9 +235,9 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - framesStart).count();
   reportWritten(o.frames);
 
-  addRunFigures(o, *file, lod, ruleLevel, frame.camera, openSeconds, framesSeconds,
+  addRunFigures(o, *file, lod, renderer.ruleLevel(), frame.camera, openSeconds, framesSeconds,
                 std::chrono::duration<double>(firstHandedOver - t0).count(), writer, report, run);
-  if (tm) run.textureBytes = tmr->textureBytes();
+  if (tm) run.textureBytes = renderer.textureBytes();
   if (o.stats && !o.quiet) {
     report.printSetup(run, ss);
     report.printWriting(run, o.frames);

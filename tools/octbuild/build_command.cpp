@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
-#include "common/number_list.h"
+#include "lib/util/number_list.h"
 #include "common/progress_bar.h"
 #include "format/error.h"
 #include "format/run_files.h"

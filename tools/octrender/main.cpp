@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   InfoArgs info;
   CLI::App* infoCmd = addInfoCommand(app, info);
-  RenderArgs render;
+  octvol::RenderArgs render;
   CLI::App* renderCmd = addRenderCommand(app, render);
   CompareArgs compare;
   addCompareCommand(app, compare);

@@ -1,9 +1,10 @@
-// Lists of numbers on the tools' command lines (--size 512x512, --dims 128,128,84,
-// --spacing 0.7,0.7,1.25, --subvolume 0,0,0:64,64,32, --pan 1.5,-2), in one grammar:
-// numbers separated by any mix of ',', 'x', 'X', ':' and white space. A real number
-// is what std::from_chars reads in general format, finite; a whole number is decimal
-// digits; either may carry a sign ('+' or '-'). The callers check the count and the
-// ranges, and their messages name the flag.
+// Lists of numbers as the tools' flags (and the Python module's arguments) spell them
+// (--size 512x512, --dims 128,128,84, --spacing 0.7,0.7,1.25, --subvolume
+// 0,0,0:64,64,32, --pan 1.5,-2), in one grammar: numbers separated by any mix of ',',
+// 'x', 'X', ':' and white space. A real number is what std::from_chars reads in
+// general format, finite; a whole number is decimal digits; either may carry a sign
+// ('+' or '-'). The callers check the count and the ranges, and their messages name
+// the flag.
 #pragma once
 
 #include <cstdint>
@@ -14,7 +15,7 @@
 #include <string_view>
 #include <vector>
 
-namespace octvol::tools {
+namespace octvol {
 
 // The numbers of `text`; nullopt if some item is not a number of that kind.
 std::optional<std::vector<double>> readRealList(std::string_view text);
@@ -29,4 +30,4 @@ glm::u32vec3 parseDims(const std::string& text);
 // --size WxH: two whole numbers, each in 1..16384. Throws UsageError.
 glm::u32vec2 parseImageSize(const std::string& text);
 
-}  // namespace octvol::tools
+}  // namespace octvol

@@ -1,4 +1,4 @@
-#include "common/number_list.h"
+#include "lib/util/number_list.h"
 
 #include <charconv>
 #include <cmath>
@@ -6,7 +6,7 @@
 
 #include "format/error.h"
 
-namespace octvol::tools {
+namespace octvol {
 
 namespace {
 
@@ -82,4 +82,4 @@ glm::u32vec2 parseImageSize(const std::string& text) {
   return {uint32_t(size[0]), uint32_t(size[1])};
 }
 
-}  // namespace octvol::tools
+}  // namespace octvol

@@ -1,0 +1,39 @@
+// `octrender render`'s flags as they are spelled (text for lists such as --size 512x512,
+// the numbers as given), and their conversion to the typed RenderOptions with every
+// combination and range checked. The tool fills a RenderArgs from its command line
+// (tools/octrender/render_command.cpp); the Python module (python/) from keyword
+// arguments named like the flags, so both refuse the same values with the same
+// messages.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "lib/render/render_options.h"
+
+namespace octvol {
+
+struct RenderArgs {
+  std::string file, output, method = "rc", tf, preset, selection, size = "512x512";
+  std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba8";
+  double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
+  std::string raySpacing = "1";
+  double refine = 32.0;  // in 1/255 units
+  std::string lod = "auto";
+  double lodBias = 1.0;
+  bool progressive = false;
+  double textureMemoryMB = 0;
+  std::optional<double> memoryMB;  // --memory; unset: the default budget
+  int frames = 1, threads = 0;
+  int supersample = 1;  // render at N times the size, then box-filter down
+  std::string compare;  // an image to measure each frame against
+  bool noShading = false, exactShading = false, mip = false, noEarlyTermination = false,
+       stats = false, quiet = false, force = false;
+  bool compareReference = false;
+};
+
+// The typed options of `args`, their combinations checked. Throws UsageError naming
+// the flag.
+RenderOptions optionsFromArgs(const RenderArgs& args);
+
+}  // namespace octvol
