@@ -66,6 +66,29 @@ if(OCTVOL_MPI AND NOT MPI_C_FOUND)
                       "openmpi-bin (scripts/setup.sh does), or configure with -DOCTVOL_MPI=OFF")
 endif()
 message(STATUS "octvol: OCTVOL_MPI=${OCTVOL_MPI} (octrender-mpi)")
+# The Python module `octvol` (python/): on when Python 3's development files and
+# pybind11 are found, except in the sanitized and fuzz trees (a Python interpreter
+# does not load an ASan-instrumented module). Debian's /usr/bin/python3 is preferred
+# to one first on PATH (pyenv's), since its NumPy and pytest are the ones
+# scripts/setup.sh installs; -DPython3_EXECUTABLE=... picks another.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3)
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+if(Python3_FOUND)
+  find_package(pybind11 2.10 CONFIG QUIET)
+endif()
+set(_octvol_python_default OFF)
+if(Python3_FOUND AND pybind11_FOUND AND NOT OCTVOL_SANITIZE AND NOT OCTVOL_FUZZ)
+  set(_octvol_python_default ON)
+endif()
+option(OCTVOL_PYTHON "Build the Python module octvol (pybind11)" ${_octvol_python_default})
+if(OCTVOL_PYTHON AND NOT (Python3_FOUND AND pybind11_FOUND))
+  message(FATAL_ERROR "OCTVOL_PYTHON is on but Python 3's development files or pybind11 were not "
+                      "found: install python3-dev and pybind11-dev (scripts/setup.sh does), or "
+                      "configure with -DOCTVOL_PYTHON=OFF")
+endif()
+message(STATUS "octvol: OCTVOL_PYTHON=${OCTVOL_PYTHON} (Python module, ${Python3_EXECUTABLE})")
 
 # The git revision each file's provenance records, refreshed on every build.
 add_custom_target(octvol_git_revision
@@ -84,6 +107,9 @@ add_subdirectory(tools/common)
 add_subdirectory(tools/octbuild)
 add_subdirectory(tools/octrender)
 add_subdirectory(fuzz)
+if(OCTVOL_PYTHON)
+  add_subdirectory(python)
+endif()
 if(OCTVOL_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -3,6 +3,7 @@ add_library(octvol_lib STATIC
   volume/hdf5_source.cpp
   volume/nifti_source.cpp
   volume/open_volume.cpp
+  volume/memory_volume.cpp
   volume/raw_source.cpp
   volume/wide_source.cpp
   octree/leaf_grid.cpp
@@ -12,6 +13,7 @@ add_library(octvol_lib STATIC
   select/range_spec.cpp
   select/region_selector.cpp
   build/builder.cpp
+  build/build_flags.cpp
   build/pyramid.cpp
   build/export.cpp
   build/file_info.cpp

@@ -4,8 +4,10 @@
 #include <tbb/parallel_for.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <glm/common.hpp>
 #include <vector>
 
 #include "format/atomic_output.h"
@@ -29,6 +31,35 @@ void writeAll(int fd, const uint8_t* p, size_t n, const std::string& path) {
 
 }  // namespace
 
+void readVoxels(const format::OctvFile& file, const glm::u32vec3& lo, const glm::u32vec3& hi,
+                void* dst) {
+  OCTVOL_CHECK(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z);
+  OCTVOL_CHECK(hi.x <= file.dims().x && hi.y <= file.dims().y && hi.z <= file.dims().z);
+  const uint32_t b = file.brickSize();
+  const size_t vb = format::voxelBytes(file.voxelType());
+  const glm::u32vec3 first = lo / b, last = (hi - 1u) / b, count = last - first + 1u;
+  const glm::u32vec3 box = hi - lo;
+  uint8_t* out = static_cast<uint8_t*>(dst);
+  // Each brick fills its own part of the box, so the bricks need no lock.
+  tbb::parallel_for(uint64_t(0), uint64_t(count.x) * count.y * count.z, [&](uint64_t i) {
+    const glm::u32vec3 brick =
+        first + glm::u32vec3(uint32_t(i % count.x), uint32_t(i / count.x % count.y),
+                             uint32_t(i / count.x / count.y));
+    std::vector<uint8_t> voxels(file.brickBytes());
+    file.readBrick(file.brickIndex(brick), voxels.data());
+    const glm::u32vec3 from = glm::max(lo, brick * b), to = glm::min(hi, brick * b + b);
+    for (uint32_t z = from.z; z < to.z; ++z)
+      for (uint32_t y = from.y; y < to.y; ++y) {
+        const uint8_t* src =
+            voxels.data() +
+            ((size_t(z - brick.z * b) * b + (y - brick.y * b)) * b + (from.x - brick.x * b)) * vb;
+        uint8_t* row =
+            out + ((size_t(z - lo.z) * box.y + (y - lo.y)) * box.x + (from.x - lo.x)) * vb;
+        std::memcpy(row, src, size_t(to.x - from.x) * vb);
+      }
+  });
+}
+
 void exportRaw(const format::OctvFile& file, const std::string& outPath,
                const ExportOptions& options) {
   format::AtomicOutput out(outPath, options.overwrite);
@@ -39,35 +70,19 @@ void exportRaw(const format::OctvFile& file, const std::string& outPath,
     ~Closer() { ::close(fd); }
   } closer{fd};
 
-  const glm::u32vec3 dims = file.dims(), grid = file.brickGrid();
-  const uint32_t b = file.brickSize();
+  const glm::u32vec3 dims = file.dims();
+  const uint32_t b = file.brickSize(), layers = file.brickGrid().z;
   const size_t vb = format::voxelBytes(file.voxelType());
-  const size_t rowBytes = size_t(dims.x) * vb;
-  const size_t brickBytes = file.brickBytes();
-  std::vector<uint8_t> layer(size_t(grid.x) * grid.y * brickBytes);
-  std::vector<uint8_t> rows(rowBytes * dims.y * b);
-
-  for (uint32_t bz = 0; bz < grid.z; ++bz) {
-    tbb::parallel_for(uint32_t(0), grid.x * grid.y, [&](uint32_t i) {
-      const glm::u32vec3 brick(i % grid.x, i / grid.x, bz);
-      file.readBrick(file.brickIndex(brick), layer.data() + size_t(i) * brickBytes);
-    });
-    const uint32_t slices = std::min(b, dims.z - bz * b);
-    for (uint32_t z = 0; z < slices; ++z)
-      for (uint32_t y = 0; y < dims.y; ++y)
-        for (uint32_t bx = 0; bx < grid.x; ++bx) {
-          const uint32_t by = y / b;
-          const uint8_t* src = layer.data() + (size_t(by) * grid.x + bx) * brickBytes +
-                               ((size_t(z) * b + (y % b)) * b) * vb;
-          const uint32_t x0 = bx * b, nx = std::min(b, dims.x - x0);
-          std::memcpy(rows.data() + (size_t(z) * dims.y + y) * rowBytes + size_t(x0) * vb, src,
-                      nx * vb);
-        }
-    const size_t bytes = size_t(slices) * dims.y * rowBytes;
+  std::vector<uint8_t> rows(size_t(dims.x) * dims.y * b * vb);
+  // One layer of bricks at a time: memory follows a slab of b slices, not the volume.
+  for (uint32_t bz = 0; bz < layers; ++bz) {
+    const uint32_t z0 = bz * b, slices = std::min(b, dims.z - z0);
+    readVoxels(file, {0, 0, z0}, {dims.x, dims.y, z0 + slices}, rows.data());
+    const size_t bytes = size_t(slices) * dims.y * dims.x * vb;
     // Swapping is its own inverse: the readers' host-order conversion gives the output order.
     volume_detail::toHostOrder(rows.data(), bytes / vb, file.voxelType(), options.byteOrder);
     writeAll(fd, rows.data(), bytes, out.tempPath());
-    if (options.progress) options.progress(double(bz + 1) / grid.z);
+    if (options.progress) options.progress(double(bz + 1) / layers);
   }
   out.commit();
 }

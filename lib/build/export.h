@@ -1,7 +1,8 @@
-// Giving the voxels back: the lossless inverse of octbuild.
+// Giving the voxels back: the lossless inverse of octbuild, to a raw file or into memory.
 #pragma once
 
 #include <functional>
+#include <glm/vec3.hpp>
 #include <string>
 
 #include "format/reader.h"
@@ -21,5 +22,13 @@ struct ExportOptions {
 // every brick's checksum is verified. Atomic: the output appears only when complete.
 void exportRaw(const format::OctvFile& file, const std::string& outPath,
                const ExportOptions& options);
+
+// Voxels [lo, hi) of `file` (one level: file.levelOf(k) for another) into `dst`, x
+// fastest, then y, then z, in the stored type and the host's byte order:
+// (hi - lo).x * (hi - lo).y * (hi - lo).z voxels. Decompresses only the bricks the box
+// meets, in parallel; every brick's checksum is verified (FormatError names a bad
+// brick). The caller owns `dst`; expects lo < hi <= file.dims() on every axis.
+void readVoxels(const format::OctvFile& file, const glm::u32vec3& lo, const glm::u32vec3& hi,
+                void* dst);
 
 }  // namespace octvol

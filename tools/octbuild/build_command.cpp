@@ -6,12 +6,11 @@
 #include <cstdio>
 #include <nlohmann/json.hpp>
 
-#include "lib/util/number_list.h"
 #include "common/progress_bar.h"
 #include "format/error.h"
 #include "format/run_files.h"
 #include "format/voxel_type.h"
-#include "lib/build/pyramid.h"
+#include "lib/build/build_flags.h"
 #include "lib/util/peak_rss.h"
 #include "lib/util/text_file.h"
 #include "octbuild/commands.h"
@@ -19,22 +18,6 @@
 namespace octvol::tools {
 
 namespace {
-
-glm::dvec3 parseSpacing(const std::string& text) {
-  const auto v = readRealList(text);
-  if (!v || v->size() != 3)
-    throw UsageError("--spacing '" + text + "': expected X,Y,Z (e.g. 0.7,0.7,1.25)");
-  for (double d : *v)
-    if (!(d > 0))
-      throw UsageError("--spacing '" + text + "': each spacing must be a positive number");
-  return {(*v)[0], (*v)[1], (*v)[2]};
-}
-
-int log2Exact(int v, const char* flag) {
-  for (int k = 0; k < 31; ++k)
-    if ((1 << k) == v) return k;
-  throw UsageError(std::string(flag) + " " + std::to_string(v) + " is not a power of two");
-}
 
 nlohmann::json selectionsJson(const std::vector<SelectionSummary>& selections) {
   nlohmann::json sels = nlohmann::json::array();
@@ -51,17 +34,6 @@ nlohmann::json selectionsJson(const std::vector<SelectionSummary>& selections) {
                     {"covered_voxels", s.coveredVoxels}});
   }
   return sels;
-}
-
-// "auto" -> 0 (BuildOptions' auto), else a count of levels >= 1.
-int parseLevels(const std::string& text) {
-  if (text == "auto") return 0;
-  const auto v = readRealList(text);
-  if (!v || v->size() != 1 || !((*v)[0] >= 1) || (*v)[0] != std::floor((*v)[0]) ||
-      (*v)[0] > format::kMaxLevels)
-    throw UsageError("--levels '" + text + "': expected auto or a whole number of levels, 1 (no " +
-                     "pyramid) to " + std::to_string(format::kMaxLevels));
-  return int((*v)[0]);
 }
 
 nlohmann::json reportJson(const BuildReport& r, const std::string& input, const std::string& out) {
@@ -97,12 +69,6 @@ nlohmann::json reportJson(const BuildReport& r, const std::string& input, const 
 
 }  // namespace
 
-ByteOrder parseByteOrder(const std::string& text, const char* flag) {
-  if (text == "little" || text == "le") return ByteOrder::kLittle;
-  if (text == "big" || text == "be") return ByteOrder::kBig;
-  throw UsageError(std::string(flag) + " '" + text + "': expected little or big");
-}
-
 void addBuildOptions(CLI::App& app, BuildArgs& a) {
   app.add_option(
       "input", a.input,
@@ -133,89 +99,66 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
                      "(needed when the file's spacing is zero, NaN, Inf or absurd)")
           ->group(raw);
   auto* sel = "Block selection";
-  app.add_option("--range", a.ranges,
+  app.add_option("--range", a.flags.ranges,
                  "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI]\n"
                  "(default: one selection 'all' of every value above the background,\n"
                  "or below it when the background is the type's largest value)")
       ->group(sel);
-  app.add_option("--ratios", a.ratios,
+  app.add_option("--ratios", a.flags.ratios,
                  "SIZE:R list: a block of SIZE^3 is taken when its empty fraction is below R\n"
                  "(default: the paper's 32:0.4,16:0.5,8:0.6,4:1)")
       ->group(sel);
   auto* store = "Storage";
-  app.add_option("--brick", a.brick, "brick (HDF5 chunk) edge: 8, 16, 32, 64 or 128")
+  app.add_option("--brick", a.flags.brick, "brick (HDF5 chunk) edge: 8, 16, 32, 64 or 128")
       ->capture_default_str()
       ->group(store);
-  app.add_option("--level", a.level, "zstd compression level, 1..22")
+  app.add_option("--level", a.flags.level, "zstd compression level, 1..22")
       ->capture_default_str()
       ->group(store);
-  app.add_option("--levels", a.levels,
+  app.add_option("--levels", a.flags.levels,
                  "levels of the resolution pyramid, the volume included: a number (1: none),\n"
                  "or auto: halve each axis until a level fits in one brick")
       ->capture_default_str()
       ->group(store);
-  app.add_option("--reduce", a.reduce,
+  app.add_option("--reduce", a.flags.reduce,
                  "how a coarser level's voxel is made from the 2x2x2 below it: mean\n"
                  "(intensities), max, or mode (label volumes: never a mean)")
       ->capture_default_str()
       ->group(store);
-  app.add_option("--background", a.background,
+  app.add_option("--background", a.flags.background,
                  "fill value: bricks holding only this value are not stored")
       ->capture_default_str()
       ->group(store);
-  app.add_option("--nan", a.nan,
+  app.add_option("--nan", a.flags.nan,
                  "float volumes holding NaN or +-Inf: 'reject' (an error) or 'empty' (stored\n"
                  "losslessly, empty for every range, ignored by min/max; coarser levels\n"
                  "leave them out of a group). Integer volumes hold neither: no effect there")
       ->capture_default_str()
       ->group(store);
-  app.add_flag("-f,--force", a.force, "replace OUTPUT if it exists");
+  app.add_flag("-f,--force", a.flags.force, "replace OUTPUT if it exists");
   app.add_flag("-q,--quiet", a.quiet, "print nothing but errors");
   app.add_option("-j,--threads", a.threads, "worker threads (default: every core)");
   app.add_option("--stats-json", a.statsJson, "write phase times, sizes and blocks as JSON here");
 }
 
 int runBuild(const BuildArgs& a) {
-  BuildOptions opt;
-  for (const std::string& r : a.ranges) opt.ranges.push_back(parseRangeSpec(r));
-  if (!a.ratios.empty()) opt.ratios = BlockRatios::parse(a.ratios);
-  opt.brickLog2 = log2Exact(a.brick, "--brick");
-  opt.zstdLevel = a.level;
-  opt.levels = parseLevels(a.levels);
-  opt.reduction = parseReduction(a.reduce);
-  opt.background = a.background;
-  opt.overwrite = a.force;
-  opt.commandLine = a.commandLine;
-  if (a.nan == "reject")
-    opt.nan = NanPolicy::kReject;
-  else if (a.nan == "empty")
-    opt.nan = NanPolicy::kEmpty;
-  else
-    throw UsageError("--nan '" + a.nan + "': expected reject or empty");
+  BuildOptions opt = buildOptionsFromFlags(a.flags);
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
   // Every file the build writes, checked before any work against what it reads.
-  format::RunFiles files(a.force);
+  format::RunFiles files(a.flags.force);
   for (const std::string& f : volumeFiles(a.input)) files.addInput(f, "the input volume");
   files.addOutput(a.output, "-o");
   if (!a.statsJson.empty()) files.addOutput(a.statsJson, "--stats-json");
 
   // Each input flag goes in only when it was given (count(), not a comparison with its
   // default), so that openVolume() can honour or refuse every one of them.
-  VolumeOverrides given;
-  if (a.given("--dims")) given.dims = parseDims(a.dims);
-  if (a.given("--type")) {
-    auto type = format::parseVoxelType(a.type);
-    if (!type)
-      throw UsageError("--type '" + a.type + "': expected uint8, uint16, int16 or float32");
-    given.type = *type;
-  }
-  if (a.given("--endian")) given.byteOrder = parseByteOrder(a.endian, "--endian");
-  if (a.given("--header")) {
-    if (a.header < 0)
-      throw UsageError("--header " + std::to_string(a.header) + ": expected 0 or more bytes");
-    given.headerBytes = uint64_t(a.header);
-  }
-  if (a.given("--spacing")) given.spacing = parseSpacing(a.spacing);
+  BuildFlags flags = a.flags;
+  if (a.given("--dims")) flags.dims = a.dims;
+  if (a.given("--type")) flags.type = a.type;
+  if (a.given("--endian")) flags.endian = a.endian;
+  if (a.given("--header")) flags.header = a.header;
+  if (a.given("--spacing")) flags.spacing = a.spacing;
+  const VolumeOverrides given = volumeOverridesFromFlags(flags);
   std::unique_ptr<tbb::global_control> threads;
   if (a.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
@@ -244,7 +187,8 @@ int runBuild(const BuildArgs& a) {
       for (const std::string& t : r.staleTemporariesRemoved)
         std::fprintf(stderr, "octbuild: note: removed %s, left by an interrupted run\n", t.c_str());
     if (!a.statsJson.empty())
-      writeTextAtomically(a.statsJson, reportJson(r, a.input, a.output).dump(2) + "\n", a.force);
+      writeTextAtomically(a.statsJson, reportJson(r, a.input, a.output).dump(2) + "\n",
+                          a.flags.force);
     if (!a.quiet) {
       const VolumeInfo& info = source->info();
       std::printf("wrote %s: %.2f MiB, %.1f%% of the %.2f MiB raw voxels (%u x %u x %u %s)\n",
@@ -259,7 +203,7 @@ int runBuild(const BuildArgs& a) {
           r.seconds.octree, r.seconds.select, r.seconds.compress, r.seconds.write, r.seconds.reduce,
           peakRssMiB());
       if (r.levels.size() > 1) {
-        std::printf("  %zu levels (%s):", r.levels.size(), a.reduce.c_str());
+        std::printf("  %zu levels (%s):", r.levels.size(), a.flags.reduce.c_str());
         for (size_t k = 1; k < r.levels.size(); ++k)
           std::printf("%s %ux%ux%u", k > 1 ? "," : "", r.levels[k].dims.x, r.levels[k].dims.y,
                       r.levels[k].dims.z);

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "lib/build/build_flags.h"
 #include "lib/build/builder.h"
 #include "lib/build/export.h"
 
@@ -14,15 +15,12 @@ namespace octvol::tools {
 // The default command: INPUT -o OUT.
 struct BuildArgs {
   std::string input, output;
-  std::string dims, type = "uint8", endian = "little", spacing, ratios, nan = "reject";
-  std::string levels = "auto", reduce = "mean";
-  std::vector<std::string> ranges;
+  BuildFlags flags;  // the flags' values but the input flags', which go in when given
+  std::string dims, type = "uint8", endian = "little", spacing;
   int64_t header = 0;  // signed, so that a negative value is refused, not wrapped
-  int brick = 32, level = 3, threads = 0;
-  double background = 0.0;
-  bool force = false, quiet = false;
+  int threads = 0;
+  bool quiet = false;
   std::string statsJson;
-  std::string commandLine;
   // The input flags' options, by flag ("--dims"), filled by addBuildOptions: whether a
   // flag was given is its count, never a comparison of its value with the default.
   std::map<std::string, const CLI::Option*> inputFlags;
@@ -41,7 +39,5 @@ struct ExportArgs {
 };
 CLI::App* addExportCommand(CLI::App& app, ExportArgs& args);
 int runExport(const ExportArgs& args);
-
-ByteOrder parseByteOrder(const std::string& text, const char* flag);
 
 }  // namespace octvol::tools

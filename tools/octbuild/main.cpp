@@ -34,7 +34,7 @@ block tables (0.3 GiB for 64 GiB sparse, 1.4 GiB for 32 GiB dense).
 )") + kExitCodeHelp);
   app.require_subcommand(0, 1);
   BuildArgs build;
-  build.commandLine = joinArgs(argc, argv);
+  build.flags.commandLine = joinArgs(argc, argv);
   addBuildOptions(app, build);
   InfoArgs info;
   CLI::App* infoCmd = addInfoCommand(app, info);

@@ -1,0 +1,88 @@
+#include "lib/build/build_flags.h"
+
+#include <cmath>
+
+#include "format/error.h"
+#include "format/voxel_type.h"
+#include "lib/build/pyramid.h"
+#include "lib/util/number_list.h"
+
+namespace octvol {
+
+namespace {
+
+int log2Exact(int v, const char* flag) {
+  for (int k = 0; k < 31; ++k)
+    if ((1 << k) == v) return k;
+  throw UsageError(std::string(flag) + " " + std::to_string(v) + " is not a power of two");
+}
+
+// "auto" -> 0 (BuildOptions' auto), else a count of levels >= 1.
+int parseLevels(const std::string& text) {
+  if (text == "auto") return 0;
+  const auto v = readRealList(text);
+  if (!v || v->size() != 1 || !((*v)[0] >= 1) || (*v)[0] != std::floor((*v)[0]) ||
+      (*v)[0] > format::kMaxLevels)
+    throw UsageError("--levels '" + text + "': expected auto or a whole number of levels, 1 (no " +
+                     "pyramid) to " + std::to_string(format::kMaxLevels));
+  return int((*v)[0]);
+}
+
+}  // namespace
+
+glm::dvec3 parseSpacing(const std::string& text) {
+  const auto v = readRealList(text);
+  if (!v || v->size() != 3)
+    throw UsageError("--spacing '" + text + "': expected X,Y,Z (e.g. 0.7,0.7,1.25)");
+  for (double d : *v)
+    if (!(d > 0))
+      throw UsageError("--spacing '" + text + "': each spacing must be a positive number");
+  return {(*v)[0], (*v)[1], (*v)[2]};
+}
+
+ByteOrder parseByteOrder(const std::string& text, const char* flag) {
+  if (text == "little" || text == "le") return ByteOrder::kLittle;
+  if (text == "big" || text == "be") return ByteOrder::kBig;
+  throw UsageError(std::string(flag) + " '" + text + "': expected little or big");
+}
+
+BuildOptions buildOptionsFromFlags(const BuildFlags& a) {
+  BuildOptions opt;
+  for (const std::string& r : a.ranges) opt.ranges.push_back(parseRangeSpec(r));
+  if (!a.ratios.empty()) opt.ratios = BlockRatios::parse(a.ratios);
+  opt.brickLog2 = log2Exact(a.brick, "--brick");
+  opt.zstdLevel = a.level;
+  opt.levels = parseLevels(a.levels);
+  opt.reduction = parseReduction(a.reduce);
+  opt.background = a.background;
+  opt.overwrite = a.force;
+  opt.commandLine = a.commandLine;
+  if (a.nan == "reject")
+    opt.nan = NanPolicy::kReject;
+  else if (a.nan == "empty")
+    opt.nan = NanPolicy::kEmpty;
+  else
+    throw UsageError("--nan '" + a.nan + "': expected reject or empty");
+  return opt;
+}
+
+VolumeOverrides volumeOverridesFromFlags(const BuildFlags& a) {
+  VolumeOverrides given;
+  if (a.dims) given.dims = parseDims(*a.dims);
+  if (a.type) {
+    auto type = format::parseVoxelType(*a.type);
+    if (!type)
+      throw UsageError("--type '" + *a.type + "': expected uint8, uint16, int16 or float32");
+    given.type = *type;
+  }
+  if (a.endian) given.byteOrder = parseByteOrder(*a.endian, "--endian");
+  if (a.header) {
+    if (*a.header < 0)
+      throw UsageError("--header " + std::to_string(*a.header) + ": expected 0 or more bytes");
+    given.headerBytes = uint64_t(*a.header);
+  }
+  if (a.spacing) given.spacing = parseSpacing(*a.spacing);
+  return given;
+}
+
+}  // namespace octvol

@@ -1,0 +1,45 @@
+// octbuild's flags as they are spelled (--range bone=300:3000, --levels auto,
+// --spacing 0.7,0.7,1.25), and their conversion to BuildOptions and VolumeOverrides
+// with every value checked. The tool fills a BuildFlags from its command line
+// (tools/octbuild/build_command.cpp); the Python module (python/) from keyword
+// arguments named like the flags, so both refuse the same values with the same
+// messages.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "lib/build/builder.h"
+#include "lib/volume/volume_source.h"
+
+namespace octvol {
+
+struct BuildFlags {
+  // The input flags, each set only when it was given, whatever its value (see
+  // VolumeOverrides): --dims, --type, --endian, --header, --spacing.
+  std::optional<std::string> dims, type, endian, spacing;
+  std::optional<int64_t> header;  // signed, so that a negative value is refused, not wrapped
+  // How the file is made.
+  std::vector<std::string> ranges;  // --range, repeatable
+  std::string ratios;               // --ratios; empty: the paper's
+  std::string levels = "auto", reduce = "mean", nan = "reject";
+  int brick = 32, level = 3;
+  double background = 0.0;
+  bool force = false;
+  std::string commandLine;  // recorded in the file's provenance
+};
+
+// Everything but the input flags and the progress callback. Throws UsageError
+// naming the flag.
+BuildOptions buildOptionsFromFlags(const BuildFlags& flags);
+// The input flags. Throws UsageError naming the flag.
+VolumeOverrides volumeOverridesFromFlags(const BuildFlags& flags);
+
+// "little"/"le" or "big"/"be"; UsageError naming `flag` otherwise.
+ByteOrder parseByteOrder(const std::string& text, const char* flag);
+// --spacing X,Y,Z: three positive numbers. Throws UsageError.
+glm::dvec3 parseSpacing(const std::string& text);
+
+}  // namespace octvol
