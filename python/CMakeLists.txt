@@ -17,3 +17,13 @@ target_link_libraries(octvol_python PRIVATE octvol_render octvol_lib octvol_warn
 set(OCTVOL_PYTHON_INSTALL_DIR "${Python3_SITEARCH}" CACHE PATH
     "where `cmake --install` puts the octvol Python module")
 install(TARGETS octvol_python LIBRARY DESTINATION ${OCTVOL_PYTHON_INSTALL_DIR})
+
+# The pytest suite (python/tests/), one ctest test; it runs octbuild and octrender to
+# compare with them, and needs NumPy, pytest, nibabel and OpenImageIO's Python module
+# (python3-numpy, python3-pytest, python3-nibabel, python3-openimageio).
+if(OCTVOL_BUILD_TESTS)
+  add_test(NAME python.octvol
+    COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
+  set_tests_properties(python.octvol PROPERTIES TIMEOUT 300
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;OCTVOL_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+endif()

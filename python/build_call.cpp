@@ -65,6 +65,14 @@ glm::dmat4 affineArg(py::handle value) {
   return out;
 }
 
+// A (lo, hi) pair as --range spells it: "lo:hi".
+std::string rangeText(py::handle pair) {
+  const py::list items = py::module_::import("builtins").attr("list")(pair);
+  if (items.size() != 2)
+    throw py::type_error("ranges: a range is a str '[NAME=]LO:HI' or a (lo, hi) pair");
+  return listText(items[0], "ranges") + ":" + listText(items[1], "ranges");
+}
+
 // What the provenance records as the command: the call, spelt out.
 std::string callText(const std::string& input, py::handle out, const py::kwargs& kwargs) {
   std::string text = "octvol.build(" + input + ", " + std::string(py::repr(out));
@@ -90,13 +98,11 @@ py::object build(py::handle source, py::handle out, const py::kwargs& kwargs) {
            flags.ranges.push_back(textArg(v, "ranges"));
          } else if (py::isinstance<py::dict>(v)) {
            for (const auto& [name, range] : py::reinterpret_borrow<py::dict>(v))
-             flags.ranges.push_back(textArg(name, "ranges") + "=" +
-                                    listText(py::make_tuple(range), "ranges"));
+             flags.ranges.push_back(textArg(name, "ranges") + "=" + rangeText(range));
          } else {
            for (py::handle r : py::reinterpret_borrow<py::iterable>(v))
-             flags.ranges.push_back(py::isinstance<py::str>(r)
-                                        ? textArg(r, "ranges")
-                                        : listText(py::make_tuple(r), "ranges"));
+             flags.ranges.push_back(py::isinstance<py::str>(r) ? textArg(r, "ranges")
+                                                               : rangeText(r));
          }
        }},
       {"ratios", text(flags.ratios, "ratios")},
