@@ -5,6 +5,7 @@ add_library(octvol_lib STATIC
   volume/nrrd_header.cpp
   volume/nrrd_source.cpp
   volume/open_volume.cpp
+  volume/memory_volume.cpp
   volume/raw_source.cpp
   volume/tiff_source.cpp
   volume/wide_source.cpp
@@ -15,6 +16,7 @@ add_library(octvol_lib STATIC
   select/range_spec.cpp
   select/region_selector.cpp
   build/builder.cpp
+  build/build_flags.cpp
   build/pyramid.cpp
   build/export.cpp
   build/nifti_writer.cpp
@@ -36,6 +38,7 @@ add_library(octvol_lib STATIC
   rc/renderer.cpp
   rc/sparse_rays.cpp
   util/peak_rss.cpp
+  util/number_list.cpp
   util/slab_buffer.cpp
   util/text_file.cpp)
 target_include_directories(octvol_lib PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
@@ -63,10 +66,12 @@ target_link_libraries(octvol_tm PUBLIC octvol_lib PRIVATE octvol_warnings PkgCon
 # report, the writer thread) over either renderer, so it links both; GL stays
 # private to octvol_tm.
 add_library(octvol_render STATIC
+  render/frame_renderer.cpp
   render/frame_report.cpp
   render/frame_writer.cpp
   render/render_console.cpp
   render/level_of_detail.cpp
+  render/render_args.cpp
   render/render_job.cpp
   render/render_options.cpp
   render/supersample.cpp)
