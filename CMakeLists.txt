@@ -45,6 +45,8 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+# GDCM (Debian's libgdcm-dev), for DICOM series input: lib/volume/dicom_source.cpp only.
+find_package(GDCM REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)
 # Debian's OpenImageIO CMake config names tools from another package; its .pc file

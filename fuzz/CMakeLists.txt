@@ -7,7 +7,7 @@ target_link_libraries(octvol_fuzz_entries PUBLIC octvol_lib PRIVATE octvol_warni
 
 if(OCTVOL_FUZZ)
   set(OCTVOL_FUZZ_TARGETS fuzz_octv_open fuzz_block_extract fuzz_render fuzz_raw_import
-                          fuzz_nifti_import fuzz_transfer_function)
+                          fuzz_nifti_import fuzz_dicom_import fuzz_transfer_function)
   foreach(target IN LISTS OCTVOL_FUZZ_TARGETS)
     add_executable(${target} fuzz_target.cpp)
     target_compile_definitions(${target} PRIVATE OCTVOL_FUZZ_TARGET="${target}")

@@ -59,15 +59,25 @@ class ScratchDir {
     std::filesystem::remove_all(path_, ec);
   }
   std::string file(const char* name) const { return (path_ / name).string(); }
+  // A folder of its own in the scratch folder, emptied.
+  std::string emptyFolder(const char* name) const {
+    const std::filesystem::path folder = path_ / name;
+    std::error_code ec;
+    std::filesystem::remove_all(folder, ec);
+    OCTVOL_CHECK(std::filesystem::create_directory(folder, ec));
+    return folder.string();
+  }
 
  private:
   std::filesystem::path path_;
 };
 
-std::string scratchFile(const char* name) {
+ScratchDir& scratch() {
   static ScratchDir dir;
-  return dir.file(name);
+  return dir;
 }
+
+std::string scratchFile(const char* name) { return scratch().file(name); }
 
 // Replaces `path` with `bytes`. A failure here is the harness's, not the library's.
 void writeFile(const std::string& path, Bytes bytes) {
@@ -329,6 +339,13 @@ void runNiftiImport(Bytes data) {
   }
 }
 
+void runDicomImport(Bytes data) {
+  const std::string folder = scratch().emptyFolder("dicom");
+  writeFile(folder + "/slice.dcm", data);
+  const auto source = openVolume(folder, nullptr);
+  readAllSlabs(*source, 1);
+}
+
 // ---- Transfer functions ----
 
 void runTransferFunction(Bytes data) {
@@ -361,17 +378,21 @@ void rawImport(Bytes data) {
 void niftiImport(Bytes data) {
   expectOurErrors([&] { runNiftiImport(data); });
 }
+void dicomImport(Bytes data) {
+  expectOurErrors([&] { runDicomImport(data); });
+}
 void transferFunction(Bytes data) {
   expectOurErrors([&] { runTransferFunction(data); });
 }
 
 namespace {
-constexpr std::array<Entry, 6> kEntries = {{
+constexpr std::array<Entry, 7> kEntries = {{
     {"fuzz_octv_open", octvOpen},
     {"fuzz_block_extract", blockExtract},
     {"fuzz_render", render},
     {"fuzz_raw_import", rawImport},
     {"fuzz_nifti_import", niftiImport},
+    {"fuzz_dicom_import", dicomImport},
     {"fuzz_transfer_function", transferFunction},
 }};
 }  // namespace

@@ -34,6 +34,9 @@ void rawImport(Bytes data);
 // NIfTI-1 bytes, read as .nii and as .nii.gz (a gzip stream as given, otherwise
 // the bytes gzip-compressed here): import and read every slab.
 void niftiImport(Bytes data);
+// DICOM bytes, written as the one file of a folder and opened as a series: import it
+// and read every slab.
+void dicomImport(Bytes data);
 // Transfer-function text: parse, then evaluate and tabulate.
 void transferFunction(Bytes data);
 

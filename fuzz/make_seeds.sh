@@ -10,7 +10,7 @@ brainsmall=/usr/share/doc/libvolpack1-dev/examples/brainsmall.den
 work="$out/.work"
 rm -rf "$out"
 mkdir -p "$work"
-for t in fuzz_octv_open fuzz_block_extract fuzz_render fuzz_raw_import fuzz_nifti_import \
+for t in fuzz_octv_open fuzz_block_extract fuzz_render fuzz_raw_import fuzz_nifti_import fuzz_dicom_import \
          fuzz_transfer_function; do
   mkdir -p "$out/$t"
 done

@@ -1,5 +1,7 @@
 # lib/: the method, one folder per stage. Knows nothing of command lines.
 add_library(octvol_lib STATIC
+  volume/dicom_file.cpp
+  volume/dicom_source.cpp
   volume/hdf5_source.cpp
   volume/nifti_source.cpp
   volume/open_volume.cpp
@@ -35,9 +37,10 @@ add_library(octvol_lib STATIC
   util/text_file.cpp)
 target_include_directories(octvol_lib PUBLIC ${CMAKE_SOURCE_DIR})
 target_include_directories(octvol_lib PRIVATE ${HDF5_INCLUDE_DIRS})
+# GDCM is private: only lib/volume/dicom_source.cpp includes it.
 target_link_libraries(octvol_lib
   PUBLIC octvol_format octvol_image glm::glm TBB::tbb
-  PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json)
+  PRIVATE octvol_warnings ${HDF5_C_LIBRARIES} ZLIB::ZLIB nlohmann_json::nlohmann_json gdcmMSFF)
 
 # lib/image/: image buffers, output through OpenImageIO (only here), error metrics.
 add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp image/composite.cpp)

@@ -13,6 +13,7 @@ add_executable(octvol_tests
   volume/raw_source_test.cpp
   volume/nifti_source_test.cpp
   volume/hdf5_source_test.cpp
+  volume/dicom_source_test.cpp
   octree/node_table_test.cpp
   select/block_ratios_test.cpp
   select/region_selector_test.cpp
@@ -61,7 +62,8 @@ add_executable(octvol_tests
   fuzz/fuzz_regressions_test.cpp)
 target_include_directories(octvol_tests PRIVATE ${CMAKE_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_render octvol_samples octvol_fuzz_entries octvol_warnings
-  GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
+  GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB
+  gdcmMSFF)  # GDCM writes the DICOM series of tests/volume/dicom_source_test.cpp
 target_compile_definitions(octvol_tests PRIVATE
   OCTVOL_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
   OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"

@@ -45,6 +45,26 @@ bool isFile(const std::string& path) {
   return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
 }
 
+bool isDirectory(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+std::string folderOf(const std::string& path) {
+  const std::string parent = std::filesystem::path(path).parent_path().string();
+  return parent.empty() ? "." : parent;
+}
+
+// A DICOM file has "DICM" after its 128-byte preamble.
+bool looksLikeDicom(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) return false;
+  char magic[4] = {0, 0, 0, 0};
+  const bool dicom = ::pread(fd, magic, 4, 128) == 4 && std::memcmp(magic, "DICM", 4) == 0;
+  ::close(fd);
+  return dicom;
+}
+
 // "file.h5:/group/data" -> ("file.h5", "/group/data"). Tries the last ":/" first, so a
 // Windows-style or colon-bearing folder name still works, and only splits where the
 // part before names an existing file or looks like an HDF5 file name.
@@ -110,6 +130,9 @@ void refuseRawFlags(const std::string& spec, const VolumeOverrides& given, const
     refuse("--type", std::string("voxel type (") + format::voxelTypeName(info.type) + ")");
   if (given.byteOrder) refuse("--endian", "byte order");
   if (given.headerBytes) refuse("--header", "voxel offset");
+  if (given.series && info.format != "DICOM")
+    throw UsageError("--series applies to a folder of DICOM series only: " + spec + " is " +
+                     info.format + "; drop --series");
 }
 
 // Ray casting at the renderer's default step (one smallest spacing) takes about
@@ -171,7 +194,9 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
   std::unique_ptr<VolumeSource> source;
   std::string file, dataset;
   bool gzip = false;
-  if (splitHdf5Spec(spec, file, dataset)) {
+  if (isDirectory(spec)) {
+    source = openDicomVolume(spec, given.spacing, given.series);
+  } else if (splitHdf5Spec(spec, file, dataset)) {
     source = openHdf5Volume(file, dataset, given.spacing);
   } else if (isNiftiName(spec) &&
              !(endsWith(withoutGz(spec), ".img") && given.dims && !hasPairHeader(spec))) {
@@ -197,6 +222,11 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
     struct stat st {};
     if (::stat(spec.c_str(), &st) != 0)
       throw IoError("cannot open " + spec + ": " + std::strerror(errno) + "; check the path");
+    if (looksLikeDicom(spec))
+      throw InputError(spec +
+                       " is a DICOM file; a DICOM volume is read from the folder that holds "
+                       "its series: give the folder (" +
+                       folderOf(spec) + ") as the input");
     if (gzip)
       throw InputError(spec +
                        " is gzip-compressed but holds no NIfTI-1 header; raw volumes are read "
@@ -206,6 +236,9 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
                      "read it as a raw volume pass --dims and --type (and --header if it has "
                      "one)");
   }
+  if (given.series)
+    throw UsageError("--series applies to a folder of DICOM series only: " + spec +
+                     " is read as a raw volume; drop --series");
   RawParams raw;
   raw.dims = *given.dims;
   if (given.type) raw.type = *given.type;
@@ -221,6 +254,7 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
 }
 
 std::vector<std::string> volumeFiles(const std::string& spec) {
+  if (isDirectory(spec)) return volume_detail::dicomFolderFiles(spec);
   std::string file, dataset;
   if (splitHdf5Spec(spec, file, dataset)) return {file};
   const std::string_view plain = withoutGz(spec);

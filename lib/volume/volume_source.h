@@ -101,6 +101,7 @@ struct VolumeOverrides {
   std::optional<ByteOrder> byteOrder;   // --endian
   std::optional<uint64_t> headerBytes;  // --header
   std::optional<glm::dvec3> spacing;    // --spacing
+  std::optional<std::string> series;    // --series: a DICOM folder's SeriesInstanceUID
 };
 
 // Checks dims (non-zero, product and byte size without overflow, within the format's
@@ -128,17 +129,36 @@ std::unique_ptr<VolumeSource> openNiftiVolume(const std::string& path,
 std::unique_ptr<VolumeSource> openHdf5Volume(const std::string& path, const std::string& dataset,
                                              const std::optional<glm::dvec3>& spacing = {});
 
-// Picks the reader: "file.h5:/path" for HDF5; .nii, .nii.gz, .hdr, .img (and their .gz)
-// for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of
+// A DICOM series: the single-frame slices in `directory` (not its subfolders). Files
+// that are not DICOM (no "DICM" after the 128-byte preamble) or hold no pixel data are
+// passed over; a folder with no slice is refused. A folder of several series is refused,
+// listing them, unless `series` names one's SeriesInstanceUID (UsageError when none
+// has it). Slices are ordered by position along the slice normal, not by file name,
+// and must make one regular stack (one orientation, size, pixel type and scaling;
+// even steps; no gantry tilt; no duplicate or missing slice), else InputError says
+// which files differ. uint8/uint16/int16 pixels are kept as stored (int8 as int16),
+// 32-bit ones through `wide`; RescaleSlope/Intercept become sclSlope/sclInter; the
+// affine comes from the orientation, the first slice's position and the spacing, in
+// RAS mm. `spacing`, when given, replaces the file's (and the affine's steps). Each
+// readSlab() reads only the files of its slices. Compressed transfer syntaxes are
+// decoded by GDCM; multi-frame (enhanced) files are refused.
+std::unique_ptr<VolumeSource> openDicomVolume(const std::string& directory,
+                                              const std::optional<glm::dvec3>& spacing = {},
+                                              const std::optional<std::string>& series = {});
+
+// Picks the reader: a folder is a DICOM series; "file.h5:/path" for HDF5; .nii, .nii.gz, .hdr, .img
+// (and their .gz) for NIfTI/Analyze; anything else as raw, which needs `given.dims`. Every field of
 // `given` is honoured or refused: --spacing replaces what a NIfTI/HDF5 file says;
 // dims, type, byte order and header bytes describe raw input only, and given with a
-// NIfTI or HDF5 input they are refused (UsageError) rather than dropped.
+// NIfTI or HDF5 input they are refused (UsageError) rather than dropped; --series
+// applies to DICOM folders only.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given);
 // The same for callers with a complete RawParams (a raw volume): nullptr gives
 // nothing; otherwise every field counts as given, dims only when not zero.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
 // The files opening `spec` reads: the file of "file.h5:/path", both halves of a
-// .hdr/.img pair, else `spec` itself (so that no output of a run may replace them).
+// .hdr/.img pair, every file directly in a DICOM folder, else `spec` itself (so that no
+// output of a run may replace them).
 std::vector<std::string> volumeFiles(const std::string& spec);
 
 // Pieces the readers in lib/volume/ share; not for other callers.
@@ -158,6 +178,9 @@ void toHostOrder(void* data, uint64_t count, size_t bytes, ByteOrder order);
 // The other half of an Analyze/NIfTI pair: "x.hdr" -> "x.img" (wantImage) and back, in
 // the name's case, with or without ".gz"; the first that exists, or the plain name.
 std::string pairPartner(const std::string& path, bool wantImage);
+
+// The regular files directly in `directory`, in name order: what a DICOM folder reads.
+std::vector<std::string> dicomFolderFiles(const std::string& directory);
 
 }  // namespace volume_detail
 

@@ -55,7 +55,7 @@ TEST(FuzzRegressions, CommittedSeedsEndCleanly) {
 
 TEST(FuzzRegressions, EveryTargetHasAnEntry) {
   for (const char* name : {"fuzz_octv_open", "fuzz_block_extract", "fuzz_render", "fuzz_raw_import",
-                           "fuzz_nifti_import", "fuzz_transfer_function"})
+                           "fuzz_nifti_import", "fuzz_dicom_import", "fuzz_transfer_function"})
     EXPECT_NE(fuzz::findEntry(name), nullptr) << name;
   EXPECT_EQ(fuzz::findEntry("fuzz_no_such_target"), nullptr);
 }

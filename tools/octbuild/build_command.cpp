@@ -104,10 +104,10 @@ ByteOrder parseByteOrder(const std::string& text, const char* flag) {
 }
 
 void addBuildOptions(CLI::App& app, BuildArgs& a) {
-  app.add_option(
-      "input", a.input,
-      "input volume: a raw file (needs --dims); NIfTI-1 .nii, .nii.gz or a .hdr/.img\n"
-      "pair (also Analyze 7.5), compressed or not whatever the name; or FILE.h5:/dataset");
+  app.add_option("input", a.input,
+                 "input volume: a raw file (needs --dims); NIfTI-1 .nii, .nii.gz or a .hdr/.img\n"
+                 "pair (also Analyze 7.5), compressed or not whatever the name; FILE.h5:/dataset;\n"
+                 "or a folder of DICOM slices (one series)");
   app.add_option("-o,--output", a.output, "the .octv file to write");
   auto* raw = "Input";
   a.inputFlags["--dims"] =
@@ -131,6 +131,11 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
       app.add_option("--spacing", a.spacing,
                      "voxel spacing x,y,z; for NIfTI and HDF5 it replaces what the file says\n"
                      "(needed when the file's spacing is zero, NaN, Inf or absurd)")
+          ->group(raw);
+  a.inputFlags["--series"] =
+      app.add_option("--series", a.series,
+                     "DICOM folder input: the SeriesInstanceUID of the series to read, when\n"
+                     "the folder holds several (the error without it lists them)")
           ->group(raw);
   auto* sel = "Block selection";
   app.add_option("--range", a.ranges,
@@ -216,6 +221,7 @@ int runBuild(const BuildArgs& a) {
     given.headerBytes = uint64_t(a.header);
   }
   if (a.given("--spacing")) given.spacing = parseSpacing(a.spacing);
+  if (a.given("--series")) given.series = a.series;
   std::unique_ptr<tbb::global_control> threads;
   if (a.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,

@@ -14,7 +14,7 @@ namespace octvol::tools {
 // The default command: INPUT -o OUT.
 struct BuildArgs {
   std::string input, output;
-  std::string dims, type = "uint8", endian = "little", spacing, ratios, nan = "reject";
+  std::string dims, type = "uint8", endian = "little", spacing, series, ratios, nan = "reject";
   std::string levels = "auto", reduce = "mean";
   std::vector<std::string> ranges;
   int64_t header = 0;  // signed, so that a negative value is refused, not wrapped
