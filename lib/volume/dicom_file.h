@@ -5,7 +5,8 @@
 // aborts the process on a truncated or damaged file (an element cut short, a broken
 // meta header) instead of reporting it. So every file is walked here first, element
 // by element, each length checked against the file's size, and GDCM only ever sees
-// pixel fragments that were found whole (to decode a compressed transfer syntax).
+// pixel fragments that were found whole (to decode the JPEG family; its RLE decoder
+// reads out of bounds on a damaged stream, so RLE is decoded in dicom_source.cpp).
 // The walk reads element headers and the few values it keeps; it skips every other
 // value by its length, so a scan reads headers only, and pixel data is located, not read.
 #pragma once

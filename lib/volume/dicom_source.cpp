@@ -6,8 +6,9 @@
 // and the geometry is checked to be a regular grid: one orientation, one size and
 // pixel type, evenly spaced positions straight along the normal. readSlab() then
 // reads only the files of the slices asked for, so memory follows the slab. Native
-// pixels are read directly; compressed ones are decoded by GDCM from the fragments
-// the walk found whole.
+// and RLE pixels are read here; the JPEG family (baseline, lossless, JPEG-LS,
+// JPEG 2000) is decoded by GDCM from the fragments the walk found whole, in a child
+// process, since GDCM may abort on damaged data (see decodeIsolated()).
 #include <fcntl.h>
 #include <gdcmDataElement.h>
 #include <gdcmFragment.h>
@@ -17,16 +18,22 @@
 #include <gdcmSequenceOfFragments.h>
 #include <gdcmTrace.h>
 #include <gdcmTransferSyntax.h>
+#include <signal.h>
+#include <sys/mman.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <glm/geometric.hpp>
 #include <map>
+#include <thread>
 
 #include "format/error.h"
 #include "format/voxel_type.h"
@@ -258,21 +265,11 @@ struct FdCloser {
   ~FdCloser() { ::close(fd); }
 };
 
-// The compressed fragments of `f`, decoded by GDCM into `dst` (storedSliceBytes()).
-void decodeFragments(const DicomFile& f, const PixelLayout& p, void* dst) {
-  const int fd = ::open(f.path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
-  if (fd < 0) throw IoError("cannot open " + f.path + ": " + std::strerror(errno));
-  const FdCloser closer{fd};
-  gdcm::SmartPointer<gdcm::SequenceOfFragments> fragments = new gdcm::SequenceOfFragments;
-  std::vector<char> bytes;
-  for (const dicom_detail::ByteRange& r : f.fragments) {
-    bytes.resize(size_t(r.bytes));
-    preadFully(fd, f.path, r, bytes.data());
-    gdcm::Fragment fragment;
-    fragment.SetByteValue(bytes.data(), uint32_t(bytes.size()));
-    fragments->AddFragment(fragment);
-  }
+// GDCM's decoding of `fragments` into `dst` (storedSliceBytes()); false when it fails.
+bool gdcmDecode(const DicomFile& f, const PixelLayout& p, gdcm::SequenceOfFragments& fragments,
+                void* dst) {
   const gdcm::TransferSyntax::TSType ts = gdcm::TransferSyntax::GetTSType(f.transferSyntax.c_str());
+  if (ts == gdcm::TransferSyntax::TS_END) return false;
   gdcm::Image image;
   image.SetNumberOfDimensions(2);
   image.SetDimension(0, p.dims.x);
@@ -286,21 +283,153 @@ void decodeFragments(const DicomFile& f, const PixelLayout& p, void* dst) {
   gdcm::DataElement pixels(gdcm::Tag(0x7FE0, 0x0010));
   pixels.SetVLToUndefined();  // (GDCM asserts unless this comes before the VR)
   pixels.SetVR(gdcm::VR::OB);
-  pixels.SetValue(*fragments);
+  pixels.SetValue(fragments);
   image.SetDataElement(pixels);
-  bool decoded = false;
   try {
-    decoded = ts != gdcm::TransferSyntax::TS_END &&
-              image.GetBufferLength() == p.storedSliceBytes() &&
-              image.GetBuffer(static_cast<char*>(dst));
+    return image.GetBufferLength() == p.storedSliceBytes() &&
+           image.GetBuffer(static_cast<char*>(dst));
   } catch (const std::exception&) {
-    decoded = false;
+    return false;
   }
-  if (!decoded)
+}
+
+// A decoder that may abort: Debian's GDCM asserts (and its codecs crash) on damaged
+// JPEG data rather than report it. So it runs in a child process that writes the
+// pixels to memory shared with this one; a child that dies, fails or takes more than
+// kDecodeSeconds is a slice that cannot be decoded, not a crash of the build. The
+// child does no I/O (the fragments were read here) and leaves by _exit().
+constexpr int kDecodeSeconds = 120;
+
+bool decodeIsolated(const DicomFile& f, const PixelLayout& p, gdcm::SequenceOfFragments& fragments,
+                    void* dst) {
+  const size_t bytes = size_t(p.storedSliceBytes());
+  void* shared = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  if (shared == MAP_FAILED)
+    throw IoError("cannot map " + std::to_string(bytes) +
+                  " bytes to decode a slice: " + std::strerror(errno));
+  struct Unmap {
+    void* at;
+    size_t bytes;
+    ~Unmap() { ::munmap(at, bytes); }
+  } unmap{shared, bytes};
+  const pid_t child = ::fork();
+  if (child < 0)
+    throw IoError("cannot start a process to decode " + f.path + ": " + std::strerror(errno));
+  if (child == 0) {
+    // Its assertion messages and core files are of no use to anyone.
+    const struct rlimit noCore { 0, 0 };
+    ::setrlimit(RLIMIT_CORE, &noCore);
+    const int devNull = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
+    if (devNull >= 0) ::dup2(devNull, STDERR_FILENO);
+    bool ok = false;
+    try {
+      ok = gdcmDecode(f, p, fragments, shared);
+    } catch (...) {
+      ok = false;
+    }
+    ::_exit(ok ? 0 : 1);
+  }
+  int status = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(kDecodeSeconds);
+  for (auto wait = std::chrono::microseconds(50);;) {
+    const pid_t done = ::waitpid(child, &status, WNOHANG);
+    if (done == child) break;
+    if (done < 0 && errno != EINTR)
+      throw IoError("cannot wait for the process decoding " + f.path + ": " + std::strerror(errno));
+    if (std::chrono::steady_clock::now() > deadline) {
+      ::kill(child, SIGKILL);
+      while (::waitpid(child, &status, 0) < 0 && errno == EINTR) {
+      }
+      return false;
+    }
+    std::this_thread::sleep_for(wait);
+    wait = std::min(wait * 2, std::chrono::microseconds(20000));
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) return false;
+  std::memcpy(dst, shared, bytes);
+  return true;
+}
+
+// RLE Lossless (PS3.5 annex G), decoded here: GDCM's decoder reads past its buffers on
+// a damaged stream. A 64-byte header gives the segments' offsets, one segment per byte
+// of the sample (most significant first), each PackBits-coded: a count byte n, then
+// n + 1 literal bytes (n >= 0) or one byte repeated 1 - n times (n in [-127, -1]).
+void decodeRle(const DicomFile& f, const std::vector<unsigned char>& data, const PixelLayout& p,
+               void* dst) {
+  auto damaged = [&](const std::string& what) {
+    throw InputError(f.path + ": its RLE-compressed pixel data is damaged (" + what +
+                     "); replace the file or remove it from the folder");
+  };
+  auto u32 = [&](size_t at) {
+    return uint32_t(data[at]) | uint32_t(data[at + 1]) << 8 | uint32_t(data[at + 2]) << 16 |
+           uint32_t(data[at + 3]) << 24;
+  };
+  if (data.size() < 64) damaged("no 64-byte header");
+  const size_t bytes = p.storedBytes();
+  if (u32(0) != bytes)
+    damaged(std::to_string(u32(0)) + " segments for " + std::to_string(bytes) + "-byte pixels");
+  const uint64_t pixels = uint64_t(p.dims.x) * p.dims.y;
+  auto* out = static_cast<unsigned char*>(dst);
+  for (size_t seg = 0; seg < bytes; ++seg) {
+    const uint64_t begin = u32(4 + 4 * seg);
+    const uint64_t end = seg + 1 < bytes ? u32(8 + 4 * seg) : data.size();
+    if (begin < 64 || begin > end || end > data.size()) damaged("a segment offset out of range");
+    // Segment `seg` holds byte (bytes - 1 - seg) of each little-endian value.
+    unsigned char* to = out + (bytes - 1 - seg);
+    uint64_t done = 0;
+    for (uint64_t at = begin; at < end && done < pixels;) {
+      const int n = int8_t(data[at++]);
+      if (n >= 0) {
+        if (uint64_t(n) + 1 > end - at || done + uint64_t(n) + 1 > pixels)
+          damaged("a literal run past its end");
+        for (int i = 0; i <= n; ++i) to[bytes * done++] = data[at++];
+      } else if (n != -128) {
+        if (at >= end || done + uint64_t(1 - n) > pixels) damaged("a repeat run past its end");
+        const unsigned char v = data[at++];
+        for (int i = 0; i < 1 - n; ++i) to[bytes * done++] = v;
+      }
+    }
+    if (done != pixels)
+      damaged("a segment decodes to " + std::to_string(done) + " bytes, not " +
+              std::to_string(pixels));
+  }
+}
+
+// The compressed fragments of `f` decoded into `dst` (storedSliceBytes()): RLE here,
+// the JPEG family by GDCM (through libjpeg, CharLS, OpenJPEG).
+void decodeFragments(const DicomFile& f, const PixelLayout& p, void* dst) {
+  const int fd = ::open(f.path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw IoError("cannot open " + f.path + ": " + std::strerror(errno));
+  const FdCloser closer{fd};
+  if (f.transferSyntax == "1.2.840.10008.1.2.5") {
+    // One frame is one fragment (PS3.5 G.2); more are joined, to be lenient.
+    std::vector<unsigned char> data;
+    for (const dicom_detail::ByteRange& r : f.fragments) {
+      if (r.bytes > p.storedSliceBytes() * 2 + 1024 || data.size() > p.storedSliceBytes() * 2)
+        throw InputError(f.path + ": its RLE pixel data is larger than RLE can make a " +
+                         std::to_string(p.dims.x) + "x" + std::to_string(p.dims.y) +
+                         " image; the file is damaged");
+      const size_t at = data.size();
+      data.resize(at + size_t(r.bytes));
+      preadFully(fd, f.path, r, data.data() + at);
+    }
+    decodeRle(f, data, p, dst);
+    return;
+  }
+  gdcm::SmartPointer<gdcm::SequenceOfFragments> fragments = new gdcm::SequenceOfFragments;
+  std::vector<char> bytes;
+  for (const dicom_detail::ByteRange& r : f.fragments) {
+    bytes.resize(size_t(r.bytes));
+    preadFully(fd, f.path, r, bytes.data());
+    gdcm::Fragment fragment;
+    fragment.SetByteValue(bytes.data(), uint32_t(bytes.size()));
+    fragments->AddFragment(fragment);
+  }
+  if (!decodeIsolated(f, p, *fragments, dst))
     throw InputError(f.path + ": GDCM could not decode its pixel data (transfer syntax " +
                      f.transferSyntax +
-                     "); the file is damaged, or its compression is not one "
-                     "GDCM reads: convert the series with gdcmconv --raw");
+                     "); the file is damaged, or its compression is not one GDCM reads: "
+                     "convert the series with gdcmconv --raw");
 }
 
 // ---- The source ----

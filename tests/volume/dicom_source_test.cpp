@@ -266,6 +266,30 @@ TEST(DicomSource, RleCompressedSlicesDecodeThroughGdcm) {
   EXPECT_EQ(readAll(*src, 3), expectedCt(Slice{}, 4));
 }
 
+TEST(DicomSource, JpegSlicesDecodeThroughGdcmAndDamageIsAnError) {
+  for (gdcm::TransferSyntax::TSType syntax :
+       {gdcm::TransferSyntax::JPEGLSLossless, gdcm::TransferSyntax::JPEGLosslessProcess14_1}) {
+    SCOPED_TRACE(gdcm::TransferSyntax::GetTSString(syntax));
+    test::TempDir dir;
+    Slice like;
+    like.syntax = syntax;
+    writeStack(dir, 3, like);
+    EXPECT_EQ(readAll(*openDicomVolume(dir.path().string()), 2), expectedCt(Slice{}, 3));
+
+    // Compressed bytes overwritten (the walk finds the file whole): GDCM's decoder
+    // may abort on them, which must end as an error naming the file.
+    const std::string victim = dir.file(shuffledName(2));
+    std::vector<uint8_t> bytes = test::readFile(victim);
+    for (size_t i = bytes.size() - 40; i < bytes.size() - 12; ++i) bytes[i] = uint8_t(i * 73);
+    test::writeFile(victim, bytes);
+    const auto src = openDicomVolume(dir.path().string());
+    std::vector<uint8_t> slab(src->info().sliceBytes() * 3);
+    const std::string msg = messageOf<InputError>([&] { src->readSlab(0, 3, slab.data()); });
+    EXPECT_TRUE(contains(msg, victim)) << msg;
+    EXPECT_TRUE(contains(msg, "could not decode")) << msg;
+  }
+}
+
 TEST(DicomSource, SeveralSeriesAreListedAndSeriesPicksOne) {
   test::TempDir dir;
   writeStack(dir, 3, Slice{}, "a_");
