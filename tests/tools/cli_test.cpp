@@ -176,10 +176,11 @@ TEST(OctbuildCli, BadInputsFailCleanlyWithAMessage) {
        quoted(dir.file("nope.raw")) + " --dims 37,19,23" + o,
        4,
        {"nope.raw", "cannot open"}},
-      {"a folder as input",
+      // A folder is read as a DICOM series, whatever the raw flags say.
+      {"a folder without DICOM slices as input",
        quoted(dir.path().string()) + " --dims 37,19,23" + o,
        2,
-       {"not a regular file"}},
+       {"holds no DICOM images"}},
       {"range LO > HI",
        good + " --dims 37,19,23 --range 200:100" + o,
        1,
