@@ -60,15 +60,25 @@ class ScratchDir {
     std::filesystem::remove_all(path_, ec);
   }
   std::string file(const char* name) const { return (path_ / name).string(); }
+  // A folder of its own in the scratch folder, emptied.
+  std::string emptyFolder(const char* name) const {
+    const std::filesystem::path folder = path_ / name;
+    std::error_code ec;
+    std::filesystem::remove_all(folder, ec);
+    OCTVOL_CHECK(std::filesystem::create_directory(folder, ec));
+    return folder.string();
+  }
 
  private:
   std::filesystem::path path_;
 };
 
-std::string scratchFile(const char* name) {
+ScratchDir& scratch() {
   static ScratchDir dir;
-  return dir.file(name);
+  return dir;
 }
+
+std::string scratchFile(const char* name) { return scratch().file(name); }
 
 // Replaces `path` with `bytes`. A failure here is the harness's, not the library's.
 void writeFile(const std::string& path, Bytes bytes) {
@@ -372,6 +382,15 @@ void runTiffImport(Bytes data) {
   importTiff(scratchFile("series_#.tif"));
 }
 
+// ---- DICOM ----
+
+void runDicomImport(Bytes data) {
+  const std::string folder = scratch().emptyFolder("dicom");
+  writeFile(folder + "/slice.dcm", data);
+  const auto source = openVolume(folder, nullptr);
+  readAllSlabs(*source, 1);
+}
+
 // ---- Transfer functions ----
 
 void runTransferFunction(Bytes data) {
@@ -412,12 +431,16 @@ void tiffImport(Bytes data) {
   expectOurErrors([&] { runTiffImport(data); });
 }
 
+void dicomImport(Bytes data) {
+  expectOurErrors([&] { runDicomImport(data); });
+}
+
 void transferFunction(Bytes data) {
   expectOurErrors([&] { runTransferFunction(data); });
 }
 
 namespace {
-constexpr std::array<Entry, 8> kEntries = {{
+constexpr std::array<Entry, 9> kEntries = {{
     {"fuzz_octv_open", octvOpen},
     {"fuzz_block_extract", blockExtract},
     {"fuzz_render", render},
@@ -425,6 +448,7 @@ constexpr std::array<Entry, 8> kEntries = {{
     {"fuzz_nifti_import", niftiImport},
     {"fuzz_nrrd_import", nrrdImport},
     {"fuzz_tiff_import", tiffImport},
+    {"fuzz_dicom_import", dicomImport},
     {"fuzz_transfer_function", transferFunction},
 }};
 }  // namespace

@@ -42,6 +42,9 @@ void nrrdImport(Bytes data);
 // TIFF bytes, read as one .tif file and as a two-file numbered series of two copies:
 // import and read every slab.
 void tiffImport(Bytes data);
+// DICOM bytes, written as the one file of a folder and opened as a series: import it
+// and read every slab.
+void dicomImport(Bytes data);
 // Transfer-function text: parse, then evaluate and tabulate.
 void transferFunction(Bytes data);
 

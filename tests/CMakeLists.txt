@@ -16,6 +16,7 @@ add_executable(octvol_tests
   volume/hdf5_source_test.cpp
   volume/tiff_source_test.cpp
   volume/tiff_writer.cpp
+  volume/dicom_source_test.cpp
   octree/node_table_test.cpp
   select/block_ratios_test.cpp
   select/region_selector_test.cpp
@@ -66,7 +67,8 @@ add_executable(octvol_tests
 target_include_directories(octvol_tests PRIVATE ${PROJECT_SOURCE_DIR} ${HDF5_INCLUDE_DIRS})
 target_link_libraries(octvol_tests PRIVATE octvol_lib octvol_tm octvol_render octvol_samples octvol_fuzz_entries octvol_warnings
   GTest::gtest GTest::gtest_main ${HDF5_C_LIBRARIES} ZLIB::ZLIB
-  PkgConfig::OIIO)  # tests/volume/tiff_writer.cpp writes the TIFF inputs
+  PkgConfig::OIIO  # tests/volume/tiff_writer.cpp writes the TIFF inputs
+  gdcmMSFF)  # GDCM writes the DICOM series of tests/volume/dicom_source_test.cpp
 target_compile_definitions(octvol_tests PRIVATE
   OCTVOL_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
   OCTVOL_PLUGIN_DIR="${OCTVOL_PLUGIN_DIR}"

@@ -82,6 +82,7 @@ VolumeOverrides volumeOverridesFromFlags(const BuildFlags& a) {
     given.headerBytes = uint64_t(*a.header);
   }
   if (a.spacing) given.spacing = parseSpacing(*a.spacing);
+  if (a.series) given.series = *a.series;
   if (a.convert) {
     const auto type = format::parseVoxelType(*a.convert);
     if (!type)

@@ -18,8 +18,8 @@ namespace octvol {
 
 struct BuildFlags {
   // The input flags, each set only when it was given, whatever its value (see
-  // VolumeOverrides): --dims, --type, --endian, --header, --spacing, --convert.
-  std::optional<std::string> dims, type, endian, spacing, convert;
+  // VolumeOverrides): --dims, --type, --endian, --header, --spacing, --convert, --series.
+  std::optional<std::string> dims, type, endian, spacing, convert, series;
   std::optional<int64_t> header;  // signed, so that a negative value is refused, not wrapped
   // How the file is made.
   std::vector<std::string> ranges;  // --range, repeatable

@@ -3,8 +3,8 @@
 
 #include <functional>
 #include <glm/mat4x4.hpp>
-#include <optional>
 #include <glm/vec3.hpp>
+#include <optional>
 #include <string>
 
 #include "format/reader.h"

@@ -7,6 +7,7 @@
 #include <sstream>
 #include <vector>
 
+#include "format/space_unit.h"
 #include "format/voxel_type.h"
 #include "lib/build/pyramid.h"
 
@@ -24,6 +25,31 @@ std::string num(double v) {
   std::ostringstream os;
   os << v;
   return os.str();
+}
+
+// The letters NIfTI tools (nibabel's aff2axcodes) give an affine: for each voxel
+// axis, the world direction it mostly points to (R/L, A/P, S/I in RAS+).
+std::string orientationCode(const glm::dmat4& a) {
+  static const char kPositive[] = {'R', 'A', 'S'}, kNegative[] = {'L', 'P', 'I'};
+  std::string code;
+  for (int c = 0; c < 3; ++c) {
+    int best = 0;
+    for (int r = 1; r < 3; ++r)
+      if (std::abs(a[c][r]) > std::abs(a[c][best])) best = r;
+    code += a[c][best] >= 0 ? kPositive[best] : kNegative[best];
+  }
+  return code;
+}
+
+nlohmann::json worldJson(const format::OctvFile& f) {
+  const format::World w = f.world();
+  nlohmann::json rows = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r)
+    rows.push_back({w.affine[0][r], w.affine[1][r], w.affine[2][r], w.affine[3][r]});
+  return {{"affine", rows},
+          {"oriented", w.oriented},
+          {"orientation", w.oriented ? orientationCode(w.affine) : std::string("none")},
+          {"unit", format::spaceUnitName(w.unit)}};
 }
 
 struct Counts {
@@ -134,6 +160,7 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
   j["voxel_type"] = format::voxelTypeName(f.voxelType());
   j["spacing"] = {h.spacing[0], h.spacing[1], h.spacing[2]};
   j["scaling"] = {{"slope", h.sclSlope}, {"intercept", h.sclInter}};
+  j["world"] = worldJson(f);
   j["value_range"] = {h.valueMin, h.valueMax};
   j["background"] = h.background;
   j["nan_voxels"] = h.nanVoxels;
@@ -192,6 +219,19 @@ std::string describeFile(const format::OctvFile& f) {
      << format::voxelTypeName(f.voxelType()) << "\n";
   os << "spacing      " << num(h.spacing[0]) << " x " << num(h.spacing[1]) << " x "
      << num(h.spacing[2]) << "\n";
+  {
+    const format::World w = f.world();
+    os << "world        ";
+    if (w.oriented)
+      os << orientationCode(w.affine) << " (index to world, " << format::spaceUnitName(w.unit)
+         << "):";
+    else
+      os << "no orientation stated (diag(spacing), unit " << format::spaceUnitName(w.unit) << "):";
+    for (int r = 0; r < 3; ++r)
+      os << (r ? " |" : "") << " " << num(w.affine[0][r]) << " " << num(w.affine[1][r]) << " "
+         << num(w.affine[2][r]) << " " << num(w.affine[3][r]);
+    os << "\n";
+  }
   if (h.sclSlope != 1.0 || h.sclInter != 0.0)
     os << "scaling      physical = stored * " << num(h.sclSlope) << " + " << num(h.sclInter)
        << "\n";

@@ -103,6 +103,7 @@ struct VolumeOverrides {
   std::optional<uint64_t> headerBytes;  // --header
   std::optional<glm::dvec3> spacing;    // --spacing
   std::optional<VoxelType> convert;     // --convert: the stored type for wide input
+  std::optional<std::string> series;    // --series: a DICOM folder's SeriesInstanceUID
 };
 
 // Checks dims (non-zero, product and byte size without overflow, within the format's
@@ -156,21 +157,41 @@ std::unique_ptr<VolumeSource> openTiffVolume(const std::string& spec,
 std::unique_ptr<VolumeSource> storeWide(std::function<std::unique_ptr<VolumeSource>()> open,
                                         std::optional<VoxelType> convert);
 
+// A DICOM series: the single-frame slices in `directory` (not its subfolders). Files
+// that are not DICOM (no "DICM" after the 128-byte preamble) or hold no pixel data are
+// passed over; a folder with no slice is refused. A folder of several series is refused,
+// listing them, unless `series` names one's SeriesInstanceUID (UsageError when none
+// has it). Slices are ordered by position along the slice normal, not by file name,
+// and must make one regular stack (one orientation, size, pixel type and scaling;
+// even steps; no gantry tilt; no duplicate or missing slice), else InputError says
+// which files differ. uint8/uint16/int16 pixels are kept as stored (int8 as int16),
+// 32-bit ones through `wide`; RescaleSlope/Intercept become sclSlope/sclInter; the
+// affine comes from the orientation, the first slice's position and the spacing, in
+// RAS mm. `spacing`, when given, replaces the file's (and the affine's steps). Each
+// readSlab() reads only the files of its slices. Compressed transfer syntaxes are
+// decoded by GDCM; multi-frame (enhanced) files are refused.
+std::unique_ptr<VolumeSource> openDicomVolume(const std::string& directory,
+                                              const std::optional<glm::dvec3>& spacing = {},
+                                              const std::optional<std::string>& series = {});
+
 // Picks the reader: "file.h5:/path" for HDF5; FILE.octv for an .octv's level 0; .nrrd
 // and .nhdr for NRRD; .nii, .nii.gz, .hdr, .img (and their .gz) for NIfTI/Analyze;
-// .tif/.tiff names (series patterns included) and folders for TIFF; a file of another
-// name by its first bytes (NIfTI, NRRD, TIFF) when no --dims is given; anything else
-// as raw, which needs `given.dims`. Every field of
+// .tif/.tiff names (series patterns included) for TIFF; a folder is a TIFF stack when
+// it holds .tif/.tiff files, else a DICOM series; a file of another name by its first
+// bytes (NIfTI, NRRD, TIFF) when no --dims is given; anything else as raw, which needs
+// `given.dims`. Every field of
 // `given` is honoured or refused: --spacing replaces what a NIfTI/HDF5 file says;
 // dims, type, byte order and header bytes describe raw input only, and given with a
-// NIfTI or HDF5 input they are refused (UsageError) rather than dropped.
+// NIfTI or HDF5 input they are refused (UsageError) rather than dropped; --series
+// applies to DICOM folders only.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given);
 // The same for callers with a complete RawParams (a raw volume): nullptr gives
 // nothing; otherwise every field counts as given, dims only when not zero.
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParams* raw);
 // The files opening `spec` reads: the file of "file.h5:/path", both halves of a
 // .hdr/.img pair, an NRRD header and its data file, the files of a TIFF series or folder,
-// else `spec` itself (so that no output of a run may replace them).
+// every file directly in a DICOM folder, else `spec` itself (so that no output of a run
+// may replace them).
 std::vector<std::string> volumeFiles(const std::string& spec);
 
 // Pieces the readers in lib/volume/ share; not for other callers.
@@ -194,6 +215,8 @@ std::string pairPartner(const std::string& path, bool wantImage);
 // The data file an NRRD header at `path` names (resolved against its folder), or
 // nullopt when it names none, several, or cannot be read (the opener reports why).
 std::optional<std::string> nrrdDataFile(const std::string& path);
+// The regular files directly in `directory`, in name order: what a DICOM folder reads.
+std::vector<std::string> dicomFolderFiles(const std::string& directory);
 
 }  // namespace volume_detail
 

@@ -10,9 +10,9 @@
 #include "format/error.h"
 #include "format/run_files.h"
 #include "format/voxel_type.h"
+#include "lib/build/build_flags.h"
 #include "lib/build/pyramid.h"
 #include "lib/build/xdmf_sidecar.h"
-#include "lib/build/build_flags.h"
 #include "lib/util/peak_rss.h"
 #include "lib/util/text_file.h"
 #include "octbuild/commands.h"
@@ -72,10 +72,11 @@ nlohmann::json reportJson(const BuildReport& r, const std::string& input, const 
 }  // namespace
 
 void addBuildOptions(CLI::App& app, BuildArgs& a) {
-  app.add_option(
-      "input", a.input,
-      "input volume: a raw file (needs --dims); NIfTI-1 .nii, .nii.gz or a .hdr/.img\n"
-      "pair (also Analyze 7.5), compressed or not whatever the name; or FILE.h5:/dataset");
+  app.add_option("input", a.input,
+                 "input volume: a raw file (needs --dims); NIfTI-1/2 .nii, .nii.gz or a .hdr/.img\n"
+                 "pair (also Analyze 7.5), compressed or not whatever the name; NRRD .nrrd/.nhdr;\n"
+                 "a TIFF stack (multi-page .tif, slice_%04d.tif, or a folder of .tif files);\n"
+                 "a folder of DICOM slices (one series); FILE.h5:/dataset; or an .octv");
   app.add_option("-o,--output", a.output, "the .octv file to write");
   auto* raw = "Input";
   a.inputFlags["--dims"] =
@@ -110,6 +111,11 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
   app.add_flag("--no-xdmf", a.noXdmf,
                "do not write the XDMF sidecar OUT.xdmf (which lets ParaView and VisIt open\n"
                "the voxels)");
+  a.inputFlags["--series"] =
+      app.add_option("--series", a.series,
+                     "DICOM folder input: the SeriesInstanceUID of the series to read, when\n"
+                     "the folder holds several (the error without it lists them)")
+          ->group(raw);
   auto* sel = "Block selection";
   app.add_option("--range", a.flags.ranges,
                  "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI]\n"
@@ -172,6 +178,7 @@ int runBuild(const BuildArgs& a) {
   if (a.given("--header")) flags.header = a.header;
   if (a.given("--spacing")) flags.spacing = a.spacing;
   if (a.given("--convert")) flags.convert = a.convert;
+  if (a.given("--series")) flags.series = a.series;
   const VolumeOverrides given = volumeOverridesFromFlags(flags);
   std::unique_ptr<tbb::global_control> threads;
   if (a.threads > 0)

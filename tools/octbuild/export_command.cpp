@@ -1,4 +1,4 @@
-// octbuild export FILE -o OUT: the voxels back, byte for byte.
+// octbuild export FILE -o OUT: the voxels back, byte for byte, as raw or NIfTI-1.
 #include "common/progress_bar.h"
 #include "format/error.h"
 #include "format/reader.h"
@@ -9,9 +9,14 @@ namespace octvol::tools {
 
 CLI::App* addExportCommand(CLI::App& app, ExportArgs& a) {
   CLI::App* cmd = app.add_subcommand(
-      "export", "Write the voxels of a .octv file back as raw bytes (x fastest), losslessly.");
+      "export",
+      "Write the voxels of a .octv file back losslessly: raw bytes (x fastest), or a\n"
+      "NIfTI-1 file (.nii, .nii.gz) with the spacing, scaling, unit and world affine.");
   cmd->add_option("file", a.file, "the .octv file")->required();
-  cmd->add_option("-o,--output", a.output, "the raw file to write")->required();
+  cmd->add_option("-o,--output", a.output, "the file to write")->required();
+  cmd->add_option("--format", a.format,
+                  "raw, nifti, or auto: nifti for a name ending .nii or .nii.gz, else raw")
+      ->capture_default_str();
   cmd->add_option("--endian", a.endian, "byte order of the output, little or big")
       ->capture_default_str();
   cmd->add_option("--level", a.level,
@@ -23,7 +28,25 @@ CLI::App* addExportCommand(CLI::App& app, ExportArgs& a) {
   return cmd;
 }
 
+namespace {
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// "raw" or "nifti", from --format (auto: by the output's name).
+std::string exportFormat(const ExportArgs& a) {
+  if (a.format == "raw" || a.format == "nifti") return a.format;
+  if (a.format != "auto")
+    throw UsageError("--format '" + a.format + "': expected raw, nifti or auto");
+  return endsWith(a.output, ".nii") || endsWith(a.output, ".nii.gz") ? "nifti" : "raw";
+}
+
+}  // namespace
+
 int runExport(const ExportArgs& a) {
+  exportFormat(a);  // a bad --format is refused before any work
   ExportOptions opt;
   opt.byteOrder = parseByteOrder(a.endian, "--endian");
   opt.overwrite = a.force;
@@ -36,7 +59,14 @@ int runExport(const ExportArgs& a) {
                      std::to_string(file->levelCount() - 1));
   ProgressBar bar("export " + a.output, !a.quiet);
   opt.progress = [&bar](double f) { bar.update(f); };
-  exportRaw(file->levelOf(a.level), a.output, opt);
+  const format::OctvFile& level = file->levelOf(a.level);
+  if (exportFormat(a) == "nifti") {
+    const format::World world = level.world();
+    exportNifti(level, a.output, opt, world.oriented ? std::optional(world.affine) : std::nullopt,
+                world.unit);
+  } else {
+    exportRaw(level, a.output, opt);
+  }
   return 0;
 }
 

@@ -1,4 +1,5 @@
-// octbuild: convert a raw, NIfTI or HDF5 volume into an octree-volume (.octv) file.
+// octbuild: convert a volume (raw, NIfTI, NRRD, DICOM, TIFF, HDF5) into an octree-volume (.octv)
+// file.
 #include <CLI/CLI.hpp>
 
 #include "common/info_command.h"
@@ -8,7 +9,8 @@
 int main(int argc, char** argv) {
   using namespace octvol::tools;
   CLI::App app(
-      "octbuild: convert a volume (raw, NIfTI-1, HDF5) into an octree-volume file (.octv):\n"
+      "octbuild: convert a volume (raw, NIfTI-1/2, NRRD, a DICOM series, a TIFF stack, HDF5)\n"
+      "into an octree-volume file (.octv):\n"
       "min/max octree nodes, lossless zstd bricks, and block selections per intensity range.",
       "octbuild");
   app.footer(std::string(R"(Examples:
@@ -19,10 +21,17 @@ int main(int argc, char** argv) {
   octbuild scan.h5:/volumes/t1 -o t1.octv --ratios 32:0.4,16:0.5,8:0.6,4:1
   octbuild vessels.raw --dims 2048,2048,1024 --range vessels=76:255 --reduce max -o vessels.octv
   octbuild aal.nii.gz --reduce mode --levels 3 -o aal.octv
+  octbuild ct-series/ -o ct.octv --range bone=300:3000        (a DICOM folder; values in HU)
+  octbuild ct-series/ --series 1.2.840.113619.2.55.3.1234 -o ct.octv
+  octbuild scan.nrrd -o scan.octv          (also .nhdr with detached raw or gzip data)
+  octbuild stack.tif -o stack.octv         (multi-page; or 'slice_%04d.tif', or a folder)
+  octbuild labels-int32.nii.gz -o labels.octv   (int32 stored losslessly as uint16 if it fits)
+  octbuild dose-float64.nii --convert float32 -o dose.octv
   octbuild scan.nii.gz --levels 1 -o full-only.octv
   octbuild info ch2.octv
   octbuild export ch2.octv -o ch2.raw
   octbuild export vessels.octv --level 2 -o vessels-level2.raw
+  octbuild export ch2.octv -o ch2-back.nii.gz    (NIfTI-1 with the affine and units)
 
 Memory follows the slices, not the depth: about 34 slices of the input (twice that for
 .nii.gz and HDF5 inputs), a third more for the pyramid, and a small rest that grows
