@@ -38,6 +38,10 @@ if(OCTVOL_SANITIZE OR OCTVOL_FUZZ)
   include(cmake/sanitizer_env.cmake)
 endif()
 
+# __FILE__ (in OCTVOL_CHECK's messages) relative to the source tree: messages name
+# "lib/volume/raw_source.cpp", and no binary or installed file holds the tree's path.
+add_compile_options(-ffile-prefix-map=${PROJECT_SOURCE_DIR}/=)
+
 # Warning flags live in one INTERFACE target that every octvol target links.
 add_library(octvol_warnings INTERFACE)
 target_compile_options(octvol_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
@@ -120,7 +124,6 @@ if(OCTVOL_BUILD_TESTS OR OCTVOL_FUZZ)
 endif()
 if(OCTVOL_BUILD_TESTS)
   enable_testing()
-  add_subdirectory(tests)
 endif()
 
 # The libraries under the names both a parent project (add_subdirectory) and an
@@ -138,6 +141,10 @@ foreach(target IN LISTS OCTVOL_PUBLIC_LIBRARIES)
 endforeach()
 if(OCTVOL_INSTALL)
   include(cmake/octvol_install.cmake)
+endif()
+# After the install rules: tests/install/ reads the install locations they set.
+if(OCTVOL_BUILD_TESTS)
+  add_subdirectory(tests)
 endif()
 # After enable_testing(): python/ registers its pytest suite with ctest.
 if(OCTVOL_PYTHON)

@@ -435,14 +435,6 @@ struct Writer::Impl {
         std::string("cannot create dataset ") + name);
     double spacing[3] = {layout.spacing.x, layout.spacing.y, layout.spacing.z};
     writeAttr(ds, "spacing_xyz", H5T_IEEE_F64LE, 3, spacing);
-    // For h5py and HDF5 tools: the axes of the HDF5 shape, slowest first, and (when the
-    // unit is known) the voxel size in micrometres in that order, as ilastik and
-    // Fiji's HDF5 readers look for it.
-    writeStringAttr(ds, "axis_order", "zyx");
-    if (const double um = micrometresPer(layout.spaceUnit); um > 0) {
-      double size[3] = {layout.spacing.z * um, layout.spacing.y * um, layout.spacing.x * um};
-      writeAttr(ds, "element_size_um", H5T_IEEE_F64LE, 3, size);
-    }
     return ds;
   }
 
@@ -701,6 +693,18 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
       writeStringAttr(m.file, "provenance", tables.provenanceJson);
   }
 
+  // For h5py and HDF5 tools: the axes of the HDF5 shape, slowest first, and (when the
+  // unit is known) the voxel size in micrometres in that order, as ilastik and Fiji's
+  // HDF5 readers look for it. Added after the bricks, so that the chunks lie where
+  // they did before format 1.3 (the object header grows past them).
+  for (WriterLevel& lv : m.levels) {
+    writeStringAttr(lv.voxels, "axis_order", "zyx");
+    if (const double um = micrometresPer(lv.layout.spaceUnit); um > 0) {
+      const glm::dvec3 s = lv.layout.spacing;
+      double size[3] = {s.z * um, s.y * um, s.x * um};
+      writeAttr(lv.voxels, "element_size_um", H5T_IEEE_F64LE, 3, size);
+    }
+  }
   for (WriterLevel& lv : m.levels) lv.voxels.reset();
   // Closed once, whatever the outcome: after a failed close (a full disk) the id is
   // not valid for a second H5Fclose.

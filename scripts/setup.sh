@@ -16,6 +16,13 @@ packages=(
   libosmesa6-dev                  # offscreen OpenGL for texture mapping
   libopenimageio-dev              # image output (PNG, TIFF, EXR)
   libgtest-dev                    # the test suite
+  libgdcm-dev                     # DICOM series input (compressed transfer syntaxes), and the tests' DICOM writer
+  pybind11-dev python3-dev        # the Python module octvol (python/)
+  python3-numpy python3-pytest    # the Python module's arrays, and its tests
+  python3-nibabel                 # tests: our NIfTI reading and writing checked against nibabel's
+  python3-openimageio             # tests: the Python module's renders compared with octrender's EXR
+  python3-h5py                    # tests: .octv files as h5py users open them
+  dpkg-dev                        # cpack -G DEB: dpkg-shlibdeps computes the package's Depends
   mricron-data                    # real input: ch2.nii.gz MRI head
   libvolpack1-dev                 # real input: brainsmall.den; VolPack, the peer in bench/
   libopenmpi-dev openmpi-bin      # octrender-mpi: sort-last parallel rendering over MPI (OCTVOL_MPI)

@@ -9,8 +9,10 @@ add_executable(octvol_tests
   format/zstd_filter_test.cpp
   format/h5dump_interop_test.cpp
   format/chunk_index_test.cpp
+  format/world_test.cpp
   format/golden_test.cpp
   volume/raw_source_test.cpp
+  volume/wide_source_test.cpp
   volume/nifti_source_test.cpp
   volume/nrrd_source_test.cpp
   volume/hdf5_source_test.cpp
@@ -29,6 +31,7 @@ add_executable(octvol_tests
   samples/analytic_truth_test.cpp
   tools/cli_test.cpp
   tools/render_cli_test.cpp
+  tools/ecosystem_cli_test.cpp
   image/image_test.cpp
   image/metrics_test.cpp
   image/downsample_test.cpp
@@ -122,3 +125,10 @@ endif()
 if(OCTVOL_INSTALL AND NOT OCTVOL_SANITIZE AND NOT OCTVOL_FUZZ)
   add_subdirectory(install)
 endif()
+
+# ParaView opens octbuild's XDMF sidecar (tests/interop/): skipped, saying so, where
+# ParaView's Python is not installed (scripts/setup.sh does not install it: it is large).
+add_test(NAME Interop.paraviewReadsTheXdmfSidecar
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/interop/paraview_xdmf_test.sh ${PROJECT_BINARY_DIR}/bin
+          ${OCTVOL_PLUGIN_DIR} ${CMAKE_CURRENT_BINARY_DIR}/interop/paraview)
+set_tests_properties(Interop.paraviewReadsTheXdmfSidecar PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)

@@ -19,6 +19,8 @@ class MemorySource : public VolumeSource {
     info_.description = "memory";
   }
   const VolumeInfo& info() const override { return info_; }
+  // For tests that describe the volume further (spacing, affine, a wide type).
+  VolumeInfo& mutableInfo() { return info_; }
   void readSlab(uint32_t z0, uint32_t nz, void* dst) override {
     std::memcpy(dst, bytes_.data() + size_t(z0) * info_.sliceBytes(), nz * info_.sliceBytes());
   }

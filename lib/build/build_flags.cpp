@@ -70,10 +70,15 @@ VolumeOverrides volumeOverridesFromFlags(const BuildFlags& a) {
   VolumeOverrides given;
   if (a.dims) given.dims = parseDims(*a.dims);
   if (a.type) {
-    auto type = format::parseVoxelType(*a.type);
-    if (!type)
-      throw UsageError("--type '" + *a.type + "': expected uint8, uint16, int16 or float32");
-    given.type = *type;
+    if (auto wide = parseWideType(*a.type)) {
+      given.wideType = *wide;  // stored narrower, or refused naming --convert (wide_source.cpp)
+    } else {
+      auto type = format::parseVoxelType(*a.type);
+      if (!type)
+        throw UsageError("--type '" + *a.type +
+                         "': expected uint8, uint16, int16, float32, int32, uint32 or float64");
+      given.type = *type;
+    }
   }
   if (a.endian) given.byteOrder = parseByteOrder(*a.endian, "--endian");
   if (a.header) {

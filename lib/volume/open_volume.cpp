@@ -175,8 +175,11 @@ void refuseRawFlags(const std::string& spec, const VolumeOverrides& given, const
                      " (--spacing is the one input flag that overrides such a file)");
   };
   if (given.dims) refuse("--dims", "dims (" + dimsText(info.dims) + ")");
-  if (given.type)
-    refuse("--type", std::string("voxel type (") + format::voxelTypeName(info.type) + ")");
+  if (given.type || given.wideType)
+    refuse("--type", std::string("voxel type (") +
+                         (info.wide != WideType::kNone ? wideTypeName(info.wide)
+                                                       : format::voxelTypeName(info.type)) +
+                         ")");
   if (given.byteOrder) refuse("--endian", "byte order");
   if (given.headerBytes) refuse("--header", "voxel offset");
   if (given.series && info.format != "DICOM")
@@ -305,6 +308,7 @@ std::unique_ptr<VolumeSource> openReader(const std::string& spec, const VolumeOv
   RawParams raw;
   raw.dims = *given.dims;
   if (given.type) raw.type = *given.type;
+  if (given.wideType) raw.wide = *given.wideType;
   if (given.byteOrder) raw.byteOrder = *given.byteOrder;
   if (given.headerBytes) raw.headerBytes = *given.headerBytes;
   if (given.spacing) {
@@ -342,7 +346,10 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const RawParam
   VolumeOverrides given;
   if (raw) {
     if (raw->dims != glm::u32vec3(0)) given.dims = raw->dims;
-    given.type = raw->type;
+    if (raw->wide != WideType::kNone)
+      given.wideType = raw->wide;
+    else
+      given.type = raw->type;
     given.byteOrder = raw->byteOrder;
     given.headerBytes = raw->headerBytes;
     given.spacing = raw->spacing;

@@ -172,7 +172,9 @@ void toHostOrder(void* data, uint64_t count, size_t valueBytes, ByteOrder order)
 }  // namespace volume_detail
 
 std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawParams& params) {
-  validateDims(params.dims, params.type, path);
+  const bool wide = params.wide != WideType::kNone;
+  // (float32 has a wide type's 4 bytes; float64's 8 are checked below.)
+  validateDims(params.dims, wide ? VoxelType::kFloat32 : params.type, path);
 
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0)
@@ -185,17 +187,20 @@ std::unique_ptr<VolumeSource> openRawVolume(const std::string& path, const RawPa
   VolumeInfo info;
   info.dims = params.dims;
   info.type = params.type;
-  const uint64_t dataBytes = info.voxelCount() * format::voxelBytes(info.type);
-  uint64_t expected = 0;
-  const bool overflow = __builtin_add_overflow(dataBytes, params.headerBytes, &expected);
+  info.wide = params.wide;
+  const char* typeName = wide ? wideTypeName(params.wide) : format::voxelTypeName(params.type);
+  uint64_t dataBytes = 0, expected = 0;
+  const bool overflow =
+      __builtin_mul_overflow(info.voxelCount(), uint64_t(info.sampleBytes()), &dataBytes) ||
+      __builtin_add_overflow(dataBytes, params.headerBytes, &expected);
   const auto actual = uint64_t(st.st_size);
   if (overflow || expected != actual) {
     throw InputError(path + ": expected " +
                      (overflow ? std::string("more than 2^64") : std::to_string(expected)) +
                      " bytes (" + std::to_string(params.headerBytes) + "-byte header + " +
-                     dimsText(params.dims) + " " + format::voxelTypeName(params.type) + " = " +
-                     std::to_string(dataBytes) + " bytes of voxels), but the file has " +
-                     std::to_string(actual) + " bytes; check --dims, --type and --header");
+                     dimsText(params.dims) + " " + typeName + " = " + std::to_string(dataBytes) +
+                     " bytes of voxels), but the file has " + std::to_string(actual) +
+                     " bytes; check --dims, --type and --header");
   }
 
   info.spacing = params.spacing;

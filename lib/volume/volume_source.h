@@ -14,6 +14,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "format/layout.h"
@@ -34,6 +35,8 @@ using format::SpaceUnit;
 enum class WideType : uint8_t { kNone = 0, kInt32, kUInt32, kFloat64 };
 size_t wideBytes(WideType t);
 const char* wideTypeName(WideType t);
+// Accepts int32, uint32, float64 (and i32, u32, f64, double); nullopt otherwise.
+std::optional<WideType> parseWideType(std::string_view name);
 
 struct VolumeInfo {
   glm::u32vec3 dims{0};  // voxels in x, y, z; each >= 1
@@ -92,6 +95,7 @@ struct RawParams {
   ByteOrder byteOrder = ByteOrder::kLittle;
   uint64_t headerBytes = 0;  // bytes to skip at the start of the file
   glm::dvec3 spacing{1.0};
+  WideType wide = WideType::kNone;  // int32, uint32, float64 voxels (then `type` is unused)
 };
 
 // What the user said about the input (octbuild's flags): a field is set only when its
@@ -99,6 +103,7 @@ struct RawParams {
 struct VolumeOverrides {
   std::optional<glm::u32vec3> dims;     // --dims
   std::optional<VoxelType> type;        // --type
+  std::optional<WideType> wideType;     // --type int32, uint32 or float64 (raw input)
   std::optional<ByteOrder> byteOrder;   // --endian
   std::optional<uint64_t> headerBytes;  // --header
   std::optional<glm::dvec3> spacing;    // --spacing

@@ -51,6 +51,12 @@ const char* wideTypeName(WideType t) {
   return "none";
 }
 
+std::optional<WideType> parseWideType(std::string_view name) {
+  if (name == "int32" || name == "i32") return WideType::kInt32;
+  if (name == "uint32" || name == "u32") return WideType::kUInt32;
+  if (name == "float64" || name == "f64" || name == "double") return WideType::kFloat64;
+  return std::nullopt;
+}
 
 namespace {
 

@@ -299,6 +299,7 @@ TEST(InputHardening, VirtualDatasetWithAMissingSourceFileIsRefused) {
   ASSERT_EQ(r.exitCode, 0) << r.out;
   EXPECT_EQ(exported(out, dir.file("o.raw")), voxels);
   fs::remove(out);
+  fs::remove(out + ".xdmf");  // its sidecar, an output too
 
   fs::remove(dir.file("source.h5"));
   r = octbuild({dir.file("vds.h5") + ":/v", "-o", out, "-q"}, "/");

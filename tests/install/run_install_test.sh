@@ -12,8 +12,8 @@
 #                 input, with HDF5_PLUGIN_PATH naming an empty folder, so only the
 #                 filter the library registers in-process can decode the bricks; the
 #                 voxels come back byte for byte
-#   subdirectory  builds the consumer with octvol as add_subdirectory(source tree) and
-#                 runs it
+#   subdirectory  builds the consumer with octvol as add_subdirectory(source tree),
+#                 linking octvol::format only (a short compile), and runs it
 #   deb           cpack -G DEB in BUILD_DIR; checks dpkg-deb -I (fields) and -c
 #                 (files), extracts it with dpkg-deb -x and runs the extracted tools;
 #                 h5dump reads the .octv's voxels through the extracted plugin.
@@ -145,7 +145,8 @@ subdirectory)
   cmake --build "$work/build" -j2 --target octvol_consumer >"$work/build.log" ||
     fail "building the consumer with add_subdirectory(octvol) failed; see $work/build.log"
   make_volume "$build_dir/bin" "$work/data"
-  run_consumer "$work/build" "$work/data"
+  out=$("$work/build/octvol_consumer" "$work/data/k.octv") || fail "octvol_consumer failed: $out"
+  grep -qx 'dims 24x20x16 uint8' <<<"$out" || fail "octvol_consumer printed '$out', not 'dims 24x20x16 uint8'"
   ;;
 
 deb)

@@ -7,7 +7,7 @@ set -u
 mpiexec="$1"; bin="$2"
 dir="$(mktemp -d)"; trap 'rm -rf "$dir"' EXIT
 "$bin/octsample" knot --dims 96,96,96 -o "$dir/knot.raw" -q
-"$bin/octbuild" "$dir/knot.raw" --dims 96,96,96 --type uint8 -o "$dir/knot.octv" -q
+"$bin/octbuild" "$dir/knot.raw" --dims 96,96,96 --type uint8 -o "$dir/knot.octv" -q --no-xdmf
 "$mpiexec" --oversubscribe --bind-to none -np 3 "$bin/octrender-mpi" render "$dir/knot.octv" \
   -o "$dir/turn.png" --frames 2000 --size 256x256 -j1 -q &
 job=$!

@@ -992,7 +992,8 @@ TEST(NiftiSource, ReadsWhatNibabelWritesWithItsAffine) {
                         {"f.img", "NIfTI-2 pair", WideType::kNone, VoxelType::kInt16, "sform"}};
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
-    auto src = openVolume(dir.file(c.name), nullptr);
+    // The reader itself: openVolume() would store or refuse the wide values.
+    auto src = openNiftiVolume(dir.file(c.name));
     const VolumeInfo& info = src->info();
     EXPECT_EQ(info.format, c.format);
     EXPECT_EQ(info.wide, c.wide);

@@ -85,7 +85,9 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
                      "own: --dims, --type, --endian and --header are refused for them)")
           ->group(raw);
   a.inputFlags["--type"] =
-      app.add_option("--type", a.type, "raw input: uint8, uint16, int16 or float32")
+      app.add_option("--type", a.type,
+                     "raw input: uint8, uint16, int16, float32; or int32, uint32, float64\n"
+                     "(stored in a narrower type, see --convert)")
           ->capture_default_str()
           ->group(raw);
   a.inputFlags["--endian"] =

@@ -15,4 +15,11 @@ else()
 endif()
 
 add_executable(octvol_consumer main.cpp)
-target_link_libraries(octvol_consumer PRIVATE octvol::render octvol::lib octvol::format)
+if(OCTVOL_SOURCE_DIR)
+  # Built from source here: octvol::format alone keeps the test's compile short (the
+  # find_package test links the whole closure of octvol::render).
+  target_compile_definitions(octvol_consumer PRIVATE OCTVOL_CONSUMER_FORMAT_ONLY)
+  target_link_libraries(octvol_consumer PRIVATE octvol::format)
+else()
+  target_link_libraries(octvol_consumer PRIVATE octvol::render octvol::lib octvol::format)
+endif()
