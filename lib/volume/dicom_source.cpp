@@ -126,7 +126,8 @@ std::vector<DicomFile> chooseSeries(Scan& scan, const std::string& dir,
     throw InputError(dir + " holds no DICOM images: of its " + std::to_string(scan.files) +
                      " files, " + std::to_string(scan.notDicom) + " are not DICOM (no \"DICM\" " +
                      "after a 128-byte preamble) and " + std::to_string(scan.noPixels) +
-                     " have no pixel data; give the folder that holds the series' slices");
+                     " have no pixel data, and it has no .tif/.tiff files (a folder of those "
+                     "is read as a TIFF stack); give the folder that holds the slices");
   if (wanted) {
     const auto it = scan.series.find(*wanted);
     if (it == scan.series.end())

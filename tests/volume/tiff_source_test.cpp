@@ -169,8 +169,13 @@ TEST(TiffSource, AFolderWithAStrayFileIsRefused) {
   std::filesystem::remove(dir.file("y7.tif"));
   EXPECT_EQ(TiffStack::open(dir.path().string())->info().depth, 3u);
   test::TempDir empty;
-  EXPECT_TRUE(contains(messageOf<InputError>([&] { openVolume(empty.path().string(), nullptr); }),
-                       "no .tif"));
+  EXPECT_TRUE(
+      contains(messageOf<InputError>([&] { TiffStack::open(empty.path().string()); }), "no .tif"));
+  // openVolume() reads a folder without .tif files as DICOM; its message names both.
+  const std::string folder =
+      messageOf<InputError>([&] { openVolume(empty.path().string(), nullptr); });
+  EXPECT_TRUE(contains(folder, "no DICOM images")) << folder;
+  EXPECT_TRUE(contains(folder, ".tif")) << folder;
 }
 
 // ---- Spacing ----
