@@ -201,3 +201,37 @@ def test_open_errors(tmp_path):
     with pytest.raises(TypeError):
         octvol.open(42)
     assert issubclass(octvol.UsageError, ValueError) and issubclass(octvol.InputError, ValueError)
+
+
+def test_build_stores_the_affine(tmp_path):
+    a = np.arange(6 * 5 * 4, dtype=np.uint8).reshape(4, 5, 6)
+    affine = np.array([[-0.5, 0, 0, 10], [0, 0, 2, -20], [0, 0.75, 0, 30], [0, 0, 0, 1]])
+    v = octvol.build(a, tmp_path / "w.octv", affine=affine, spacing=(0.5, 0.75, 2))
+    world = v.info["world"]
+    assert world["oriented"] is True
+    assert world["orientation"] == "LSA"
+    assert np.array_equal(np.array(world["affine"]), affine)
+    assert octvol.build(a, tmp_path / "n.octv").info["world"]["oriented"] is False
+
+
+def test_h5py_reads_the_voxels_and_the_attributes(ch2, tmp_path):
+    """What an h5py user sees, with the plugin the build makes (installed, it sits where
+    HDF5 looks by default and no variable is needed)."""
+    pytest.importorskip("h5py")
+    script = (
+        "import h5py, json, sys\n"
+        "f = h5py.File(sys.argv[1], 'r')\n"
+        "v = f['voxels']\n"
+        "print(json.dumps({'shape': list(v.shape), 'axis_order': v.attrs['axis_order'].decode(),"
+        " 'affine': f.attrs['affine'].tolist(), 'sum': int(v[...].astype('int64').sum()),"
+        " 'provenance': json.loads(f.attrs['provenance'])['tool']}))\n")
+    env = dict(os.environ, HDF5_PLUGIN_PATH=os.path.join(BIN, "..", "hdf5-plugins"))
+    out = subprocess.run(["/usr/bin/python3", "-c", script, str(ch2)], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    got = json.loads(out)
+    vol = octvol.open(ch2)
+    assert got["shape"] == vol.info["dims"][::-1]
+    assert got["axis_order"] == "zyx"
+    assert got["affine"] == vol.info["world"]["affine"]
+    assert got["sum"] == int(vol.voxels().astype(np.int64).sum())
+    assert got["provenance"] == "octbuild"

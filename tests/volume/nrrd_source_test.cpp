@@ -227,6 +227,7 @@ TEST(NrrdSource, AsciiValuesAreParsedAndChecked) {
 
   writeAttached(path, "type: uchar\ndimension: 3\nsizes: 2 2 1\nencoding: ascii\n",
                 bytesOf("1 2 3\n"));
+  b.resize(4);  // the slice is 2 x 2: the first three values land before the error
   msg = messageOf<InputError>([&] { openNrrdVolume(path)->readSlab(0, 1, b.data()); });
   EXPECT_TRUE(contains(msg, "truncated")) << msg;
 }
