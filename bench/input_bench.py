@@ -49,7 +49,7 @@ def write_tiff(path, slices):
     for i, s in enumerate(slices):
         if i:
             out.open(path, specs[i], "AppendSubimage")
-        out.write_image(s)
+        out.write_image(s.reshape(s.shape[0], s.shape[1], 1))  # (h, w, c): a 2-D array is misread
     out.close()
 
 

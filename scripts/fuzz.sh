@@ -25,7 +25,7 @@ while (($#)); do
 done
 if ((${#targets[@]} == 0)); then
   targets=(fuzz_octv_open fuzz_block_extract fuzz_render fuzz_raw_import fuzz_nifti_import
-           fuzz_transfer_function)
+           fuzz_nrrd_import fuzz_tiff_import fuzz_dicom_import fuzz_transfer_function)
 fi
 for t in "${targets[@]}"; do
   if [ ! -x "$build/fuzz/$t" ]; then

@@ -76,6 +76,7 @@ struct WideRange {
   double min = std::numeric_limits<double>::infinity();
   double max = -std::numeric_limits<double>::infinity();
   bool floatExact = true;
+  bool integers = true;  // every non-NaN value whole (always so for int32, uint32)
   uint64_t nan = 0;
 };
 
@@ -91,6 +92,7 @@ void scanValues(const W* v, uint64_t n, WideRange& r) {
     r.max = std::max(r.max, d);
     if constexpr (std::is_floating_point_v<W>) {
       if (double(float(d)) != d) r.floatExact = false;
+      if (d != std::floor(d)) r.integers = false;
     } else {
       if (std::abs(d) > kFloatExactIntegers) r.floatExact = false;
     }
@@ -153,21 +155,6 @@ bool fits(VoxelType t, const WideRange& r) {
       return r.floatExact;
   }
   return false;
-}
-
-// Integer values of a float64 input count as integers only when every one is.
-bool allIntegers(VolumeSource& source) {
-  const VolumeInfo& info = source.info();
-  const uint32_t slab = slabSlices(info);
-  std::vector<double> values(size_t(slab) * info.dims.x * info.dims.y);
-  for (uint32_t z = 0; z < info.dims.z; z += slab) {
-    const uint32_t nz = std::min(slab, info.dims.z - z);
-    source.readSlab(z, nz, values.data());
-    const uint64_t n = uint64_t(nz) * info.dims.x * info.dims.y;
-    for (uint64_t i = 0; i < n; ++i)
-      if (!(values[i] == std::floor(values[i]))) return false;  // NaN too
-  }
-  return true;
 }
 
 // Converts n values; an integer target refuses a value it cannot hold exactly.
@@ -248,12 +235,7 @@ std::unique_ptr<VolumeSource> storeWide(std::function<std::unique_ptr<VolumeSour
         from + " converted to " + format::voxelTypeName(*convert) + " by --convert");
   }
   const WideRange range = scan(*first);
-  bool integers = info.wide != WideType::kFloat64;
-  if (!integers && range.floatExact && range.nan == 0 && range.min >= -32768 &&
-      range.max <= 65535) {
-    first = open();  // a second scan, only for float64 within integer type range
-    integers = allIntegers(*first);
-  }
+  const bool integers = range.integers && range.nan == 0;
   first.reset();
   const VoxelType order[] = {VoxelType::kUInt8, VoxelType::kUInt16, VoxelType::kInt16,
                              VoxelType::kFloat32};
