@@ -248,17 +248,8 @@ void quietGdcm() {
 
 // Reads `[r.offset, r.offset + r.bytes)` of the open file.
 void preadFully(int fd, const std::string& path, const dicom_detail::ByteRange& r, void* dst) {
-  auto* out = static_cast<unsigned char*>(dst);
-  uint64_t done = 0;
-  while (done < r.bytes) {
-    const ssize_t n =
-        ::pread(fd, out + done, size_t(std::min<uint64_t>(r.bytes - done, uint64_t(1) << 30)),
-                off_t(r.offset + done));
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) throw IoError("cannot read " + path + ": " + std::strerror(errno));
-    if (n == 0) throw InputError(path + " became shorter while it was read; was it being written?");
-    done += uint64_t(n);
-  }
+  if (volume_detail::preadUpTo(fd, path, dst, size_t(r.bytes), r.offset) != r.bytes)
+    throw InputError(path + " became shorter while it was read; was it being written?");
 }
 
 struct FdCloser {

@@ -52,15 +52,7 @@ struct InputFile {
 
   // At most `n` bytes from `offset`; fewer only at the end of the file.
   size_t preadFully(unsigned char* dst, size_t n, uint64_t offset) const {
-    size_t got = 0;
-    while (got < n) {
-      const ssize_t r = ::pread(fd, dst + got, n - got, off_t(offset + got));
-      if (r < 0 && errno == EINTR) continue;
-      if (r < 0) throw IoError("cannot read " + path + ": " + std::strerror(errno));
-      if (r == 0) break;
-      got += size_t(r);
-    }
-    return got;
+    return volume_detail::preadUpTo(fd, path, dst, n, offset);
   }
 };
 

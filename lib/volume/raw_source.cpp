@@ -136,37 +136,49 @@ void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order) {
   toHostOrder(data, count, format::voxelBytes(type), order);
 }
 
+namespace {
+
+template <class U, class Swap>
+void swapEach(unsigned char* bytes, uint64_t count, Swap swap) {
+  for (uint64_t i = 0; i < count; ++i) {
+    U v;
+    std::memcpy(&v, bytes + sizeof(U) * i, sizeof(U));
+    v = swap(v);
+    std::memcpy(bytes + sizeof(U) * i, &v, sizeof(U));
+  }
+}
+
+}  // namespace
+
 void toHostOrder(void* data, uint64_t count, size_t valueBytes, ByteOrder order) {
   if (order == ByteOrder::kLittle) return;  // the host is little-endian (format/layout.h)
   auto* bytes = static_cast<unsigned char*>(data);
   switch (valueBytes) {
     case 2:
-      for (uint64_t i = 0; i < count; ++i) {
-        uint16_t v;
-        std::memcpy(&v, bytes + 2 * i, 2);
-        v = __builtin_bswap16(v);
-        std::memcpy(bytes + 2 * i, &v, 2);
-      }
+      swapEach<uint16_t>(bytes, count, [](uint16_t v) { return __builtin_bswap16(v); });
       break;
     case 4:
-      for (uint64_t i = 0; i < count; ++i) {
-        uint32_t v;
-        std::memcpy(&v, bytes + 4 * i, 4);
-        v = __builtin_bswap32(v);
-        std::memcpy(bytes + 4 * i, &v, 4);
-      }
+      swapEach<uint32_t>(bytes, count, [](uint32_t v) { return __builtin_bswap32(v); });
       break;
     case 8:
-      for (uint64_t i = 0; i < count; ++i) {
-        uint64_t v;
-        std::memcpy(&v, bytes + 8 * i, 8);
-        v = __builtin_bswap64(v);
-        std::memcpy(bytes + 8 * i, &v, 8);
-      }
+      swapEach<uint64_t>(bytes, count, [](uint64_t v) { return __builtin_bswap64(v); });
       break;
     default:
       break;  // single bytes have no order
   }
+}
+
+size_t preadUpTo(int fd, const std::string& path, void* dst, size_t n, uint64_t offset) {
+  auto* out = static_cast<unsigned char*>(dst);
+  size_t got = 0;
+  while (got < n) {
+    const ssize_t r = ::pread(fd, out + got, n - got, off_t(offset + got));
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) throw IoError("cannot read " + path + ": " + std::strerror(errno));
+    if (r == 0) break;
+    got += size_t(r);
+  }
+  return got;
 }
 
 }  // namespace volume_detail

@@ -213,6 +213,10 @@ void toHostOrder(void* data, uint64_t count, VoxelType type, ByteOrder order);
 // The same for values of `bytes` bytes each (1, 2, 4 or 8): wide types included.
 void toHostOrder(void* data, uint64_t count, size_t bytes, ByteOrder order);
 
+// Up to `n` bytes of `fd` from `offset` into `dst`, short reads and EINTR retried;
+// fewer only at the end of the file. Throws IoError naming `path`.
+size_t preadUpTo(int fd, const std::string& path, void* dst, size_t n, uint64_t offset);
+
 // The other half of an Analyze/NIfTI pair: "x.hdr" -> "x.img" (wantImage) and back, in
 // the name's case, with or without ".gz"; the first that exists, or the plain name.
 std::string pairPartner(const std::string& path, bool wantImage);

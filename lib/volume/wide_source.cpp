@@ -125,7 +125,8 @@ uint32_t slabSlices(const VolumeInfo& info) {
 WideRange scan(VolumeSource& source) {
   const VolumeInfo& info = source.info();
   const uint32_t slab = slabSlices(info);
-  std::vector<unsigned char> buffer(size_t(slab) * info.sliceBytes());
+  // In doubles: aligned for every wide type, read in place.
+  std::vector<double> buffer((size_t(slab) * info.sliceBytes() + 7) / 8);
   WideRange range;
   for (uint32_t z = 0; z < info.dims.z; z += slab) {
     const uint32_t nz = std::min(slab, info.dims.z - z);
@@ -133,9 +134,7 @@ WideRange scan(VolumeSource& source) {
     const uint64_t n = uint64_t(nz) * info.dims.x * info.dims.y;
     withWideType(info.wide, [&](auto w) {
       using W = decltype(w);
-      std::vector<W> values(n);  // aligned copies: the buffer holds bytes
-      std::memcpy(values.data(), buffer.data(), n * sizeof(W));
-      scanValues(values.data(), n, range);
+      scanValues(reinterpret_cast<const W*>(buffer.data()), n, range);
     });
     source.release(z, nz);
   }
