@@ -30,6 +30,7 @@ add_library(octvol_lib STATIC
   shade/classifier.cpp
   shade/frame_shading.cpp
   view/camera.cpp
+  view/clip_planes.cpp
   blocks/brick_cache.cpp
   blocks/block_scene.cpp
   blocks/block_order.cpp
@@ -76,6 +77,7 @@ add_library(octvol_render STATIC
   render/level_of_detail.cpp
   render/render_args.cpp
   render/render_job.cpp
+  render/real_values.cpp
   render/render_options.cpp
   render/supersample.cpp)
 target_include_directories(octvol_render PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)

@@ -6,6 +6,7 @@
 #include <pybind11/pybind11.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -42,6 +43,7 @@ KeywordTable renderKeywords(RenderArgs& a) {
       {"tf", text(a.tf, "tf")},
       {"preset", text(a.preset, "preset")},
       {"selection", text(a.selection, "selection")},
+      {"window", list(a.window, "window")},
       {"size", list(a.size, "size")},
       {"azimuth", real(a.azimuth, "azimuth")},
       {"elevation", real(a.elevation, "elevation")},
@@ -61,6 +63,19 @@ KeywordTable renderKeywords(RenderArgs& a) {
       {"no_shading", flag(a.noShading, "no_shading")},
       {"exact_shading", flag(a.exactShading, "exact_shading")},
       {"mip", flag(a.mip, "mip")},
+      {"index_space", flag(a.indexSpace, "index_space")},
+      {"clip",
+       [&a](py::handle v) {
+         // One plane (nx, ny, nz, d) or a sequence of them ("...:...": one per plane).
+         const std::string planes = listText(v, "clip");
+         a.clip.clear();
+         size_t start = 0;
+         while (start <= planes.size()) {
+           const size_t end = std::min(planes.find(':', start), planes.size());
+           a.clip.push_back(planes.substr(start, end - start));
+           start = end + 1;
+         }
+       }},
       {"no_early_termination", flag(a.noEarlyTermination, "no_early_termination")},
       {"texture_memory", real(a.textureMemoryMB, "texture_memory")},
       {"texture_format", text(a.textureFormat, "texture_format")},
@@ -118,7 +133,7 @@ std::vector<Image> renderRun(const Volume& v, const py::kwargs& kwargs, const st
   if (o.threads > 0)
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                     size_t(o.threads));
-  FrameRenderer renderer(o, *v.file, renderSetup(o, v.file->header()));
+  FrameRenderer renderer(o, *v.file, renderSetup(o, *v.file));
   for (int f = 0; f < o.frames; ++f) renderer.render(f, images[size_t(f)]);
   return images;
 }
@@ -135,10 +150,12 @@ void addRender(py::class_<Volume>& volume) {
       "Renders one frame as `octrender render` does and returns it as an H x W x 4 float32 "
       "array (rows top first; RGBA, premultiplied alpha): the values octrender writes to an "
       ".exr. Keywords are octrender's flags, '-' written '_': method='rc', preset='surface', "
-      "tf=PATH, selection=NAME, size=(W, H) or 'WxH', azimuth=30, elevation=20, roll=0, "
+      "tf=PATH, window=(C, W), selection=NAME, size=(W, H) or 'WxH', azimuth=30, elevation=20, "
+      "roll=0, "
       "direction=(x, y, z), up=(x, y, z), zoom=1, pan=(x, y), step=1.0, subvolume=((x0, y0, "
       "z0), (x1, y1, z1)), gradient='zh', depth_cue=0, ray_spacing=1, refine=32, lod='auto', "
-      "lod_bias=1, no_shading, exact_shading, mip, no_early_termination, texture_memory, "
+      "lod_bias=1, no_shading, exact_shading, mip, index_space, clip=(nx, ny, nz, d) or a "
+      "sequence of them, no_early_termination, texture_memory, "
       "texture_format, memory=MiB, supersample=1, threads=0. Raises octvol.UsageError "
       "(a ValueError) for a bad value, TypeError for an unknown keyword.");
   volume.def(

@@ -70,7 +70,7 @@ Image renderMarschnerLobbTruth(const TruthOptions& o) {
   const Classifier classify(o.transferFunction, camera.step);
   if (o.shading) o.lighting.validate();
   const FrameShading shading(o.lighting, grid.towardsViewer, grid.viewFromVolumeGradient,
-                             glm::vec3(1.0f), ShadingEvaluation::kExact);
+                             grid.worldFromVolumeGradient, ShadingEvaluation::kExact);
   const double scale = o.volume.valueScale();
   const TruthContext context{
       &grid,

@@ -9,6 +9,7 @@
 
 #include "format/brick_codec.h"
 #include "format/layout.h"
+#include "format/version.h"
 #include "lib/build/builder.h"
 #include "tests/memory_source.h"
 #include "tests/test_util.h"
@@ -85,6 +86,15 @@ void setSpacing(const std::string& octvPath, const glm::dvec3& spacing) {
   h.spacing[0] = spacing.x, h.spacing[1] = spacing.y, h.spacing[2] = spacing.z;
   h.checksum = format::checksum64(&h, offsetof(format::FileHeader, checksum));
   std::memcpy(b.data(), &h, sizeof h);
+  if (h.minor >= format::kMinorWorld) {
+    // The world of a file built without an orientation is diag(spacing): keep it so,
+    // since renderers place the camera in it.
+    format::WorldExtension w;
+    std::memcpy(&w, b.data() + format::kWorldExtensionOffset, sizeof w);
+    for (int a = 0; a < 3; ++a) w.affine[4 * a + a] = h.spacing[a];
+    w.checksum = format::checksum64(&w, offsetof(format::WorldExtension, checksum));
+    std::memcpy(b.data() + format::kWorldExtensionOffset, &w, sizeof w);
+  }
   writeFile(octvPath, b);
 }
 

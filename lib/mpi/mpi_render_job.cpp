@@ -258,7 +258,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   together(comm, [&] {
     file = format::OctvFile::open(o.file);
     openSeconds = since(t0);
-    full = renderSetup(o, file->header());
+    full = renderSetup(o, *file);
     if (full.memoryBudget == 0) full.memoryBudget = rankBudget;
     lod = chooseLevel(*file, frame.camera, o.lod);
     rc = std::make_unique<PartRenderer>(file->levelOf(lod.level),

@@ -19,6 +19,7 @@
 #include "lib/shade/classifier.h"
 #include "lib/shade/frame_shading.h"
 #include "lib/view/camera.h"
+#include "lib/view/clip_planes.h"
 
 namespace octvol {
 
@@ -137,6 +138,7 @@ struct FrameContext {
   const ViewGrid* grid = nullptr;
   const Classifier* classify = nullptr;
   const FrameShading* shading = nullptr;  // null: classify only
+  const RayClip* clip = nullptr;          // null: no clipping planes
   bool mip = false;
   float opaque =
       2.0f;  // a ray stops once its opacity reaches this (above 1: never; renderer.cpp's kOpaque)
@@ -177,6 +179,7 @@ template <class Sampler>
 [[gnu::always_inline]] inline uint32_t march(const FrameContext& ctx, const Sampler& f, int32_t i,
                                              int32_t j, int32_t k0, int32_t k1, PixelAccum& px) {
   const ViewGrid& g = *ctx.grid;
+  if (ctx.clip) ctx.clip->narrow(g, i, j, k0, k1);
   const glm::vec3 origin = g.rayOrigin(i, j);
   uint32_t taken = 0;
   if (ctx.mip) {

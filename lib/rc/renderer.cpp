@@ -106,7 +106,7 @@ const char* rcMethodName(RcMethod m) {
 }
 
 struct Renderer::Impl {
-  const LevelFrame levelFrame;  // level 0's dims and spacing, and the level drawn
+  const LevelFrame levelFrame;  // level 0's dims and world map, and the level drawn
   RenderSetup setup;
   std::unique_ptr<BlockScene> scene;
   // Scratch reused by every frame, one per thread.
@@ -115,8 +115,7 @@ struct Renderer::Impl {
   Image sparseImage;
   std::vector<uint8_t> sparseMask;
 
-  Impl(const format::OctvFile& f, RenderSetup s)
-      : levelFrame(f.levelZeroDims(), f.header().spacing, f.level()), setup(std::move(s)) {}
+  Impl(const format::OctvFile& f, RenderSetup s) : levelFrame(f, s.space), setup(std::move(s)) {}
 
   // Composites the tile at (tx, ty) into the image, reading voxels of type T. With a
   // mask, only the pixels it marks cast rays and are written.
@@ -273,6 +272,7 @@ struct Renderer::Impl {
       job.brick = scene->brickOf(order[n]);
       job.box = blockBox(r, scene->clip());
       if (skipBackground && scene->backgroundOnly(order[n])) return;  // rect stays empty
+      if (ctx.clip && ctx.clip->removes(job.box.lo, job.box.hi)) return;
       std::optional<glm::ivec3> shift;
       if (templated && placeable[r.log2Size]) shift = placeBlock(grid, r);
       if (shift) {
@@ -430,10 +430,18 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     frame.lighting.validate();
     const auto t = Clock::now();
     shading.emplace(frame.lighting, grid.towardsViewer, grid.viewFromVolumeGradient,
-                    glm::vec3(1.0 / m.levelFrame.levelSpacing),
+                    grid.worldFromVolumeGradient,
                     frame.exactShading ? ShadingEvaluation::kExact : ShadingEvaluation::kTable);
     st.shadingSeconds = since(t);
     ctx.shading = &*shading;
+  }
+  std::optional<RayClip> clip;
+  if (!frame.clip.empty()) {
+    if (frame.clip.size() > FrameOptions::kMaxClipPlanes)
+      throw UsageError("at most " + std::to_string(FrameOptions::kMaxClipPlanes) +
+                       " --clip planes");
+    clip.emplace(frame.clip, m.levelFrame.levelWorld, grid.ez);
+    ctx.clip = &*clip;
   }
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? kOpaque : 2.0f;

@@ -31,6 +31,7 @@
 #include "lib/shade/lighting.h"
 #include "lib/shade/transfer_function.h"
 #include "lib/view/camera.h"
+#include "lib/view/clip_planes.h"
 
 namespace octvol {
 
@@ -59,6 +60,8 @@ struct RenderSetup {
   // MIP the raw maximum as (1 where a sample was taken else 0, 0, 0, the maximum
   // value), combined by maximum and coloured by classifyMaximum().
   std::optional<BlockShare> share;
+  // The axes the camera is given in: the file's world (RAS+) or its stored axes.
+  CameraSpace space = CameraSpace::kWorld;
 };
 
 // A MIP pixel's colour (premultiplied RGBA into out[0..3]): the transfer function at
@@ -97,6 +100,9 @@ struct FrameOptions {
   bool mip = false;              // maximum intensity projection instead of compositing
   bool earlyTermination = true;  // per ray and per tile
   RayDensity rays;
+  // Clipping planes in the camera's space (lib/view/clip_planes.h), at most kMaxClipPlanes.
+  std::vector<ClipPlane> clip;
+  static constexpr size_t kMaxClipPlanes = 6;
 };
 
 // The paper's Table 1 split, and what else a frame did. Phase times are summed over

@@ -17,6 +17,7 @@ TmSetup tmSetup(const RenderOptions& o, const RenderSetup& setup) {
   ts.subvolumeLo = setup.subvolumeLo;
   ts.subvolumeHi = setup.subvolumeHi;
   ts.memoryBudget = setup.memoryBudget;
+  ts.space = setup.space;
   ts.textureMemory = uint64_t(o.textureMemoryMB * 1048576.0);
   ts.textureFormat = o.textureFormat;
   ts.threads = o.threads;

@@ -42,6 +42,16 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
   o.transferFunctionFile = a.tf;
   if (!a.preset.empty()) o.preset = a.preset;
   o.selection = a.selection;
+  if (!a.window.empty()) {
+    if (!a.tf.empty())
+      throw UsageError("--window places a preset; a --tf file says its own values");
+    const auto v = parseNumbers(a.window, 2, "--window");
+    if (!(v[1] > 0) || !std::isfinite(v[0]) || !std::isfinite(v[1]))
+      throw UsageError("--window '" + a.window +
+                       "': expected CENTRE,WIDTH in the file's real units with a positive "
+                       "width, e.g. 400,1800 for bone in CT");
+    o.window = glm::dvec2(v[0], v[1]);
+  }
   if (a.gradient == "zh")
     o.gradient = GradientOperator::kZuckerHummel;
   else if (a.gradient == "central")
@@ -73,6 +83,7 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
   if (a.lod != "auto" && a.lodBias != 1.0)
     throw UsageError("--lod-bias applies to --lod auto only");
   o.progressive = a.progressive;
+  o.space = a.indexSpace ? CameraSpace::kIndex : CameraSpace::kWorld;
 }
 
 // The view and frame flags, at the output size (before --supersample).
@@ -97,6 +108,10 @@ FrameOptions frameFromArgs(const RenderArgs& a) {
     const auto p = parseNumbers(a.pan, 2, "--pan");
     frame.camera.pan = glm::dvec2(p[0], p[1]);
   }
+  if (a.clip.size() > FrameOptions::kMaxClipPlanes)
+    throw UsageError("--clip is given " + std::to_string(a.clip.size()) + " times; at most " +
+                     std::to_string(FrameOptions::kMaxClipPlanes) + " planes");
+  for (const std::string& c : a.clip) frame.clip.push_back(parseClipPlane(c));
   frame.camera.zoom = a.zoom;
   frame.camera.step = a.step;
   frame.shading = !a.noShading;

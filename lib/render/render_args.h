@@ -8,6 +8,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "lib/render/render_options.h"
 
@@ -16,6 +17,8 @@ namespace octvol {
 struct RenderArgs {
   std::string file, output, method = "rc", tf, preset, selection, size = "512x512";
   std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba8";
+  std::string window;             // "C,W" in the file's real units; empty: none
+  std::vector<std::string> clip;  // "nx,ny,nz,d" each, in the camera's space
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
   std::string raySpacing = "1";
   double refine = 32.0;  // in 1/255 units
@@ -28,7 +31,7 @@ struct RenderArgs {
   int supersample = 1;  // render at N times the size, then box-filter down
   std::string compare;  // an image to measure each frame against
   bool noShading = false, exactShading = false, mip = false, noEarlyTermination = false,
-       stats = false, quiet = false, force = false;
+       stats = false, quiet = false, force = false, indexSpace = false;
   bool compareReference = false;
 };
 

@@ -19,6 +19,7 @@
 #include "lib/render/frame_report.h"
 #include "lib/render/frame_writer.h"
 #include "lib/render/level_of_detail.h"
+#include "lib/render/real_values.h"
 #include "lib/render/supersample.h"
 #include "lib/tm/tm_renderer.h"
 #include "lib/util/text_file.h"
@@ -42,18 +43,17 @@ void checkImageExtension(const std::string& output) {
     throw UsageError("-o " + output + ": the extension must be .png, .tif, .tiff or .exr");
 }
 
-RenderSetup renderSetup(const RenderOptions& o, const format::FileHeader& h) {
+RenderSetup renderSetup(const RenderOptions& o, const format::OctvFile& file) {
   RenderSetup setup;
   setup.method = o.method == RenderMethod::kRcBrute     ? RcMethod::kBrute
                  : o.method == RenderMethod::kReference ? RcMethod::kReference
                                                         : RcMethod::kTemplate;
-  setup.transferFunction = !o.transferFunctionFile.empty()
-                               ? TransferFunction::load(o.transferFunctionFile)
-                               : TransferFunction::preset(o.preset, h.valueMin, h.valueMax);
+  setup.transferFunction = runTransferFunction(o, file);
   setup.selection = o.selection;
   setup.gradient = o.gradient;
   setup.subvolumeLo = o.subvolumeLo;
   setup.subvolumeHi = o.subvolumeHi;
+  setup.space = o.space;
   // Any positive budget, however small, is a budget (0 means the default).
   if (o.memoryMB > 0) setup.memoryBudget = std::max<uint64_t>(1, uint64_t(o.memoryMB * 1048576.0));
   return setup;
@@ -159,8 +159,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   const double openSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
-  const format::FileHeader& h = file->header();
-  const RenderSetup fullSetup = renderSetup(o, h);
+  const RenderSetup fullSetup = renderSetup(o, *file);
   const bool tm = isTextureMapping(o.method);
   Image compareTo;
   if (!o.compare.empty()) {

@@ -34,8 +34,8 @@ std::string framePath(const std::string& output, int frame, int frames);
 // Throws UsageError unless `output` ends in .png, .tif, .tiff or .exr.
 void checkImageExtension(const std::string& output);
 // The raycaster's setup of a run; for texture mapping, the choices TmSetup copies.
-// Loads the transfer function (a preset spans the file's value range).
-RenderSetup renderSetup(const RenderOptions& options, const format::FileHeader& header);
+// Loads the transfer function in the file's real units (real_values.h).
+RenderSetup renderSetup(const RenderOptions& options, const format::OctvFile& file);
 
 // When a run's frames are written, the summary's figures into `run`: what was drawn
 // (file, level, method, sizes of `camera`'s frame), `openSeconds` and `framesSeconds`,

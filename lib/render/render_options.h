@@ -35,8 +35,14 @@ struct RenderOptions {
   std::string transferFunctionFile;
   std::string preset = "surface";
   std::string selection;  // empty: the one covering the transfer function
+  // Transfer functions and presets are in the file's real units (real_values.h);
+  // presets span the window's centre -+ width / 2 when one is given.
+  std::optional<glm::dvec2> window;  // centre, width (> 0)
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels; lo inclusive, hi exclusive
+  // The camera's axes: the file's world (RAS+: azimuth 0, elevation 0 faces the
+  // subject) or, with --index-space, the stored axes as octvol drew them before 1.3.
+  CameraSpace space = CameraSpace::kWorld;
   // Level of detail: which level of the file's resolution pyramid frames draw
   // (lib/render/level_of_detail.h; default auto). With `progressive`, the first
   // frame is written first from a coarser level (two levels coarser, or the

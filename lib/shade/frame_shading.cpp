@@ -8,16 +8,20 @@
 namespace octvol {
 
 FrameShading::FrameShading(const Lighting& l, const glm::vec3& towardsViewer,
-                           const glm::mat3& viewFromGradient, const glm::vec3& inverseSpacing,
+                           const glm::mat3& viewFromGradient, const glm::mat3& worldFromGradient,
                            ShadingEvaluation evaluation)
-    : inverseSpacing_(inverseSpacing),
-      viewFromGradient_(viewFromGradient),
+    : viewFromGradient_(viewFromGradient),
       ambient_(l.ambient),
       diffuse_(l.diffuse),
       specular_(l.specular),
       depthCue_(l.depthCue) {
-  // n . L with n = M g / |M g|: since M = R diag(1/spacing), |M g| = |g / spacing|
-  // and (M g) . L = g . (M^T L).
+  const glm::mat3& w = worldFromGradient;
+  if (w[0][1] == 0 && w[0][2] == 0 && w[1][0] == 0 && w[1][2] == 0 && w[2][0] == 0 && w[2][1] == 0)
+    inverseSpacing_ = glm::vec3(w[0][0], w[1][1], w[2][2]);
+  else
+    worldFromGradient_ = w;
+  // n . L with n = M g / |M g|: since M = R W (a rotation after worldFromGradient),
+  // |M g| = |W g| and (M g) . L = g . (M^T L).
   const glm::mat3 mt = glm::transpose(viewFromGradient);
   count_ = int(std::min(l.lights.size(), Lighting::kMaxLights));
   glm::vec3 viewHalf[4];

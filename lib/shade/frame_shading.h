@@ -30,6 +30,7 @@
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
+#include <optional>
 #include <vector>
 
 #include "lib/shade/lighting.h"
@@ -49,17 +50,20 @@ enum class ShadingEvaluation {
 class FrameShading {
  public:
   // `viewFromGradient` takes a volume-space gradient to view space; it is a
-  // rotation times diag(1 / spacing), so lights are moved into gradient space once
-  // and a sample needs only the gradient's length in world units. kTable builds the
-  // frame's table of highlights here (in parallel, a fraction of a millisecond).
+  // rotation times `worldFromGradient` (the inverse transpose of the index-to-world
+  // map: diag(1 / spacing) for axis-aligned data), so lights are moved into gradient
+  // space once and a sample needs only the gradient's length in world units, which
+  // `worldFromGradient` gives (by three products where it is diagonal). kTable builds
+  // the frame's table of highlights here (in parallel, a fraction of a millisecond).
   FrameShading(const Lighting& lighting, const glm::vec3& towardsViewer,
-               const glm::mat3& viewFromGradient, const glm::vec3& inverseSpacing,
+               const glm::mat3& viewFromGradient, const glm::mat3& worldFromGradient,
                ShadingEvaluation evaluation = ShadingEvaluation::kTable);
   // Always inlined: it runs once per visible sample, inside the march loop.
   [[gnu::always_inline]] glm::vec3 apply(const glm::vec3& rgb, const glm::vec3& gradient,
                                          float depth) const {
     const float cue = 1.0f - depthCue_ * depth;
-    const glm::vec3 world = gradient * inverseSpacing_;
+    const glm::vec3 world =
+        worldFromGradient_ ? *worldFromGradient_ * gradient : gradient * inverseSpacing_;
     const float len2 = glm::dot(world, world);
     // Flat, or NaN next to a NaN voxel, or overflowing: no normal (as in shade()).
     if (!(len2 >= 1e-12f && std::isfinite(len2))) return rgb * ((ambient_ + diffuse_) * cue);
@@ -118,7 +122,8 @@ class FrameShading {
   glm::vec3 light_[4], half_[4];  // in gradient space: M^T L, M^T H
   float intensity_[4] = {};
   bool hasHalf_[4] = {};
-  glm::vec3 inverseSpacing_{1.0f};
+  glm::vec3 inverseSpacing_{1.0f};              // a diagonal worldFromGradient
+  std::optional<glm::mat3> worldFromGradient_;  // any other (oblique or permuted data)
   glm::mat3 viewFromGradient_{1.0f};
   float ambient_ = 0, diffuse_ = 0, specular_ = 0, depthCue_ = 0;
   std::vector<float> powerTable_;

@@ -149,6 +149,17 @@ TransferFunction::TransferFunction(std::vector<TfPoint> points, TfInterpolation 
   }
 }
 
+TransferFunction TransferFunction::overStoredValues(double slope, double inter) const {
+  if (!(std::isfinite(slope) && slope != 0 && std::isfinite(inter)))
+    throw UsageError("the value scaling (slope " + formatNumber(slope) + ", intercept " +
+                     formatNumber(inter) + ") has no inverse");
+  if (slope == 1 && inter == 0) return *this;
+  std::vector<TfPoint> points = points_;
+  for (TfPoint& p : points) p.value = (p.value - inter) / slope;
+  if (slope < 0) std::reverse(points.begin(), points.end());
+  return TransferFunction(std::move(points), interp_);
+}
+
 TransferFunction TransferFunction::parse(const std::string& text, const std::string& fileName) {
   enum class Expect { kMagic, kInterpolation, kPoint } expect = Expect::kMagic;
   TfInterpolation interpolation = TfInterpolation::kLinear;

@@ -59,6 +59,14 @@ class TransferFunction {
   // resolution. n = 1 gives at(lo); n < 1 or hi < lo throws UsageError.
   std::vector<std::array<float, 4>> table(double lo, double hi, int n) const;
 
+  // This function written over stored values s, where it is over real values
+  // slope * s + inter (NIfTI's scl_slope and scl_inter; DICOM's rescale): each
+  // control point moves to (value - inter) / slope, in reverse order for a negative
+  // slope (both interpolations are symmetric, so the function is the same). Throws
+  // UsageError for a slope that is 0 or not finite, or points that no longer ascend
+  // once rounded to float.
+  TransferFunction overStoredValues(double slope, double inter) const;
+
   const std::vector<TfPoint>& points() const { return points_; }
   TfInterpolation interpolation() const { return interp_; }
 

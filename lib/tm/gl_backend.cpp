@@ -16,6 +16,8 @@
 #include <string>
 #include <unordered_map>
 
+#include "format/error.h"
+
 namespace octvol {
 
 namespace {
@@ -61,12 +63,16 @@ uniform float ambient, diffuse, specular, shininess, depthCue;
 uniform float kNear, kFar;
 uniform mat3 viewFromGradient;
 uniform float flatLimit;
+uniform int clipCount;
+uniform vec4 clipPlane[6];
 out vec4 fragColour;
 void main() {
-  if (ownership) {
+  if (ownership || clipCount > 0) {
     vec2 ij = floor(gl_FragCoord.xy);
     vec3 p = (base + ij.x * ex + ij.y * ey) + vPlane * ez;
-    if (any(lessThan(p, boxLo)) || any(greaterThanEqual(p, boxHi))) discard;
+    if (ownership && (any(lessThan(p, boxLo)) || any(greaterThanEqual(p, boxHi)))) discard;
+    for (int i = 0; i < clipCount; ++i)
+      if (dot(clipPlane[i].xyz, p) + clipPlane[i].w < 0.0) discard;
   }
   vec4 c;
   if (postClassify) {
@@ -327,6 +333,10 @@ void GlBackend::beginFrame(const SliceUniforms& u) {
   glUniform3fv(m.uniform("ey"), 1, glm::value_ptr(u.ey));
   glUniform3fv(m.uniform("ez"), 1, glm::value_ptr(u.ez));
   glUniform1i(m.uniform("ownership"), u.ownership ? 1 : 0);
+  OCTVOL_CHECK(u.clip.size() <= 6);
+  glUniform1i(m.uniform("clipCount"), GLint(u.clip.size()));
+  if (!u.clip.empty())
+    glUniform4fv(m.uniform("clipPlane"), GLsizei(u.clip.size()), glm::value_ptr(u.clip[0]));
   glUniform1i(m.uniform("shading"), u.shading ? 1 : 0);
   m.shading = u.shading;
   if (u.shading) {

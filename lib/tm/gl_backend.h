@@ -43,6 +43,9 @@ struct SliceUniforms {
   glm::mat3 viewFromGradient{1.0f};  // texture gradient to view space
   float flatLimit = 0;               // |view gradient|^2 below this: no normal
   float kNear = 0, kFar = 1;
+  // Clipping planes in volume coordinates (RayClip::volumePlanes()), at most 6: a
+  // fragment is drawn where dot(xyz, p) + w >= 0 for each.
+  std::vector<glm::vec4> clip;
 };
 
 struct GlCounters {

@@ -71,7 +71,7 @@ void clipPolygon(std::vector<TmVertex>& in, const glm::dvec2& lo, const glm::dve
 const char* tmMethodName(TmMethod m) { return m == TmMethod::kTemplate ? "tm" : "tm-brute"; }
 
 struct TmRenderer::Impl {
-  const LevelFrame levelFrame;  // level 0's dims and spacing, and the level drawn
+  const LevelFrame levelFrame;  // level 0's dims and world map, and the level drawn
   TmSetup setup;
   std::unique_ptr<BlockScene> scene;
   // Host copies of the textures, one per block, made when a frame first draws it.
@@ -90,8 +90,7 @@ struct TmRenderer::Impl {
   std::vector<DrawJob> jobs;
   std::vector<TmVertex> clipped, clipScratch;
 
-  Impl(const format::OctvFile& f, TmSetup s)
-      : levelFrame(f.levelZeroDims(), f.header().spacing, f.level()), setup(std::move(s)) {}
+  Impl(const format::OctvFile& f, TmSetup s) : levelFrame(f, s.space), setup(std::move(s)) {}
 
   // A block's texture: its voxels inside the volume, and the one-voxel apron with
   // borders. A block past the volume's far face (a thin volume's, or the last in a
@@ -274,8 +273,19 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   m.vertices.clear();
   m.indices.clear();
   m.jobs.clear();
+  std::optional<RayClip> clip;
+  if (!frame.clip.empty()) {
+    if (frame.clip.size() > FrameOptions::kMaxClipPlanes)
+      throw UsageError("at most " + std::to_string(FrameOptions::kMaxClipPlanes) +
+                       " --clip planes");
+    clip.emplace(frame.clip, m.levelFrame.levelWorld, grid.ez);
+  }
   for (uint32_t b : order) {
     const format::BlockRecord& r = records[b];
+    if (clip) {
+      const ClipBox box = blockBox(r, m.scene->clip());
+      if (clip->removes(box.lo, box.hi)) continue;  // wholly on a removed side
+    }
     m.polygons.clear();
     if (m.setup.method == TmMethod::kTemplate)
       templates[r.log2Size]->paste(r, m.polygons);
@@ -372,6 +382,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   u.flatLimit = 1e-12f * m.gradientScale * m.gradientScale;
   u.kNear = float(grid.kNear);
   u.kFar = float(grid.kFar);
+  if (clip) u.clip = clip->volumePlanes();
   m.gl->resetCounters();
   m.gl->beginFrame(u);
   m.gl->setGeometry(m.vertices, m.indices);

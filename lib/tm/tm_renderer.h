@@ -51,6 +51,7 @@ struct TmSetup {
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // as RenderSetup
   uint64_t memoryBudget = 0;                           // as RenderSetup
+  CameraSpace space = CameraSpace::kWorld;             // as RenderSetup
   // Budget for resident textures in bytes; 0: unlimited.
   uint64_t textureMemory = 0;
   TextureFormat textureFormat = TextureFormat::kRgba8;

@@ -15,6 +15,14 @@ namespace octvol {
 
 namespace {
 constexpr int kMaxHalfSamples = 1 << 22;  // 8 Mi samples along one ray
+// Samples lie a third of a step (of a voxel, for steps longer than one) past whole
+// steps from the view plane through the volume's centre. On an axis-aligned view
+// with a power-of-two step, whole steps from the centre land exactly on the volume's
+// faces (for even sides, or odd, depending on the phase), and a face's sample is in
+// the half-open volume at its low face and out at its high one: the image would then
+// change when the data is stored flipped. A third is no dyadic fraction, so no such
+// view puts a sample on a face (faces lie at half voxels from the centre).
+constexpr double kDepthPhase = 1.0 / 3.0;
 // Grid vectors and positions are floats: a pixel or step beyond these (in voxels)
 // would underflow or overflow them, and every ray would be NaN (a blank image).
 constexpr double kMinPixelVoxels = 1e-30, kMaxStepVoxels = 1e30, kMaxPanVoxels = 1e30;
@@ -29,9 +37,78 @@ glm::dvec3 unitAlong(const glm::dvec3& v, const char* flag) {
   if (m == 0) return glm::dvec3(0);
   return glm::normalize(v / m);
 }
+
+// An index-to-world map's linear part and what the grid needs of it: its inverse
+// (exact division for a diagonal map, so index space keeps the bits it always had)
+// and the world length of one voxel step along each index axis.
+struct IndexMap {
+  glm::dmat3 worldFromIndex{1.0}, indexFromWorld{1.0};
+  glm::dvec3 spacing{1.0};
+  bool diagonal = true;
+
+  glm::dvec3 world(const glm::dvec3& index) const {
+    return diagonal ? index * spacing : worldFromIndex * index;
+  }
+  glm::dvec3 index(const glm::dvec3& world) const {
+    return diagonal ? world / spacing : indexFromWorld * world;
+  }
+};
+
+IndexMap indexMap(const glm::dmat3& m) {
+  IndexMap map;
+  map.worldFromIndex = m;
+  for (int c = 0; c < 3; ++c)
+    for (int r = 0; r < 3; ++r)
+      if (!std::isfinite(m[c][r]))
+        throw UsageError(
+            "the index-to-world map has a non-finite entry; rebuild the file, or "
+            "render with --index-space");
+  map.diagonal = m[0][1] == 0 && m[0][2] == 0 && m[1][0] == 0 && m[1][2] == 0 && m[2][0] == 0 &&
+                 m[2][1] == 0 && m[0][0] > 0 && m[1][1] > 0 && m[2][2] > 0;
+  map.spacing = glm::dvec3(glm::length(m[0]), glm::length(m[1]), glm::length(m[2]));
+  if (map.diagonal) map.spacing = glm::dvec3(m[0][0], m[1][1], m[2][2]);
+  // A map that folds the volume flat (or nearly: a voxel thinner than 1e-9 of its
+  // longest side) has no inverse to place samples with.
+  const double longest = std::max({map.spacing.x, map.spacing.y, map.spacing.z});
+  const double det = glm::determinant(m);
+  if (!(longest > 0) || !(std::abs(det) > 1e-9 * longest * longest * longest))
+    throw UsageError(
+        "the index-to-world map is singular (its voxels have no volume); "
+        "render with --index-space");
+  map.indexFromWorld = glm::inverse(m);
+  return map;
+}
+
+// A gradient in value per index step into value per world unit: the inverse
+// transpose of the map (diag(1 / spacing) for a diagonal one).
+glm::dmat3 worldFromGradient(const IndexMap& map) {
+  if (map.diagonal)
+    return glm::dmat3(glm::dvec3(1 / map.spacing.x, 0, 0), glm::dvec3(0, 1 / map.spacing.y, 0),
+                      glm::dvec3(0, 0, 1 / map.spacing.z));
+  return glm::transpose(map.indexFromWorld);
+}
+
+// The diameter of the sphere about the volume's centre through the farthest corner
+// of its voxel boxes, in world units.
+double boxDiameter(const IndexMap& map, const glm::u32vec3& dims) {
+  if (map.diagonal) return glm::length(glm::dvec3(dims) * map.spacing);
+  double far = 0;
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 half(c & 1 ? 0.5 : -0.5, c & 2 ? 0.5 : -0.5, c & 4 ? 0.5 : -0.5);
+    far = std::max(far, glm::length(map.world(half * glm::dvec3(dims))));
+  }
+  return 2 * far;
+}
 }  // namespace
 
 ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm::dvec3& spacing) {
+  return makeViewGrid(cam, dims,
+                      glm::dmat3(glm::dvec3(spacing.x, 0, 0), glm::dvec3(0, spacing.y, 0),
+                                 glm::dvec3(0, 0, spacing.z)));
+}
+
+ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims,
+                      const glm::dmat3& worldFromIndex) {
   constexpr uint32_t kMaxSide = 16384;
   if (cam.width == 0 || cam.height == 0 || cam.width > kMaxSide || cam.height > kMaxSide)
     throw UsageError("image size " + std::to_string(cam.width) + "x" + std::to_string(cam.height) +
@@ -71,10 +148,10 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   const glm::dvec3 r2 = std::cos(roll) * right + std::sin(roll) * up;
   const glm::dvec3 u2 = -std::sin(roll) * right + std::cos(roll) * up;
 
-  const glm::dvec3 extent = (glm::dvec3(dims) - 1.0) * spacing;  // voxel centre to centre
-  const glm::dvec3 boxSize = glm::dvec3(dims) * spacing;         // voxel boxes
-  const glm::dvec3 centre = 0.5 * extent;
-  const double diameter = glm::length(boxSize);
+  const IndexMap map = indexMap(worldFromIndex);
+  const glm::dvec3 spacing = map.spacing;
+  const glm::dvec3 centre = map.world(0.5 * (glm::dvec3(dims) - 1.0));  // voxel centre to centre
+  const double diameter = boxDiameter(map, dims);
   const double pixel = diameter / double(std::min(cam.width, cam.height)) / cam.zoom;
   const double minSpacing = std::min({spacing.x, spacing.y, spacing.z});
   const double stepWorld = cam.step * minSpacing;
@@ -102,11 +179,12 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   // World point of pixel (i, j) at depth k: centre + x r2 + y u2 + z forward.
   const double x0 = (0.5 - 0.5 * cam.width) * pixel + cam.pan.x * pixel;
   const double y0 = (0.5 * cam.height - 0.5) * pixel + cam.pan.y * pixel;
-  auto toVolume = [&](const glm::dvec3& world) { return world / spacing; };
+  auto toVolume = [&](const glm::dvec3& world) { return map.index(world); };
   ViewGrid g;
   g.width = cam.width;
   g.height = cam.height;
-  const glm::dvec3 baseD = toVolume(centre + x0 * r2 + y0 * u2);
+  const double phase = kDepthPhase * std::min(stepWorld, minSpacing);
+  const glm::dvec3 baseD = toVolume(centre + x0 * r2 + y0 * u2 + phase * forward);
   const glm::dvec3 exD = toVolume(pixel * r2), eyD = toVolume(-pixel * u2);
   const glm::dvec3 ezD = toVolume(stepWorld * forward);
   g.base = glm::vec3(baseD);
@@ -119,11 +197,11 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm
   g.stepWorld = float(stepWorld);
   g.pixelsPerVoxel = minSpacing / pixel;
   // View space for shading: x right, y up, z forward. A gradient in value per voxel
-  // becomes value per world unit by dividing by the spacing.
+  // becomes value per world unit through the inverse transpose of the map (dividing
+  // by the spacing, for a diagonal one).
   const glm::dmat3 viewFromWorld = glm::transpose(glm::dmat3(r2, u2, forward));
-  g.viewFromVolumeGradient = glm::mat3(viewFromWorld * glm::dmat3(glm::dvec3(1 / spacing.x, 0, 0),
-                                                                  glm::dvec3(0, 1 / spacing.y, 0),
-                                                                  glm::dvec3(0, 0, 1 / spacing.z)));
+  g.worldFromVolumeGradient = glm::mat3(worldFromGradient(map));
+  g.viewFromVolumeGradient = glm::mat3(viewFromWorld * worldFromGradient(map));
   g.towardsViewer = glm::vec3(0, 0, -1);
   // Samples per ray must fit an int (and a frame in reasonable time): a tiny --step
   // would overflow the conversion below and silently render nothing.
@@ -170,6 +248,7 @@ ViewGrid levelGrid(const ViewGrid& grid, int level) {
   g.gridFromVolume = glm::inverse(glm::dmat3(glm::dvec3(g.ex), glm::dvec3(g.ey), glm::dvec3(g.ez)));
   g.stepWorld = float(double(grid.stepWorld) * scale);
   g.viewFromVolumeGradient = grid.viewFromVolumeGradient / float(scale);
+  g.worldFromVolumeGradient = grid.worldFromVolumeGradient / float(scale);
   g.pixelsPerVoxel = grid.pixelsPerVoxel * scale;
   // The same depth range in steps scale times as long.
   const int half = int(std::ceil(double(grid.kFar - 2) / scale)) + 2;
@@ -178,17 +257,33 @@ ViewGrid levelGrid(const ViewGrid& grid, int level) {
   return g;
 }
 
-LevelFrame::LevelFrame(const glm::u32vec3& levelZeroDims, const double levelSpacingXyz[3],
-                       int levelIndex)
-    : dims(levelZeroDims),
-      levelSpacing(levelSpacingXyz[0], levelSpacingXyz[1], levelSpacingXyz[2]),
-      level(levelIndex),
-      scale(double(uint64_t(1) << levelIndex)) {
-  spacing = levelSpacing / scale;  // exact: a power of two
+glm::dmat4 levelWorldMap(const format::OctvFile& level, CameraSpace space) {
+  if (space == CameraSpace::kWorld) return level.world().affine;
+  const double* s = level.header().spacing;  // 2^level times level 0's
+  const double scale = double(uint64_t(1) << level.level());
+  glm::dmat4 m(1.0);
+  for (int a = 0; a < 3; ++a) {
+    m[a][a] = s[a];
+    m[3][a] = s[a] / scale * (scale - 1) / 2;  // level-0 centre 2^k v + (2^k - 1) / 2
+  }
+  return m;
+}
+
+glm::dmat3 worldFromIndexOf(const format::OctvFile& level, CameraSpace space) {
+  return glm::dmat3(levelWorldMap(level, space));
+}
+
+LevelFrame::LevelFrame(const format::OctvFile& f, CameraSpace space)
+    : dims(f.levelZeroDims()),
+      levelWorldFromIndex(worldFromIndexOf(f, space)),
+      levelWorld(levelWorldMap(f, space)),
+      level(f.level()),
+      scale(double(uint64_t(1) << f.level())) {
+  worldFromIndex = levelWorldFromIndex / scale;  // exact: a power of two
 }
 
 ViewGrid LevelFrame::viewGrid(const CameraSpec& camera) const {
-  return levelGrid(makeViewGrid(camera, dims, spacing), level);
+  return levelGrid(makeViewGrid(camera, dims, worldFromIndex), level);
 }
 
 }  // namespace octvol

@@ -7,8 +7,9 @@
 // evaluated by one function in float. Because all paths evaluate the same
 // expression for the same integers, they sample bit-identical positions; that is
 // what makes templated, brute-force and reference images comparable bit for bit.
-// k is anchored at the view plane through the volume centre, so the grid depends on
-// the view only, not on any block.
+// k is anchored at the view plane through the volume centre (a third of a step past
+// it, so that axis-aligned views sample no voxel face exactly; see camera.cpp), so
+// the grid depends on the view only, not on any block.
 #pragma once
 
 #include <cstdint>
@@ -16,6 +17,8 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 #include <optional>
+
+#include "format/reader.h"
 
 namespace octvol {
 
@@ -40,6 +43,7 @@ struct ViewGrid {
   glm::dvec3 baseD{0};                     // base in double
   glm::vec3 towardsViewer{0, 0, -1};       // unit, view space: from a sample to the eye
   glm::mat3 viewFromVolumeGradient{1.0};   // a gradient per voxel into view space, per world unit
+  glm::mat3 worldFromVolumeGradient{1.0};  // the same into world axes (its length is the same)
   float stepWorld = 1.0f;                  // world length of one step
   int kNear = 0, kFar = 0;                 // k range spanning the volume's bounding sphere
   double pixelsPerVoxel = 1;               // the smallest voxel side over the pixel side
@@ -52,9 +56,18 @@ struct ViewGrid {
   }
 };
 
+// The grid of `camera` on a volume of `dims` voxels whose index-to-world map has the
+// linear part `worldFromIndex` (column a: the world step of one voxel along index
+// axis a; translation plays no part in a parallel view). The camera's axes are the
+// world's; for a file's world (format 1.3) that is RAS+, so azimuth and elevation 0
+// look at the subject's face with superior up whatever the order of the stored axes.
 // Throws UsageError for an image size of 0 or beyond 16384, a zoom or step that is
 // not positive, an angle that is not finite, a step so small that a ray would take
-// more than 2^23 samples, or a direction parallel to `up`.
+// more than 2^23 samples, a direction parallel to `up`, or a singular map.
+ViewGrid makeViewGrid(const CameraSpec& camera, const glm::u32vec3& dims,
+                      const glm::dmat3& worldFromIndex);
+// The same in index space scaled by `spacing` (worldFromIndex = diag(spacing)): the
+// camera's axes are the stored axes.
 ViewGrid makeViewGrid(const CameraSpec& camera, const glm::u32vec3& dims,
                       const glm::dvec3& spacing);
 
@@ -72,20 +85,36 @@ ViewGrid sparserGrid(const ViewGrid& grid, double pixels);
 // were; level 0 gives `grid` back.
 ViewGrid levelGrid(const ViewGrid& grid, int level);
 
-// Where a renderer of one level of the pyramid stands: level 0's dims (the camera's
-// frame of reference), the drawn level's spacing (2^level times level 0's) and the
-// level. Both renderers make their frames' grids and step lengths through it.
+// Which axes the camera's azimuth, elevation, direction and up are given in.
+enum class CameraSpace {
+  kWorld,  // the file's world (format 1.3's affine; diag(spacing) for files without one)
+  kIndex,  // the stored axes, scaled by the spacing (octvol before 1.3's world)
+};
+
+// The linear part of `level`'s index-to-world map in `space`: for kWorld the file's
+// affine (OctvFile::world()), for kIndex diag(spacing); for level k, 2^k times
+// level 0's.
+glm::dmat3 worldFromIndexOf(const format::OctvFile& level, CameraSpace space);
+// The whole map of `level`'s voxel centres into `space`, translation included (kIndex:
+// level 0's voxel centre (i, j, k) at (i, j, k) * spacing).
+glm::dmat4 levelWorldMap(const format::OctvFile& level, CameraSpace space);
+
+// Where a renderer of one level of the pyramid stands: level 0's dims and
+// index-to-world map (the camera's frame of reference), the level, and the map of the
+// drawn level (2^level times level 0's). Both renderers make their frames' grids,
+// step lengths and gradient scales through it.
 struct LevelFrame {
-  LevelFrame(const glm::u32vec3& levelZeroDims, const double levelSpacing[3], int level);
+  LevelFrame(const format::OctvFile& level, CameraSpace space);
 
   // The frame's grid in the volume coordinates of the drawn level.
   ViewGrid viewGrid(const CameraSpec& camera) const;
   // A step of `step` voxels of the drawn level, in level-0 voxels (opacity correction).
   double step(double step) const { return step * scale; }
 
-  glm::u32vec3 dims;        // level 0's
-  glm::dvec3 spacing;       // level 0's
-  glm::dvec3 levelSpacing;  // the drawn level's
+  glm::u32vec3 dims;                    // level 0's
+  glm::dmat3 worldFromIndex{1.0};       // level 0's
+  glm::dmat3 levelWorldFromIndex{1.0};  // the drawn level's
+  glm::dmat4 levelWorld{1.0};           // the drawn level's, translation included
   int level = 0;
   double scale = 1;  // 2^level
 };

@@ -81,7 +81,11 @@ Frame paperFrame(Rng& rng) {
 const glm::vec3 kTowardsViewer(0, 0, -1);
 
 FrameShading shading(const Frame& f, ShadingEvaluation e) {
-  return FrameShading(f.lighting, kTowardsViewer, f.viewFromGradient, f.inverseSpacing, e);
+  return FrameShading(
+      f.lighting, kTowardsViewer, f.viewFromGradient,
+      glm::mat3(glm::vec3(f.inverseSpacing.x, 0, 0), glm::vec3(0, f.inverseSpacing.y, 0),
+                glm::vec3(0, 0, f.inverseSpacing.z)),
+      e);
 }
 
 // Worst and root-mean-square difference per colour channel.

@@ -643,8 +643,8 @@ TEST_F(OctrenderCli, CompareReportsEachFramesErrorAgainstAnImage) {
   const std::vector<test::RunResult> runs = runConcurrently({
       renderCommand("same.exr", "--method reference --no-early-termination --compare " +
                                     shq(truth) + view + " --stats-json " + shq(same)),
-      renderCommand("rc.png", "--method rc --frames 2 --orbit 10 --compare " + shq(truth) + view +
-                                  " --stats-json " + shq(rc)),
+      renderCommand("rc.png", "--method rc --step 1.5 --frames 2 --orbit 10 --compare " +
+                                  shq(truth) + view + " --stats-json " + shq(rc)),
       renderCommand("quiet.png", "--compare " + shq(truth) + view + " -q"),
   });
   for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
@@ -660,8 +660,8 @@ TEST_F(OctrenderCli, CompareReportsEachFramesErrorAgainstAnImage) {
   EXPECT_EQ(f["compare_ssim"], 1.0);
   EXPECT_EQ(f["compare_max_abs"], 0.0);
 
-  // rc against the reference: close, not identical (8-bit PNG, early termination), and
-  // the second frame is another view, so it differs more.
+  // rc at a longer step against the reference: close, not identical (other samples),
+  // and the second frame is another view, so it differs more.
   const nlohmann::json r = readJson(rc);
   ASSERT_EQ(r["frames"].size(), 2u);
   const double psnr0 = r["frames"][0]["compare_psnr_db"].get<double>();

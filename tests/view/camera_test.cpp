@@ -101,18 +101,23 @@ double extent(const Case& c) {
                                 std::abs(c.camera.pan.y));
 }
 
-// Volume point `p` lies at pixel coordinates `at` of `g`, in the view plane k = 0:
-// within 1e-4 pixel across the view, and within float rounding of the view's extent
-// in depth (where a step may be far shorter than a pixel).
+// Volume point `p` lies at pixel coordinates `at` of `g`, `k` steps from the view
+// plane k = 0: within 1e-4 pixel across the view, and within float rounding of the
+// view's extent in depth (where a step may be far shorter than a pixel).
 void expectAtPixel(const Case& c, const ViewGrid& g, const glm::dvec3& p, const glm::dvec2& at,
-                   const std::string& what) {
+                   const std::string& what, double k = 0) {
   const glm::dvec3 u = gridCoords(g, p);
   EXPECT_NEAR(u.x, at.x, 1e-4) << what;
   EXPECT_NEAR(u.y, at.y, 1e-4) << what;
-  const glm::dvec3 q = g.baseD + at.x * glm::dvec3(g.ex) + at.y * glm::dvec3(g.ey);
+  const glm::dvec3 q =
+      g.baseD + at.x * glm::dvec3(g.ex) + at.y * glm::dvec3(g.ey) + k * glm::dvec3(g.ez);
   EXPECT_LE(glm::length((p - q) * c.spacing), 1e-6 * extent(c))
       << what << ": " << u.z << " steps off the view plane";
 }
+
+// Where the volume centre lies in steps from k = 0: a third of a step (of a voxel,
+// for longer steps) before it (see camera.cpp's kDepthPhase).
+double centreDepth(const Case& c) { return -std::min(1.0, 1.0 / c.camera.step) / 3.0; }
 
 // Within `tol`, scaled by the larger magnitude when above 1.
 void expectNear(const glm::dvec3& a, const glm::dvec3& b, double tol, const std::string& what) {
@@ -173,7 +178,7 @@ TEST(Camera, GridBasisIsOrthogonalInWorldUnits) {
     expectAtPixel(
         c, g, (glm::dvec3(c.dims) - 1.0) / 2.0,
         {0.5 * (c.camera.width - 1) - c.camera.pan.x, 0.5 * (c.camera.height - 1) + c.camera.pan.y},
-        "the volume centre");
+        "the volume centre", centreDepth(c));
     const glm::dmat3 identity =
         g.gridFromVolume * glm::dmat3(glm::dvec3(g.ex), glm::dvec3(g.ey), glm::dvec3(g.ez));
     for (int a = 0; a < 3; ++a) expectNear(identity[a], glm::dmat3(1.0)[a], 1e-9, "inverse");

@@ -47,10 +47,15 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                   "mapping with Z-plane templates, through OSMesa) or tm-brute (plane/block\n"
                   "intersection per plane)")
       ->capture_default_str();
-  cmd->add_option("--tf", a.tf, "transfer function file (see lib/shade/TRANSFER_FUNCTIONS.md)");
+  cmd->add_option("--tf", a.tf,
+                  "transfer function file, its values in the file's real units (stored values\n"
+                  "times scl_slope plus scl_inter; see lib/shade/TRANSFER_FUNCTIONS.md)");
   cmd->add_option("--preset", a.preset,
-                  "built-in transfer function over the file's value range: surface, bone,\n"
-                  "translucent, ramp (default: surface)");
+                  "built-in transfer function over the file's real value range (or --window):\n"
+                  "surface, bone, translucent, ramp (default: surface)");
+  cmd->add_option("--window", a.window,
+                  "C,W: place the preset over centre C -+ width W / 2, in the file's real units\n"
+                  "(Hounsfield units for CT: 40,400 soft tissue, 400,1800 bone)");
   cmd->add_option("--selection", a.selection,
                   "stored selection to render (default: one covering the transfer function)");
   cmd->add_option("--size", a.size, "image size WxH")->capture_default_str();
@@ -60,10 +65,18 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_option("--direction", a.direction,
                   "viewing direction x,y,z (instead of azimuth/elevation)");
   cmd->add_option("--up", a.up, "up vector x,y,z (default 0,0,1)");
+  cmd->add_flag("--index-space", a.indexSpace,
+                "give the camera in the stored axes (x, y, z of the voxel array, scaled by the\n"
+                "spacing) instead of the file's world (RAS+: x right, y anterior, z superior,\n"
+                "so azimuth 0, elevation 0 faces the subject with superior up)");
   cmd->add_option("--zoom", a.zoom, "1: the volume's bounding sphere fits the image")
       ->capture_default_str();
   cmd->add_option("--pan", a.pan, "shift the image by x,y pixels");
   cmd->add_option("--step", a.step, "sample spacing along rays, in voxels")->capture_default_str();
+  cmd->add_option("--clip", a.clip,
+                  "nx,ny,nz,d: draw only the side n . p + d >= 0 of a plane, p in the camera's\n"
+                  "space (world millimetres for a file with an affine; with --index-space, voxel\n"
+                  "index times spacing); repeatable, up to 6 planes. --clip -1,0,0,0 keeps x <= 0");
   cmd->add_option("--subvolume", a.subvolume,
                   "render only voxels x0,y0,z0:x1,y1,z1 (lo inclusive, hi exclusive)");
   cmd->add_option("--gradient", a.gradient, "zh (Zucker-Hummel) or central")->capture_default_str();

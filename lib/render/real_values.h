@@ -1,0 +1,33 @@
+// The values a user speaks of: the file's real units (stored * scl_slope + scl_inter,
+// Hounsfield units for CT), in which transfer functions, presets and --window are
+// given, and the transfer function a run classifies stored values with.
+#pragma once
+
+#include <utility>
+
+#include "format/reader.h"
+#include "lib/render/render_options.h"
+#include "lib/shade/transfer_function.h"
+
+namespace octvol {
+
+// real = stored * slope + inter.
+struct ValueScaling {
+  double slope = 1, inter = 0;
+  double real(double stored) const { return stored * slope + inter; }
+};
+
+// The header's scaling; the identity where it has no inverse (a slope of 0 or one
+// that is not finite: NIfTI's "no scaling").
+ValueScaling valueScaling(const format::FileHeader& header);
+
+// The real values a preset spans, low to high: --window's centre -+ width / 2, else
+// the file's real value range.
+std::pair<double, double> presetRange(const RenderOptions& options, const format::OctvFile& file);
+
+// The run's transfer function over stored values: --tf's file, or the preset over
+// presetRange(), both read in real units and moved onto the stored values. Throws
+// UsageError (a preset over an empty range, an unreadable --tf).
+TransferFunction runTransferFunction(const RenderOptions& options, const format::OctvFile& file);
+
+}  // namespace octvol
