@@ -50,6 +50,8 @@ add_executable(octvol_tests
   render/level_of_detail_test.cpp
   render/frame_writer_test.cpp
   render/world_space_test.cpp
+  render/real_values_test.cpp
+  render/clip_planes_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp
