@@ -28,6 +28,7 @@ add_library(octvol_lib STATIC
   shade/lighting.cpp
   shade/transfer_function.cpp
   shade/classifier.cpp
+  shade/color_table.cpp
   shade/frame_shading.cpp
   view/camera.cpp
   blocks/brick_cache.cpp
