@@ -37,6 +37,7 @@ add_executable(octvol_tests
   image/downsample_test.cpp
   shade/transfer_function_test.cpp
   shade/classifier_test.cpp
+  shade/color_table_test.cpp
   shade/gradient_test.cpp
   shade/lighting_test.cpp
   shade/frame_shading_test.cpp
