@@ -29,6 +29,7 @@ add_library(octvol_lib STATIC
   shade/transfer_function.cpp
   shade/classifier.cpp
   shade/color_table.cpp
+  shade/label_classifier.cpp
   shade/frame_shading.cpp
   view/camera.cpp
   view/clip_planes.cpp

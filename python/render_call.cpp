@@ -44,6 +44,8 @@ KeywordTable renderKeywords(RenderArgs& a) {
       {"preset", text(a.preset, "preset")},
       {"selection", text(a.selection, "selection")},
       {"window", list(a.window, "window")},
+      {"lut", text(a.lut, "lut")},
+      {"labels", flag(a.labels, "labels")},
       {"size", list(a.size, "size")},
       {"azimuth", real(a.azimuth, "azimuth")},
       {"elevation", real(a.elevation, "elevation")},
@@ -150,7 +152,8 @@ void addRender(py::class_<Volume>& volume) {
       "Renders one frame as `octrender render` does and returns it as an H x W x 4 float32 "
       "array (rows top first; RGBA, premultiplied alpha): the values octrender writes to an "
       ".exr. Keywords are octrender's flags, '-' written '_': method='rc', preset='surface', "
-      "tf=PATH, window=(C, W), selection=NAME, size=(W, H) or 'WxH', azimuth=30, elevation=20, "
+      "tf=PATH, window=(C, W), labels, lut=PATH, selection=NAME, size=(W, H) or 'WxH', azimuth=30, "
+      "elevation=20, "
       "roll=0, "
       "direction=(x, y, z), up=(x, y, z), zoom=1, pan=(x, y), step=1.0, subvolume=((x0, y0, "
       "z0), (x1, y1, z1)), gradient='zh', depth_cue=0, ray_spacing=1, refine=32, lod='auto', "

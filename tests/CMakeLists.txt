@@ -53,6 +53,7 @@ add_executable(octvol_tests
   render/world_space_test.cpp
   render/real_values_test.cpp
   render/clip_planes_test.cpp
+  render/label_map_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp

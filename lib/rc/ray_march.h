@@ -18,6 +18,7 @@
 #include "lib/blocks/brick_cache.h"
 #include "lib/shade/classifier.h"
 #include "lib/shade/frame_shading.h"
+#include "lib/shade/label_classifier.h"
 #include "lib/view/camera.h"
 #include "lib/view/clip_planes.h"
 
@@ -79,6 +80,13 @@ struct BrickSampler {
     constexpr int K = PaddedBrick::kRegionCells;
     return glm::vec3(cellOrigin + c.l / K * K);
   }
+  // The value of the corner nearest the sample (the upper one at a tie): a label
+  // map's id there.
+  [[gnu::always_inline]] float nearest(const Cell& c) const {
+    const size_t off =
+        (c.t.z >= 0.5f ? vsz : 0) + (c.t.y >= 0.5f ? vsy : 0) + (c.t.x >= 0.5f ? 1 : 0);
+    return float(values[c.v + off]);
+  }
   // Trilinear blend of the corners' values: x first, then y, then z.
   [[gnu::always_inline]] float value(const Cell& c) const {
     auto lerp = [](float a, float b, float w) { return a + w * (b - a); };
@@ -137,8 +145,9 @@ struct BrickSampler {
 struct FrameContext {
   const ViewGrid* grid = nullptr;
   const Classifier* classify = nullptr;
-  const FrameShading* shading = nullptr;  // null: classify only
-  const RayClip* clip = nullptr;          // null: no clipping planes
+  const FrameShading* shading = nullptr;    // null: classify only
+  const RayClip* clip = nullptr;            // null: no clipping planes
+  const LabelClassifier* labels = nullptr;  // a label map: classify by nearest id instead
   bool mip = false;
   float opaque =
       2.0f;  // a ray stops once its opacity reaches this (above 1: never; renderer.cpp's kOpaque)
@@ -211,11 +220,20 @@ template <class Sampler>
       continue;
     }
     clear = 0;
-    Classifier::Lookup at;
-    if (!ctx.classify->locate(f.value(cell), at)) continue;
-    const float alpha = ctx.classify->alpha(at);
-    if (alpha <= 0.0f) continue;  // transparent: no colour, no gradient needed
-    glm::vec3 rgb = ctx.classify->colour(at);
+    float alpha;
+    glm::vec3 rgb;
+    if (ctx.labels) {
+      const glm::vec4& c = ctx.labels->at(f.nearest(cell));
+      alpha = c.a;
+      if (alpha <= 0.0f) continue;
+      rgb = glm::vec3(c);
+    } else {
+      Classifier::Lookup at;
+      if (!ctx.classify->locate(f.value(cell), at)) continue;
+      alpha = ctx.classify->alpha(at);
+      if (alpha <= 0.0f) continue;  // transparent: no colour, no gradient needed
+      rgb = ctx.classify->colour(at);
+    }
     if (ctx.shading)
       rgb = ctx.shading->apply(rgb, f.gradient(cell), float(k - g.kNear) * depthScale);
     const float w = (1.0f - px.a) * alpha;

@@ -435,6 +435,13 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     st.shadingSeconds = since(t);
     ctx.shading = &*shading;
   }
+  std::optional<LabelClassifier> labels;
+  if (m.setup.labels) {
+    if (frame.mip)
+      throw UsageError("--mip draws intensities; a label map is drawn composited (drop --mip)");
+    labels.emplace(*m.setup.labels, m.levelFrame.step(frame.camera.step));
+    ctx.labels = &*labels;
+  }
   std::optional<RayClip> clip;
   if (!frame.clip.empty()) {
     if (frame.clip.size() > FrameOptions::kMaxClipPlanes)

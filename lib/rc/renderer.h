@@ -27,6 +27,7 @@
 #include "lib/blocks/block_partition.h"
 #include "lib/blocks/brick_cache.h"
 #include "lib/image/image.h"
+#include "lib/shade/color_table.h"
 #include "lib/shade/gradient.h"
 #include "lib/shade/lighting.h"
 #include "lib/shade/transfer_function.h"
@@ -60,6 +61,10 @@ struct RenderSetup {
   // MIP the raw maximum as (1 where a sample was taken else 0, 0, 0, the maximum
   // value), combined by maximum and coloured by classifyMaximum().
   std::optional<BlockShare> share;
+  // A label map's colours (lib/shade/label_classifier.h): each sample takes its
+  // nearest voxel's id; transferFunction is then LabelClassifier::support(). Not
+  // with MIP.
+  std::optional<ColorTable> labels;
   // The axes the camera is given in: the file's world (RAS+) or its stored axes.
   CameraSpace space = CameraSpace::kWorld;
 };

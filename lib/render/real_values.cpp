@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "format/error.h"
+#include "lib/shade/label_classifier.h"
 
 namespace octvol {
 
@@ -23,6 +27,18 @@ TransferFunction runTransferFunction(const RenderOptions& o, const format::OctvF
     return TransferFunction::load(o.transferFunctionFile).overStoredValues(s.slope, s.inter);
   const auto [lo, hi] = presetRange(o, file);
   return TransferFunction::preset(o.preset, lo, hi).overStoredValues(s.slope, s.inter);
+}
+
+ColorTable labelColours(const RenderOptions& o, const format::OctvFile& file) {
+  const format::FileHeader& h = file.header();
+  if (file.voxelType() == format::VoxelType::kFloat32)
+    throw UsageError(file.path() +
+                     " holds float32 values, not label ids; rebuild it from integer labels");
+  if (h.valueMax > double(LabelClassifier::kMaxLabel))
+    throw UsageError(file.path() + " holds values up to " + std::to_string(int64_t(h.valueMax)) +
+                     "; label maps hold ids up to " + std::to_string(LabelClassifier::kMaxLabel));
+  if (!o.lut.empty()) return ColorTable::load(o.lut);
+  return ColorTable::generated(std::max<int64_t>(int64_t(h.valueMax), 1));
 }
 
 }  // namespace octvol

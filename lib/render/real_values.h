@@ -7,6 +7,7 @@
 
 #include "format/reader.h"
 #include "lib/render/render_options.h"
+#include "lib/shade/color_table.h"
 #include "lib/shade/transfer_function.h"
 
 namespace octvol {
@@ -29,5 +30,11 @@ std::pair<double, double> presetRange(const RenderOptions& options, const format
 // presetRange(), both read in real units and moved onto the stored values. Throws
 // UsageError (a preset over an empty range, an unreadable --tf).
 TransferFunction runTransferFunction(const RenderOptions& options, const format::OctvFile& file);
+
+// A label map's colour table: --lut's file, else a palette generated for ids up to
+// the file's largest value. Throws UsageError for a file whose voxels are not whole
+// ids (float32) or go past LabelClassifier::kMaxLabel, and what ColorTable::load
+// throws.
+ColorTable labelColours(const RenderOptions& options, const format::OctvFile& file);
 
 }  // namespace octvol

@@ -42,6 +42,18 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
   o.transferFunctionFile = a.tf;
   if (!a.preset.empty()) o.preset = a.preset;
   o.selection = a.selection;
+  o.labels = a.labels;
+  o.lut = a.lut;
+  if ((a.labels || !a.lut.empty()) && (!a.tf.empty() || !a.preset.empty() || !a.window.empty()))
+    throw UsageError(
+        "--labels and --lut colour a label map by its ids; --tf, --preset and --window "
+        "classify intensities: give one or the other");
+  if ((a.labels || !a.lut.empty()) && a.mip)
+    throw UsageError("--mip draws intensities; a label map is drawn composited (drop --mip)");
+  if ((a.labels || !a.lut.empty()) && tm)
+    throw UsageError(
+        "label maps are drawn by the raycaster: use --method rc, rc-brute or "
+        "reference");
   if (!a.window.empty()) {
     if (!a.tf.empty())
       throw UsageError("--window places a preset; a --tf file says its own values");

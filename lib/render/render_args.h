@@ -18,6 +18,8 @@ struct RenderArgs {
   std::string file, output, method = "rc", tf, preset, selection, size = "512x512";
   std::string direction, up, pan, subvolume, gradient = "zh", statsJson, textureFormat = "rgba8";
   std::string window;             // "C,W" in the file's real units; empty: none
+  std::string lut;                // a label map's colour table
+  bool labels = false;            // draw the file as a label map
   std::vector<std::string> clip;  // "nx,ny,nz,d" each, in the camera's space
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
   std::string raySpacing = "1";

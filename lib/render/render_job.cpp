@@ -21,6 +21,7 @@
 #include "lib/render/level_of_detail.h"
 #include "lib/render/real_values.h"
 #include "lib/render/supersample.h"
+#include "lib/shade/label_classifier.h"
 #include "lib/tm/tm_renderer.h"
 #include "lib/util/text_file.h"
 
@@ -48,7 +49,12 @@ RenderSetup renderSetup(const RenderOptions& o, const format::OctvFile& file) {
   setup.method = o.method == RenderMethod::kRcBrute     ? RcMethod::kBrute
                  : o.method == RenderMethod::kReference ? RcMethod::kReference
                                                         : RcMethod::kTemplate;
-  setup.transferFunction = runTransferFunction(o, file);
+  if (o.labels || !o.lut.empty()) {
+    setup.labels = labelColours(o, file);
+    setup.transferFunction = LabelClassifier::support(*setup.labels);
+  } else {
+    setup.transferFunction = runTransferFunction(o, file);
+  }
   setup.selection = o.selection;
   setup.gradient = o.gradient;
   setup.subvolumeLo = o.subvolumeLo;

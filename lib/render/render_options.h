@@ -38,6 +38,11 @@ struct RenderOptions {
   // Transfer functions and presets are in the file's real units (real_values.h);
   // presets span the window's centre -+ width / 2 when one is given.
   std::optional<glm::dvec2> window;  // centre, width (> 0)
+  // Label maps: drawn with nearest-voxel ids and a colour table (`lut`; empty: a
+  // generated palette) when `labels` is set, a table is given, or the file says it
+  // holds labels.
+  bool labels = false;
+  std::string lut;
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels; lo inclusive, hi exclusive
   // The camera's axes: the file's world (RAS+: azimuth 0, elevation 0 faces the

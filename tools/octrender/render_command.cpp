@@ -56,6 +56,14 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_option("--window", a.window,
                   "C,W: place the preset over centre C -+ width W / 2, in the file's real units\n"
                   "(Hounsfield units for CT: 40,400 soft tissue, 400,1800 bone)");
+  cmd->add_flag("--labels", a.labels,
+                "draw the file as a label map (an atlas, a segmentation): each sample takes\n"
+                "its nearest voxel's id and that id's colour, opaque, 0 transparent; without\n"
+                "--lut, colours from a generated palette");
+  cmd->add_option("--lut", a.lut,
+                  "a label map's colour table (implies --labels): 'index name r g b [a]' text\n"
+                  "(FreeSurfer, ITK-SNAP, Slicer, FSLeyes) or MRIcron's 768-byte .lut with its\n"
+                  ".txt of names beside it");
   cmd->add_option("--selection", a.selection,
                   "stored selection to render (default: one covering the transfer function)");
   cmd->add_option("--size", a.size, "image size WxH")->capture_default_str();
