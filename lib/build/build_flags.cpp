@@ -1,6 +1,10 @@
 #include "lib/build/build_flags.h"
 
+#include <algorithm>
 #include <cmath>
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/matrix.hpp>
 
 #include "format/error.h"
 #include "format/voxel_type.h"
@@ -38,6 +42,28 @@ glm::dvec3 parseSpacing(const std::string& text) {
     if (!(d > 0))
       throw UsageError("--spacing '" + text + "': each spacing must be a positive number");
   return {(*v)[0], (*v)[1], (*v)[2]};
+}
+
+glm::dmat4 parseAffine(const std::string& text) {
+  const auto v = readRealList(text);
+  if (!v || v->size() != 12)
+    throw UsageError("--affine '" + text +
+                     "': expected 12 numbers, the 3 x 4 index-to-world matrix row by row "
+                     "(e.g. -1,0,0,90,0,1,0,-126,0,0,1,-72 for an LAS 1 mm volume)");
+  glm::dmat4 a(1.0);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) {
+      const double x = (*v)[size_t(4 * r + c)];
+      if (!std::isfinite(x))
+        throw UsageError("--affine '" + text + "': every entry must be finite");
+      a[c][r] = x;  // glm: a[column][row]
+    }
+  const glm::dmat3 m(a);
+  const double longest = std::max({glm::length(m[0]), glm::length(m[1]), glm::length(m[2])});
+  if (!(std::abs(glm::determinant(m)) > 1e-9 * longest * longest * longest))
+    throw UsageError("--affine '" + text +
+                     "': the matrix is singular (its voxels would have no volume)");
+  return a;
 }
 
 ByteOrder parseByteOrder(const std::string& text, const char* flag) {
@@ -87,6 +113,7 @@ VolumeOverrides volumeOverridesFromFlags(const BuildFlags& a) {
     given.headerBytes = uint64_t(*a.header);
   }
   if (a.spacing) given.spacing = parseSpacing(*a.spacing);
+  if (a.affine) given.affine = parseAffine(*a.affine);
   if (a.series) given.series = *a.series;
   if (a.convert) {
     const auto type = format::parseVoxelType(*a.convert);

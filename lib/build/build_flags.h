@@ -19,7 +19,7 @@ namespace octvol {
 struct BuildFlags {
   // The input flags, each set only when it was given, whatever its value (see
   // VolumeOverrides): --dims, --type, --endian, --header, --spacing, --convert, --series.
-  std::optional<std::string> dims, type, endian, spacing, convert, series;
+  std::optional<std::string> dims, type, endian, spacing, convert, series, affine;
   std::optional<int64_t> header;  // signed, so that a negative value is refused, not wrapped
   // How the file is made.
   std::vector<std::string> ranges;  // --range, repeatable
@@ -41,5 +41,8 @@ VolumeOverrides volumeOverridesFromFlags(const BuildFlags& flags);
 ByteOrder parseByteOrder(const std::string& text, const char* flag);
 // --spacing X,Y,Z: three positive numbers. Throws UsageError.
 glm::dvec3 parseSpacing(const std::string& text);
+// --affine: 12 numbers, the 3 x 4 index-to-world matrix row by row (RAS+, world =
+// A (i, j, k, 1)), finite and not singular. Throws UsageError.
+glm::dmat4 parseAffine(const std::string& text);
 
 }  // namespace octvol

@@ -322,8 +322,37 @@ std::unique_ptr<VolumeSource> openReader(const std::string& spec, const VolumeOv
 
 }  // namespace
 
+// A source with another world: --affine's map, and the spacing its columns give.
+class WithAffine : public VolumeSource {
+ public:
+  WithAffine(std::unique_ptr<VolumeSource> source, const glm::dmat4& affine)
+      : source_(std::move(source)), info_(source_->info()) {
+    info_.affine = affine;
+    info_.affineSource = "--affine";
+    for (int a = 0; a < 3; ++a) info_.spacing[size_t(a)] = glm::length(glm::dvec3(affine[a]));
+  }
+  const VolumeInfo& info() const override { return info_; }
+  void readSlab(uint32_t z0, uint32_t nz, void* dst) override { source_->readSlab(z0, nz, dst); }
+  bool canPrefetch() const override { return source_->canPrefetch(); }
+  void prefetch(uint32_t z0, uint32_t nz) override { source_->prefetch(z0, nz); }
+  void release(uint32_t z0, uint32_t nz) override { source_->release(z0, nz); }
+
+ private:
+  std::unique_ptr<VolumeSource> source_;
+  VolumeInfo info_;
+};
+
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given) {
-  return storeWide([spec, given] { return openReader(spec, given); }, given.convert);
+  if (given.affine && given.spacing)
+    throw UsageError("--affine carries the spacing in its columns; drop --spacing");
+  std::unique_ptr<VolumeSource> source =
+      storeWide([spec, given] { return openReader(spec, given); }, given.convert);
+  if (!given.affine) return source;
+  glm::dvec3 spacing;
+  for (int a = 0; a < 3; ++a) spacing[a] = glm::length(glm::dvec3((*given.affine)[a]));
+  if (std::string why = spacingProblem(spacing, source->info().dims); !why.empty())
+    throw UsageError("--affine: its columns give the spacing, and " + why);
+  return std::make_unique<WithAffine>(std::move(source), *given.affine);
 }
 
 std::vector<std::string> volumeFiles(const std::string& spec) {

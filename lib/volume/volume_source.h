@@ -109,6 +109,9 @@ struct VolumeOverrides {
   std::optional<glm::dvec3> spacing;    // --spacing
   std::optional<VoxelType> convert;     // --convert: the stored type for wide input
   std::optional<std::string> series;    // --series: a DICOM folder's SeriesInstanceUID
+  // --affine: the index-to-world map (RAS+), replacing what the input says; the
+  // spacing becomes its columns' lengths.
+  std::optional<glm::dmat4> affine;
 };
 
 // Checks dims (non-zero, product and byte size without overflow, within the format's

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "format/reader.h"
+#include "lib/build/build_flags.h"
 #include "lib/build/builder.h"
 #include "lib/rc/renderer.h"
 #include "lib/tm/tm_renderer.h"
@@ -187,6 +188,41 @@ TEST(WorldSpace, AzimuthZeroFacesTheSubjectWithSuperiorUp) {
   EXPECT_LT(alphaAt(1.5, 6), 0.1f) << "nothing as far out on the subject's left";
   EXPECT_GT(alphaAt(9, 13), 0.5f) << "the knob is above";
   EXPECT_LT(alphaAt(9, 0), 0.1f) << "nothing as far out below";
+}
+
+// octbuild --affine gives a raw volume its world: the object stored LPS, read raw
+// with the LPS map, renders as the RAS file does.
+TEST(WorldSpace, ARawVolumeTakesItsWorldFromTheAffineFlag) {
+  test::TempDir dir;
+  const Storage lps{{0, 1, 2}, {true, true, false}};
+  const glm::u32vec3 d = lps.dims();
+  const glm::dmat4 a = lps.affine();
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z);
+  for (uint32_t z = 0; z < d.z; ++z)
+    for (uint32_t y = 0; y < d.y; ++y)
+      for (uint32_t x = 0; x < d.x; ++x)
+        v[(size_t(z) * d.y + y) * d.x + x] = objectAt(glm::dvec3(a * glm::dvec4(x, y, z, 1)));
+  test::writeFile(dir.file("lps.raw"), v);
+  BuildFlags flags;
+  flags.dims = std::to_string(d.x) + "," + std::to_string(d.y) + "," + std::to_string(d.z);
+  std::string text;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) text += (text.empty() ? "" : ",") + std::to_string(a[c][r]);
+  flags.affine = text;
+  BuildOptions opt;
+  opt.brickLog2 = 3;
+  const std::string path = dir.file("lps.octv");
+  buildOctreeVolume(*openVolume(dir.file("lps.raw"), volumeOverridesFromFlags(flags)), path, opt);
+  const auto file = format::OctvFile::open(path);
+  EXPECT_TRUE(file->world().oriented);
+  const auto ras = build(dir, Storage{});
+  for (const CameraSpec& c : worldViews()) {
+    FrameOptions f;
+    f.camera = c;
+    EXPECT_LE(maxDifference(Renderer(*file, setupIn(CameraSpace::kWorld)).render(f),
+                            Renderer(*ras, setupIn(CameraSpace::kWorld)).render(f)),
+              kTolerance);
+  }
 }
 
 // An oblique affine (a turn and anisotropic spacing): the world view equals the index

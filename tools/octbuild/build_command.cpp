@@ -103,6 +103,12 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
                      "voxel spacing x,y,z; for NIfTI and HDF5 it replaces what the file says\n"
                      "(needed when the file's spacing is zero, NaN, Inf or absurd)")
           ->group(raw);
+  a.inputFlags["--affine"] =
+      app.add_option("--affine", a.affine,
+                     "the index-to-world map, 12 numbers: the 3 x 4 matrix row by row (RAS+ mm,\n"
+                     "world = A (i, j, k, 1)); replaces what the input says, and its columns'\n"
+                     "lengths become the spacing (e.g. -1,0,0,90,0,1,0,-126,0,0,1,-72)")
+          ->group(raw);
   a.inputFlags["--convert"] =
       app.add_option("--convert", a.convert,
                      "int32, uint32 or float64 input: store it as uint8, uint16, int16 or\n"
@@ -179,6 +185,7 @@ int runBuild(const BuildArgs& a) {
   if (a.given("--endian")) flags.endian = a.endian;
   if (a.given("--header")) flags.header = a.header;
   if (a.given("--spacing")) flags.spacing = a.spacing;
+  if (a.given("--affine")) flags.affine = a.affine;
   if (a.given("--convert")) flags.convert = a.convert;
   if (a.given("--series")) flags.series = a.series;
   const VolumeOverrides given = volumeOverridesFromFlags(flags);

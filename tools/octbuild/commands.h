@@ -16,7 +16,7 @@ namespace octvol::tools {
 struct BuildArgs {
   std::string input, output;
   BuildFlags flags;  // the flags' values but the input flags', which go in when given
-  std::string dims, type = "uint8", endian = "little", spacing, convert, series;
+  std::string dims, type = "uint8", endian = "little", spacing, convert, series, affine;
   int64_t header = 0;  // signed, so that a negative value is refused, not wrapped
   int threads = 0;
   bool quiet = false, noXdmf = false;
