@@ -18,6 +18,7 @@ TmSetup tmSetup(const RenderOptions& o, const RenderSetup& setup) {
   ts.subvolumeHi = setup.subvolumeHi;
   ts.memoryBudget = setup.memoryBudget;
   ts.space = setup.space;
+  ts.labels = setup.labels;
   ts.textureMemory = uint64_t(o.textureMemoryMB * 1048576.0);
   ts.textureFormat = o.textureFormat;
   ts.threads = o.threads;

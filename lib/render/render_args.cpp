@@ -50,10 +50,9 @@ void setupFromArgs(const RenderArgs& a, RenderOptions& o) {
         "classify intensities: give one or the other");
   if ((a.labels || !a.lut.empty()) && a.mip)
     throw UsageError("--mip draws intensities; a label map is drawn composited (drop --mip)");
-  if ((a.labels || !a.lut.empty()) && tm)
+  if ((a.labels || !a.lut.empty()) && tm && a.textureFormat == "value")
     throw UsageError(
-        "label maps are drawn by the raycaster: use --method rc, rc-brute or "
-        "reference");
+        "a label map's textures hold colours: drop --texture-format value (rgba8 or rgba16)");
   if (!a.window.empty()) {
     if (!a.tf.empty())
       throw UsageError("--window places a preset; a --tf file says its own values");

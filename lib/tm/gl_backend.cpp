@@ -136,6 +136,7 @@ struct Resident {
 
 struct GlBackend::Impl {
   TextureFormat format;
+  GLint colourFilter = GL_LINEAR;  // GL_NEAREST for a label map's colours
   uint64_t budget;
   OSMesaContext context = nullptr;
   std::vector<uint8_t> dummy = std::vector<uint8_t>(4);
@@ -175,12 +176,12 @@ struct GlBackend::Impl {
   }
 
   GLuint makeTexture(const glm::ivec3& dims, GLint internal, GLenum layout, GLenum type,
-                     const void* data) {
+                     const void* data, GLint filter = GL_LINEAR) {
     GLuint t = 0;
     glGenTextures(1, &t);
     glBindTexture(GL_TEXTURE_3D, t);
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, filter);
+    glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, filter);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, GL_CLAMP_TO_EDGE);
@@ -199,10 +200,12 @@ struct GlBackend::Impl {
       }
       switch (format) {
         case TextureFormat::kRgba8:
-          r.colour = makeTexture(src.dims, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE, src.colour);
+          r.colour =
+              makeTexture(src.dims, GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE, src.colour, colourFilter);
           break;
         case TextureFormat::kRgba16:
-          r.colour = makeTexture(src.dims, GL_RGBA16, GL_RGBA, GL_UNSIGNED_SHORT, src.colour);
+          r.colour = makeTexture(src.dims, GL_RGBA16, GL_RGBA, GL_UNSIGNED_SHORT, src.colour,
+                                 colourFilter);
           break;
         case TextureFormat::kValue:
           r.colour = makeTexture(src.dims, GL_R32F, GL_RED, GL_FLOAT, src.colour);
@@ -221,10 +224,11 @@ struct GlBackend::Impl {
   }
 };
 
-GlBackend::GlBackend(TextureFormat format, uint64_t budgetBytes, int threads)
+GlBackend::GlBackend(TextureFormat format, uint64_t budgetBytes, int threads, bool nearestColour)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.format = format;
+  m.colourFilter = nearestColour ? GL_NEAREST : GL_LINEAR;
   m.budget = budgetBytes;
   // llvmpipe reads its thread count when its first context is made.
   if (threads > 0) setenv("LP_NUM_THREADS", std::to_string(threads).c_str(), 1);

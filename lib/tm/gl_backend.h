@@ -56,8 +56,10 @@ struct GlCounters {
 class GlBackend {
  public:
   // Creates the context (llvmpipe with `threads` rasterizer threads; 0: Mesa's
-  // default). Throws std::runtime_error when OSMesa or the shaders fail.
-  GlBackend(TextureFormat format, uint64_t budgetBytes, int threads);
+  // default). `nearestColour`: colour textures are read nearest-texel (a label map's
+  // colours, never blended between labels), gradients still linearly. Throws
+  // std::runtime_error when OSMesa or the shaders fail.
+  GlBackend(TextureFormat format, uint64_t budgetBytes, int threads, bool nearestColour = false);
   ~GlBackend();
 
   // Makes this backend's context current, sizes and clears the framebuffer and sets

@@ -14,6 +14,7 @@
 #include "lib/blocks/block_scene.h"
 #include "lib/rc/rc_template.h"
 #include "lib/shade/classifier.h"
+#include "lib/shade/label_classifier.h"
 #include "lib/tm/gl_backend.h"
 #include "lib/tm/zplane_template.h"
 
@@ -79,6 +80,7 @@ struct TmRenderer::Impl {
   std::vector<uint32_t> colourGeneration;       // generation each colour[i] was made for
   std::vector<std::vector<uint16_t>> gradient;  // RGBA half floats
   std::unique_ptr<Classifier> classifier;
+  std::unique_ptr<LabelClassifier> labels;  // a label map's, else null
   double classifiedStep = -1;
   uint32_t generation = 0;
   float gradientScale = 1;
@@ -151,11 +153,20 @@ struct TmRenderer::Impl {
     std::vector<uint8_t>& out = colour[i];
     out.assign(size_t(d.x) * size_t(d.y) * size_t(d.z) * colourTexelBytes(setup.textureFormat), 0);
     forEachTexel(i, false, [&](size_t n, float value, const glm::vec3&) {
-      Classifier::Lookup at;
-      if (!classifier->locate(value, at)) return;
-      const float alpha = classifier->alpha(at);
-      if (alpha <= 0.0f) return;
-      const glm::vec3 rgb = classifier->colour(at) * alpha;
+      float alpha;
+      glm::vec3 rgb;
+      if (labels) {
+        const glm::vec4& c = labels->at(value);
+        alpha = c.a;
+        if (alpha <= 0.0f) return;
+        rgb = glm::vec3(c) * alpha;
+      } else {
+        Classifier::Lookup at;
+        if (!classifier->locate(value, at)) return;
+        alpha = classifier->alpha(at);
+        if (alpha <= 0.0f) return;
+        rgb = classifier->colour(at) * alpha;
+      }
       const float c[4] = {rgb.r, rgb.g, rgb.b, alpha};
       for (int ch = 0; ch < 4; ++ch) {
         const float q = std::round(std::clamp(c[ch], 0.0f, 1.0f) * full);
@@ -200,7 +211,11 @@ TmRenderer::TmRenderer(const format::OctvFile& file, TmSetup setup)
   const double range =
       std::max({std::abs(file.header().valueMin), std::abs(file.header().valueMax)});
   m.gradientScale = range > 0 && std::isfinite(range) ? float(1.0 / range) : 1.0f;
-  m.gl = std::make_unique<GlBackend>(m.setup.textureFormat, m.setup.textureMemory, m.setup.threads);
+  if (m.setup.labels && m.setup.textureFormat == TextureFormat::kValue)
+    throw UsageError(
+        "a label map's textures hold colours: drop --texture-format value (rgba8 or rgba16)");
+  m.gl = std::make_unique<GlBackend>(m.setup.textureFormat, m.setup.textureMemory, m.setup.threads,
+                                     m.setup.labels.has_value());
 }
 
 TmRenderer::~TmRenderer() = default;
@@ -233,6 +248,9 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   if (m.classifiedStep != frame.camera.step) {
     m.classifier = std::make_unique<Classifier>(m.setup.transferFunction,
                                                 m.levelFrame.step(frame.camera.step));
+    if (m.setup.labels)
+      m.labels =
+          std::make_unique<LabelClassifier>(*m.setup.labels, m.levelFrame.step(frame.camera.step));
     m.classifiedStep = frame.camera.step;
     const bool post = m.setup.textureFormat == TextureFormat::kValue;
     if (!post || m.generation == 0) ++m.generation;

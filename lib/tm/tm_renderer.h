@@ -52,6 +52,9 @@ struct TmSetup {
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // as RenderSetup
   uint64_t memoryBudget = 0;                           // as RenderSetup
   CameraSpace space = CameraSpace::kWorld;             // as RenderSetup
+  // A label map's colours (as RenderSetup): textures hold each voxel's label colour,
+  // read nearest-texel. Not with TextureFormat::kValue.
+  std::optional<ColorTable> labels;
   // Budget for resident textures in bytes; 0: unlimited.
   uint64_t textureMemory = 0;
   TextureFormat textureFormat = TextureFormat::kRgba8;

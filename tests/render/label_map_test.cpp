@@ -14,6 +14,7 @@
 #include "lib/render/real_values.h"
 #include "lib/render/render_args.h"
 #include "lib/shade/label_classifier.h"
+#include "lib/tm/tm_renderer.h"
 #include "tests/memory_source.h"
 #include "tests/scenes.h"
 #include "tests/test_util.h"
@@ -115,6 +116,30 @@ TEST_F(LabelMap, TrilinearIdsWouldShowTheColourBetween) {
   EXPECT_GT(bluePixels(rc.render(f)), 10);
 }
 
+// Texture mapping reads label colours nearest-texel: no blue there either, and unlit,
+// no pixel mixes red and green (linear filtering would blend them to yellow where
+// the regions meet).
+TEST_F(LabelMap, TextureMappingShowsNoColourBetweenEither) {
+  TmSetup s;
+  s.labels = table_;
+  s.transferFunction = LabelClassifier::support(table_);
+  TmRenderer tm(*file_, s);
+  for (const bool shading : {false, true})
+    for (const CameraSpec& c : test::hardViews(40)) {
+      FrameOptions f;
+      f.camera = c;
+      f.shading = shading;
+      const Image img = tm.render(f);
+      EXPECT_EQ(bluePixels(img), 0) << test::describe(c) << (shading ? " lit" : " unlit");
+      EXPECT_GT(test::maxDifference(img, Image(40, 40)), 0.5f) << "drew nothing?";
+      int mixed = 0;
+      for (uint32_t y = 0; !shading && y < img.height(); ++y)
+        for (uint32_t x = 0; x < img.width(); ++x)
+          if (std::min(img.pixel(x, y)[0], img.pixel(x, y)[1]) > 1e-3f) ++mixed;
+      EXPECT_EQ(mixed, 0) << test::describe(c);
+    }
+}
+
 TEST_F(LabelMap, ThePathsAgree) {
   Renderer rc(*file_, setup(RcMethod::kTemplate));
   Renderer brute(*file_, setup(RcMethod::kBrute));
@@ -138,7 +163,10 @@ TEST_F(LabelMap, FlagsAreChecked) {
   EXPECT_THROW(optionsFromArgs(a), UsageError);
   a.mip = false;
   a.method = "tm";
+  EXPECT_NO_THROW(optionsFromArgs(a));
+  a.textureFormat = "value";
   EXPECT_THROW(optionsFromArgs(a), UsageError);
+  a.textureFormat = "rgba8";
   a.method = "rc";
   a.preset = "bone";
   EXPECT_THROW(optionsFromArgs(a), UsageError);
