@@ -65,6 +65,24 @@ def full_resolution(octrender):
 
 
 
+_KEEP_ALPHA = {}
+
+
+def keep_alpha(octrender):
+    """["--background", "transparent"] when this octrender composites its frames over a
+    background before writing them (--background, opaque black by default), else
+    nothing: benchmarks that compare images (against ground truths, across builds) pass
+    it, so that the files keep the renderer's alpha as they did before the flag and
+    their figures stay comparable."""
+    if octrender not in _KEEP_ALPHA:
+        import re
+        import subprocess
+        text = subprocess.run([octrender, "render", "--help"], capture_output=True, text=True).stdout
+        found = re.search(r"(?<![\w-])--background(?![\w-])", text)
+        _KEEP_ALPHA[octrender] = ["--background", "transparent"] if found else []
+    return _KEEP_ALPHA[octrender]
+
+
 _FORCE = {}
 
 

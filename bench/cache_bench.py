@@ -56,7 +56,7 @@ Examples:
 --cases: then at 160^3 with --memory 1), ch2 orbit of 4 frames, chart 64^3..256^3,
 --runs 1. Targets are printed beside the figures, not asserted: this is not a test.
 """
-from benchlib import build_type, force_flag, full_resolution, git_rev, machine
+from benchlib import build_type, force_flag, full_resolution, git_rev, keep_alpha, machine
 import argparse
 import csv
 import datetime
@@ -347,7 +347,7 @@ class Bench:
         cmd = [side.tool("octrender"), "render", octv, "-o", img, "--method", "rc",
                "--preset", preset, "--size", f"{size}x{size}", "--frames", str(frames),
                "--stats-json", stats, "-q"] + self.threads + full_resolution(side.tool("octrender")) + \
-            force_flag(side.tool("octrender"), "render")
+            force_flag(side.tool("octrender"), "render") + keep_alpha(side.tool("octrender"))
         if orbit is not None:
             cmd += ["--orbit", str(orbit)]
         if uses_memory:

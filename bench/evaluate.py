@@ -30,7 +30,7 @@ Usage: bench/evaluate.py [--build build] [--out DIR] [--threads 2] [--quick]
 --quick: one image size (256) and fewer cases, for a look in a few minutes.
 Not a test: it measures and reports, asserting nothing.
 """
-from benchlib import build_type, force_flag, full_resolution, git_rev, machine, run
+from benchlib import build_type, force_flag, full_resolution, git_rev, keep_alpha, machine, run
 import argparse
 import csv
 import datetime
@@ -164,7 +164,8 @@ class Eval:
         cmd = [self.octrender, "render", d["octv"], "-o", out] + method_flags(method, self.octrender) + \
             ["--preset", preset, "--size", f"{size}x{size}", "--step", f"{step:g}",
              "--frames", str(frames), "--orbit", "0", "--threads", str(self.args.threads),
-             "--stats-json", stats, "-q"] + VIEW + list(extra) + force_flag(self.octrender, "render")
+             "--stats-json", stats, "-q"] + VIEW + list(extra) + force_flag(self.octrender, "render") + \
+            keep_alpha(self.octrender)
         if compare:
             cmd += ["--compare", compare]
         run(cmd)
@@ -196,7 +197,8 @@ class Eval:
                   ["--preset", preset, "--size", f"{size}x{size}", "--step", f"{TRUTH_STEP:g}",
                    "--supersample", str(TRUTH_SUPERSAMPLE), "--no-early-termination",
                    "--threads", str(self.args.threads), "-q"] + VIEW + \
-                  (["--exact-shading"] if shading else shade) + force_flag(self.octrender, "render")
+                  (["--exact-shading"] if shading else shade) + force_flag(self.octrender, "render") + \
+                  keep_alpha(self.octrender)
         run(cmd)
         self.log(f"truth {case} {size}: {time.time() - t:.1f} s")
         return path
@@ -464,7 +466,7 @@ class Eval:
         cmd = [self.octrender, "render", d["octv"], "-o", out, "--method", "rc", "--lod", "0", "--tf", tf,
                "--size", "256x256", "--frames", str(self.args.frames), "--orbit", "0", "--threads",
                str(self.args.threads), "--stats-json", stats, "-q"] + VIEW + \
-            force_flag(self.octrender, "render")
+            force_flag(self.octrender, "render") + keep_alpha(self.octrender)
         run(cmd)
         with open(stats) as f:
             j = json.load(f)

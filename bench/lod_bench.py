@@ -42,7 +42,7 @@ Examples:
 
 Not a test: targets are printed beside the figures, never asserted.
 """
-from benchlib import build_type, force_flag, git_rev, machine, run
+from benchlib import build_type, force_flag, git_rev, keep_alpha, machine, run
 import argparse
 import csv
 import datetime
@@ -178,7 +178,7 @@ class Bench:
                    "--step", f"{self.args.truth_step:g}", "--supersample", str(supersample),
                    "--no-early-termination", "-q"] + \
                   self.threads + VIEW + (["--exact-shading"] if c["shading"] else shade) + \
-                  force_flag(self.octrender, "render")
+                  force_flag(self.octrender, "render") + keep_alpha(self.octrender)
         t = time.monotonic()
         run(cmd)
         os.replace(path + ".tmp.exr", path)
@@ -195,7 +195,8 @@ class Bench:
         cmd = [self.octrender, "render", octv, "-o", img, "--preset", c["preset"], "--lod", lod,
                "--size", f"{size}x{size}", "--frames", str(frames), "--orbit", "40",
                "--stats-json", stats, "-q"] + self.threads + VIEW + \
-              ([] if c["shading"] else ["--no-shading"]) + force_flag(self.octrender, "render")
+              ([] if c["shading"] else ["--no-shading"]) + force_flag(self.octrender, "render") + \
+              keep_alpha(self.octrender)
         wall, rss = timed(cmd)
         with open(stats) as f:
             j = json.load(f)
@@ -218,7 +219,8 @@ class Bench:
         stats = img[:-4] + ".json"
         cmd = [self.octrender, "render", octv, "-o", img, "--preset", c["preset"], "--progressive",
                "--size", f"{size}x{size}", "--stats-json", stats, "-q"] + self.threads + VIEW + \
-              ([] if c["shading"] else ["--no-shading"]) + force_flag(self.octrender, "render")
+              ([] if c["shading"] else ["--no-shading"]) + force_flag(self.octrender, "render") + \
+              keep_alpha(self.octrender)
         t = time.monotonic()
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         first = None

@@ -53,7 +53,7 @@ target_link_libraries(octvol_lib
 # lib/image/: image buffers, output through OpenImageIO (only here), error metrics, and
 # TIFF stacks read as volume slices.
 add_library(octvol_image STATIC image/image.cpp image/metrics.cpp image/downsample.cpp image/composite.cpp
-  image/tiff_stack.cpp)
+  image/background.cpp image/tiff_stack.cpp)
 target_include_directories(octvol_image PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
 target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings PkgConfig::OIIO)
 

@@ -1,7 +1,8 @@
 // Volume.render() and Volume.turntable(): octrender render's flags as keyword
 // arguments (named like the flags, '-' as '_'), through the same RenderArgs and
 // optionsFromArgs() the tool uses, drawn by the FrameRenderer renderFrames() draws
-// with: the array holds exactly the floats octrender writes to an .exr.
+// with, and composited over the same --background: the array holds exactly the
+// floats octrender writes to an .exr.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <tbb/global_control.h>
@@ -9,6 +10,7 @@
 #include <memory>
 #include <vector>
 
+#include "lib/image/background.h"
 #include "lib/image/image.h"
 #include "lib/render/frame_renderer.h"
 #include "lib/render/render_args.h"
@@ -73,6 +75,7 @@ KeywordTable renderKeywords(RenderArgs& a) {
        }},
       {"supersample", whole(a.supersample, "supersample")},
       {"threads", whole(a.threads, "threads")},
+      {"background", list(a.background, "background")},
   };
 }
 
@@ -119,7 +122,10 @@ std::vector<Image> renderRun(const Volume& v, const py::kwargs& kwargs, const st
     threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
                                                     size_t(o.threads));
   FrameRenderer renderer(o, *v.file, renderSetup(o, v.file->header()));
-  for (int f = 0; f < o.frames; ++f) renderer.render(f, images[size_t(f)]);
+  for (int f = 0; f < o.frames; ++f) {
+    renderer.render(f, images[size_t(f)]);
+    compositeOver(images[size_t(f)], o.background);  // as the frame is written
+  }
   return images;
 }
 
@@ -134,7 +140,10 @@ void addRender(py::class_<Volume>& volume) {
       },
       "Renders one frame as `octrender render` does and returns it as an H x W x 4 float32 "
       "array (rows top first; RGBA, premultiplied alpha): the values octrender writes to an "
-      ".exr. Keywords are octrender's flags, '-' written '_': method='rc', preset='surface', "
+      ".exr. Like octrender, the frame is composited over background='black' (opaque: alpha "
+      "1); background='transparent' keeps the renderer's own alpha, and 'white', 'grey', "
+      "'#rrggbb' or (r, g, b) in 0..1 name other colours. Keywords are octrender's flags, '-' "
+      "written '_': method='rc', preset='surface', "
       "tf=PATH, selection=NAME, size=(W, H) or 'WxH', azimuth=30, elevation=20, roll=0, "
       "direction=(x, y, z), up=(x, y, z), zoom=1, pan=(x, y), step=1.0, subvolume=((x0, y0, "
       "z0), (x1, y1, z1)), gradient='zh', depth_cue=0, ray_spacing=1, refine=32, lod='auto', "

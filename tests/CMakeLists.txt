@@ -49,6 +49,7 @@ add_executable(octvol_tests
   render/render_job_test.cpp
   render/level_of_detail_test.cpp
   render/frame_writer_test.cpp
+  render/render_options_test.cpp
   tm/zplane_template_test.cpp
   tm/tm_renderer_test.cpp
   eval/failure_cases_test.cpp

@@ -58,15 +58,13 @@ uint8_t toByte(float v) {
   return static_cast<uint8_t>(v * 255.0f + 0.5f);
 }
 
-// The pixels composited over the background, opaque RGB: what --flatten writes.
-std::vector<float> flattenedPixels(const Image& image, const float background[3]) {
-  const std::vector<float>& src = image.data();
-  const size_t count = size_t(image.width()) * image.height();
+// The colour channels of pixels already composited over a background: what
+// WriteOptions::flatten writes.
+std::vector<float> colourOnly(const std::vector<float>& rgba) {
+  const size_t count = rgba.size() / 4;
   std::vector<float> out(count * 3);
-  for (size_t i = 0; i < count; ++i) {
-    const float* p = &src[i * 4];
-    for (int c = 0; c < 3; ++c) out[i * 3 + c] = p[c] + (1.0f - p[3]) * background[c];
-  }
+  for (size_t i = 0; i < count; ++i)
+    for (int c = 0; c < 3; ++c) out[i * 3 + c] = rgba[i * 4 + c];
   return out;
 }
 
@@ -118,12 +116,16 @@ void writeImage(const Image& image, const std::string& path, const WriteOptions&
                    (err ? std::string(": ") + std::strerror(err) : std::string()));
   };
 
-  // The pixels as they go to the file: flattened (then opaque, alpha dropped), else
-  // the image's own RGBA, not copied.
+  // The pixels as they go to the file: over the background (then opaque; flattened,
+  // alpha dropped), else the image's own RGBA, not copied.
   const int channels = options.flatten ? 3 : 4;
-  const std::vector<float> flattened =
-      options.flatten ? flattenedPixels(image, options.background) : std::vector<float>();
-  const std::vector<float>& pixels = options.flatten ? flattened : image.data();
+  const Background background = options.flatten && options.background.transparent
+                                    ? Background::opaque(0, 0, 0)
+                                    : options.background;
+  const Image composited = background.transparent ? Image() : compositedOver(image, background);
+  const std::vector<float>& rgba = background.transparent ? image.data() : composited.data();
+  const std::vector<float> flattened = options.flatten ? colourOnly(rgba) : std::vector<float>();
+  const std::vector<float>& pixels = options.flatten ? flattened : rgba;
   OIIO::ImageSpec spec(int(image.width()), int(image.height()), channels,
                        format.eightBit ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT);
   spec.attribute("Software", softwareTag());

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "lib/image/background.h"
+
 namespace octvol {
 
 class Image {
@@ -29,15 +31,19 @@ class Image {
 
 struct WriteOptions {
   bool overwrite = true;
-  // With `flatten`, the image is composited over `background` and written opaque as
-  // RGB (no alpha channel), in every format; otherwise RGBA as described below.
+  // Composited over before it is written (background.h): the file is then opaque,
+  // alpha 1 in every format, with four channels still. Transparent, the default
+  // here: the image's own alpha, as described below.
+  Background background = Background::none();
+  // With `flatten`, written as opaque RGB with no alpha channel, in every format:
+  // over `background`, or over black when that is transparent.
   bool flatten = false;
-  float background[3] = {0, 0, 0};
 };
 
 // Writes by extension, matched case-insensitively: .png and .tif/.tiff as 8-bit RGBA
 // (un-premultiplied, clamped, rounded to nearest; colour 0 where alpha is 0), .exr as
-// 32-bit float RGBA (premultiplied, as OpenEXR expects). Atomic: a temporary beside
+// 32-bit float RGBA (premultiplied, as OpenEXR expects); over an opaque
+// options.background, the pixels compositeOver() gives, alpha 1. Atomic: a temporary beside
 // the path, renamed when complete; on failure neither it nor a new target is left.
 // Throws UsageError for an unknown extension or an empty image, IoError when it
 // cannot be written (target exists and !overwrite, folder missing, OpenImageIO fails).

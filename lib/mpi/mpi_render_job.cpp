@@ -201,7 +201,7 @@ std::vector<RunFigures::Refinement> renderPreviews(
       if (rank != 0) return;
       if (o.supersample > 1) img = downsample(rendered, o.supersample);
       const std::string path = framePath(o.output, 0, o.frames);
-      writeImage(img, path, {.overwrite = o.force || !done.empty()});
+      writeImage(img, path, {.overwrite = o.force || !done.empty(), .background = o.background});
       done.push_back({k, since(t0)});
       if (!o.quiet)
         console.tell(path + ": level " + std::to_string(k) + " drawn and written after " +
@@ -290,14 +290,7 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
       rs.method = RcMethod::kReference;
       reference = std::make_unique<PartRenderer>(level, rs, rank, ranks);
     }
-    if (lead && !o.compare.empty()) {
-      const CameraSpec& c = o.frame.camera;
-      compareTo = readImage(o.compare);
-      if (compareTo.width() != c.width || compareTo.height() != c.height)
-        throw UsageError("--compare " + o.compare + " is " + std::to_string(compareTo.width()) +
-                         "x" + std::to_string(compareTo.height()) + " but the frames are " +
-                         std::to_string(c.width) + "x" + std::to_string(c.height) + " (--size)");
-    }
+    if (lead && !o.compare.empty()) compareTo = compareImageOf(o);
     const BlockPartition& parts = *rc->renderer().partition();
     mine.blocks = double(rc->renderer().setupStats().projectedBlocks);
     mine.cost = parts.cost(rank);
@@ -314,7 +307,9 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
   const bool previewed = !run.refinements.empty();
   FrameReport report(console, lead && o.stats && !o.quiet);
   FrameWriter writer(1, [&](const Image& image, const std::string& path) {
-    writeImage(image, path, {.overwrite = o.force || (previewed && path == firstPath)});
+    writeImage(
+        image, path,
+        {.overwrite = o.force || (previewed && path == firstPath), .background = o.background});
   });
   int reported = 0;
   auto reportWritten = [&](int written) {
@@ -355,7 +350,8 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
         report.addDifference("reference", "the reference raycaster", compareImages(img, truth),
                              !o.quiet && (o.stats || o.compareReference));
       if (!o.compare.empty())
-        report.addDifference("compare", o.compare, compareImages(img, compareTo), !o.quiet);
+        report.addDifference("compare", o.compare, compareAsWritten(img, compareTo, o.background),
+                             !o.quiet);
       if (f == 0) firstHandedOver = Clock::now();
       writer.write(img, framePath(o.output, f, o.frames));
       reportWritten(writer.framesWritten());

@@ -145,6 +145,7 @@ RenderOptions optionsFromArgs(const RenderArgs& a) {
   o.force = a.force;
   o.threads = a.threads;
   o.quiet = a.quiet;
+  o.background = parseBackground(a.background);
   return o;
 }
 

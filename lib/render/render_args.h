@@ -30,6 +30,7 @@ struct RenderArgs {
   bool noShading = false, exactShading = false, mip = false, noEarlyTermination = false,
        stats = false, quiet = false, force = false;
   bool compareReference = false;
+  std::string background = "black";  // --background: see parseBackground()
 };
 
 // The typed options of `args`, their combinations checked. Throws UsageError naming

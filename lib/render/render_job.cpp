@@ -11,6 +11,7 @@
 #include "format/error.h"
 #include "format/reader.h"
 #include "format/run_files.h"
+#include "lib/image/background.h"
 #include "lib/image/downsample.h"
 #include "lib/image/image.h"
 #include "lib/image/metrics.h"
@@ -57,6 +58,23 @@ RenderSetup renderSetup(const RenderOptions& o, const format::FileHeader& h) {
   // Any positive budget, however small, is a budget (0 means the default).
   if (o.memoryMB > 0) setup.memoryBudget = std::max<uint64_t>(1, uint64_t(o.memoryMB * 1048576.0));
   return setup;
+}
+
+Image compareImageOf(const RenderOptions& o) {
+  const CameraSpec& c = o.frame.camera;
+  Image image = readImage(o.compare);
+  if (image.width() != c.width || image.height() != c.height)
+    throw UsageError("--compare " + o.compare + " is " + std::to_string(image.width()) + "x" +
+                     std::to_string(image.height()) + " but the frames are " +
+                     std::to_string(c.width) + "x" + std::to_string(c.height) + " (--size)");
+  compositeOver(image, o.background);
+  return image;
+}
+
+ImageDifference compareAsWritten(const Image& frame, const Image& compareTo,
+                                 const Background& background) {
+  if (background.transparent) return compareImages(frame, compareTo);
+  return compareImages(compositedOver(frame, background), compareTo);
 }
 
 void addRunFigures(const RenderOptions& o, const format::OctvFile& file, const LodChoice& lod,
@@ -124,7 +142,7 @@ std::vector<RunFigures::Refinement> renderPreviews(const RenderOptions& o,
     const std::string path = framePath(o.output, 0, o.frames);
     // The first preview creates the file (or replaces it with --force); each later
     // image replaces this run's own.
-    writeImage(img, path, {.overwrite = o.force || !done.empty()});
+    writeImage(img, path, {.overwrite = o.force || !done.empty(), .background = o.background});
     const double at = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     done.push_back({k, at});
     if (!o.quiet)
@@ -162,15 +180,7 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   const format::FileHeader& h = file->header();
   const RenderSetup fullSetup = renderSetup(o, h);
   const bool tm = isTextureMapping(o.method);
-  Image compareTo;
-  if (!o.compare.empty()) {
-    const CameraSpec& c = o.frame.camera;
-    compareTo = readImage(o.compare);
-    if (compareTo.width() != c.width || compareTo.height() != c.height)
-      throw UsageError("--compare " + o.compare + " is " + std::to_string(compareTo.width()) + "x" +
-                       std::to_string(compareTo.height()) + " but the frames are " +
-                       std::to_string(c.width) + "x" + std::to_string(c.height) + " (--size)");
-  }
+  const Image compareTo = o.compare.empty() ? Image() : compareImageOf(o);
   const int n = o.supersample;
   FrameRenderer renderer(o, *file, fullSetup, console);
   const FrameOptions frame = renderer.frameAt(0);
@@ -198,7 +208,9 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   const std::string firstPath = framePath(o.output, 0, o.frames);
   const bool previewed = !run.refinements.empty();
   FrameWriter writer(kFramesInFlight, [&](const Image& image, const std::string& path) {
-    writeImage(image, path, {.overwrite = o.force || (previewed && path == firstPath)});
+    writeImage(
+        image, path,
+        {.overwrite = o.force || (previewed && path == firstPath), .background = o.background});
   });
   int reported = 0;
   auto reportWritten = [&](int written) {
@@ -224,7 +236,8 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
                            !o.quiet && (o.stats || o.compareReference));
     }
     if (!o.compare.empty())
-      report.addDifference("compare", o.compare, compareImages(img, compareTo), !o.quiet);
+      report.addDifference("compare", o.compare, compareAsWritten(img, compareTo, o.background),
+                           !o.quiet);
     // Compared above, before the writer takes the image (it gives back a buffer to reuse).
     if (f == 0) firstHandedOver = std::chrono::steady_clock::now();
     writer.write(img, framePath(o.output, f, o.frames));

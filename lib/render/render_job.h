@@ -12,6 +12,7 @@
 #include <string>
 
 #include "format/reader.h"
+#include "lib/image/metrics.h"
 #include "lib/render/frame_report.h"
 #include "lib/render/frame_writer.h"
 #include "lib/render/level_of_detail.h"
@@ -36,6 +37,16 @@ void checkImageExtension(const std::string& output);
 // The raycaster's setup of a run; for texture mapping, the choices TmSetup copies.
 // Loads the transfer function (a preset spans the file's value range).
 RenderSetup renderSetup(const RenderOptions& options, const format::FileHeader& header);
+
+// What --compare measures a run's frames against: options.compare read, checked
+// against the frame size (UsageError) and composited over options.background, as
+// the frames are when written. compareAsWritten() measures a frame (premultiplied,
+// as rendered) over `background` against it: with the same background, an EXR that
+// octrender wrote of the same frame compares identical (a PNG, within its 8-bit
+// rounding). Throws IoError when the image cannot be read.
+Image compareImageOf(const RenderOptions& options);
+ImageDifference compareAsWritten(const Image& frame, const Image& compareTo,
+                                 const Background& background);
 
 // When a run's frames are written, the summary's figures into `run`: what was drawn
 // (file, level, method, sizes of `camera`'s frame), `openSeconds` and `framesSeconds`,

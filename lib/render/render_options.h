@@ -9,6 +9,7 @@
 #include <string>
 #include <string_view>
 
+#include "lib/image/background.h"
 #include "lib/rc/renderer.h"
 #include "lib/render/level_of_detail.h"
 #include "lib/tm/texture_format.h"
@@ -68,6 +69,17 @@ struct RenderOptions {
   bool force = false;     // replace existing output files (images, --stats-json)
   int threads = 0;        // worker threads; 0: every core
   bool quiet = false;     // print nothing (errors are the caller's)
+
+  // What frames are composited over before they are written (lib/image/background.h;
+  // the Python module's arrays likewise): opaque black by default. Images in memory,
+  // and what --compare-reference compares, stay premultiplied RGBA; --compare
+  // composites both its image and the frame over it.
+  Background background = Background::opaque(0, 0, 0);
 };
+
+// --background TEXT: black, white, grey (or gray), transparent, #rrggbb, or r,g,b
+// with each component in 0..1; names and hex digits in either case. Throws
+// UsageError naming --background and the forms it takes.
+Background parseBackground(const std::string& text);
 
 }  // namespace octvol

@@ -98,8 +98,31 @@ def test_render_equals_octrender_bit_for_bit(ch2, tmp_path, kwargs, flags):
     expected = read_exr(exr)
     image = octvol.open(ch2).render(**kwargs)
     assert image.dtype == np.float32 and image.shape == expected.shape
-    assert image.shape[2] == 4 and image[..., 3].max() > 0  # something is drawn
+    assert image.shape[2] == 4 and image[..., :3].max() > 0  # something is drawn
     assert np.array_equal(image.view(np.uint32), expected.view(np.uint32))
+
+
+# background= means what --background does, with the same default (opaque black): the
+# arrays are the EXR's floats for each; transparent keeps the renderer's own alpha,
+# and an opaque background fills what it lacks: c + (1 - a) * background, alpha 1.
+@pytest.mark.parametrize("background,flag", [
+    (None, None), ("transparent", "transparent"), ("white", "white"),
+    ((0.2, 0.4, 0.6), "0.2,0.4,0.6"), ("#336699", "#336699")])
+def test_background_equals_octrender_bit_for_bit(ch2, tmp_path, background, flag):
+    exr = tmp_path / "frame.exr"
+    tool("octrender", "render", ch2, "-o", exr, "-q", "--size", "32x24",
+         *(["--background", flag] if flag else []))
+    kwargs = {"size": (32, 24)} | ({"background": background} if background else {})
+    image = octvol.open(ch2).render(**kwargs)
+    assert np.array_equal(image.view(np.uint32), read_exr(exr).view(np.uint32))
+    clear = octvol.open(ch2).render(size=(32, 24), background="transparent")
+    if background == "transparent":
+        assert clear[..., 3].min() == 0  # the corners are uncovered
+        return
+    colour = {None: (0, 0, 0), "white": (1, 1, 1), "#336699": (0x33 / 255, 0x66 / 255, 0x99 / 255)}
+    rgb = np.array(colour.get(background, background), np.float32)
+    assert np.all(image[..., 3] == 1)
+    assert np.allclose(image[..., :3], clear[..., :3] + (1 - clear[..., 3:]) * rgb, atol=1e-6)
 
 
 def test_turntable_equals_octrender_frames(ch2, tmp_path):
@@ -131,6 +154,10 @@ def test_render_keyword_errors(ch2):
         v.render(tf="x.tf", preset="bone")
     with pytest.raises(octvol.UsageError, match="selection"):
         v.render(size=(8, 8), selection="nosuch")
+    with pytest.raises(octvol.UsageError, match="--background 'pink': expected black, white"):
+        v.render(size=(8, 8), background="pink")
+    with pytest.raises(octvol.UsageError, match="--background '2,0,0': each of r,g,b"):
+        v.render(size=(8, 8), background=(2, 0, 0))
 
 
 @pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.int16, np.float32])

@@ -275,7 +275,7 @@ TEST(Image, FlattenCompositesOverBackgroundAndDropsAlpha) {
   setPixel(image, 0, 0, 0.25f, 0.0f, 0.0f, 0.5f);
   WriteOptions options;
   options.flatten = true;
-  options.background[0] = 0.0f, options.background[1] = 0.0f, options.background[2] = 1.0f;
+  options.background = Background::opaque(0.0f, 0.0f, 1.0f);
   writeImage(image, dir.file("a.png"), options);
   const RawPng png = decodePng(test::readFile(dir.file("a.png")));
   ASSERT_EQ(png.colourType, 2);
@@ -284,6 +284,73 @@ TEST(Image, FlattenCompositesOverBackgroundAndDropsAlpha) {
   const Image back = readImage(dir.file("a.png"));
   EXPECT_NEAR(back.pixel(0, 0)[2], 128.0f / 255.0f, 1e-6f);
   EXPECT_EQ(back.pixel(0, 0)[3], 1.0f);
+}
+
+// --- Backgrounds ---
+
+// Two pixels of each kind a render holds: half-covered red, uncovered, opaque green.
+Image coveredAndNot() {
+  Image image(3, 1);
+  setPixel(image, 0, 0, 0.4f, 0.0f, 0.0f, 0.5f);  // straight (0.8, 0, 0) at alpha 0.5
+  setPixel(image, 1, 0, 0.0f, 0.0f, 0.0f, 0.0f);
+  setPixel(image, 2, 0, 0.0f, 1.0f, 0.0f, 1.0f);
+  return image;
+}
+
+TEST(ImageBackground, CompositeOverGivesColourPlusWhatShowsThroughAndAlphaOne) {
+  Image image = coveredAndNot();
+  compositeOver(image, Background::opaque(0.2f, 0.6f, 1.0f));
+  const float* half = image.pixel(0, 0);
+  EXPECT_EQ(half[0], 0.4f + 0.5f * 0.2f);
+  EXPECT_EQ(half[1], 0.5f * 0.6f);
+  EXPECT_EQ(half[2], 0.5f * 1.0f);
+  EXPECT_EQ(half[3], 1.0f);
+  EXPECT_EQ(std::vector<float>(image.pixel(1, 0), image.pixel(1, 0) + 4),
+            (std::vector<float>{0.2f, 0.6f, 1.0f, 1.0f}));
+  EXPECT_EQ(std::vector<float>(image.pixel(2, 0), image.pixel(2, 0) + 4),
+            (std::vector<float>{0.0f, 1.0f, 0.0f, 1.0f}))
+      << "an opaque pixel keeps its colour exactly";
+  const Image before = coveredAndNot();
+  Image same = before;
+  compositeOver(same, Background::none());
+  EXPECT_EQ(same.data(), before.data());
+  EXPECT_EQ(compositedOver(before, Background::opaque(0.2f, 0.6f, 1.0f)).data(), image.data());
+}
+
+// The file's own bytes: over black and white, opaque RGBA (alpha 255) holding the
+// composited colour; transparent, the straight alpha written before backgrounds.
+TEST(ImageBackground, PngPixelsOverBlackWhiteAndTransparent) {
+  test::TempDir dir;
+  const struct {
+    const char* name;
+    Background background;
+    std::vector<uint8_t> bytes;
+  } cases[] = {
+      {"black.png", Background::opaque(0, 0, 0), {102, 0, 0, 255, 0, 0, 0, 255, 0, 255, 0, 255}},
+      {"white.png",
+       Background::opaque(1, 1, 1),
+       {230, 128, 128, 255, 255, 255, 255, 255, 0, 255, 0, 255}},
+      {"clear.png", Background::none(), {204, 0, 0, 128, 0, 0, 0, 0, 0, 255, 0, 255}},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    writeImage(coveredAndNot(), dir.file(c.name), {.background = c.background});
+    const RawPng png = decodePng(test::readFile(dir.file(c.name)));
+    ASSERT_EQ(png.colourType, 6) << "four channels whatever the background";
+    EXPECT_EQ(png.data, c.bytes);
+    const Image back = readImage(dir.file(c.name));
+    expectNear(compositedOver(coveredAndNot(), c.background), back, kOneStep);
+  }
+}
+
+// EXR holds the composited floats themselves, alpha 1.
+TEST(ImageBackground, ExrHoldsTheCompositedFloats) {
+  test::TempDir dir;
+  const Background grey = Background::opaque(0.5f, 0.5f, 0.5f);
+  writeImage(coveredAndNot(), dir.file("a.exr"), {.background = grey});
+  EXPECT_EQ(readImage(dir.file("a.exr")).data(), compositedOver(coveredAndNot(), grey).data());
+  writeImage(coveredAndNot(), dir.file("b.exr"), {.background = Background::none()});
+  EXPECT_EQ(readImage(dir.file("b.exr")).data(), coveredAndNot().data());
 }
 
 // --- Failures ---

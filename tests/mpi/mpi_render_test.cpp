@@ -138,7 +138,8 @@ TEST_F(MpiRender, TranslucentAndMaximumIntensity) {
 }
 
 // The whole run: rank 0's image file equals the one-process run's within 1/255,
-// with a turntable, a subvolume and supersampling.
+// with a turntable, a subvolume and supersampling, both written over the same
+// --background (opaque: alpha 1 everywhere).
 TEST_F(MpiRender, TheRunWritesTheOneProcessImages) {
   RenderOptions o;
   o.file = path_;
@@ -148,6 +149,7 @@ TEST_F(MpiRender, TheRunWritesTheOneProcessImages) {
   o.subvolumeLo = glm::ivec3(3, 0, 5);
   o.subvolumeHi = glm::ivec3(60, 50, 58);
   o.frame.camera.width = o.frame.camera.height = 40;
+  o.background = Background::opaque(0.2f, 0.4f, 0.6f);
   o.quiet = true;
   o.statsJson = dir_.file("stats.json");
   mpi::renderFramesMpi(o, mpi::CompositeSchedule::kAuto, MPI_COMM_WORLD);
@@ -156,11 +158,14 @@ TEST_F(MpiRender, TheRunWritesTheOneProcessImages) {
   one.output = dir_.file("one.exr");
   one.statsJson.clear();
   renderFrames(one);
-  for (int f = 0; f < 3; ++f)
-    EXPECT_LE(test::maxDifference(readImage(framePath(o.output, f, 3)),
-                                  readImage(framePath(one.output, f, 3))),
-              1.0f / 255.0f)
+  for (int f = 0; f < 3; ++f) {
+    const Image mpiFrame = readImage(framePath(o.output, f, 3));
+    EXPECT_LE(test::maxDifference(mpiFrame, readImage(framePath(one.output, f, 3))), 1.0f / 255.0f)
         << "frame " << f;
+    const float* corner = mpiFrame.pixel(0, 0);  // outside the subvolume's blocks
+    EXPECT_EQ(std::vector<float>(corner, corner + 4), (std::vector<float>{0.2f, 0.4f, 0.6f, 1.0f}));
+    for (size_t i = 3; i < mpiFrame.data().size(); i += 4) ASSERT_EQ(mpiFrame.data()[i], 1.0f);
+  }
   std::ifstream in(o.statsJson);
   const nlohmann::json j = nlohmann::json::parse(in);
   EXPECT_EQ(j.at("ranks").get<int>(), ranks());
@@ -194,7 +199,8 @@ TEST(MpiProgressive, PreviewsThenTheChosenLevel) {
   one.output = dir.file("one.png");
   one.statsJson = dir.file("one.json");
   renderFrames(one);
-  EXPECT_LE(test::maxDifference(readImage(o.output), readImage(one.output)), 1.0f / 255.0f);
+  // PNGs: within one 8-bit step (plus the float rounding of reading it back).
+  EXPECT_LE(test::maxDifference(readImage(o.output), readImage(one.output)), 1.0f / 255.0f + 1e-6f);
   std::ifstream a(o.statsJson), b(one.statsJson);
   const nlohmann::json ja = nlohmann::json::parse(a), jb = nlohmann::json::parse(b);
   ASSERT_TRUE(ja.contains("progressive"));

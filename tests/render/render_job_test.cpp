@@ -21,8 +21,10 @@
 #include "format/error.h"
 #include "format/reader.h"
 #include "lib/build/builder.h"
+#include "lib/image/background.h"
 #include "lib/image/downsample.h"
 #include "lib/image/image.h"
+#include "lib/render/frame_renderer.h"
 #include "lib/render/supersample.h"
 #include "tests/memory_source.h"
 #include "tests/scenes.h"
@@ -117,7 +119,8 @@ TEST_F(RenderJob, FramesAreTheRenderersDownsampledImagesAndTheReportComesToTheCo
     FrameOptions frame = o.frame;
     frame.camera = supersampledCamera(o.frame.camera, 2);
     frame.camera.azimuthDeg = o.frame.camera.azimuthDeg + 30.0 * f;
-    const Image want = downsample(renderer.render(frame), 2);
+    // Written over the default background, opaque black.
+    const Image want = compositedOver(downsample(renderer.render(frame), 2), o.background);
     char name[32];
     std::snprintf(name, sizeof name, "t_%04d.exr", f);
     EXPECT_EQ(readImage(out(name)).data(), want.data());
@@ -253,6 +256,43 @@ TEST_F(RenderJob, AnErrorInTheFrameLoopEndsTheRunOnceTheWriterHasFinished) {
   EXPECT_EQ(entries(dir_.path() / "out"), (std::vector<std::string>{"t_0000.png", "t_0001.png"}));
   for (const char* name : {"t_0000.png", "t_0001.png"})
     EXPECT_EQ(readImage(out(name)).width(), 24u) << name;
+}
+
+// The frames' files are composited over --background (in every format, alpha 1),
+// or with a transparent one hold the renderer's premultiplied image; --compare
+// composites its image over the same background, so a file written by the same run
+// compares identical whatever the background.
+TEST_F(RenderJob, FilesAreWrittenOverTheBackgroundAndCompareAsWritten) {
+  RenderOptions o;
+  o.file = dir_.file("v.octv");
+  o.frame.camera.width = 32;
+  o.frame.camera.height = 28;
+  auto file = format::OctvFile::open(o.file);
+  FrameRenderer renderer(o, *file, renderSetup(o, file->header()));
+  Image rendered;
+  renderer.render(0, rendered);
+  size_t uncovered = 0;
+  for (size_t i = 3; i < rendered.data().size(); i += 4) uncovered += rendered.data()[i] == 0;
+  ASSERT_GT(uncovered, 0u) << "the test needs pixels the volume does not cover";
+  for (const char* background : {"black", "white", "0.2,0.4,0.6", "transparent"}) {
+    SCOPED_TRACE(background);
+    o.background = parseBackground(background);
+    o.output = out(std::string(background) + ".exr");
+    o.compare.clear();
+    renderFrames(o);
+    const Image written = readImage(o.output);
+    EXPECT_EQ(written.data(), compositedOver(rendered, o.background).data());
+    for (size_t i = 3; i < written.data().size(); i += 4)
+      ASSERT_EQ(written.data()[i], o.background.transparent ? rendered.data()[i] : 1.0f);
+    // The same frame against its own file, and against the transparent one.
+    o.compare = o.output;
+    o.output = out(std::string(background) + "-again.exr");
+    o.statsJson = out(std::string(background) + ".json");
+    renderFrames(o);
+    const nlohmann::json j = nlohmann::json::parse(test::readFile(o.statsJson));
+    EXPECT_EQ(j["frames"][0]["compare_rmse"].get<double>(), 0.0);
+    o.statsJson.clear();
+  }
 }
 
 }  // namespace

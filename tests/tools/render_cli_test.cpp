@@ -79,11 +79,16 @@ std::pair<uint32_t, uint32_t> pngSize(const std::string& path) {
   return {bigEndian32(b, 16), bigEndian32(b, 20)};
 }
 
-// Share of pixels with some opacity: the blobs are in view, the corners are not.
+// Share of pixels with some colour over the default background, opaque black (or,
+// written over a transparent one, with some colour and opacity): the blobs are in
+// view, the corners are not.
 double coveredFraction(const Image& img) {
   size_t covered = 0;
   for (uint32_t y = 0; y < img.height(); ++y)
-    for (uint32_t x = 0; x < img.width(); ++x) covered += img.pixel(x, y)[3] > 0.0f;
+    for (uint32_t x = 0; x < img.width(); ++x) {
+      const float* p = img.pixel(x, y);
+      covered += p[3] > 0.0f && p[0] + p[1] + p[2] > 0.0f;
+    }
   return double(covered) / (double(img.width()) * img.height());
 }
 
@@ -382,6 +387,18 @@ TEST_F(OctrenderCli, BadArgumentsFailCleanlyWithAMessage) {
        tiny + " --method tm --ray-spacing 2",
        1,
        {"--ray-spacing", "raycaster"}},
+      {"unknown background",
+       v,
+       "pink.png",
+       tiny + " --background pink",
+       1,
+       {"--background 'pink'", "#rrggbb", "transparent"}},
+      {"background component past 1",
+       v,
+       "bright.png",
+       tiny + " --background 2,0,0",
+       1,
+       {"--background '2,0,0'", "0..1"}},
   };
   std::vector<std::string> cmds;
   for (const BadCase& c : cases)
@@ -698,6 +715,49 @@ TEST_F(OctrenderCli, CompareRefusesAnotherSizeOrAMissingImage) {
       EXPECT_NE(runs[i].out.find(k), std::string::npos) << k << " in: " << runs[i].out;
     EXPECT_FALSE(fs::exists(at(cases[i].output)));
   }
+}
+
+// --background: the PNG's corners (which the volume does not cover) are the colour
+// given, opaque; transparent keeps alpha 0 there; the volume's own pixels are the same
+// premultiplied colour over black as in the transparent file. --compare of two
+// renders of the same view written over different backgrounds still compares what
+// is written, over this run's background.
+TEST_F(OctrenderCli, BackgroundFillsWhatTheVolumeLeavesUncovered) {
+  const std::string view = " --size 40x30 --azimuth 60";
+  const std::vector<test::RunResult> runs = runConcurrently({
+      renderCommand("black.png", view),
+      renderCommand("white.png", view + " --background white"),
+      renderCommand("hex.png", view + " --background '#336699'"),
+      renderCommand("clear.png", view + " --background transparent"),
+      renderCommand("clear.exr", view + " --background transparent"),
+  });
+  for (const auto& r : runs) ASSERT_EQ(r.exitCode, 0) << r.out;
+  const Image black = readImage(at("black.png")), white = readImage(at("white.png")),
+              hex = readImage(at("hex.png")), clear = readImage(at("clear.png"));
+  auto pixel = [](const Image& im, uint32_t x, uint32_t y) {
+    return std::vector<float>(im.pixel(x, y), im.pixel(x, y) + 4);
+  };
+  EXPECT_EQ(pixel(black, 0, 0), (std::vector<float>{0, 0, 0, 1}));
+  EXPECT_EQ(pixel(white, 0, 0), (std::vector<float>{1, 1, 1, 1}));
+  const std::vector<float> corner = pixel(hex, 39, 29),
+                           want = {0x33 / 255.0f, 0x66 / 255.0f, 0x99 / 255.0f, 1};
+  for (int c = 0; c < 4; ++c) EXPECT_NEAR(corner[size_t(c)], want[size_t(c)], 1e-6f) << c;
+  EXPECT_EQ(pixel(clear, 0, 0), (std::vector<float>{0, 0, 0, 0}));
+  EXPECT_GT(coveredFraction(black), 0.02);
+  EXPECT_LT(coveredFraction(black), 0.9);
+  // Over black the colour is the premultiplied colour: the transparent file's, within
+  // its 8-bit rounding; every alpha 1.
+  const ImageDifference rgb = compareImages(black, clear, 1.0 / 255.0, /*includeAlpha=*/false);
+  EXPECT_LE(rgb.maxAbs, 1.5 / 255.0);
+  for (size_t i = 3; i < white.data().size(); i += 4) ASSERT_EQ(white.data()[i], 1.0f);
+
+  // The transparent EXR composited over white is what this white run writes.
+  test::RunResult r =
+      render("white2.png", view + " --background white --compare " + shq(at("clear.exr")) +
+                               " --stats-json " + shq(tmp_.file("w.json")));
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  const nlohmann::json j = readJson(tmp_.file("w.json"));
+  EXPECT_EQ(j["frames"][0]["compare_max_abs"].get<double>(), 0.0);
 }
 
 // Table 3's figures: the node table, the float image, and the templates of the last

@@ -132,6 +132,13 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                   "bytes) and, with --compare, compare_* per frame");
   cmd->add_option("-j,--threads", a.threads, "worker threads (default: every core)");
   cmd->add_flag("-q,--quiet", a.quiet, "print nothing but errors");
+  cmd->add_option("--background", a.background,
+                  "what frames are composited over before they are written, opaque (alpha 1 in\n"
+                  "every format): black, white, grey (or gray), #rrggbb, or r,g,b with each\n"
+                  "component in 0..1; or transparent: the image's own alpha (straight in PNG and\n"
+                  "TIFF, premultiplied in EXR). --compare composites its image over it too;\n"
+                  "--compare-reference compares the premultiplied images, whatever it is")
+      ->capture_default_str();
   return cmd;
 }
 
