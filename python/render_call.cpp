@@ -143,7 +143,7 @@ void addRender(py::class_<Volume>& volume) {
       ".exr. Like octrender, the frame is composited over background='black' (opaque: alpha "
       "1); background='transparent' keeps the renderer's own alpha, and 'white', 'grey', "
       "'#rrggbb' or (r, g, b) in 0..1 name other colours. Keywords are octrender's flags, '-' "
-      "written '_': method='rc', preset='surface', "
+      "written '_': method='rc', preset='surface' (with mip, 'mip': a grey ramp), "
       "tf=PATH, selection=NAME, size=(W, H) or 'WxH', azimuth=30, elevation=20, roll=0, "
       "direction=(x, y, z), up=(x, y, z), zoom=1, pan=(x, y), step=1.0, subvolume=((x0, y0, "
       "z0), (x1, y1, z1)), gradient='zh', depth_cue=0, ray_spacing=1, refine=32, lod='auto', "

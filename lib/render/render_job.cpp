@@ -48,9 +48,10 @@ RenderSetup renderSetup(const RenderOptions& o, const format::FileHeader& h) {
   setup.method = o.method == RenderMethod::kRcBrute     ? RcMethod::kBrute
                  : o.method == RenderMethod::kReference ? RcMethod::kReference
                                                         : RcMethod::kTemplate;
+  const std::string preset = o.preset.empty() ? defaultPreset(o.frame.mip) : o.preset;
   setup.transferFunction = !o.transferFunctionFile.empty()
                                ? TransferFunction::load(o.transferFunctionFile)
-                               : TransferFunction::preset(o.preset, h.valueMin, h.valueMax);
+                               : TransferFunction::preset(preset, h.valueMin, h.valueMax);
   setup.selection = o.selection;
   setup.gradient = o.gradient;
   setup.subvolumeLo = o.subvolumeLo;

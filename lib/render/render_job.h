@@ -35,7 +35,8 @@ std::string framePath(const std::string& output, int frame, int frames);
 // Throws UsageError unless `output` ends in .png, .tif, .tiff or .exr.
 void checkImageExtension(const std::string& output);
 // The raycaster's setup of a run; for texture mapping, the choices TmSetup copies.
-// Loads the transfer function (a preset spans the file's value range).
+// Loads the transfer function (a preset spans the file's value range; without --tf
+// or --preset, defaultPreset() of the run's mode).
 RenderSetup renderSetup(const RenderOptions& options, const format::FileHeader& header);
 
 // What --compare measures a run's frames against: options.compare read, checked

@@ -57,6 +57,8 @@ bool isTextureMapping(RenderMethod method) {
   return method == RenderMethod::kTm || method == RenderMethod::kTmBrute;
 }
 
+const char* defaultPreset(bool mip) { return mip ? "mip" : "surface"; }
+
 Background parseBackground(const std::string& text) {
   const std::string name = lowerCase(text);
   const std::string flag = "--background '" + text + "'";

@@ -32,9 +32,10 @@ struct RenderOptions {
   RenderMethod method = RenderMethod::kRc;
 
   // What is drawn. The transfer function comes from `transferFunctionFile` when it is
-  // set, else it is `preset` over the file's value range.
+  // set, else it is `preset` over the file's value range; an empty preset is the
+  // mode's default, defaultPreset(frame.mip).
   std::string transferFunctionFile;
-  std::string preset = "surface";
+  std::string preset;
   std::string selection;  // empty: the one covering the transfer function
   GradientOperator gradient = GradientOperator::kZuckerHummel;
   std::optional<glm::ivec3> subvolumeLo, subvolumeHi;  // voxels; lo inclusive, hi exclusive
@@ -76,6 +77,10 @@ struct RenderOptions {
   // composites both its image and the frame over it.
   Background background = Background::opaque(0, 0, 0);
 };
+
+// The preset a run draws without --tf or --preset: "surface", or with MIP "mip" (a
+// grey ramp over the value range, black at the minimum to white at the maximum).
+const char* defaultPreset(bool mip);
 
 // --background TEXT: black, white, grey (or gray), transparent, #rrggbb, or r,g,b
 // with each component in 0..1; names and hex digits in either case. Throws

@@ -269,7 +269,7 @@ TransferFunction TransferFunction::load(const std::string& path) {
 // --- Presets --------------------------------------------------------------------
 
 std::vector<std::string> TransferFunction::presetNames() {
-  return {"surface", "bone", "translucent", "ramp"};
+  return {"surface", "bone", "translucent", "ramp", "mip"};
 }
 
 TransferFunction TransferFunction::preset(const std::string& name, double lo, double hi) {
@@ -307,6 +307,13 @@ TransferFunction TransferFunction::preset(const std::string& name, double lo, do
     // VolPack's ramp classification: opacity linear over the range, grey = opacity.
     return TransferFunction(
         {point(0.0, 0.0f, 0.0f, 0.0f, 0.0f), point(1.0, 1.0f, 1.0f, 1.0f, 1.0f)},
+        TfInterpolation::kLinear);
+  }
+  if (name == "mip") {
+    // Maximum intensity projection's grey ramp: the maximum's value as grey, black at
+    // the range's minimum to white at its maximum, opaque throughout.
+    return TransferFunction(
+        {point(0.0, 0.0f, 0.0f, 0.0f, 1.0f), point(1.0, 1.0f, 1.0f, 1.0f, 1.0f)},
         TfInterpolation::kLinear);
   }
   throw UsageError("--preset '" + name + "': unknown transfer-function preset (expected one of: " +

@@ -42,7 +42,8 @@ class TransferFunction {
   // IoError if unreadable or a folder. A leading UTF-8 byte-order mark is skipped.
   static TransferFunction load(const std::string& path);
   // Built-in presets: "surface", "bone", "translucent", "ramp" (for the VolPack
-  // comparison), scaled to the value range [lo, hi] of the data.
+  // comparison), "mip" (an opaque grey ramp, maximum intensity projection's default),
+  // scaled to the value range [lo, hi] of the data.
   static TransferFunction preset(const std::string& name, double lo, double hi);
   static std::vector<std::string> presetNames();
 

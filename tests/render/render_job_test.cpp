@@ -54,6 +54,16 @@ struct FailingProgress : RenderProgress {
   }
 };
 
+bool samePoints(const TransferFunction& a, const TransferFunction& b) {
+  if (a.points().size() != b.points().size() || a.interpolation() != b.interpolation())
+    return false;
+  for (size_t i = 0; i < a.points().size(); ++i) {
+    const TfPoint &p = a.points()[i], &q = b.points()[i];
+    if (p.value != q.value || p.r != q.r || p.g != q.g || p.b != q.b || p.a != q.a) return false;
+  }
+  return true;
+}
+
 std::vector<std::string> entries(const fs::path& dir) {
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(dir)) names.push_back(e.path().filename().string());
@@ -293,6 +303,61 @@ TEST_F(RenderJob, FilesAreWrittenOverTheBackgroundAndCompareAsWritten) {
     EXPECT_EQ(j["frames"][0]["compare_rmse"].get<double>(), 0.0);
     o.statsJson.clear();
   }
+}
+
+// Without --tf or --preset, MIP draws the grey ramp over the file's value range:
+// each pixel the grey of the largest value its ray meets (r = g = b, opaque),
+// brighter where that value is larger; compositing still draws "surface".
+TEST_F(RenderJob, MipDefaultsToAGreyRampOverTheValueRange) {
+  // Values rising along x (0 at x = 0 to 230 at x = 46), the same along y and z:
+  // rays along z meet one value each, larger further along x.
+  const glm::u32vec3 dims(47, 12, 10);
+  std::vector<uint8_t> voxels(size_t(dims.x) * dims.y * dims.z);
+  for (size_t i = 0; i < voxels.size(); ++i) voxels[i] = uint8_t(5 * (i % dims.x));
+  test::MemorySource src(voxels, dims, VoxelType::kUInt8);
+  buildOctreeVolume(src, dir_.file("ramp.octv"), BuildOptions{});
+
+  RenderOptions o;
+  o.file = dir_.file("ramp.octv");
+  o.frame.mip = true;
+  o.frame.shading = false;
+  o.frame.camera.width = 64;
+  o.frame.camera.height = 64;
+  o.frame.camera.direction = glm::dvec3(0, 0, 1);
+  o.frame.camera.up = glm::dvec3(0, 1, 0);
+  o.background = Background::none();
+  o.output = out("mip.exr");
+  renderFrames(o);
+  EXPECT_TRUE(samePoints(renderSetup(o, format::OctvFile::open(o.file)->header()).transferFunction,
+                         TransferFunction::preset("mip", 0, 230)));
+  const Image mip = readImage(o.output);
+  // Along the middle row: covered pixels grey and opaque, their grey monotonic in x
+  // (one way or the other, as the camera's x runs) from near black to near white.
+  const uint32_t y = o.frame.camera.height / 2;
+  std::vector<float> greys;
+  for (uint32_t x = 0; x < mip.width(); ++x) {
+    const float* p = mip.pixel(x, y);
+    if (p[3] == 0) continue;
+    EXPECT_EQ(p[3], 1.0f) << x;
+    EXPECT_EQ(p[0], p[1]) << x;
+    EXPECT_EQ(p[1], p[2]) << x;
+    greys.push_back(p[0]);
+  }
+  ASSERT_GE(greys.size(), 30u);
+  const bool rising = greys.back() > greys.front();
+  for (size_t i = 1; i < greys.size(); ++i)
+    EXPECT_TRUE(rising ? greys[i] >= greys[i - 1] : greys[i] <= greys[i - 1]) << i;
+  EXPECT_LT(std::min(greys.front(), greys.back()), 0.1f);
+  EXPECT_GT(std::max(greys.front(), greys.back()), 0.9f);
+
+  // A preset still wins; without MIP the default is surface's beige.
+  o.preset = "surface";
+  EXPECT_TRUE(samePoints(renderSetup(o, format::OctvFile::open(o.file)->header()).transferFunction,
+                         TransferFunction::preset("surface", 0, 230)));
+  o.preset.clear();
+  o.frame.mip = false;
+  EXPECT_TRUE(samePoints(renderSetup(o, format::OctvFile::open(o.file)->header()).transferFunction,
+                         TransferFunction::preset("surface", 0, 230)));
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 // What octrender render's flags become: --background in each form it takes, and the
-// refusals that name the flag and the forms.
+// refusals that name the flag and the forms; the transfer function a run draws
+// without --tf or --preset (surface, and for MIP the grey ramp).
 #include "lib/render/render_options.h"
 
 #include <gtest/gtest.h>
@@ -75,6 +76,16 @@ TEST(Background, TheFlagDefaultsToOpaqueBlack) {
   a.background = "blue";
   EXPECT_THROW(optionsFromArgs(a), UsageError);
   expectColour(RenderOptions{}.background, 0, 0, 0);
+}
+
+TEST(DefaultPreset, DependsOnTheMode) {
+  EXPECT_STREQ(defaultPreset(false), "surface");
+  EXPECT_STREQ(defaultPreset(true), "mip");
+  RenderArgs a;
+  a.mip = true;
+  EXPECT_EQ(optionsFromArgs(a).preset, "") << "empty: the mode's default, chosen by renderSetup()";
+  a.preset = "bone";
+  EXPECT_EQ(optionsFromArgs(a).preset, "bone");
 }
 
 }  // namespace

@@ -50,7 +50,8 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
   cmd->add_option("--tf", a.tf, "transfer function file (see lib/shade/TRANSFER_FUNCTIONS.md)");
   cmd->add_option("--preset", a.preset,
                   "built-in transfer function over the file's value range: surface, bone,\n"
-                  "translucent, ramp (default: surface)");
+                  "translucent, ramp, mip (default: surface; with --mip, mip: a grey ramp,\n"
+                  "black at the file's minimum to white at its maximum, opaque)");
   cmd->add_option("--selection", a.selection,
                   "stored selection to render (default: one covering the transfer function)");
   cmd->add_option("--size", a.size, "image size WxH")->capture_default_str();
@@ -95,7 +96,9 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                 "as earlier versions did, instead of reading its highlights from the\n"
                 "frame's table over normals (the default: 9-13% faster, colours within\n"
                 "3e-4)");
-  cmd->add_flag("--mip", a.mip, "maximum intensity projection");
+  cmd->add_flag("--mip", a.mip,
+                "maximum intensity projection: each pixel the transfer function at the largest\n"
+                "value its ray meets (without --tf or --preset, the grey ramp of --preset mip)");
   cmd->add_flag("--no-early-termination", a.noEarlyTermination, "march every ray to its end");
   cmd->add_option("--frames", a.frames, "render a turntable of N frames (OUT_0000.png, ...)")
       ->capture_default_str();
