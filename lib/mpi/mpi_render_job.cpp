@@ -105,8 +105,9 @@ class PartRenderer {
   // Collective: this rank's part (inside together(), so a failure reaches every
   // rank), then the composite; `whole` is the frame on rank 0.
   void render(MPI_Comm comm, int rank, const FrameOptions& frame, ImageCompositor& compositor,
-              Image& whole, FrameStats& stats, RankFigures& figures) {
-    together(comm, [&] { renderer_->render(frame, part_, &stats); });
+              Image& whole, FrameStats& stats, RankFigures& figures,
+              WorkCounter* progress = nullptr) {
+    together(comm, [&] { renderer_->render(frame, part_, &stats, progress); });
     figures.renderSeconds += stats.wallSeconds;  // its own work, not the wait for others
     CompositeStats cs;
     compositor.composite(part_, renderer_->partOrder(frame.camera), frame.mip, whole, cs);
@@ -325,7 +326,13 @@ void renderFramesMpi(const RenderOptions& o, CompositeSchedule requested, MPI_Co
     fr.camera.azimuthDeg = o.frame.camera.azimuthDeg + o.orbitDeg * f / o.frames;
     FrameStats st;
     RankFigures figures;
-    rc->render(comm, rank, fr, compositor, n > 1 ? rendered : img, st, figures);
+    // Rank 0's display follows its own part's tiles.
+    WorkCounter* work = lead && console.progress ? &console.progress->frameWork : nullptr;
+    if (work) {
+      work->start(0);
+      console.progress->frameStarted(f, o.frames);
+    }
+    rc->render(comm, rank, fr, compositor, n > 1 ? rendered : img, st, figures, work);
     together(comm, [&] {
       file->checkIntact();  // zeros read from a file cut short are no image
       if (lead && n > 1) img = downsample(rendered, n);

@@ -114,6 +114,8 @@ struct Renderer::Impl {
   // A sparse frame's rays and its mask of pixels cast again, reused by later frames.
   Image sparseImage;
   std::vector<uint8_t> sparseMask;
+  // Where the frame being rendered counts its tiles (null: not counted).
+  WorkCounter* progress = nullptr;
 
   Impl(const format::OctvFile& f, RenderSetup s)
       : levelFrame(f.levelZeroDims(), f.header().spacing, f.level()), setup(std::move(s)) {}
@@ -359,6 +361,7 @@ struct Renderer::Impl {
       tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
         renderTile<T>(ctx, frame, jobs, tileLists[size_t(tile)], tile % tilesX, tile / tilesX, mask,
                       image, sums.local(), spanScratch.local());
+        if (progress) progress->add();
       });
     });
     const uint64_t tileTicks = ticks() - ticksStart;
@@ -413,8 +416,10 @@ Image Renderer::render(const FrameOptions& frame, FrameStats* stats) {
   return image;
 }
 
-void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats) {
+void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats,
+                      WorkCounter* progress) {
   Impl& m = *impl_;
+  m.progress = progress;
   const auto start = Clock::now();
   FrameStats local;
   FrameStats& st = stats ? *stats : local;
@@ -447,6 +452,15 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     throw UsageError(
         "rays sparser than pixels (--ray-spacing) need the whole image to choose "
         "the pixels that cast their own rays; across processes use --ray-spacing 1");
+  // Progress: the tiles of every pass (a sparse frame's refinement pass walks all of
+  // the full grid's tiles, or none, which then count at once).
+  const auto tilesOf = [](const ViewGrid& g) {
+    return uint64_t((g.width + kTile - 1) / kTile) * ((g.height + kTile - 1) / kTile);
+  };
+  const uint64_t frameTiles = tilesOf(grid);
+  if (progress)
+    progress->start(frameTiles +
+                    (st.raySpacing > 1 ? tilesOf(sparserGrid(grid, st.raySpacing)) : 0));
   if (st.raySpacing > 1) {
     // The sparse rays (same view, same samples along each), then the pixels whose
     // four rays disagree, each on its own ray of the full grid.
@@ -463,6 +477,7 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
                                             grid.height, image, mask);
     st.blendSeconds = since(t);
     if (marked > 0) m.renderPass(ctx, frame, mask.data(), image, st);
+    if (marked == 0 && progress) progress->add(frameTiles);
   } else {
     m.renderPass(ctx, frame, nullptr, image, st);
   }

@@ -30,6 +30,7 @@
 #include "lib/shade/gradient.h"
 #include "lib/shade/lighting.h"
 #include "lib/shade/transfer_function.h"
+#include "lib/util/work_counter.h"
 #include "lib/view/camera.h"
 
 namespace octvol {
@@ -144,7 +145,11 @@ class Renderer {
   Image render(const FrameOptions& frame, FrameStats* stats = nullptr);
   // Renders into `image`, reusing its memory when the size matches (a turntable
   // then allocates nothing per frame). Not to be called concurrently on one Renderer.
-  void render(const FrameOptions& frame, Image& image, FrameStats* stats = nullptr);
+  // With `progress`, the frame counts its tiles there as they are done (every pass's:
+  // a sparse frame's rays and the pixels cast again), the total set first; the image
+  // is the same with or without.
+  void render(const FrameOptions& frame, Image& image, FrameStats* stats = nullptr,
+              WorkCounter* progress = nullptr);
   const SetupStats& setupStats() const { return setupStats_; }
   // The parts of RenderSetup::share (null without one).
   const BlockPartition* partition() const;

@@ -64,17 +64,17 @@ FrameOptions FrameRenderer::frameAt(int f) const {
   return fr;
 }
 
-void FrameRenderer::render(int f, Image& image, FrameReport* report) {
+void FrameRenderer::render(int f, Image& image, FrameReport* report, WorkCounter* progress) {
   const int n = options_.supersample;
   const FrameOptions fr = frameAt(f);
   try {
     if (tm_) {
       TmFrameStats st;
-      tm_->render(fr, n > 1 ? rendered_ : image, &st);
+      tm_->render(fr, n > 1 ? rendered_ : image, &st, progress);
       if (report) report->addFrame(f, st);
     } else {
       FrameStats st;
-      rc_->render(fr, n > 1 ? rendered_ : image, &st);
+      rc_->render(fr, n > 1 ? rendered_ : image, &st, progress);
       if (report) report->addFrame(f, st);
     }
   } catch (const Error&) {

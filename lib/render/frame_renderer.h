@@ -36,9 +36,10 @@ class FrameRenderer {
   ~FrameRenderer();
 
   // Frame f of options.frames at the output size into `image`; its statistics go to
-  // `report` when given. Throws FormatError when the file turned out cut short or
-  // damaged while the frame read it (no image is then valid).
-  void render(int f, Image& image, FrameReport* report = nullptr);
+  // `report` when given, and its progress to `progress` (the renderers' render()).
+  // Throws FormatError when the file turned out cut short or damaged while the frame
+  // read it (no image is then valid).
+  void render(int f, Image& image, FrameReport* report = nullptr, WorkCounter* progress = nullptr);
 
   // Frame f's view as the renderer draws it: the supersampled camera, the azimuth
   // turned by orbitDeg * f / frames.

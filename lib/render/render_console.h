@@ -8,9 +8,11 @@
 #include <functional>
 #include <string>
 
+#include "lib/util/work_counter.h"
+
 namespace octvol {
 
-// A progress display (a terminal's bar, say); both calls do nothing by default.
+// A progress display (a terminal's bar, say); the calls do nothing by default.
 class RenderProgress {
  public:
   virtual ~RenderProgress() = default;
@@ -20,6 +22,15 @@ class RenderProgress {
   // A line is about to be printed: a display on the same terminal steps aside until
   // the next framesDone().
   virtual void stepAside() {}
+  // Frame `frame` (0-based) of `total` is about to render; frameWork has been reset
+  // (nothing of nothing done). Frames are written after they render, so this runs
+  // ahead of framesDone().
+  virtual void frameStarted(int /*frame*/, int /*total*/) {}
+
+  // Where the frame being rendered counts its work (the raycaster's tiles, the
+  // texture mapper's blocks) while it renders: a display polls it from a thread of
+  // its own (lib/util/work_counter.h). The run's reference frames are not counted.
+  WorkCounter frameWork;
 };
 
 struct RenderConsole {

@@ -223,7 +223,12 @@ void renderFrames(const RenderOptions& o, const RenderConsole& console) {
   auto firstHandedOver = framesStart;
   for (int f = 0; f < o.frames; ++f) {
     const FrameOptions fr = renderer.frameAt(f);
-    renderer.render(f, img, &report);
+    WorkCounter* work = console.progress ? &console.progress->frameWork : nullptr;
+    if (work) {
+      work->start(0);
+      console.progress->frameStarted(f, o.frames);
+    }
+    renderer.render(f, img, &report, work);
     if (reference) {
       // The truth marches every ray to its end, as texture mapping does, and for
       // texture mapping (which shades by the formula in its shader) shades exactly.

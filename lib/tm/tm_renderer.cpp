@@ -219,8 +219,10 @@ Image TmRenderer::render(const FrameOptions& frame, TmFrameStats* stats) {
   return image;
 }
 
-void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* stats) {
+void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* stats,
+                        WorkCounter* progress) {
   Impl& m = *impl_;
+  if (progress) progress->start(0);  // until the blocks are known
   const auto start = Clock::now();
   TmFrameStats local;
   TmFrameStats& st = stats ? *stats : local;
@@ -341,6 +343,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     if (m.colourGeneration[job.block] != m.generation ||
         (frame.shading && m.gradient[job.block].empty()))
       stale.push_back(job.block);
+  if (progress) progress->start(stale.size() + m.jobs.size());
   t = Clock::now();
   cache.prefetch(m.scene->bricksOf(stale));
   st.prefetchSeconds = since(t);
@@ -349,6 +352,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     const uint32_t b = stale[n];
     if (m.colourGeneration[b] != m.generation) m.classify(b);
     if (frame.shading && m.gradient[b].empty()) m.makeGradient(b);
+    if (progress) progress->add();
   });
   st.blocksClassified = stale.size();
   st.classifySeconds = since(t);
@@ -382,6 +386,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     src.gradient = frame.shading ? m.gradient[job.block].data() : nullptr;
     src.generation = m.generation;
     m.gl->drawBlock(job.block, src, job.box.lo, job.box.hi, job.firstIndex, job.indexCount);
+    if (progress) progress->add();
   }
   m.gl->finish();
   const GlCounters& c = m.gl->counters();

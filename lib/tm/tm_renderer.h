@@ -37,6 +37,7 @@
 #include "lib/shade/gradient.h"
 #include "lib/shade/transfer_function.h"
 #include "lib/tm/texture_format.h"
+#include "lib/util/work_counter.h"
 
 namespace octvol {
 
@@ -90,8 +91,12 @@ class TmRenderer {
   // UsageError for bad settings and std::runtime_error when OSMesa fails.
   TmRenderer(const format::OctvFile& file, TmSetup setup);
   ~TmRenderer();
-  // Throws UsageError for options TM does not do (MIP).
-  void render(const FrameOptions& frame, Image& image, TmFrameStats* stats = nullptr);
+  // Throws UsageError for options TM does not do (MIP). With `progress`, the frame
+  // counts its blocks there: each block classified (when its texture is made) and
+  // each drawn, the total set once the frame knows them; the image is the same
+  // with or without.
+  void render(const FrameOptions& frame, Image& image, TmFrameStats* stats = nullptr,
+              WorkCounter* progress = nullptr);
   Image render(const FrameOptions& frame, TmFrameStats* stats = nullptr);
   // Extraction counts what frames have needed so far.
   const SetupStats& setupStats() const { return setupStats_; }

@@ -521,5 +521,38 @@ TEST(RendererRealVolume, BrainsmallPathsAgree) {
   }
 }
 
+// Counting a frame's tiles for a progress display changes no pixel, on every path,
+// with sparse rays and their refinement pass, and for MIP; the count reaches its
+// total, which covers every pass.
+TEST_F(RendererTest, CountingProgressChangesNothingAndReachesTheTotal) {
+  build({45, 38, 52}, 3);
+  const auto variants = std::vector<std::function<void(FrameOptions&)>>{
+      [](FrameOptions&) {},
+      [](FrameOptions& f) { f.rays.spacing = 3; },  // sparse rays, then pixels cast again
+      [](FrameOptions& f) { f.mip = true; },
+  };
+  for (RcMethod m : {RcMethod::kTemplate, RcMethod::kBrute, RcMethod::kReference}) {
+    Renderer r(*file_, setup(m));
+    for (size_t v = 0; v < variants.size(); ++v) {
+      SCOPED_TRACE(std::string(rcMethodName(m)) + " variant " + std::to_string(v));
+      FrameOptions f;
+      f.camera.width = 100;  // tiles of 32: 4 x 3, the last row and column partial
+      f.camera.height = 70;
+      f.camera.azimuthDeg = 40;
+      variants[v](f);
+      Image counted, plain;
+      WorkCounter work;
+      work.start(999);  // an earlier frame's count: the frame starts its own
+      r.render(f, counted, nullptr, &work);
+      r.render(f, plain);
+      EXPECT_TRUE(identical(counted, plain));
+      const uint64_t tiles = 12 + (v == 1 ? 2 : 0);  // 100x70 at spacing 3: 35x25 rays
+      EXPECT_EQ(work.total(), tiles);
+      EXPECT_EQ(work.done(), work.total());
+      EXPECT_EQ(work.fraction(), 1.0);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace octvol

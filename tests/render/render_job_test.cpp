@@ -39,9 +39,14 @@ namespace fs = std::filesystem;
 // aside for a line.
 struct ProgressLog : RenderProgress {
   std::vector<std::pair<int, int>> done;
+  std::vector<int> started;
   int stepAsides = 0;
   void framesDone(int d, int total) override { done.emplace_back(d, total); }
   void stepAside() override { ++stepAsides; }
+  void frameStarted(int frame, int) override {
+    EXPECT_EQ(frameWork.total(), 0u) << "reset before each frame";
+    started.push_back(frame);
+  }
 };
 
 // A display that fails once told `at` frames are written: an error in the frame
@@ -140,6 +145,9 @@ TEST_F(RenderJob, FramesAreTheRenderersDownsampledImagesAndTheReportComesToTheCo
   ASSERT_EQ(notes.size(), 1u);  // --stats names the selection
   EXPECT_NE(notes[0].find("vis"), std::string::npos) << notes[0];
   EXPECT_EQ(progress.done, (std::vector<std::pair<int, int>>{{0, 3}, {1, 3}, {2, 3}, {3, 3}}));
+  EXPECT_EQ(progress.started, (std::vector<int>{0, 1, 2}));
+  EXPECT_GT(progress.frameWork.total(), 0u) << "the last frame's tiles";
+  EXPECT_EQ(progress.frameWork.done(), progress.frameWork.total());
   EXPECT_GE(progress.stepAsides, 5) << "before the note, three frame lines and the setup line";
 
   const nlohmann::json j = nlohmann::json::parse(test::readFile(o.statsJson));

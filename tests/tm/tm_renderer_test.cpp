@@ -303,5 +303,30 @@ TEST_F(TmRendererTest, MipIsRefused) {
   EXPECT_THROW(tm.render(f), UsageError);
 }
 
+// Counting a frame's blocks for a progress display changes no pixel; the count
+// reaches its total: the blocks classified (the first frame's) and the blocks drawn.
+TEST_F(TmRendererTest, CountingProgressChangesNothingAndReachesTheTotal) {
+  build(blobs({40, 40, 40}, 8), {40, 40, 40}, "vis=20:255");
+  TmRenderer counted(*file_, tmSetup("surface")), plain(*file_, tmSetup("surface"));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 64;
+  WorkCounter work;
+  TmFrameStats st;
+  Image a, b;
+  counted.render(f, a, &st, &work);
+  plain.render(f, b);
+  EXPECT_TRUE(identical(a, b));
+  EXPECT_GT(st.blocksDrawn, 0u);
+  EXPECT_EQ(work.total(), st.blocksClassified + st.blocksDrawn);
+  EXPECT_EQ(work.done(), work.total());
+  f.camera.azimuthDeg += 20;  // textures made: only drawing is left to count
+  counted.render(f, a, &st, &work);
+  plain.render(f, b);
+  EXPECT_TRUE(identical(a, b));
+  EXPECT_EQ(st.blocksClassified, 0u);
+  EXPECT_EQ(work.total(), st.blocksDrawn);
+  EXPECT_EQ(work.done(), work.total());
+}
+
 }  // namespace
 }  // namespace octvol

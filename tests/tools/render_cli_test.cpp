@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -758,6 +759,37 @@ TEST_F(OctrenderCli, BackgroundFillsWhatTheVolumeLeavesUncovered) {
   ASSERT_EQ(r.exitCode, 0) << r.out;
   const nlohmann::json j = readJson(tmp_.file("w.json"));
   EXPECT_EQ(j["frames"][0]["compare_max_abs"].get<double>(), 0.0);
+}
+
+// The progress line: nothing when stderr is not a terminal, and on a terminal nothing
+// for a render under a second; a longer one, even of one frame, shows how far its
+// tiles are. `script` gives the run a terminal.
+TEST_F(OctrenderCli, ProgressShowsOnATerminalOnlyForRendersOverASecond) {
+  if (test::run("command -v script").exitCode != 0) GTEST_SKIP() << "no script(1)";
+  // A long frame: a large image, fine steps, one thread, every ray to its end.
+  const std::string slow =
+      " --size 1024x1024 --step 0.05 --preset translucent -j 1 "
+      "--no-early-termination --force";
+  auto onTerminal = [&](const std::string& name, const std::string& args) {
+    return test::run("script -qec " + shq(renderCommand(name, args) + " 2>&1 >/dev/null") +
+                     " /dev/null");
+  };
+  const test::RunResult quick = onTerminal("quick.png", "--size 16x16");
+  ASSERT_EQ(quick.exitCode, 0) << quick.out;
+  EXPECT_EQ(quick.out.find('%'), std::string::npos) << "a bar for a quick render: " << quick.out;
+  const auto start = std::chrono::steady_clock::now();
+  const test::RunResult longer = onTerminal("slow.png", slow);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_EQ(longer.exitCode, 0) << longer.out;
+  if (seconds < 1.6) GTEST_SKIP() << "the render took only " << seconds << " s";
+  EXPECT_NE(longer.out.find("octrender " + at("slow.png") + " ["), std::string::npos) << longer.out;
+  EXPECT_NE(longer.out.find("(rendering)"), std::string::npos) << longer.out;
+  EXPECT_NE(longer.out.find("100%"), std::string::npos) << longer.out;
+  // Not a terminal: the same render prints nothing at all on stderr.
+  const test::RunResult piped = test::run(renderCommand("piped.png", slow) + " 2>&1 >/dev/null");
+  ASSERT_EQ(piped.exitCode, 0) << piped.out;
+  EXPECT_EQ(piped.out, "");
 }
 
 // Table 3's figures: the node table, the float image, and the templates of the last

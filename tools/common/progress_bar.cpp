@@ -35,6 +35,11 @@ void ProgressBar::update(double fraction, std::string note) {
   draw(now);
 }
 
+void ProgressBar::follow(std::function<Status()> poll) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  poll_ = std::move(poll);
+}
+
 void ProgressBar::draw(std::chrono::steady_clock::time_point now) {
   last_ = now;
   const double elapsed = std::chrono::duration<double>(now - start_).count();
@@ -74,8 +79,14 @@ void ProgressBar::tick() {
   while (!stopping_) {
     stop_.wait_for(lock, kRedraw);
     const auto now = std::chrono::steady_clock::now();
-    if (!stopping_ && active_ && !hidden_ && now - start_ >= showAfter_ && now - last_ >= kRedraw)
-      draw(now);
+    if (stopping_ || !active_ || hidden_ || now - start_ < showAfter_ || now - last_ < kRedraw)
+      continue;
+    if (poll_) {
+      Status s = poll_();
+      fraction_ = std::clamp(s.fraction, 0.0, 1.0);
+      note_ = std::move(s.note);
+    }
+    draw(now);
   }
 }
 

@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -24,6 +25,16 @@ class ProgressBar {
   // `fraction` in [0, 1]; `note` is shown after the bar. Redraws at most 10 times a
   // second.
   void update(double fraction, std::string note = {});
+  // What the bar shows, as update() takes it.
+  struct Status {
+    double fraction = 0;
+    std::string note;
+  };
+  // With a showAfter: before each redraw of its own, the ticker asks `poll` what to
+  // show, for work that counts its progress where no update() hears it (the tiles of
+  // a frame, counted by the render threads). `poll` runs on the ticker's thread with
+  // the bar's lock held: it must not call the bar.
+  void follow(std::function<Status()> poll);
   // Erases the bar, so that a line can be printed; the next update draws it again.
   void clear();
   void finish();  // ends the line
@@ -44,7 +55,8 @@ class ProgressBar {
   std::mutex mutex_;
   std::condition_variable stop_;
   bool stopping_ = false;
-  std::thread ticker_;  // with a showAfter only
+  std::function<Status()> poll_;  // follow()
+  std::thread ticker_;            // with a showAfter only
 };
 
 }  // namespace octvol::tools

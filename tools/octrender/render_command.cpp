@@ -1,6 +1,8 @@
 // octrender render: flags to RenderOptions, one call to renderFrames().
 #include "octrender/render_command.h"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 
@@ -12,21 +14,45 @@ namespace octvol::tools {
 
 namespace {
 
-// On a terminal, once a run has taken a second: frames done of N, and while the
-// first frame loads its data, that it does.
+// On a terminal, once a run has taken a second: how far it is, frames and the
+// tiles (or blocks) of the frame rendering, polled ten times a second from the
+// bar's own thread; while the first frame loads its data, that it does.
 class FrameProgressBar final : public RenderProgress {
  public:
   FrameProgressBar(const std::string& output, bool enabled)
-      : bar_("octrender " + output, enabled, std::chrono::seconds(1)) {}
+      : bar_("octrender " + output, enabled, std::chrono::seconds(1)) {
+    bar_.follow([this] { return status(); });
+  }
   void framesDone(int done, int total) override {
-    bar_.update(double(done) / total,
-                done == 0 ? std::string("loading data")
-                          : std::to_string(done) + " of " + std::to_string(total) + " frames");
+    written_ = done;
+    total_ = total;
+    const ProgressBar::Status s = status();
+    bar_.update(s.fraction, s.note);
+  }
+  void frameStarted(int frame, int total) override {
+    total_ = total;
+    frame_ = frame;
+    const ProgressBar::Status s = status();
+    bar_.update(s.fraction, s.note);  // shown again after a line printed before the frame
   }
   void stepAside() override { bar_.clear(); }
 
  private:
-  ProgressBar bar_;
+  // Frames written, or frames rendered and the share of the frame rendering, whichever
+  // is further; short of 1 until the last frame is written.
+  ProgressBar::Status status() const {
+    const int total = std::max(1, total_.load()), written = written_.load(), frame = frame_.load();
+    const std::string of = " of " + std::to_string(total);
+    if (written >= total) return {1.0, std::to_string(total) + of + " frames"};
+    const double work = frame < 0 ? 0.0 : frameWork.fraction();
+    const double fraction = std::min(0.999, std::max(double(written), frame + work) / total);
+    if (frame <= 0 && work == 0) return {fraction, "loading data"};
+    return {fraction,
+            total == 1 ? std::string("rendering") : "frame " + std::to_string(frame + 1) + of};
+  }
+
+  std::atomic<int> total_{1}, written_{0}, frame_{-1};  // frame_: the one rendering
+  ProgressBar bar_;  // last: its thread calls status() until it is destroyed
 };
 
 }  // namespace
