@@ -26,7 +26,8 @@ TransferFunction runTransferFunction(const RenderOptions& o, const format::OctvF
   if (!o.transferFunctionFile.empty())
     return TransferFunction::load(o.transferFunctionFile).overStoredValues(s.slope, s.inter);
   const auto [lo, hi] = presetRange(o, file);
-  return TransferFunction::preset(o.preset, lo, hi).overStoredValues(s.slope, s.inter);
+  const std::string preset = o.preset.empty() ? defaultPreset(o.frame.mip) : o.preset;
+  return TransferFunction::preset(preset, lo, hi).overStoredValues(s.slope, s.inter);
 }
 
 ColorTable labelColours(const RenderOptions& o, const format::OctvFile& file) {

@@ -26,8 +26,9 @@ ValueScaling valueScaling(const format::FileHeader& header);
 // the file's real value range.
 std::pair<double, double> presetRange(const RenderOptions& options, const format::OctvFile& file);
 
-// The run's transfer function over stored values: --tf's file, or the preset over
-// presetRange(), both read in real units and moved onto the stored values. Throws
+// The run's transfer function over stored values: --tf's file, or the preset (or
+// defaultPreset() of the run's mode) over presetRange(), both read in real units and
+// moved onto the stored values. Throws
 // UsageError (a preset over an empty range, an unreadable --tf).
 TransferFunction runTransferFunction(const RenderOptions& options, const format::OctvFile& file);
 

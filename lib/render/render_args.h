@@ -35,6 +35,7 @@ struct RenderArgs {
   bool noShading = false, exactShading = false, mip = false, noEarlyTermination = false,
        stats = false, quiet = false, force = false, indexSpace = false;
   bool compareReference = false;
+  std::string background = "black";  // --background: see parseBackground()
 };
 
 // The typed options of `args`, their combinations checked. Throws UsageError naming

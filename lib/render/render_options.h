@@ -9,6 +9,7 @@
 #include <string>
 #include <string_view>
 
+#include "lib/image/background.h"
 #include "lib/rc/renderer.h"
 #include "lib/render/level_of_detail.h"
 #include "lib/tm/texture_format.h"
@@ -31,9 +32,10 @@ struct RenderOptions {
   RenderMethod method = RenderMethod::kRc;
 
   // What is drawn. The transfer function comes from `transferFunctionFile` when it is
-  // set, else it is `preset` over the file's value range.
+  // set, else it is `preset` over the file's value range; an empty preset is the
+  // mode's default, defaultPreset(frame.mip).
   std::string transferFunctionFile;
-  std::string preset = "surface";
+  std::string preset;
   std::string selection;  // empty: the one covering the transfer function
   // Transfer functions and presets are in the file's real units (real_values.h);
   // presets span the window's centre -+ width / 2 when one is given.
@@ -79,6 +81,21 @@ struct RenderOptions {
   bool force = false;     // replace existing output files (images, --stats-json)
   int threads = 0;        // worker threads; 0: every core
   bool quiet = false;     // print nothing (errors are the caller's)
+
+  // What frames are composited over before they are written (lib/image/background.h;
+  // the Python module's arrays likewise): opaque black by default. Images in memory,
+  // and what --compare-reference compares, stay premultiplied RGBA; --compare
+  // composites both its image and the frame over it.
+  Background background = Background::opaque(0, 0, 0);
 };
+
+// The preset a run draws without --tf or --preset: "surface", or with MIP "mip" (a
+// grey ramp over the value range, black at the minimum to white at the maximum).
+const char* defaultPreset(bool mip);
+
+// --background TEXT: black, white, grey (or gray), transparent, #rrggbb, or r,g,b
+// with each component in 0..1; names and hex digits in either case. Throws
+// UsageError naming --background and the forms it takes.
+Background parseBackground(const std::string& text);
 
 }  // namespace octvol

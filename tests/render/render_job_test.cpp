@@ -21,8 +21,10 @@
 #include "format/error.h"
 #include "format/reader.h"
 #include "lib/build/builder.h"
+#include "lib/image/background.h"
 #include "lib/image/downsample.h"
 #include "lib/image/image.h"
+#include "lib/render/frame_renderer.h"
 #include "lib/render/supersample.h"
 #include "tests/memory_source.h"
 #include "tests/scenes.h"
@@ -37,9 +39,14 @@ namespace fs = std::filesystem;
 // aside for a line.
 struct ProgressLog : RenderProgress {
   std::vector<std::pair<int, int>> done;
+  std::vector<int> started;
   int stepAsides = 0;
   void framesDone(int d, int total) override { done.emplace_back(d, total); }
   void stepAside() override { ++stepAsides; }
+  void frameStarted(int frame, int) override {
+    EXPECT_EQ(frameWork.total(), 0u) << "reset before each frame";
+    started.push_back(frame);
+  }
 };
 
 // A display that fails once told `at` frames are written: an error in the frame
@@ -51,6 +58,16 @@ struct FailingProgress : RenderProgress {
     if (d == failAt) throw std::runtime_error("the display failed");
   }
 };
+
+bool samePoints(const TransferFunction& a, const TransferFunction& b) {
+  if (a.points().size() != b.points().size() || a.interpolation() != b.interpolation())
+    return false;
+  for (size_t i = 0; i < a.points().size(); ++i) {
+    const TfPoint &p = a.points()[i], &q = b.points()[i];
+    if (p.value != q.value || p.r != q.r || p.g != q.g || p.b != q.b || p.a != q.a) return false;
+  }
+  return true;
+}
 
 std::vector<std::string> entries(const fs::path& dir) {
   std::vector<std::string> names;
@@ -117,7 +134,8 @@ TEST_F(RenderJob, FramesAreTheRenderersDownsampledImagesAndTheReportComesToTheCo
     FrameOptions frame = o.frame;
     frame.camera = supersampledCamera(o.frame.camera, 2);
     frame.camera.azimuthDeg = o.frame.camera.azimuthDeg + 30.0 * f;
-    const Image want = downsample(renderer.render(frame), 2);
+    // Written over the default background, opaque black.
+    const Image want = compositedOver(downsample(renderer.render(frame), 2), o.background);
     char name[32];
     std::snprintf(name, sizeof name, "t_%04d.exr", f);
     EXPECT_EQ(readImage(out(name)).data(), want.data());
@@ -127,6 +145,9 @@ TEST_F(RenderJob, FramesAreTheRenderersDownsampledImagesAndTheReportComesToTheCo
   ASSERT_EQ(notes.size(), 1u);  // --stats names the selection
   EXPECT_NE(notes[0].find("vis"), std::string::npos) << notes[0];
   EXPECT_EQ(progress.done, (std::vector<std::pair<int, int>>{{0, 3}, {1, 3}, {2, 3}, {3, 3}}));
+  EXPECT_EQ(progress.started, (std::vector<int>{0, 1, 2}));
+  EXPECT_GT(progress.frameWork.total(), 0u) << "the last frame's tiles";
+  EXPECT_EQ(progress.frameWork.done(), progress.frameWork.total());
   EXPECT_GE(progress.stepAsides, 5) << "before the note, three frame lines and the setup line";
 
   const nlohmann::json j = nlohmann::json::parse(test::readFile(o.statsJson));
@@ -253,6 +274,98 @@ TEST_F(RenderJob, AnErrorInTheFrameLoopEndsTheRunOnceTheWriterHasFinished) {
   EXPECT_EQ(entries(dir_.path() / "out"), (std::vector<std::string>{"t_0000.png", "t_0001.png"}));
   for (const char* name : {"t_0000.png", "t_0001.png"})
     EXPECT_EQ(readImage(out(name)).width(), 24u) << name;
+}
+
+// The frames' files are composited over --background (in every format, alpha 1),
+// or with a transparent one hold the renderer's premultiplied image; --compare
+// composites its image over the same background, so a file written by the same run
+// compares identical whatever the background.
+TEST_F(RenderJob, FilesAreWrittenOverTheBackgroundAndCompareAsWritten) {
+  RenderOptions o;
+  o.file = dir_.file("v.octv");
+  o.frame.camera.width = 32;
+  o.frame.camera.height = 28;
+  auto file = format::OctvFile::open(o.file);
+  FrameRenderer renderer(o, *file, renderSetup(o, *file));
+  Image rendered;
+  renderer.render(0, rendered);
+  size_t uncovered = 0;
+  for (size_t i = 3; i < rendered.data().size(); i += 4) uncovered += rendered.data()[i] == 0;
+  ASSERT_GT(uncovered, 0u) << "the test needs pixels the volume does not cover";
+  for (const char* background : {"black", "white", "0.2,0.4,0.6", "transparent"}) {
+    SCOPED_TRACE(background);
+    o.background = parseBackground(background);
+    o.output = out(std::string(background) + ".exr");
+    o.compare.clear();
+    renderFrames(o);
+    const Image written = readImage(o.output);
+    EXPECT_EQ(written.data(), compositedOver(rendered, o.background).data());
+    for (size_t i = 3; i < written.data().size(); i += 4)
+      ASSERT_EQ(written.data()[i], o.background.transparent ? rendered.data()[i] : 1.0f);
+    // The same frame against its own file, and against the transparent one.
+    o.compare = o.output;
+    o.output = out(std::string(background) + "-again.exr");
+    o.statsJson = out(std::string(background) + ".json");
+    renderFrames(o);
+    const nlohmann::json j = nlohmann::json::parse(test::readFile(o.statsJson));
+    EXPECT_EQ(j["frames"][0]["compare_rmse"].get<double>(), 0.0);
+    o.statsJson.clear();
+  }
+}
+
+// Without --tf or --preset, MIP draws the grey ramp over the file's value range:
+// each pixel the grey of the largest value its ray meets (r = g = b, opaque),
+// brighter where that value is larger; compositing still draws "surface".
+TEST_F(RenderJob, MipDefaultsToAGreyRampOverTheValueRange) {
+  // Values rising along x (0 at x = 0 to 230 at x = 46), the same along y and z:
+  // rays along z meet one value each, larger further along x.
+  const glm::u32vec3 dims(47, 12, 10);
+  std::vector<uint8_t> voxels(size_t(dims.x) * dims.y * dims.z);
+  for (size_t i = 0; i < voxels.size(); ++i) voxels[i] = uint8_t(5 * (i % dims.x));
+  test::MemorySource src(voxels, dims, VoxelType::kUInt8);
+  buildOctreeVolume(src, dir_.file("ramp.octv"), BuildOptions{});
+
+  RenderOptions o;
+  o.file = dir_.file("ramp.octv");
+  o.frame.mip = true;
+  o.frame.shading = false;
+  o.frame.camera.width = 64;
+  o.frame.camera.height = 64;
+  o.frame.camera.direction = glm::dvec3(0, 0, 1);
+  o.frame.camera.up = glm::dvec3(0, 1, 0);
+  o.background = Background::none();
+  o.output = out("mip.exr");
+  renderFrames(o);
+  EXPECT_TRUE(samePoints(renderSetup(o, *format::OctvFile::open(o.file)).transferFunction,
+                         TransferFunction::preset("mip", 0, 230)));
+  const Image mip = readImage(o.output);
+  // Along the middle row: covered pixels grey and opaque, their grey monotonic in x
+  // (one way or the other, as the camera's x runs) from near black to near white.
+  const uint32_t y = o.frame.camera.height / 2;
+  std::vector<float> greys;
+  for (uint32_t x = 0; x < mip.width(); ++x) {
+    const float* p = mip.pixel(x, y);
+    if (p[3] == 0) continue;
+    EXPECT_EQ(p[3], 1.0f) << x;
+    EXPECT_EQ(p[0], p[1]) << x;
+    EXPECT_EQ(p[1], p[2]) << x;
+    greys.push_back(p[0]);
+  }
+  ASSERT_GE(greys.size(), 30u);
+  const bool rising = greys.back() > greys.front();
+  for (size_t i = 1; i < greys.size(); ++i)
+    EXPECT_TRUE(rising ? greys[i] >= greys[i - 1] : greys[i] <= greys[i - 1]) << i;
+  EXPECT_LT(std::min(greys.front(), greys.back()), 0.1f);
+  EXPECT_GT(std::max(greys.front(), greys.back()), 0.9f);
+
+  // A preset still wins; without MIP the default is surface's beige.
+  o.preset = "surface";
+  EXPECT_TRUE(samePoints(renderSetup(o, *format::OctvFile::open(o.file)).transferFunction,
+                         TransferFunction::preset("surface", 0, 230)));
+  o.preset.clear();
+  o.frame.mip = false;
+  EXPECT_TRUE(samePoints(renderSetup(o, *format::OctvFile::open(o.file)).transferFunction,
+                         TransferFunction::preset("surface", 0, 230)));
 }
 
 }  // namespace
