@@ -15,14 +15,6 @@ namespace octvol {
 
 namespace {
 constexpr int kMaxHalfSamples = 1 << 22;  // 8 Mi samples along one ray
-// Samples lie a third of a step (of a voxel, for steps longer than one) past whole
-// steps from the view plane through the volume's centre. On an axis-aligned view
-// with a power-of-two step, whole steps from the centre land exactly on the volume's
-// faces (for even sides, or odd, depending on the phase), and a face's sample is in
-// the half-open volume at its low face and out at its high one: the image would then
-// change when the data is stored flipped. A third is no dyadic fraction, so no such
-// view puts a sample on a face (faces lie at half voxels from the centre).
-constexpr double kDepthPhase = 1.0 / 3.0;
 // Grid vectors and positions are floats: a pixel or step beyond these (in voxels)
 // would underflow or overflow them, and every ray would be NaN (a blank image).
 constexpr double kMinPixelVoxels = 1e-30, kMaxStepVoxels = 1e30, kMaxPanVoxels = 1e30;
@@ -183,7 +175,17 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims,
   ViewGrid g;
   g.width = cam.width;
   g.height = cam.height;
-  const double phase = kDepthPhase * std::min(stepWorld, minSpacing);
+  // CameraSpec::depthPhase: by default samples lie a third of a step (of a voxel, for
+  // steps longer than one) past whole steps from the view plane through the volume's
+  // centre. On an axis-aligned view with a power-of-two step, whole steps from the
+  // centre land exactly on the volume's faces (for even sides, or odd, depending on
+  // the phase), and a face's sample is in the half-open volume at its low face and out
+  // at its high one: the image would then change when the data is stored flipped. A
+  // third is no dyadic fraction, so no such view puts a sample on a face (faces lie at
+  // half voxels from the centre).
+  if (!(cam.depthPhase >= 0 && cam.depthPhase < 1))
+    throw UsageError("the depth phase must lie in [0, 1) steps");
+  const double phase = cam.depthPhase * std::min(stepWorld, minSpacing);
   const glm::dvec3 baseD = toVolume(centre + x0 * r2 + y0 * u2 + phase * forward);
   const glm::dvec3 exD = toVolume(pixel * r2), eyD = toVolume(-pixel * u2);
   const glm::dvec3 ezD = toVolume(stepWorld * forward);

@@ -34,6 +34,11 @@ struct CameraSpec {
   glm::dvec2 pan{0.0, 0.0};  // in pixels, x right, y up
   uint32_t width = 512, height = 512;
   double step = 1.0;  // sample spacing along rays, in units of the smallest voxel spacing
+  // Where samples lie in depth: this fraction of a step (of a voxel, for steps longer
+  // than one) past whole steps from the view plane through the volume centre. The
+  // default keeps axis-aligned views off the voxel faces (see camera.cpp); 0 puts
+  // samples on that plane, for tests that need exact alignments. In [0, 1).
+  double depthPhase = 1.0 / 3.0;
 };
 
 struct ViewGrid {

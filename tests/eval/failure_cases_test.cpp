@@ -587,6 +587,9 @@ TEST_F(FailureCases, SubtemplateSwitchPoints) {
       view({1, 1, 0}, kExactImage),
       view({-1, 0, 1}, kExactImage, 2),
   };
+  // Samples on the view plane through the centre (not a third of a step past it), so
+  // that these views put block bottoms exactly on the switch points.
+  for (CameraSpec& c : views) c.depthPhase = 0;
   const auto blocks = blocksFor(standardPlan().tmTf);
   int atSwitch = 0, nearSwitch = 0, compared = 0;
   std::vector<std::string> polygonFailures;

@@ -116,8 +116,10 @@ void expectAtPixel(const Case& c, const ViewGrid& g, const glm::dvec3& p, const 
 }
 
 // Where the volume centre lies in steps from k = 0: a third of a step (of a voxel,
-// for longer steps) before it (see camera.cpp's kDepthPhase).
-double centreDepth(const Case& c) { return -std::min(1.0, 1.0 / c.camera.step) / 3.0; }
+// for longer steps) before it (CameraSpec::depthPhase).
+double centreDepth(const Case& c) {
+  return -c.camera.depthPhase * std::min(1.0, 1.0 / c.camera.step);
+}
 
 // Within `tol`, scaled by the larger magnitude when above 1.
 void expectNear(const glm::dvec3& a, const glm::dvec3& b, double tol, const std::string& what) {
