@@ -1,7 +1,8 @@
-// Files written by format 1.0 and 1.1 stay readable, as one level each: the golden files in
-// tests/golden/ were made once (tests/golden/README.md) and are never regenerated. Every header
-// field, every voxel (against the formula the file was made from), the octree's min/max, the brick
-// flags and the selection tables as recorded when the files were made.
+// Files written by format 1.0, 1.1 and 1.3 stay readable: the golden files in tests/golden/ were
+// made once (tests/golden/README.md) and are never regenerated. Every header field, every voxel
+// (against the formula the file was made from), the octree's min/max, the brick flags and the
+// selection tables as recorded when the files were made. 1.0 and 1.1 files are one level each;
+// the 1.3 file has a coarser level and the world extension.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -234,10 +235,14 @@ void expectCommonHeader(const OctvFile& f, const std::string& path, uint16_t min
   EXPECT_EQ(std::memcmp(h.magic, "OCTVOL\r\n", 8), 0);
   EXPECT_EQ(h.major, 1);
   EXPECT_EQ(h.minor, minor);
-  EXPECT_EQ(h.headerBytes, 304u);
+  // The header and the extensions of each version: 1.2's levels, 1.3's world.
+  const uint32_t headerBytes = minor >= format::kMinorWorld    ? 456u
+                               : minor >= format::kMinorLevels ? 344u
+                                                               : 304u;
+  EXPECT_EQ(h.headerBytes, headerBytes);
   EXPECT_EQ(h.fileBytes, std::filesystem::file_size(path));
-  // Before 1.2 a file is its one level.
-  EXPECT_EQ(f.levelCount(), 1);
+  // Before 1.2 a file is its one level; the 1.3 file has one coarser level (--levels auto).
+  EXPECT_EQ(f.levelCount(), minor >= format::kMinorLevels ? 2 : 1);
   EXPECT_EQ(&f.levelOf(0), &f);
   EXPECT_EQ(f.levelZeroDims(), f.dims());
   EXPECT_EQ(h.brickLog2, 3);
@@ -258,7 +263,8 @@ void expectCommonHeader(const OctvFile& f, const std::string& path, uint16_t min
 
 // ---- The files ----
 
-// v1_0_uint8.octv and v1_1_uint8.octv hold the same volume, made with the same flags.
+// v1_0_uint8.octv, v1_1_uint8.octv and v1_3_uint8.octv hold the same volume, made with the same
+// flags: level 0 is the same in each.
 void expectUint8GoldenFile(const std::string& path, uint16_t minor) {
   ASSERT_TRUE(std::filesystem::exists(path)) << path;
   auto f = OctvFile::open(path);
@@ -330,13 +336,36 @@ TEST(GoldenFile, Uint8Version1_1ReadsAsWritten) {
   expectUint8GoldenFile(goldenPath("v1_1_uint8.octv"), format::kMinorTableChecksums);
 }
 
+// Level 0 as in 1.0 and 1.1; level 1 (7 x 6 x 5, the mean of each 2x2x2) and the
+// default world (diag(spacing), not oriented) as recorded when the file was made.
+TEST(GoldenFile, Uint8Version1_3ReadsAsWritten) {
+  const std::string path = goldenPath("v1_3_uint8.octv");
+  expectUint8GoldenFile(path, format::kMinorWorld);
+  auto f = OctvFile::open(path);
+  EXPECT_EQ(f->reduction(1), format::Reduction::kMean);
+  const OctvFile& l1 = f->levelOf(1);
+  EXPECT_EQ(l1.dims(), glm::u32vec3(7, 6, 5));
+  EXPECT_EQ(l1.levelZeroDims(), kUint8Dims);
+  EXPECT_EQ(l1.nodes().size(), 17u);
+  ASSERT_EQ(l1.selections().size(), 3u);
+  const uint64_t blocks[] = {1, 6, 1};
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(l1.selections()[i].blockCount, blocks[i]) << i;
+  const format::World w = f->world();
+  EXPECT_FALSE(w.oriented);
+  EXPECT_EQ(w.unit, format::SpaceUnit::kUnknown);
+  EXPECT_EQ(w.affine[0][0], 0.5);
+  EXPECT_EQ(w.affine[1][1], 0.75);
+  EXPECT_EQ(w.affine[2][2], 2.0);
+  EXPECT_EQ(w.affine[3], glm::dvec4(0, 0, 0, 1));
+}
+
 // The one reading change of 1.1: a flipped byte inside a table is refused at open in
 // a 1.1 file, while a 1.0 file (no table checksums) still opens as it always did.
 TEST(GoldenFile, TableChecksumsAreVerifiedFromVersion1_1Only) {
   const char* dir = std::getenv("TMPDIR");
   const std::string copy = std::string(dir ? dir : "/tmp") + "/octvol-golden-flip-" +
                            std::to_string(::getpid()) + ".octv";
-  for (const char* name : {"v1_0_uint8.octv", "v1_1_uint8.octv"}) {
+  for (const char* name : {"v1_0_uint8.octv", "v1_1_uint8.octv", "v1_3_uint8.octv"}) {
     SCOPED_TRACE(name);
     std::ifstream in(goldenPath(name), std::ios::binary);
     std::vector<char> bytes{std::istreambuf_iterator<char>(in), {}};
