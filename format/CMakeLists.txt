@@ -8,6 +8,7 @@ add_library(octvol_format STATIC
   reader.cpp
   run_files.cpp
   spool.cpp
+  value_histogram.cpp
   version.cpp
   voxel_type.cpp
   writer.cpp

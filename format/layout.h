@@ -198,6 +198,35 @@ static_assert(sizeof(WorldExtension) == 112 && alignof(WorldExtension) == 8);
 inline constexpr uint32_t kWorldExtensionOffset = 344;
 inline constexpr int kMaxLevels = 32;  // level 0 and at most 31 coarser ones
 
+// ---- Format 1.4: what the values are, and how they are spread ------------------
+
+// What a voxel value means. Every level of the pyramid is of level 0's kind.
+enum class ContentKind : uint8_t {
+  kIntensity = 0,  // a measurement (CT, MRI, microscopy): values compare and average
+  kLabels = 1,     // a label map: each value names a segment, 0 the unlabelled voxels
+};
+
+// Bytes [456, 536) of the user block from format 1.4 on (FileHeader::headerBytes = 536):
+// the content kind and where level 0's value histogram lies (format/value_histogram.h
+// states its rule). Readers of 1.0 .. 1.3 ignore it.
+struct ValueExtension {
+  uint8_t content;             // 456: ContentKind
+  uint8_t counted;             // 457: 1 when the histogram and the counts below were made;
+                               //      0 when not (every field below is then zero)
+  uint8_t pad[2];              // 458: zero
+  int32_t log2BinWidth;        // 460: bins are 2^log2BinWidth wide (>= 0 for integer types)
+  int64_t firstBin;            // 464: bin 0 holds the values v with floor(v / width) = firstBin
+  TableRef histogram;          // 472: /histogram: u64 voxel counts of bins 0, 1, ... (record 8)
+  uint64_t histogramChecksum;  // 496: XXH3-64 of the histogram table's bytes
+  uint64_t nanVoxels;          // 504: float32 voxels that are NaN,
+  uint64_t posInfVoxels;       // 512: +Inf
+  uint64_t negInfVoxels;       // 520: and -Inf (the three sum to FileHeader::nanVoxels)
+  uint64_t checksum;           // 528: XXH3-64 of bytes [456, 528)
+};
+static_assert(sizeof(ValueExtension) == 80 && alignof(ValueExtension) == 8);
+static_assert(offsetof(ValueExtension, firstBin) == 8 && offsetof(ValueExtension, checksum) == 72);
+inline constexpr uint32_t kValueExtensionOffset = 456;
+
 inline constexpr size_t voxelBytes(VoxelType t) {
   switch (t) {
     case VoxelType::kUInt8:

@@ -99,6 +99,7 @@ void OctvFile::validate() {
 
   validateTables("");
   validateWorld();
+  validateValues();
   validateLevels();
   // Checking read every table once; the pages go back to the page cache (a large
   // volume's node table is hundreds of MiB) and come back where they are used.
@@ -176,6 +177,54 @@ void OctvFile::validateWorld() {
   world_ = World{a, w.oriented == 1, SpaceUnit(w.spaceUnit)};
 }
 
+// Format 1.4's value extension: a known kind (labels only of integers) and, when it
+// was counted, a histogram that lies in the file, matches its checksum, and accounts
+// for every voxel of level 0 (format::histogramProblem()).
+void OctvFile::validateValues() {
+  const FileHeader& h = header_;
+  if (h.minor < kMinorValues) return;
+  const std::string& p = path();
+  if (h.headerBytes < kValueExtensionOffset + sizeof(ValueExtension))
+    throw FormatError(p + ": header size " + std::to_string(h.headerBytes) +
+                      " is too small for format 1." + std::to_string(h.minor) +
+                      ", the file is damaged");
+  ValueExtension v;
+  std::memcpy(&v, map_->data() + kValueExtensionOffset, sizeof(v));
+  if (checksum64(&v, offsetof(ValueExtension, checksum)) != v.checksum)
+    throw FormatError(p +
+                      ": value extension (bytes 456..535) checksum mismatch, the file is damaged");
+  if (v.content > uint8_t(ContentKind::kLabels) || v.counted > 1)
+    throw FormatError(p +
+                      ": value extension holds an unknown content kind or flag, the file is "
+                      "damaged");
+  content_ = ContentKind(v.content);
+  if (labels() && voxelType() == VoxelType::kFloat32)
+    throw FormatError(p + " says it is a label map of float32 voxels (labels are integers)" +
+                      ", the file is damaged");
+  if (!v.counted) return;
+  const auto counts = table<uint64_t>(v.histogram, "/histogram");
+  if (checksum64(map_->data() + v.histogram.offset, v.histogram.bytes) != v.histogramChecksum)
+    throw FormatError(p +
+                      ": table /histogram: checksum mismatch, the file is damaged (rebuild it "
+                      "with octbuild)");
+  const Histogram hist{v.log2BinWidth, v.firstBin, counts,      voxelType() != VoxelType::kFloat32,
+                       h.valueMin,     h.valueMax, v.nanVoxels, v.posInfVoxels,
+                       v.negInfVoxels};
+  uint64_t voxels = 0;
+  if (__builtin_mul_overflow(uint64_t(h.dims[0]) * h.dims[1], uint64_t(h.dims[2]), &voxels))
+    throw FormatError(p + ": /histogram: a volume of more than 2^64 voxels cannot be counted, " +
+                      "the file is damaged");
+  const std::string problem = histogramProblem(hist, voxels, h.nanVoxels);
+  if (!problem.empty()) throw FormatError(p + ": /histogram: " + problem + "; the file is damaged");
+  histogram_ = hist;
+  histogramTable_ = v.histogram;
+}
+
+std::optional<double> OctvFile::valuePercentile(double fraction) const {
+  if (!histogram_) return std::nullopt;
+  return histogram_->percentile(fraction);
+}
+
 World OctvFile::world() const {
   if (level_ == 0) return world_;
   // world_ is level 0's in every level (copied from the parent).
@@ -233,7 +282,9 @@ OctvFile::OctvFile(const OctvFile& parent, const LevelRecord& r, const glm::u32v
       header_(parent.header_),
       level_(r.level),
       levelZeroDims_(parent.dims()),
-      world_(parent.world_) {
+      world_(parent.world_),
+      content_(parent.content_),
+      histogram_(parent.histogram_) {
   const std::string where = path() + ": level " + std::to_string(r.level);
   FileHeader& h = header_;
   for (int a = 0; a < 3; ++a) {
@@ -274,6 +325,7 @@ void OctvFile::releaseTables() const {
   const FileHeader& h = header_;
   for (const TableRef* ref : {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance})
     map_->release(ref->offset, ref->bytes);
+  if (level_ == 0) map_->release(histogramTable_.offset, histogramTable_.bytes);
   for (const auto& level : levels_) level->releaseTables();
 }
 

@@ -2,7 +2,8 @@
 //
 // open() checks the directory (magic, version, checksum, size, that every table
 // lies inside the file and is aligned), from format 1.1 on each table's checksum, and
-// that the nodes form one breadth-first tree; the tables are then used in place.
+// that the nodes form one breadth-first tree, and from 1.2 .. 1.4 the extensions (levels,
+// world, values); the tables are then used in place.
 // blocks() checks a selection's blocks when asked for them, and a brick is checked
 // and decompressed only when readBrick() asks for it. No HDF5 call is made. The OctvFile owns the
 // mapping; every span and pointer it returns stays valid as long as the OctvFile lives, even if the
@@ -12,6 +13,7 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -19,6 +21,7 @@
 
 #include "format/layout.h"
 #include "format/mapped_file.h"
+#include "format/value_histogram.h"
 
 namespace octvol::format {
 
@@ -69,6 +72,20 @@ class OctvFile {
   // This level's index-to-world map: level 0's, composed with where this level's voxel
   // centres lie in level 0 (2^k v + (2^k - 1) / 2 per axis).
   World world() const;
+  // What the voxels are (format 1.4; earlier files: intensities). Every level is of
+  // level 0's kind.
+  ContentKind content() const { return content_; }
+  bool labels() const { return content_ == ContentKind::kLabels; }
+  // Level 0's value histogram (format 1.4): its counts are a view into the mapping.
+  // Every level returns level 0's (levels are views of one volume). nullopt for files
+  // before 1.4 and for files written without one.
+  const std::optional<Histogram>& histogram() const { return histogram_; }
+  // The value below which `fraction` (0..1) of level 0's voxels that are neither NaN
+  // nor Inf lie, read from the histogram (Histogram::percentile: interpolated within
+  // a bin, so within one bin width of the exact value, and exact for an integer volume
+  // whose values span at most 2048 integers). nullopt when the file has no histogram
+  // or every voxel is NaN.
+  std::optional<double> valuePercentile(double fraction) const;
   // nullptr when no selection has that name.
   const SelectionRecord* findSelection(std::string_view name) const;
 
@@ -99,6 +116,7 @@ class OctvFile {
   void validate();
   void validateLevels();
   void validateWorld();
+  void validateValues();
   void validateTables(const char* prefix);
   void validateNodes() const;
   template <class T>
@@ -116,6 +134,9 @@ class OctvFile {
   std::span<const BlockRecord> blocks_;
   std::string_view provenance_;
   World world_;  // level 0's
+  ContentKind content_ = ContentKind::kIntensity;
+  std::optional<Histogram> histogram_;  // level 0's
+  TableRef histogramTable_{};
 };
 
 // Voxels inside the volume for brick `brick` (the rest of the brick is padding).

@@ -13,7 +13,7 @@ inline constexpr char kMagic[8] = {'O', 'C', 'T', 'V', 'O', 'L', '\r', '\n'};
 // A reader refuses a major version it does not know; minor versions only add
 // fields that an older reader may ignore.
 inline constexpr uint16_t kMajorVersion = 1;
-inline constexpr uint16_t kMinorVersion = 3;
+inline constexpr uint16_t kMinorVersion = 4;
 
 // Changes that alter reading, named so that readers test features, not numbers.
 // 1.0: first release (user-block directory, node/brick/selection tables).
@@ -24,6 +24,9 @@ inline constexpr uint16_t kMinorTableChecksums = 1;
 inline constexpr uint16_t kMinorLevels = 2;
 // 1.3: WorldExtension (bytes 344..455): the index-to-world affine and the space unit.
 inline constexpr uint16_t kMinorWorld = 3;
+// 1.4: ValueExtension (bytes 456..535): what the voxels are (intensities or labels) and
+// the /histogram table of level 0's values.
+inline constexpr uint16_t kMinorValues = 4;
 
 }  // namespace octvol::format
 

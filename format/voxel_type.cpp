@@ -21,6 +21,10 @@ const char* voxelTypeName(VoxelType t) {
   return "unknown";
 }
 
+const char* contentKindName(ContentKind k) {
+  return k == ContentKind::kLabels ? "labels" : "intensity";
+}
+
 std::optional<VoxelType> parseVoxelType(std::string_view name) {
   if (name == "uint8" || name == "u8") return VoxelType::kUInt8;
   if (name == "uint16" || name == "u16") return VoxelType::kUInt16;

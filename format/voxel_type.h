@@ -1,4 +1,4 @@
-// Names of the voxel types, for flags, messages and `info`.
+// Names of the voxel types and content kinds, for flags, messages and `info`.
 #pragma once
 
 #include <cstdint>
@@ -10,6 +10,8 @@
 namespace octvol::format {
 
 const char* voxelTypeName(VoxelType t);
+// "intensity" or "labels".
+const char* contentKindName(ContentKind k);
 // Accepts uint8, uint16, int16, float32 (and u8, u16, i16, f32); nullopt otherwise.
 std::optional<VoxelType> parseVoxelType(std::string_view name);
 // A stored voxelType byte that is one of ours.

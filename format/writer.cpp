@@ -149,6 +149,32 @@ WorldExtension worldExtension(const VolumeLayout& l) {
   return w;
 }
 
+// The value extension's fields other than the table's place and checksum; throws
+// FormatError when the histogram is not that of the tables' values (an internal
+// error: the builder counts what it summarises).
+ValueExtension valueExtension(const VolumeLayout& l, const Tables& t) {
+  ValueExtension v{};
+  v.content = uint8_t(l.content);
+  if (!t.histogram) return v;
+  const ValueHistogram& vh = *t.histogram;
+  const auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+  std::string problem;
+  if (vh.integral != (l.type != VoxelType::kFloat32) || !same(vh.valueMin, t.valueMin) ||
+      !same(vh.valueMax, t.valueMax))
+    problem = "it is not of the volume's voxel type and value range";
+  else
+    problem = histogramProblem(vh.view(), uint64_t(l.dims.x) * l.dims.y * l.dims.z, t.nanVoxels);
+  if (!problem.empty())
+    throw FormatError("internal: the value histogram given to the writer is wrong: " + problem);
+  v.counted = 1;
+  v.log2BinWidth = vh.log2Width;
+  v.firstBin = vh.firstBin;
+  v.nanVoxels = vh.nanVoxels;
+  v.posInfVoxels = vh.posInfVoxels;
+  v.negInfVoxels = vh.negInfVoxels;
+  return v;
+}
+
 void writeStringAttr(hid_t obj, const char* name, const std::string& value) {
   auto type = h5::ownType(H5Tcopy(H5T_C_S1), "H5Tcopy");
   H5Tset_size(type, value.empty() ? 1 : value.size());
@@ -163,9 +189,10 @@ void writeStringAttr(hid_t obj, const char* name, const std::string& value) {
 // Reads back a few bytes at the recorded offsets: a stored brick must start with
 // the zstd frame magic and every table must end inside the file. Guards against an
 // HDF5 release that counts addresses differently from the one this was built on.
-void verifyLayout(const std::string& path, const FileHeader& h,
+void verifyLayout(const std::string& path, const FileHeader& h, const ValueExtension& values,
                   const std::vector<BrickRef>& bricks) {
-  for (const TableRef* t : {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance})
+  for (const TableRef* t :
+       {&h.nodes, &h.bricks, &h.selections, &h.blocks, &h.provenance, &values.histogram})
     if (t->count && (t->offset < kUserBlockSize || t->offset + t->bytes > h.fileBytes))
       throw FormatError("internal: a table of " + path + " lies outside the file");
   int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
@@ -506,6 +533,8 @@ Writer::Writer(const std::string& path, const std::vector<VolumeLayout>& levels,
   OCTVOL_CHECK(!levels.empty() && levels.size() <= size_t(kMaxLevels));
   h5::quietErrors();
   worldExtension(levels.at(0));  // an affine that cannot be stored fails before any work
+  if (levels[0].content == ContentKind::kLabels && levels[0].type == VoxelType::kFloat32)
+    throw FormatError("a label map needs an integer voxel type, not float32");
   if (octvol_register_zstd_filter() != 0)
     throw FormatError("cannot register the zstd HDF5 filter: " + h5::errorStack());
   Impl& m = *impl_;
@@ -581,8 +610,9 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   std::memcpy(h.magic, kMagic, sizeof(kMagic));
   h.major = kMajorVersion;
   h.minor = kMinorVersion;
-  h.headerBytes = kWorldExtensionOffset + sizeof(WorldExtension);
+  h.headerBytes = kValueExtensionOffset + sizeof(ValueExtension);
   const WorldExtension world = worldExtension(l);
+  ValueExtension values = valueExtension(l, tables);
   h.dims[0] = l.dims.x;
   h.dims[1] = l.dims.y;
   h.dims[2] = l.dims.z;
@@ -655,6 +685,19 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
       ext.levels = m.writeTable(group, "table", levelRecordType(), records.data(), records.size(),
                                 sizeof(LevelRecord));
     }
+    if (tables.histogram) {
+      const ValueHistogram& vh = *tables.histogram;
+      values.histogram = m.writeTable(m.file, "histogram", H5T_STD_U64LE, vh.counts.data(),
+                                      vh.counts.size(), sizeof(uint64_t));
+      // For h5py: bin i covers [first_edge + i * bin_width, first_edge + (i + 1) * bin_width).
+      auto ds =
+          h5::ownDataset(H5Dopen2(m.file, "histogram", H5P_DEFAULT), "cannot open /histogram");
+      const double width = vh.view().binWidth(), edge = vh.view().lowerEdge(0);
+      writeAttr(ds, "first_edge", H5T_IEEE_F64LE, 1, &edge);
+      writeAttr(ds, "bin_width", H5T_IEEE_F64LE, 1, &width);
+      const uint64_t nonFinite[3] = {vh.nanVoxels, vh.posInfVoxels, vh.negInfVoxels};
+      writeAttr(ds, "nan_posinf_neginf_voxels", H5T_STD_U64LE, 3, nonFinite);
+    }
   }
 
   // Attributes for people looking with h5dump; readers use the header instead.
@@ -686,6 +729,7 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
     }
     writeStringAttr(m.file, "space_unit", spaceUnitName(l.spaceUnit));
     writeStringAttr(m.file, "oriented", l.affine ? "yes" : "no");
+    writeStringAttr(m.file, "content", contentKindName(l.content));
     // The provenance as text that h5dump prints as JSON (readers use /provenance).
     // HDF5 1.10 keeps attributes in the object header, which holds 64 KiB: a longer
     // provenance (a huge command line) is in /provenance only.
@@ -746,6 +790,14 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
     throw FormatError("internal: HDF5 stored the level table of " + m.out.tempPath() +
                       " other than it was given");
   ext.checksum = checksum64(&ext, offsetof(HeaderExtension, checksum));
+  if (tables.histogram) {
+    values.histogramChecksum = tableChecksum(m.out.tempPath(), values.histogram);
+    if (values.histogramChecksum !=
+        checksum64(tables.histogram->counts.data(), values.histogram.bytes))
+      throw FormatError("internal: HDF5 stored the histogram of " + m.out.tempPath() +
+                        " other than it was given");
+  }
+  values.checksum = checksum64(&values, offsetof(ValueExtension, checksum));
   h.checksum = checksum64(&h, offsetof(FileHeader, checksum));
 
   int fd = ::open(m.out.tempPath().c_str(), O_WRONLY | O_CLOEXEC);
@@ -753,13 +805,14 @@ void Writer::finish(const std::vector<Tables>& levelTables) {
   bool headerWritten =
       ::pwrite(fd, &h, sizeof(h), 0) == ssize_t(sizeof(h)) &&
       ::pwrite(fd, &ext, sizeof(ext), kHeaderExtensionOffset) == ssize_t(sizeof(ext)) &&
-      ::pwrite(fd, &world, sizeof(world), kWorldExtensionOffset) == ssize_t(sizeof(world));
+      ::pwrite(fd, &world, sizeof(world), kWorldExtensionOffset) == ssize_t(sizeof(world)) &&
+      ::pwrite(fd, &values, sizeof(values), kValueExtensionOffset) == ssize_t(sizeof(values));
   int e = errno;
   ::close(fd);
   if (!headerWritten)
     throw IoError("cannot write the header of " + m.out.tempPath() + ": " + std::strerror(e));
   m.fileBytes = h.fileBytes;
-  for (const WriterLevel& lv : m.levels) verifyLayout(m.out.tempPath(), h, lv.bricks);
+  for (const WriterLevel& lv : m.levels) verifyLayout(m.out.tempPath(), h, values, lv.bricks);
   m.finished = true;
 }
 

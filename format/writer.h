@@ -17,6 +17,7 @@
 
 #include "format/brick_codec.h"
 #include "format/layout.h"
+#include "format/value_histogram.h"
 
 namespace octvol::format {
 
@@ -39,6 +40,9 @@ struct VolumeLayout {
   // The writer refuses (FormatError) one that is not finite and invertible.
   std::optional<glm::dmat4> affine;
   SpaceUnit spaceUnit = SpaceUnit::kUnknown;
+  // What the voxels are (format 1.4), level 0's for every level. A label map needs an
+  // integer voxel type: the writer refuses float32 labels (FormatError).
+  ContentKind content = ContentKind::kIntensity;
 
   glm::u32vec3 brickGrid() const;
   uint64_t brickCount() const;
@@ -70,6 +74,10 @@ struct Tables {
   double valueMax = 0.0;
   uint64_t nanVoxels = 0;
   std::string provenanceJson;  // UTF-8 JSON object: tool, version, revision, command line
+  // Level 0's value histogram (format 1.4; ignored for coarser levels). Unset, the file
+  // says it has none. Set, it must be the histogram of valueMin, valueMax, nanVoxels
+  // and the level's dims (histogramProblem()); the writer refuses another (FormatError).
+  std::optional<ValueHistogram> histogram;
 };
 
 class Writer {

@@ -10,6 +10,7 @@ add_executable(octvol_tests
   format/h5dump_interop_test.cpp
   format/chunk_index_test.cpp
   format/world_test.cpp
+  format/value_test.cpp
   format/golden_test.cpp
   volume/raw_source_test.cpp
   volume/wide_source_test.cpp

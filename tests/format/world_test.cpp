@@ -59,7 +59,7 @@ TEST(World, AnAffineAndUnitRoundTripThroughTheHeader) {
   test::TempDir dir;
   const glm::dmat4 a = obliqueAffine();
   const auto file = format::OctvFile::open(buildWithWorld(dir, a, SpaceUnit::kMillimetre));
-  EXPECT_EQ(file->header().minor, format::kMinorWorld);
+  EXPECT_GE(file->header().minor, format::kMinorWorld);
   const format::World w = file->world();
   EXPECT_TRUE(w.oriented);
   EXPECT_EQ(w.unit, SpaceUnit::kMillimetre);
