@@ -19,6 +19,7 @@ add_library(octvol_lib STATIC
   select/region_selector.cpp
   build/builder.cpp
   build/build_flags.cpp
+  build/histogram_builder.cpp
   build/pyramid.cpp
   build/export.cpp
   build/nifti_writer.cpp

@@ -112,6 +112,7 @@ py::object build(py::handle source, py::handle out, const py::kwargs& kwargs) {
       {"reduce", text(flags.reduce, "reduce")},
       {"background", [&](py::handle v) { flags.background = realArg(v, "background"); }},
       {"nan", text(flags.nan, "nan")},
+      {"labels", [&](py::handle v) { flags.labels = flagArg(v, "labels"); }},
       {"force", [&](py::handle v) { flags.force = flagArg(v, "force"); }},
       {"threads", [&](py::handle v) { threads = intArg(v, "threads"); }},
       {"spacing", [&](py::handle v) { flags.spacing = listText(v, "spacing"); }},
@@ -210,7 +211,9 @@ void addBuild(py::module_& m, py::class_<Volume>& /*volume*/) {
         "uint8, uint16, int16 or float32, or the path of a volume octbuild reads (raw, NIfTI, "
         "HDF5 'file.h5:/dataset', ...). Keywords are octbuild's flags: ranges='[NAME=]LO:HI' "
         "or a list of them (or (lo, hi) pairs, or a dict {name: (lo, hi)}), ratios, brick=32, "
-        "level=3, levels='auto', reduce='mean', background=0, nan='reject', force=False, "
+        "level=3, levels='auto', reduce='mean' (mode with labels), labels=False (a label map: "
+        "integer voxels, levels by mode, default selection 'labels' of 1 up), background=0, "
+        "nan='reject', force=False, "
         "threads=0, spacing=(x, y, z); for an array also affine= (4 x 4, index (x, y, z, 1) "
         "to world, RAS+); for a raw file dims, type, endian, header. Raises octvol.UsageError "
         "or octvol.InputError (ValueErrors), octvol.IoError (an OSError), TypeError for an "

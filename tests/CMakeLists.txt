@@ -28,6 +28,8 @@ add_executable(octvol_tests
   build/pyramid_test.cpp
   build/real_volumes_test.cpp
   build/nifti_writer_test.cpp
+  build/histogram_test.cpp
+  build/labels_test.cpp
   samples/generators_test.cpp
   samples/analytic_truth_test.cpp
   tools/cli_test.cpp

@@ -53,7 +53,8 @@ BuildOptions buildOptionsFromFlags(const BuildFlags& a) {
   opt.brickLog2 = log2Exact(a.brick, "--brick");
   opt.zstdLevel = a.level;
   opt.levels = parseLevels(a.levels);
-  opt.reduction = parseReduction(a.reduce);
+  if (a.reduce) opt.reduction = parseReduction(*a.reduce);
+  opt.labels = a.labels;
   opt.background = a.background;
   opt.overwrite = a.force;
   opt.commandLine = a.commandLine;

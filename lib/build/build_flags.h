@@ -24,9 +24,13 @@ struct BuildFlags {
   // How the file is made.
   std::vector<std::string> ranges;  // --range, repeatable
   std::string ratios;               // --ratios; empty: the paper's
-  std::string levels = "auto", reduce = "mean", nan = "reject";
+  std::string levels = "auto", nan = "reject";
+  // --reduce, set only when given: unset is mean, or mode for a label map (which
+  // refuses any other).
+  std::optional<std::string> reduce;
   int brick = 32, level = 3;
   double background = 0.0;
+  bool labels = false;  // --labels: the volume is a label map
   bool force = false;
   std::string commandLine;  // recorded in the file's provenance
 };

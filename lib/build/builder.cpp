@@ -15,6 +15,7 @@
 #include <limits>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <thread>
 
 #include "format/error.h"
@@ -22,6 +23,7 @@
 #include "format/version.h"
 #include "format/voxel_type.h"
 #include "format/writer.h"
+#include "lib/build/histogram_builder.h"
 #include "lib/build/pyramid.h"
 #include "lib/octree/leaf_grid.h"
 #include "lib/octree/node_table.h"
@@ -98,6 +100,7 @@ class LevelBuilder {
     if (shared.frames.size() < std::min(groupBricks_, states_.size()))
       shared.frames.resize(std::min(groupBricks_, states_.size()));
     backgroundBrick_.assign(brickVoxels, T(options_.background));
+    if (level == 0) histogram_.emplace(layout.type);
   }
 
   uint32_t slab() const { return slab_; }
@@ -113,6 +116,7 @@ class LevelBuilder {
     LeafGrid leaves(layout_.dims, layout_.leafLog2, z0, slab_);
     summariseBricks(view, bz0, bz1, leaves);
     nodes_->addSlab(leaves, z0);
+    if (histogram_) countValues(view, bz0, bz1, leaves);
     sec.octree += secondsSince(t);
 
     t = Clock::now();
@@ -132,6 +136,7 @@ class LevelBuilder {
     tables.streamedNodes = nodes_->table();
     tables.valueMin = nodes_->root().min;
     tables.valueMax = nodes_->root().max;
+    if (histogram_) tables.histogram = histogram_->result();
     sec.octree += secondsSince(t);
     collectSelections(tables, summary.selections);
     summary.dims = layout_.dims;
@@ -186,6 +191,35 @@ class LevelBuilder {
     if (nans > 0 && options_.nan == NanPolicy::kReject)
       throwNonFinite(view, bz0 * brick_, std::min(bz1 * brick_, layout_.dims.z));
     shared_.report.nanVoxels += nans;
+  }
+
+  // Level 0's value histogram: the slab's bricks, counted at the bins of the range seen
+  // so far and this slab's, which its leaves give (format 1.4). Fill and constant
+  // bricks are counted without reading them.
+  void countValues(const SlabView<T>& view, uint32_t bz0, uint32_t bz1, const LeafGrid& leaves) {
+    float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+    const glm::u32vec3 d = leaves.dims();
+    for (uint32_t z = 0; z < d.z; ++z)
+      for (uint32_t y = 0; y < d.y; ++y)
+        for (uint32_t x = 0; x < d.x; ++x) {
+          const LeafRange& l = leaves.at(x, y, leaves.firstLeafZ() + z);
+          lo = std::min(lo, l.min);  // a leaf of only NaN holds +inf, -inf
+          hi = std::max(hi, l.max);
+        }
+    const glm::u32vec3 grid = layout_.brickGrid();
+    const uint32_t leaf = 1u << layout_.leafLog2;
+    std::vector<HistogramBuilder::Box> boxes(size_t(grid.x) * grid.y * (bz1 - bz0));
+    for (size_t i = 0; i < boxes.size(); ++i) {
+      HistogramBuilder::Box& b = boxes[i];
+      b.origin = glm::u32vec3(uint32_t(i % grid.x), uint32_t(i / grid.x % grid.y),
+                              bz0 + uint32_t(i / (size_t(grid.x) * grid.y))) *
+                 brick_;
+      b.extent = glm::min(glm::u32vec3(brick_), layout_.dims - b.origin);
+      if (states_[i].kind == BrickState::kFill) b.value = options_.background;
+      if (states_[i].kind == BrickState::kConstant)
+        b.value = leaves.at(b.origin.x / leaf, b.origin.y / leaf, b.origin.z / leaf).min;
+    }
+    histogram_->addBoxes<T>(view, boxes, lo, hi);
   }
 
   // The error for NaN or Inf under --nan reject: how many of each in slices [z0, z1)
@@ -406,6 +440,7 @@ class LevelBuilder {
   std::vector<T> backgroundBrick_;
   tbb::enumerable_thread_specific<std::vector<T>> gather_;  // one brick per thread
   std::vector<BrickState> states_;
+  std::optional<HistogramBuilder> histogram_;  // level 0 only
   size_t groupBricks_ = 1;
   uint64_t storedBricks_ = 0;
 };
@@ -505,7 +540,10 @@ template <class T>
 class PyramidBuilder {
  public:
   PyramidBuilder(VolumeSource& source, const std::string& outPath, const BuildOptions& options)
-      : source_(source), options_(options), info_(source.info()) {
+      : source_(source),
+        options_(options),
+        info_(source.info()),
+        reduction_(effectiveReduction(options)) {
     format::VolumeLayout base;
     base.dims = info_.dims;
     base.type = info_.type;
@@ -518,7 +556,8 @@ class PyramidBuilder {
     base.brickLog2 = options.brickLog2;
     base.leafLog2 = 3;
     base.zstdLevel = options.zstdLevel;
-    base.reduction = options.reduction;
+    base.reduction = reduction_;
+    base.content = options.labels ? format::ContentKind::kLabels : format::ContentKind::kIntensity;
     const int regionLog2 = options.ratios.maxLog2();
     const int count =
         options.levels > 0 ? options.levels : autoLevelCount(info_.dims, options.brickLog2);
@@ -685,9 +724,9 @@ class PyramidBuilder {
     const uint32_t z = finerZ / 2;
     const auto t = Clock::now();
     if (finerZ % 2 == 0)
-      reduceSlices<T>(finerSlice, nullptr, f.finer, options_.reduction, f.slot(z));
+      reduceSlices<T>(finerSlice, nullptr, f.finer, reduction_, f.slot(z));
     else
-      reduceSlices<T>(f.pending, finerSlice, f.finer, options_.reduction, f.slot(z));
+      reduceSlices<T>(f.pending, finerSlice, f.finer, reduction_, f.slot(z));
     report_.seconds.reduce += secondsSince(t);
     f.received = z;
     while (f.z0 < f.dims.z && int64_t(f.readySlice()) <= f.received) {
@@ -717,13 +756,15 @@ class PyramidBuilder {
     j["zstd_level"] = options_.zstdLevel;
     j["nan_policy"] = options_.nan == NanPolicy::kEmpty ? "empty" : "reject";
     j["levels"] = layouts_.size();
-    if (layouts_.size() > 1) j["reduction"] = reductionName(options_.reduction);
+    if (layouts_.size() > 1) j["reduction"] = reductionName(reduction_);
+    j["content"] = options_.labels ? "labels" : "intensity";
     return j.dump();
   }
 
   VolumeSource& source_;
   const BuildOptions& options_;
   const VolumeInfo info_;
+  const format::Reduction reduction_;
   std::vector<format::VolumeLayout> layouts_;
   std::unique_ptr<format::Writer> writer_;
   BuildReport report_;
@@ -751,11 +792,6 @@ BuildReport buildTyped(VolumeSource& source, const std::string& outPath,
 
 std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::VoxelType type) {
   if (!options.ranges.empty()) return options.ranges;
-  // Every value above the background; below it when the background is the largest
-  // value the type holds.
-  RangeSpec all;
-  all.name = "all";
-  const double bg = options.background;
   double lowest = -std::numeric_limits<double>::infinity();
   double highest = std::numeric_limits<double>::infinity();
   switch (type) {
@@ -771,6 +807,14 @@ std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::Voxe
     case format::VoxelType::kFloat32:
       break;
   }
+  // A label map: every label but 0, the unlabelled voxels. The background decides only
+  // which bricks are not stored; a label map's segments are what is rendered.
+  if (options.labels) return {RangeSpec{"labels", 1, highest}};
+  // Every value above the background; below it when the background is the largest
+  // value the type holds.
+  RangeSpec all;
+  all.name = "all";
+  const double bg = options.background;
   const bool integral = type != format::VoxelType::kFloat32;
   if (bg < highest) {
     all.lo = integral ? bg + 1 : std::nextafter(bg, highest);
@@ -780,6 +824,11 @@ std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::Voxe
     all.hi = integral ? bg - 1 : std::nextafter(bg, lowest);
   }
   return {all};
+}
+
+format::Reduction effectiveReduction(const BuildOptions& options) {
+  if (options.reduction) return *options.reduction;
+  return options.labels ? format::Reduction::kMode : format::Reduction::kMean;
 }
 
 BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
@@ -800,6 +849,16 @@ BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
                      std::to_string(info.dims.x) + "x" + std::to_string(info.dims.y) + "x" +
                      std::to_string(info.dims.z) + " volume has 1.." + std::to_string(most) +
                      " levels (the last one voxel); give a number in that range, or auto");
+  if (options.labels && info.type == format::VoxelType::kFloat32)
+    throw UsageError("--labels: " + info.description +
+                     " holds float32 voxels, and a label map needs integer labels: store the "
+                     "volume as uint8, uint16 or int16 (int32, uint32 or float64 input: "
+                     "--convert uint16 or int16)");
+  if (options.labels && options.reduction && *options.reduction != format::Reduction::kMode)
+    throw UsageError(std::string("--reduce ") + reductionName(*options.reduction) +
+                     " with --labels: a label map's levels are made by mode (a mean of two " +
+                     "labels names a third segment, a max favours the higher label); leave " +
+                     "--reduce out or give --reduce mode");
   std::vector<std::string> names;
   for (const RangeSpec& r : effectiveRanges(options, info.type)) {
     if (std::find(names.begin(), names.end(), r.name) != names.end())

@@ -3,10 +3,12 @@
 // The volume is read once, in z-slabs as thick as the larger of a brick and the
 // largest block (32 voxels by default), plus one slice of halo on each side for the
 // selection rule. Per slab, in parallel over bricks or regions: summarise leaves
-// (octree creation), select blocks for every range, then compress the bricks that
-// are not pure background and write their frames in order, a group of bricks at a
-// time. A raw or .nii input is read ahead by the kernel (one slab buffer); other
-// sources are read ahead into a second buffer by a thread.
+// (octree creation) and count level 0's value histogram (format 1.4, from the slab in
+// memory: fill and constant bricks without reading them), select blocks for every
+// range, then compress the bricks that are not pure background and write their frames
+// in order, a group of bricks at a time. A raw or .nii input is read ahead by the
+// kernel (one slab buffer); other sources are read ahead into a second buffer by a
+// thread.
 //
 // Memory does not grow with the volume's depth: what does (the octree below the
 // slab level, the block lists) goes to unnamed scratch files in the output's
@@ -14,15 +16,16 @@
 // file is written. The bound, for an X x Y x Z volume of B-byte voxels and slab
 // thickness S (32): the slab buffer(s), (S + 2) * X * Y * B once or twice, plus the
 // pyramid's own slab buffers (a third of that), plus about 40 bytes per 8^3 leaf of
-// one slab, plus 32 MiB of bricks being compressed; what still grows with the volume
-// is small: 25 bytes per 32^3 brick (the brick index) and 12 bytes per 64^3 voxels
-// (the octree above the slab level). The output appears at the target path only when
-// complete (format::Writer writes atomically); the scratch files need about as much
-// disk as the node and block tables they become.
+// one slab, plus 32 MiB of bricks being compressed, plus 64 KiB of histogram counts
+// per thread; what still grows with the volume is small: 25 bytes per 32^3 brick (the
+// brick index) and 12 bytes per 64^3 voxels (the octree above the slab level). The output appears
+// at the target path only when complete (format::Writer writes atomically); the scratch files need
+// about as much disk as the node and block tables they become.
 #pragma once
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,7 +53,13 @@ struct BuildOptions {
   // Levels of the resolution pyramid, level 0 (the volume) included; 0: until the
   // coarsest fits in one brick (autoLevelCount). 1: no pyramid.
   int levels = 0;
-  format::Reduction reduction = format::Reduction::kMean;
+  // How a coarser level's voxel is made; unset: mean, or mode for a label map (see
+  // effectiveReduction()).
+  std::optional<format::Reduction> reduction;
+  // The volume is a label map (format 1.4's content kind "labels"): its voxels must be
+  // integers (float32 is a UsageError), its levels are reduced by mode (another
+  // reduction given is a UsageError), and its default selection is "labels".
+  bool labels = false;
   NanPolicy nan = NanPolicy::kReject;
   bool overwrite = false;
   std::string commandLine;  // recorded in the file's provenance
@@ -94,8 +103,14 @@ BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
                               const BuildOptions& options);
 
 // The ranges used for `options` on a volume of `type`: options.ranges, or when none
-// is given one selection "all" of every value above the background (below it, when
-// the background is the largest value the type holds).
+// is given one selection: for a label map "labels", every label from 1 to the largest
+// value the type holds (0 is the unlabelled voxels, whatever the background); else
+// "all", every value above the background (below it, when the background is the
+// largest value the type holds).
 std::vector<RangeSpec> effectiveRanges(const BuildOptions& options, format::VoxelType type);
+
+// The pyramid's reduction for `options`: the one given, else mode for a label map and
+// mean for intensities.
+format::Reduction effectiveReduction(const BuildOptions& options);
 
 }  // namespace octvol

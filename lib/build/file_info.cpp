@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "format/space_unit.h"
+#include "format/version.h"
 #include "format/voxel_type.h"
 #include "lib/build/pyramid.h"
 
@@ -50,6 +51,40 @@ nlohmann::json worldJson(const format::OctvFile& f) {
           {"oriented", w.oriented},
           {"orientation", w.oriented ? orientationCode(w.affine) : std::string("none")},
           {"unit", format::spaceUnitName(w.unit)}};
+}
+
+// The percentiles info prints, as fractions of the voxels that are not NaN.
+constexpr double kInfoPercentiles[] = {0.01, 0.5, 0.99};
+
+nlohmann::json valuesJson(const format::OctvFile& f) {
+  nlohmann::json percentiles = nullptr, histogram = nullptr;
+  if (const auto& h = f.histogram()) {
+    histogram = {{"bins", h->counts.size()},
+                 {"bin_width", h->binWidth()},
+                 {"first_edge", h->counts.empty() ? 0.0 : h->lowerEdge(0)},
+                 {"nan_voxels", h->nanVoxels},
+                 {"pos_inf_voxels", h->posInfVoxels},
+                 {"neg_inf_voxels", h->negInfVoxels}};
+    if (h->valueVoxels() > 0) {
+      percentiles = nlohmann::json::object();
+      for (double p : kInfoPercentiles) percentiles[num(100 * p)] = *f.valuePercentile(p);
+    }
+  }
+  return {{"percentiles", percentiles}, {"histogram", histogram}};
+}
+
+// "1%: 12, 50%: 340, 99%: 1790 (1024 bins of 2)", or why there are none.
+std::string percentilesText(const format::OctvFile& f) {
+  const auto& h = f.histogram();
+  if (!h)
+    return f.header().minor < format::kMinorValues
+               ? "none (no histogram: written before format 1.4)"
+               : "none (written without a histogram)";
+  if (h->valueVoxels() == 0) return "none (every voxel is NaN or Inf)";
+  std::string text;
+  for (double p : kInfoPercentiles)
+    text += (text.empty() ? "" : ", ") + num(100 * p) + "%: " + num(*f.valuePercentile(p));
+  return text + " (" + std::to_string(h->counts.size()) + " bins of " + num(h->binWidth()) + ")";
 }
 
 struct Counts {
@@ -161,7 +196,11 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
   j["spacing"] = {h.spacing[0], h.spacing[1], h.spacing[2]};
   j["scaling"] = {{"slope", h.sclSlope}, {"intercept", h.sclInter}};
   j["world"] = worldJson(f);
+  j["content"] = format::contentKindName(f.content());
   j["value_range"] = {h.valueMin, h.valueMax};
+  const nlohmann::json values = valuesJson(f);
+  j["percentiles"] = values["percentiles"];
+  j["histogram"] = values["histogram"];
   j["background"] = h.background;
   j["nan_voxels"] = h.nanVoxels;
   j["file_bytes"] = f.fileBytes();
@@ -239,6 +278,9 @@ std::string describeFile(const format::OctvFile& f) {
      << num(h.background) << ")";
   if (h.nanVoxels) os << ", " << h.nanVoxels << " NaN/Inf voxels (empty)";
   os << "\n";
+  os << "content      " << format::contentKindName(f.content())
+     << (f.labels() ? " (a label map: 0 unlabelled)" : "") << "\n";
+  os << "percentiles  " << percentilesText(f) << "\n";
   os << "octree       root " << (1u << h.rootLog2) << "^3, leaves " << (1u << h.leafLog2)
      << "^3: " << c.nodes << " nodes (" << c.leaves << " leaves, " << c.homogeneous
      << " homogeneous, " << c.outside << " outside)\n";

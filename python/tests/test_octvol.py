@@ -190,6 +190,23 @@ def test_build_errors(tmp_path):
     assert octvol.open(tmp_path / "x.octv").voxels().max() == 1
 
 
+def test_build_labels(tmp_path):
+    a = np.zeros((12, 10, 8), np.uint8)
+    a[2:6, 2:6, 2:6] = 3
+    a[7:, :, 4:] = 9
+    v = octvol.build(a, tmp_path / "l.octv", labels=True, levels=2)
+    assert v.info["content"] == "labels"
+    assert v.info["levels"][1]["reduction"] == "mode"
+    assert [s["name"] for s in v.info["selections"]] == ["labels"]
+    for p in (1, 50, 99):  # uint8: exact
+        assert v.info["percentiles"][str(p)] == np.percentile(a, p, method="inverted_cdf")
+    assert octvol.build(a, tmp_path / "i.octv").info["content"] == "intensity"
+    with pytest.raises(octvol.UsageError, match="--reduce mean with --labels"):
+        octvol.build(a, tmp_path / "m.octv", labels=True, reduce="mean")
+    with pytest.raises(octvol.UsageError, match="--labels: .* float32 voxels"):
+        octvol.build(a.astype(np.float32), tmp_path / "f.octv", labels=True)
+
+
 def test_open_errors(tmp_path):
     with pytest.raises(octvol.IoError) as missing:
         octvol.open(tmp_path / "missing.octv")

@@ -512,5 +512,54 @@ TEST(OctbuildCli, LevelsAreWrittenListedAndExported) {
   EXPECT_EQ(j["levels"][2]["dims"], nlohmann::json({10, 5, 6}));
 }
 
+// --labels through the tool: recorded, levels by mode, the selection "labels"; refused
+// for float voxels and with another --reduce (exit 1, nothing written). info prints the
+// content kind and the 1, 50 and 99 % percentiles in text and JSON.
+TEST(OctbuildCli, LabelsAreRecordedAndInfoPrintsKindAndPercentiles) {
+  test::TempDir dir;
+  const std::string file = buildSmallFile(dir, "--labels --levels 2");
+  test::RunResult r = octbuild("info " + quoted(file));
+  ASSERT_EQ(r.exitCode, 0) << r.out;
+  EXPECT_NE(r.out.find("content      labels"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("levels       2 (mode of 2x2x2 per level)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("labels           1..255"), std::string::npos) << r.out;
+  // Random bytes: one bin per value, percentiles exact.
+  std::vector<uint8_t> in = test::readFile(dir.file("small.raw"));
+  std::sort(in.begin(), in.end());
+  const auto exact = [&](double p) { return int(in[size_t(std::ceil(p * kVoxels)) - 1]); };
+  const std::string line = "percentiles  1%: " + std::to_string(exact(0.01)) +
+                           ", 50%: " + std::to_string(exact(0.5)) +
+                           ", 99%: " + std::to_string(exact(0.99)) + " (256 bins of 1)";
+  EXPECT_NE(r.out.find(line), std::string::npos) << line << "\n" << r.out;
+  r = octbuild("info --json " + quoted(file));
+  const nlohmann::json j = nlohmann::json::parse(r.out, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << r.out;
+  EXPECT_EQ(j["content"], "labels");
+  EXPECT_EQ(j["percentiles"]["50"], exact(0.5));
+  EXPECT_EQ(j["histogram"]["bins"], 256);
+  EXPECT_EQ(j["provenance"]["content"], "labels");
+
+  const std::string raw = quoted(dir.file("small.raw")) + " --dims " + kDims;
+  r = octbuild(raw + " --type uint8 --labels --reduce mean -q -o " + quoted(dir.file("m.octv")));
+  EXPECT_EQ(r.exitCode, 1) << r.out;
+  EXPECT_NE(r.out.find("--reduce mean with --labels"), std::string::npos) << r.out;
+  expectNothingLeft(dir.file("m.octv"));
+  test::writeFile(dir.file("f.raw"), finiteFloatBytes(kVoxels, 5, false));
+  r = octbuild(quoted(dir.file("f.raw")) + " --dims " + kDims + " --type float32 --labels -q -o " +
+               quoted(dir.file("f.octv")));
+  EXPECT_EQ(r.exitCode, 1) << r.out;
+  EXPECT_NE(r.out.find("float32 voxels, and a label map needs integer labels"), std::string::npos)
+      << r.out;
+  expectNothingLeft(dir.file("f.octv"));
+
+  // An intensity file says so; one from before 1.4 has no percentiles (the golden file).
+  r = octbuild("info --json " + quoted(buildSmallFile(dir, "-f")));
+  EXPECT_EQ(nlohmann::json::parse(r.out)["content"], "intensity");
+  r = octbuild("info " + quoted(std::string(OCTVOL_SOURCE_DIR) + "/tests/golden/v1_3_uint8.octv"));
+  EXPECT_NE(r.out.find("percentiles  none (no histogram: written before format 1.4)"),
+            std::string::npos)
+      << r.out;
+}
+
 }  // namespace
 }  // namespace octvol

@@ -140,10 +140,16 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
                  "or auto: halve each axis until a level fits in one brick")
       ->capture_default_str()
       ->group(store);
-  app.add_option("--reduce", a.flags.reduce,
-                 "how a coarser level's voxel is made from the 2x2x2 below it: mean\n"
-                 "(intensities), max, or mode (label volumes: never a mean)")
-      ->capture_default_str()
+  a.reduceFlag = app.add_option("--reduce", a.reduce,
+                                "how a coarser level's voxel is made from the 2x2x2 below it: "
+                                "mean\n(intensities), max, or mode (label volumes: never a "
+                                "mean; the default\nwith --labels)")
+                     ->capture_default_str()
+                     ->group(store);
+  app.add_flag("--labels", a.flags.labels,
+               "the volume is a label map (integer voxels, 0 unlabelled): recorded in the\n"
+               "file, its levels made by mode (another --reduce is refused), and without\n"
+               "--range one selection 'labels' of every label from 1 up")
       ->group(store);
   app.add_option("--background", a.flags.background,
                  "fill value: bricks holding only this value are not stored")
@@ -162,7 +168,10 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
 }
 
 int runBuild(const BuildArgs& a) {
-  BuildOptions opt = buildOptionsFromFlags(a.flags);
+  // --reduce goes in only when given: a label map refuses one other than mode.
+  BuildFlags flags = a.flags;
+  if (a.reduceFlag->count() > 0) flags.reduce = a.reduce;
+  BuildOptions opt = buildOptionsFromFlags(flags);
   if (a.threads < 0) throw UsageError("--threads must be 0 (every core) or more");
   // Every file the build writes, checked before any work against what it reads.
   format::RunFiles files(a.flags.force);
@@ -173,7 +182,6 @@ int runBuild(const BuildArgs& a) {
 
   // Each input flag goes in only when it was given (count(), not a comparison with its
   // default), so that openVolume() can honour or refuse every one of them.
-  BuildFlags flags = a.flags;
   if (a.given("--dims")) flags.dims = a.dims;
   if (a.given("--type")) flags.type = a.type;
   if (a.given("--endian")) flags.endian = a.endian;
@@ -227,7 +235,7 @@ int runBuild(const BuildArgs& a) {
           r.seconds.octree, r.seconds.select, r.seconds.compress, r.seconds.write, r.seconds.reduce,
           peakRssMiB());
       if (r.levels.size() > 1) {
-        std::printf("  %zu levels (%s):", r.levels.size(), a.flags.reduce.c_str());
+        std::printf("  %zu levels (%s):", r.levels.size(), reductionName(effectiveReduction(opt)));
         for (size_t k = 1; k < r.levels.size(); ++k)
           std::printf("%s %ux%ux%u", k > 1 ? "," : "", r.levels[k].dims.x, r.levels[k].dims.y,
                       r.levels[k].dims.z);

@@ -17,6 +17,8 @@ struct BuildArgs {
   std::string input, output;
   BuildFlags flags;  // the flags' values but the input flags', which go in when given
   std::string dims, type = "uint8", endian = "little", spacing, convert, series;
+  std::string reduce = "mean";
+  const CLI::Option* reduceFlag = nullptr;  // --reduce: goes in only when given
   int64_t header = 0;  // signed, so that a negative value is refused, not wrapped
   int threads = 0;
   bool quiet = false, noXdmf = false;
