@@ -1,11 +1,13 @@
-// Files written by format 1.0, 1.1 and 1.3 stay readable: the golden files in tests/golden/ were
-// made once (tests/golden/README.md) and are never regenerated. Every header field, every voxel
-// (against the formula the file was made from), the octree's min/max, the brick flags and the
-// selection tables as recorded when the files were made. 1.0 and 1.1 files are one level each;
-// the 1.3 file has a coarser level and the world extension.
+// Files written by format 1.0, 1.1, 1.3 and 1.4 stay readable: the golden files in tests/golden/
+// were made once (tests/golden/README.md) and are never regenerated. Every header field, every
+// voxel (against the formula the file was made from), the octree's min/max, the brick flags and
+// the selection tables as recorded when the files were made. 1.0 and 1.1 files are one level
+// each; the 1.3 file has a coarser level and the world extension; the 1.4 file is a label map
+// with the value histogram.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -235,13 +237,15 @@ void expectCommonHeader(const OctvFile& f, const std::string& path, uint16_t min
   EXPECT_EQ(std::memcmp(h.magic, "OCTVOL\r\n", 8), 0);
   EXPECT_EQ(h.major, 1);
   EXPECT_EQ(h.minor, minor);
-  // The header and the extensions of each version: 1.2's levels, 1.3's world.
-  const uint32_t headerBytes = minor >= format::kMinorWorld    ? 456u
+  // The header and the extensions of each version: 1.2's levels, 1.3's world, 1.4's values.
+  const uint32_t headerBytes = minor >= format::kMinorValues   ? 536u
+                               : minor >= format::kMinorWorld  ? 456u
                                : minor >= format::kMinorLevels ? 344u
                                                                : 304u;
   EXPECT_EQ(h.headerBytes, headerBytes);
   EXPECT_EQ(h.fileBytes, std::filesystem::file_size(path));
-  // Before 1.2 a file is its one level; the 1.3 file has one coarser level (--levels auto).
+  // Before 1.2 a file is its one level; the 1.3 and 1.4 files have one coarser level
+  // (--levels auto).
   EXPECT_EQ(f.levelCount(), minor >= format::kMinorLevels ? 2 : 1);
   EXPECT_EQ(&f.levelOf(0), &f);
   EXPECT_EQ(f.levelZeroDims(), f.dims());
@@ -263,8 +267,8 @@ void expectCommonHeader(const OctvFile& f, const std::string& path, uint16_t min
 
 // ---- The files ----
 
-// v1_0_uint8.octv, v1_1_uint8.octv and v1_3_uint8.octv hold the same volume, made with the same
-// flags: level 0 is the same in each.
+// v1_0_uint8.octv, v1_1_uint8.octv, v1_3_uint8.octv and v1_4_uint8.octv hold the same volume,
+// made with the same flags (1.4 also --labels): level 0 is the same in each.
 void expectUint8GoldenFile(const std::string& path, uint16_t minor) {
   ASSERT_TRUE(std::filesystem::exists(path)) << path;
   auto f = OctvFile::open(path);
@@ -359,13 +363,53 @@ TEST(GoldenFile, Uint8Version1_3ReadsAsWritten) {
   EXPECT_EQ(w.affine[3], glm::dvec4(0, 0, 0, 1));
 }
 
+// Level 0 as in 1.0; a label map (format 1.4): level 1 made by mode, and level 0's histogram,
+// one bin per value, against the formula's voxels, with exact percentiles. As recorded when
+// the file was made: 150 bins, percentiles 1 %: 0, 50 %: 68, 99 %: 138.
+TEST(GoldenFile, Uint8Version1_4ReadsAsWritten) {
+  const std::string path = goldenPath("v1_4_uint8.octv");
+  expectUint8GoldenFile(path, format::kMinorValues);
+  auto f = OctvFile::open(path);
+  EXPECT_TRUE(f->labels());
+  EXPECT_EQ(f->reduction(1), format::Reduction::kMode);
+  const OctvFile& l1 = f->levelOf(1);
+  EXPECT_TRUE(l1.labels());
+  ASSERT_EQ(l1.selections().size(), 3u);
+  const uint64_t blocks[] = {1, 4, 1};
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(l1.selections()[i].blockCount, blocks[i]) << i;
+
+  ASSERT_TRUE(f->histogram());
+  const format::Histogram& h = *f->histogram();
+  EXPECT_EQ(h.log2Width, 0);
+  EXPECT_EQ(h.firstBin, 0);
+  EXPECT_TRUE(h.integral);
+  std::vector<uint64_t> want(150, 0);
+  std::vector<int> values;
+  for (uint32_t z = 0; z < kUint8Dims.z; ++z)
+    for (uint32_t y = 0; y < kUint8Dims.y; ++y)
+      for (uint32_t x = 0; x < kUint8Dims.x; ++x) {
+        ++want[uint8Value(x, y, z)];
+        values.push_back(uint8Value(x, y, z));
+      }
+  EXPECT_EQ(std::vector<uint64_t>(h.counts.begin(), h.counts.end()), want);
+  EXPECT_EQ(h.nanVoxels + h.posInfVoxels + h.negInfVoxels, 0u);
+  std::sort(values.begin(), values.end());
+  for (double p : {0.01, 0.5, 0.99})
+    EXPECT_EQ(*f->valuePercentile(p), values[size_t(std::ceil(p * double(values.size()))) - 1]);
+  EXPECT_EQ(*f->valuePercentile(0.01), 0.0);
+  EXPECT_EQ(*f->valuePercentile(0.5), 68.0);
+  EXPECT_EQ(*f->valuePercentile(0.99), 138.0);
+  EXPECT_EQ(l1.histogram()->counts.data(), h.counts.data());
+}
+
 // The one reading change of 1.1: a flipped byte inside a table is refused at open in
 // a 1.1 file, while a 1.0 file (no table checksums) still opens as it always did.
 TEST(GoldenFile, TableChecksumsAreVerifiedFromVersion1_1Only) {
   const char* dir = std::getenv("TMPDIR");
   const std::string copy = std::string(dir ? dir : "/tmp") + "/octvol-golden-flip-" +
                            std::to_string(::getpid()) + ".octv";
-  for (const char* name : {"v1_0_uint8.octv", "v1_1_uint8.octv", "v1_3_uint8.octv"}) {
+  for (const char* name :
+       {"v1_0_uint8.octv", "v1_1_uint8.octv", "v1_3_uint8.octv", "v1_4_uint8.octv"}) {
     SCOPED_TRACE(name);
     std::ifstream in(goldenPath(name), std::ios::binary);
     std::vector<char> bytes{std::istreambuf_iterator<char>(in), {}};
