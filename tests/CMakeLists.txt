@@ -10,6 +10,7 @@ add_executable(octvol_tests
   format/h5dump_interop_test.cpp
   format/chunk_index_test.cpp
   format/world_test.cpp
+  format/value_test.cpp
   format/golden_test.cpp
   volume/raw_source_test.cpp
   volume/wide_source_test.cpp
@@ -27,6 +28,8 @@ add_executable(octvol_tests
   build/pyramid_test.cpp
   build/real_volumes_test.cpp
   build/nifti_writer_test.cpp
+  build/histogram_test.cpp
+  build/labels_test.cpp
   samples/generators_test.cpp
   samples/analytic_truth_test.cpp
   tools/cli_test.cpp

@@ -17,7 +17,11 @@ ValueScaling valueScaling(const format::FileHeader& h) {
 std::pair<double, double> presetRange(const RenderOptions& o, const format::OctvFile& file) {
   if (o.window) return {o.window->x - 0.5 * o.window->y, o.window->x + 0.5 * o.window->y};
   const ValueScaling s = valueScaling(file.header());
-  const double a = s.real(file.header().valueMin), b = s.real(file.header().valueMax);
+  // Format 1.4's histogram: the top kPresetTop of the voxels left out, so a few
+  // outliers (a metal artefact, a hot pixel) do not stretch the range.
+  const std::optional<double> top = file.valuePercentile(kPresetTop);
+  const double lo = file.header().valueMin, hi = top && *top > lo ? *top : file.header().valueMax;
+  const double a = s.real(lo), b = s.real(hi);
   return {std::min(a, b), std::max(a, b)};
 }
 

@@ -23,7 +23,9 @@ struct ValueScaling {
 ValueScaling valueScaling(const format::FileHeader& header);
 
 // The real values a preset spans, low to high: --window's centre -+ width / 2, else
-// the file's real value range.
+// the file's real values from its minimum to the kPresetTop percentile of its
+// histogram (format 1.4; the maximum for earlier files).
+inline constexpr double kPresetTop = 0.999;
 std::pair<double, double> presetRange(const RenderOptions& options, const format::OctvFile& file);
 
 // The run's transfer function over stored values: --tf's file, or the preset (or

@@ -50,7 +50,9 @@ RenderSetup renderSetup(const RenderOptions& o, const format::OctvFile& file) {
   setup.method = o.method == RenderMethod::kRcBrute     ? RcMethod::kBrute
                  : o.method == RenderMethod::kReference ? RcMethod::kReference
                                                         : RcMethod::kTemplate;
-  if (o.labels || !o.lut.empty()) {
+  if (o.labels || !o.lut.empty() ||
+      (file.labels() && o.transferFunctionFile.empty() && o.preset.empty() && !o.window &&
+       !o.frame.mip)) {
     setup.labels = labelColours(o, file);
     setup.transferFunction = LabelClassifier::support(*setup.labels);
   } else {

@@ -42,7 +42,7 @@ struct RenderOptions {
   std::optional<glm::dvec2> window;  // centre, width (> 0)
   // Label maps: drawn with nearest-voxel ids and a colour table (`lut`; empty: a
   // generated palette) when `labels` is set, a table is given, or the file says it
-  // holds labels.
+  // holds labels (octbuild --labels) and no --tf, --preset or --window is given.
   bool labels = false;
   std::string lut;
   GradientOperator gradient = GradientOperator::kZuckerHummel;

@@ -12,6 +12,7 @@
 #include "lib/build/builder.h"
 #include "lib/rc/renderer.h"
 #include "lib/render/render_args.h"
+#include "lib/render/render_job.h"
 #include "tests/memory_source.h"
 #include "tests/scenes.h"
 #include "tests/test_util.h"
@@ -118,6 +119,42 @@ TEST(RealValues, AWindowPlacesThePresetInRealUnits) {
   const auto [lo, hi] = presetRange(o, *file);
   EXPECT_EQ(lo, -1024.0);
   EXPECT_GT(hi, 900.0);
+}
+
+// One hot voxel does not stretch the preset: the range ends at the histogram's
+// 99.9th percentile, not at the maximum.
+TEST(RealValues, PresetsSpanThePercentilesNotAnOutlier) {
+  test::TempDir dir;
+  const glm::u32vec3 d(20, 20, 20);
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z);
+  for (size_t i = 0; i < v.size(); ++i) v[i] = uint8_t(i % 101);  // 0..100
+  v[4321] = 255;
+  test::MemorySource source(v, d, VoxelType::kUInt8);
+  BuildOptions opt;
+  buildOctreeVolume(source, dir.file("hot.octv"), opt);
+  const auto file = format::OctvFile::open(dir.file("hot.octv"));
+  ASSERT_EQ(file->header().valueMax, 255.0);
+  const auto [lo, hi] = presetRange(RenderOptions{}, *file);
+  EXPECT_EQ(lo, 0.0);
+  EXPECT_NEAR(hi, 100.0, 1.0);
+}
+
+// A file octbuild marked as labels renders as one without --labels.
+TEST(RealValues, AFileMarkedAsLabelsIsDrawnAsALabelMap) {
+  test::TempDir dir;
+  const glm::u32vec3 d(16, 16, 16);
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z, 0);
+  for (size_t i = 0; i < v.size() / 2; ++i) v[i] = uint8_t(1 + i % 3);
+  test::MemorySource source(v, d, VoxelType::kUInt8);
+  BuildOptions opt;
+  opt.labels = true;
+  buildOctreeVolume(source, dir.file("l.octv"), opt);
+  const auto file = format::OctvFile::open(dir.file("l.octv"));
+  ASSERT_TRUE(file->labels());
+  RenderOptions o;
+  EXPECT_TRUE(renderSetup(o, *file).labels.has_value());
+  o.preset = "surface";  // asked for intensities: given them
+  EXPECT_FALSE(renderSetup(o, *file).labels.has_value());
 }
 
 TEST(RealValues, WindowFlagsAreChecked) {
