@@ -447,14 +447,8 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     labels.emplace(*m.setup.labels, m.levelFrame.step(frame.camera.step));
     ctx.labels = &*labels;
   }
-  std::optional<RayClip> clip;
-  if (!frame.clip.empty()) {
-    if (frame.clip.size() > FrameOptions::kMaxClipPlanes)
-      throw UsageError("at most " + std::to_string(FrameOptions::kMaxClipPlanes) +
-                       " --clip planes");
-    clip.emplace(frame.clip, m.levelFrame.levelWorld, grid.ez);
-    ctx.clip = &*clip;
-  }
+  const std::optional<RayClip> clip = frameClip(frame.clip, m.levelFrame.levelWorld, grid.ez);
+  if (clip) ctx.clip = &*clip;
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? kOpaque : 2.0f;
   ctx.prepareSkips();

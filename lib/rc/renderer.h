@@ -108,7 +108,7 @@ struct FrameOptions {
   RayDensity rays;
   // Clipping planes in the camera's space (lib/view/clip_planes.h), at most kMaxClipPlanes.
   std::vector<ClipPlane> clip;
-  static constexpr size_t kMaxClipPlanes = 6;
+  static constexpr size_t kMaxClipPlanes = octvol::kMaxClipPlanes;
 };
 
 // The paper's Table 1 split, and what else a frame did. Phase times are summed over

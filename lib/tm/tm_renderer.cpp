@@ -293,13 +293,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   m.vertices.clear();
   m.indices.clear();
   m.jobs.clear();
-  std::optional<RayClip> clip;
-  if (!frame.clip.empty()) {
-    if (frame.clip.size() > FrameOptions::kMaxClipPlanes)
-      throw UsageError("at most " + std::to_string(FrameOptions::kMaxClipPlanes) +
-                       " --clip planes");
-    clip.emplace(frame.clip, m.levelFrame.levelWorld, grid.ez);
-  }
+  const std::optional<RayClip> clip = frameClip(frame.clip, m.levelFrame.levelWorld, grid.ez);
   for (uint32_t b : order) {
     const format::BlockRecord& r = records[b];
     if (clip) {

@@ -65,6 +65,14 @@ void RayClip::narrow(const ViewGrid& g, int32_t i, int32_t j, int32_t& k0, int32
   }
 }
 
+std::optional<RayClip> frameClip(std::span<const ClipPlane> planes,
+                                 const glm::dmat4& worldFromVolume, const glm::vec3& ez) {
+  if (planes.empty()) return std::nullopt;
+  if (planes.size() > kMaxClipPlanes)
+    throw UsageError("at most " + std::to_string(kMaxClipPlanes) + " --clip planes");
+  return RayClip(planes, worldFromVolume, ez);
+}
+
 std::vector<glm::vec4> RayClip::volumePlanes() const {
   std::vector<glm::vec4> out;
   for (const Plane& p : planes_) out.emplace_back(glm::vec3(p.normal), float(p.offset));

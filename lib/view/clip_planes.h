@@ -12,6 +12,7 @@
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -24,6 +25,9 @@ struct ClipPlane {
   glm::dvec3 normal{0, 0, 1};
   double offset = 0;  // d: keeps n . p + d >= 0
 };
+
+// The most planes a frame takes (texture mapping's shader holds this many).
+inline constexpr size_t kMaxClipPlanes = 6;
 
 // "nx,ny,nz,d" as a plane; throws UsageError naming --clip for anything else, a zero
 // normal or a value that is not finite.
@@ -58,5 +62,10 @@ class RayClip {
   };
   std::vector<Plane> planes_;
 };
+
+// A frame's RayClip, or none without planes. Throws UsageError for more than
+// kMaxClipPlanes.
+std::optional<RayClip> frameClip(std::span<const ClipPlane> planes,
+                                 const glm::dmat4& worldFromVolume, const glm::vec3& ez);
 
 }  // namespace octvol
