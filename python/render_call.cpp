@@ -55,6 +55,7 @@ KeywordTable renderKeywords(RenderArgs& a) {
       {"direction", list(a.direction, "direction")},
       {"up", list(a.up, "up")},
       {"zoom", real(a.zoom, "zoom")},
+      {"perspective", real(a.perspective, "perspective")},
       {"pan", list(a.pan, "pan")},
       {"step", real(a.step, "step")},
       {"subvolume", list(a.subvolume, "subvolume")},
@@ -163,7 +164,8 @@ void addRender(py::class_<Volume>& volume) {
       "written '_': method='rc', preset='surface' (with mip, 'mip': a grey ramp), "
       "tf=PATH, window=(C, W), labels, lut=PATH, selection=NAME, size=(W, H) or 'WxH', "
       "azimuth=30, elevation=20, roll=0, "
-      "direction=(x, y, z), up=(x, y, z), zoom=1, pan=(x, y), step=1.0, subvolume=((x0, y0, "
+      "direction=(x, y, z), up=(x, y, z), zoom=1, perspective=0 (a field of view in degrees), "
+      "pan=(x, y), step=1.0, subvolume=((x0, y0, "
       "z0), (x1, y1, z1)), gradient='zh', depth_cue=0, ray_spacing=1, refine=32, lod='auto', "
       "lod_bias=1, no_shading, exact_shading, mip, index_space, clip=(nx, ny, nz, d) or a "
       "sequence of them, no_early_termination, texture_memory, "

@@ -22,14 +22,28 @@ int childOf(const format::BlockRecord& b, int childLog2) {
          int((b.z >> childLog2) & 1) << 2;
 }
 
+// The Figure 2 mask for the octant of edge 2^log2 holding block b: a bit per axis
+// whose high half the rays meet first. The halves meet at the octant's low corner
+// plus half an edge, in voxel indices: half a voxel less in volume coordinates.
+int childMask(const RaySource& rays, const format::BlockRecord& b, int log2) {
+  const uint32_t edge = uint32_t(1) << log2, below = ~(edge - 1);
+  const glm::dvec3 middle =
+      glm::dvec3(b.x & below, b.y & below, b.z & below) + double(edge / 2) - 0.5;
+  int mask = 0;
+  for (int a = 0; a < 3; ++a)
+    if (!rays.lowFirst(a, middle[a])) mask |= 1 << a;
+  return mask;
+}
+
 void visit(std::span<const format::BlockRecord> blocks, size_t first, size_t last, int log2,
-           int mask, std::vector<uint32_t>& out) {
+           const RaySource& rays, int mask, std::vector<uint32_t>& out) {
   if (first == last) return;
   if (last - first == 1 && blocks[first].log2Size == log2) {
     out.push_back(uint32_t(first));
     return;
   }
   OCTVOL_CHECK(log2 > 0);
+  if (rays.eye) mask = childMask(rays, blocks[first], log2);
   // Child runs: depth-first order sorts the run by child index at this level.
   size_t bounds[9];
   bounds[0] = first;
@@ -41,7 +55,7 @@ void visit(std::span<const format::BlockRecord> blocks, size_t first, size_t las
   OCTVOL_CHECK(at == last);
   for (int k = 0; k < 8; ++k) {
     const int c = kFigure2Order[k] ^ mask;
-    visit(blocks, bounds[c], bounds[c + 1], log2 - 1, mask, out);
+    visit(blocks, bounds[c], bounds[c + 1], log2 - 1, rays, mask, out);
   }
 }
 
@@ -174,13 +188,20 @@ std::string nameOf(const format::SelectionRecord& s) {
 
 }  // namespace
 
+RaySource raysOf(const ViewGrid& grid) {
+  RaySource rays{glm::dvec3(grid.ez), std::nullopt};
+  if (grid.perspective) rays.eye = grid.eyeD;
+  return rays;
+}
+
 std::vector<uint32_t> frontToBack(std::span<const format::BlockRecord> blocks, int rootLog2,
-                                  const glm::dvec3& direction) {
-  const int mask =
-      (direction.x < 0 ? 1 : 0) | (direction.y < 0 ? 2 : 0) | (direction.z < 0 ? 4 : 0);
+                                  const RaySource& rays) {
+  int mask = 0;  // a parallel view's, the same for every octant
+  for (int a = 0; a < 3; ++a)
+    if (!rays.lowFirst(a, 0)) mask |= 1 << a;
   std::vector<uint32_t> out;
   out.reserve(blocks.size());
-  visit(blocks, 0, blocks.size(), rootLog2, mask, out);
+  visit(blocks, 0, blocks.size(), rootLog2, rays, mask, out);
   OCTVOL_CHECK(out.size() == blocks.size());
   return out;
 }

@@ -6,23 +6,43 @@
 // visit the children in the order the signs of the viewing direction give
 // (Figure 2: 0,1,2,4,3,5,6,7 for a direction with all components positive, with
 // each index XOR-ed by the mask of negative components). No comparison sort.
+// Rays out of one eye (perspective) take the same traversal with the mask chosen
+// per octant: a bit set where the eye lies beyond the octant's middle on that axis.
+// Every ray then crosses each splitting plane from the eye's side, so each octant
+// still precedes those behind it.
 #pragma once
 
 #include <glm/vec3.hpp>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "format/layout.h"
 #include "format/reader.h"
+#include "lib/view/camera.h"
 
 namespace octvol {
 
-// Indices into `blocks` in front-to-back order for rays along `direction` (volume
-// coordinates). `rootLog2` is the octree's root size; blocks must be in
-// depth-first order (as stored).
+// Where a frame's rays come from, in volume coordinates (voxel centres at integers):
+// all along `direction` (a parallel view), or out of `eye` (perspective).
+struct RaySource {
+  glm::dvec3 direction{0, 0, 1};
+  std::optional<glm::dvec3> eye;
+
+  // Whether the rays meet the side below the plane x[axis] = at before the side above.
+  bool lowFirst(int axis, double at) const {
+    return eye ? (*eye)[axis] < at : direction[axis] >= 0;
+  }
+};
+
+// The rays of `grid`: along its ez, or out of its eye.
+RaySource raysOf(const ViewGrid& grid);
+
+// Indices into `blocks` in front-to-back order for rays from `rays`. `rootLog2` is
+// the octree's root size; blocks must be in depth-first order (as stored).
 std::vector<uint32_t> frontToBack(std::span<const format::BlockRecord> blocks, int rootLog2,
-                                  const glm::dvec3& direction);
+                                  const RaySource& rays);
 
 // The selection a frame renders from: the stored one named, or the stored one whose
 // range covers [lo, hi] with the fewest covered voxels, or (none covering) blocks of

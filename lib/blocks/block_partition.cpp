@@ -20,7 +20,8 @@ double clippedVoxels(const format::BlockRecord& b, const ClipBox& clip) {
 }  // namespace
 
 BlockPartition::BlockPartition(std::span<const format::BlockRecord> blocks, const ClipBox& clip,
-                               int brickLog2, const glm::ivec3& grid, int parts) {
+                               int brickLog2, const glm::ivec3& grid, int parts)
+    : brickLog2_(brickLog2) {
   OCTVOL_CHECK(parts >= 1);
   // One item per brick holding blocks, with their summed cost.
   std::vector<Item> items;
@@ -108,23 +109,24 @@ int BlockPartition::partOf(const glm::ivec3& brick) const {
   return nodes_[size_t(n)].part;
 }
 
-std::vector<int> BlockPartition::frontToBack(const glm::dvec3& direction) const {
+std::vector<int> BlockPartition::frontToBack(const RaySource& rays) const {
   std::vector<int> out;
   out.reserve(boxes_.size());
-  order(0, direction, out);
+  order(0, rays, out);
   return out;
 }
 
-void BlockPartition::order(int n, const glm::dvec3& direction, std::vector<int>& out) const {
+void BlockPartition::order(int n, const RaySource& rays, std::vector<int>& out) const {
   const Node& node = nodes_[size_t(n)];
   if (node.axis < 0) {
     out.push_back(node.part);
     return;
   }
-  // Rays travelling towards +axis meet the low side first (as block_order.h's octants).
-  const bool lowFirst = direction[node.axis] >= 0;
-  order(lowFirst ? node.low : node.high, direction, out);
-  order(lowFirst ? node.high : node.low, direction, out);
+  // The cut between bricks plane - 1 and plane, in volume coordinates (blockBox()'s).
+  const double at = double(int64_t(node.plane) << brickLog2_) - 0.5;
+  const bool lowFirst = rays.lowFirst(node.axis, at);
+  order(lowFirst ? node.low : node.high, rays, out);
+  order(lowFirst ? node.high : node.low, rays, out);
 }
 
 }  // namespace octvol

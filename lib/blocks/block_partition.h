@@ -7,7 +7,8 @@
 // order along every ray. Convex parts cut from a k-d tree give both under a
 // parallel projection: a ray meets a box in one segment, and at each split the side
 // the rays enter first is the one the viewing direction's sign along the split axis
-// names, the same for every ray. The cuts lie on brick boundaries (voxel c B, so
+// names, the same for every ray; under perspective it is the side holding the eye,
+// which every ray out of the eye enters first. The cuts lie on brick boundaries (voxel c B, so
 // the sample boundary c B - 0.5 that blockBox() puts between blocks): no block
 // straddles a cut, so each sample stays with exactly the block (and part) that
 // takes it in one process, and each part reads only its own bricks (and its
@@ -26,6 +27,7 @@
 #include <vector>
 
 #include "format/layout.h"
+#include "lib/blocks/block_order.h"
 #include "lib/blocks/clip_box.h"
 
 namespace octvol {
@@ -61,8 +63,8 @@ class BlockPartition {
   double cost(int part) const { return costs_[size_t(part)]; }
   // The part holding brick `brick` (every brick of the grid is in exactly one).
   int partOf(const glm::ivec3& brick) const;
-  // The parts in the order rays along `direction` (volume coordinates) meet them.
-  std::vector<int> frontToBack(const glm::dvec3& direction) const;
+  // The parts in the order the rays of `rays` meet them.
+  std::vector<int> frontToBack(const RaySource& rays) const;
 
  private:
   struct Node {
@@ -77,8 +79,9 @@ class BlockPartition {
   };
   int build(const BrickBox& box, std::vector<Item>& items, size_t first, size_t last, int part,
             int parts);
-  void order(int node, const glm::dvec3& direction, std::vector<int>& out) const;
+  void order(int node, const RaySource& rays, std::vector<int>& out) const;
 
+  int brickLog2_ = 0;
   std::vector<Node> nodes_;  // nodes_[0] is the root
   std::vector<BrickBox> boxes_;
   std::vector<double> costs_;

@@ -166,8 +166,8 @@ BlockScene::BlockScene(const format::OctvFile& file, const BlockSceneSetup& setu
   cache_ = std::make_unique<BrickCache>(file, cs);
 }
 
-std::vector<uint32_t> BlockScene::frontToBack(const glm::dvec3& direction) const {
-  return octvol::frontToBack(blocks_, rootLog2_, direction);
+std::vector<uint32_t> BlockScene::frontToBack(const RaySource& rays) const {
+  return octvol::frontToBack(blocks_, rootLog2_, rays);
 }
 
 std::vector<uint32_t> BlockScene::bricksOf(const std::vector<uint32_t>& blocks) const {

@@ -74,8 +74,8 @@ class BlockScene {
   // brick and the neighbours its apron comes from) is a fill brick's, so each of
   // its samples is exactly the background value. False in any other scene.
   bool backgroundOnly(size_t block) const { return !background_.empty() && background_[block]; }
-  // Indices into blocks() in front-to-back order along `direction` (volume space).
-  std::vector<uint32_t> frontToBack(const glm::dvec3& direction) const;
+  // Indices into blocks() in front-to-back order for the rays of `rays`.
+  std::vector<uint32_t> frontToBack(const RaySource& rays) const;
   // The distinct bricks of `blocks` (indices into blocks()), first use first.
   std::vector<uint32_t> bricksOf(const std::vector<uint32_t>& blocks) const;
 

@@ -22,9 +22,9 @@ struct KInterval {
 // samples inside a box form one run along a ray, so this gives exactly that run
 // when [k0, k1] contains it.
 inline void trim(const ViewGrid& g, int32_t i, int32_t j, const ClipBox& box, KInterval& s) {
-  const glm::vec3 origin = g.rayOrigin(i, j);
-  while (s.k0 <= s.k1 && !box.contains(origin + float(s.k0) * g.ez)) ++s.k0;
-  while (s.k1 >= s.k0 && !box.contains(origin + float(s.k1) * g.ez)) --s.k1;
+  const GridRay r = g.ray(i, j);
+  while (s.k0 <= s.k1 && !box.contains(r.origin + float(s.k0) * r.dir)) ++s.k0;
+  while (s.k1 >= s.k0 && !box.contains(r.origin + float(s.k1) * r.dir)) --s.k1;
 }
 
 struct PixelRect {
@@ -51,6 +51,9 @@ constexpr double kSlack = 1e-2;
 
 // Brute force: the pixels `box` may cover (clipped to the image), and for one pixel
 // a k interval containing every sample of it inside `box` (trim it afterwards).
+// Under perspective the footprint bounds the corners' projections, or is the whole
+// image when a corner lies at or behind the eye's plane; the interval keeps to
+// [kNear, kFar] (no sample behind the eye).
 PixelRect boxFootprint(const ViewGrid& grid, const ClipBox& box);
 KInterval intersectRay(const ViewGrid& grid, int32_t i, int32_t j, const ClipBox& box);
 

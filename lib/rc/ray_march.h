@@ -141,6 +141,29 @@ struct BrickSampler {
   }
 };
 
+// Skipping transparent regions along a ray of step `dir`: how many steps after the
+// sample at `p` surely lie in the box [lo, lo + K) that holds p. Exact arithmetic
+// would allow every step before the exit; a margin of half a step plus 0.01 voxel
+// keeps the float positions of the samples skipped inside.
+struct RaySkip {
+  RaySkip() = default;
+  explicit RaySkip(const glm::vec3& dir) {
+    for (int a = 0; a < 3; ++a) inverse[a] = dir[a] != 0.0f ? 1.0f / dir[a] : 0.0f;
+    margin = 0.5f + 0.01f / glm::length(dir);
+  }
+  [[gnu::always_inline]] int32_t stepsInside(const glm::vec3& p, const glm::vec3& lo) const {
+    constexpr float K = float(PaddedBrick::kRegionCells);
+    float t = 1e30f;
+    for (int a = 0; a < 3; ++a) {
+      if (inverse[a] > 0.0f) t = std::min(t, (lo[a] + K - p[a]) * inverse[a]);
+      if (inverse[a] < 0.0f) t = std::min(t, (lo[a] - p[a]) * inverse[a]);
+    }
+    return int32_t(std::max(t - margin, 0.0f));
+  }
+  glm::vec3 inverse{0.0f};
+  float margin = 1e30f;  // default-made: never skip
+};
+
 // Everything fixed for one frame that the sample loop reads.
 struct FrameContext {
   const ViewGrid* grid = nullptr;
@@ -152,26 +175,10 @@ struct FrameContext {
   float opaque =
       2.0f;  // a ray stops once its opacity reaches this (above 1: never; renderer.cpp's kOpaque)
 
-  // Skipping transparent regions: how many steps after the sample at `p` surely lie
-  // in the box [lo, lo + K) that holds p. Exact arithmetic would allow every step
-  // before the exit; a margin of half a step plus 0.01 voxel keeps the float
-  // positions of the samples skipped inside.
-  void prepareSkips() {
-    const glm::vec3 ez = grid->ez;
-    for (int a = 0; a < 3; ++a) inverseEz[a] = ez[a] != 0.0f ? 1.0f / ez[a] : 0.0f;
-    skipMargin = 0.5f + 0.01f / glm::length(ez);
-  }
-  [[gnu::always_inline]] int32_t stepsInside(const glm::vec3& p, const glm::vec3& lo) const {
-    constexpr float K = float(PaddedBrick::kRegionCells);
-    float t = 1e30f;
-    for (int a = 0; a < 3; ++a) {
-      if (inverseEz[a] > 0.0f) t = std::min(t, (lo[a] + K - p[a]) * inverseEz[a]);
-      if (inverseEz[a] < 0.0f) t = std::min(t, (lo[a] - p[a]) * inverseEz[a]);
-    }
-    return int32_t(std::max(t - skipMargin, 0.0f));
-  }
-  glm::vec3 inverseEz{0.0f};
-  float skipMargin = 1e30f;  // until prepareSkips(): never skip
+  // Skipping transparent regions along a parallel grid's rays (a perspective ray
+  // makes its own RaySkip per ray).
+  void prepareSkips() { skip = RaySkip(grid->ez); }
+  RaySkip skip;
 };
 
 // A pixel being composited front to back (premultiplied colour). For MIP, `a` holds
@@ -188,12 +195,13 @@ template <class Sampler>
 [[gnu::always_inline]] inline uint32_t march(const FrameContext& ctx, const Sampler& f, int32_t i,
                                              int32_t j, int32_t k0, int32_t k1, PixelAccum& px) {
   const ViewGrid& g = *ctx.grid;
-  if (ctx.clip) ctx.clip->narrow(g, i, j, k0, k1);
-  const glm::vec3 origin = g.rayOrigin(i, j);
+  const GridRay ray = g.ray(i, j);
+  if (ctx.clip) ctx.clip->narrow(ray, k0, k1);
+  const glm::vec3 origin = ray.origin, dir = ray.dir;
   uint32_t taken = 0;
   if (ctx.mip) {
     for (int32_t k = k0; k <= k1; ++k) {
-      const float value = f.value(f.cell(origin + float(k) * g.ez));
+      const float value = f.value(f.cell(origin + float(k) * dir));
       if (px.r == 0 || value > px.a) px.a = value;
       px.r = 1;
       ++taken;
@@ -201,10 +209,11 @@ template <class Sampler>
     return taken;
   }
   const float depthScale = 1.0f / float(g.kFar - g.kNear);
+  const RaySkip skip = g.perspective ? RaySkip(dir) : ctx.skip;
   int32_t clear = 0;  // transparent samples in a row
   for (int32_t k = k0; k <= k1; ++k) {
     if (px.a >= ctx.opaque) break;
-    const glm::vec3 p = origin + float(k) * g.ez;
+    const glm::vec3 p = origin + float(k) * dir;
     const auto cell = f.cell(p);
     ++taken;
     // A cell known to be transparent gives alpha 0 whatever the weights: skipping
@@ -214,7 +223,7 @@ template <class Sampler>
     // ray's short gaps cost more to measure than they save).
     if (f.transparentCell(cell)) {
       if (++clear >= 2 && f.transparentRegion(cell)) {
-        k += ctx.stepsInside(p, f.regionLo(cell));
+        k += skip.stepsInside(p, f.regionLo(cell));
         clear = 0;
       }
       continue;

@@ -231,10 +231,12 @@ struct Renderer::Impl {
     std::vector<std::unique_ptr<RcTemplate>> templates(kSizes);
     BrickCache& cache = scene->cache();
     const std::vector<format::BlockRecord>& records = scene->blocks();
-    const std::vector<uint32_t> order = scene->frontToBack(glm::dvec3(grid.ez));
+    const std::vector<uint32_t> order = scene->frontToBack(raysOf(grid));
     const PixelRect imageRect{glm::ivec2(0), glm::ivec2(int(grid.width) - 1, int(grid.height) - 1)};
-    // The reference intersects every brick-sized block with every ray (no template).
-    const bool templated = setup.method == RcMethod::kTemplate;
+    // The reference intersects every brick-sized block with every ray (no template);
+    // so does every path under perspective, whose rays share no direction for a
+    // template to hold: rc's frame is then rc-brute's (same blocks, same intervals).
+    const bool templated = setup.method == RcMethod::kTemplate && !grid.perspective;
     // Each size's full template rectangle; a size whose rectangle reaches the clamp
     // (a zoom far beyond any image) gets no template.
     std::array<PixelRect, kSizes> full{};
@@ -400,7 +402,7 @@ const BlockPartition* Renderer::partition() const { return impl_->scene->partiti
 std::vector<int> Renderer::partOrder(const CameraSpec& camera) const {
   const BlockPartition* p = partition();
   OCTVOL_CHECK(p);
-  return p->frontToBack(glm::dvec3(impl_->levelFrame.viewGrid(camera).ez));
+  return p->frontToBack(raysOf(impl_->levelFrame.viewGrid(camera)));
 }
 
 uint64_t Renderer::sceneBytes() const {
@@ -447,7 +449,7 @@ void Renderer::render(const FrameOptions& frame, Image& image, FrameStats* stats
     labels.emplace(*m.setup.labels, m.levelFrame.step(frame.camera.step));
     ctx.labels = &*labels;
   }
-  const std::optional<RayClip> clip = frameClip(frame.clip, m.levelFrame.levelWorld, grid.ez);
+  const std::optional<RayClip> clip = frameClip(frame.clip, m.levelFrame.levelWorld);
   if (clip) ctx.clip = &*clip;
   ctx.mip = frame.mip;
   ctx.opaque = frame.earlyTermination ? kOpaque : 2.0f;

@@ -124,6 +124,7 @@ FrameOptions frameFromArgs(const RenderArgs& a) {
                      std::to_string(FrameOptions::kMaxClipPlanes) + " planes");
   for (const std::string& c : a.clip) frame.clip.push_back(parseClipPlane(c));
   frame.camera.zoom = a.zoom;
+  frame.camera.fieldOfViewDeg = a.perspective;
   frame.camera.step = a.step;
   frame.shading = !a.noShading;
   frame.exactShading = a.exactShading;

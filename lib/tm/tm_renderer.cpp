@@ -270,7 +270,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
 
   // Back to front: the raycaster's order reversed.
   const std::vector<format::BlockRecord>& records = m.scene->blocks();
-  std::vector<uint32_t> order = m.scene->frontToBack(glm::dvec3(grid.ez));
+  std::vector<uint32_t> order = m.scene->frontToBack(raysOf(grid));
   std::reverse(order.begin(), order.end());
 
   const double margin = tmMargin(grid);
@@ -293,7 +293,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   m.vertices.clear();
   m.indices.clear();
   m.jobs.clear();
-  const std::optional<RayClip> clip = frameClip(frame.clip, m.levelFrame.levelWorld, grid.ez);
+  const std::optional<RayClip> clip = frameClip(frame.clip, m.levelFrame.levelWorld);
   for (uint32_t b : order) {
     const format::BlockRecord& r = records[b];
     if (clip) {

@@ -91,6 +91,23 @@ double boxDiameter(const IndexMap& map, const glm::u32vec3& dims) {
   }
   return 2 * far;
 }
+// A perspective grid's depths: sample 0 a whole number of steps (two short of the
+// bounding sphere's near side, or at the eye) plus `phase` steps from the eye, and
+// kFar past the sphere's far side. From eyeDistance, radius and stepWorld.
+void setPerspectiveDepths(ViewGrid& g, double phase) {
+  const double step = double(g.stepWorld);
+  const double whole = std::max(0.0, std::floor((g.eyeDistance - g.radius) / step) - 2);
+  g.firstStep = whole + phase;
+  g.kNear = 0;
+  g.kFar = int(std::ceil((g.eyeDistance + g.radius) / step) - whole) + 2;
+}
+
+// pixelFromVolume from w0, wx, wy and volumeFromWorld: a volume offset q from the eye
+// is the world vector W q (W = volumeFromWorld^-1) = a wx + b wy + c w0, on pixel
+// (a / c, b / c) at depth c (wx and wy have no forward component, w0's is 1).
+void setPerspectiveProjection(ViewGrid& g) {
+  g.pixelFromVolume = glm::inverse(glm::dmat3(g.wx, g.wy, g.w0)) * glm::inverse(g.volumeFromWorld);
+}
 }  // namespace
 
 ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims, const glm::dvec3& spacing) {
@@ -144,7 +161,21 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims,
   const glm::dvec3 spacing = map.spacing;
   const glm::dvec3 centre = map.world(0.5 * (glm::dvec3(dims) - 1.0));  // voxel centre to centre
   const double diameter = boxDiameter(map, dims);
-  const double pixel = diameter / double(std::min(cam.width, cam.height)) / cam.zoom;
+  const bool perspective = cam.fieldOfViewDeg != 0;
+  if (perspective && !(cam.fieldOfViewDeg > 0 && cam.fieldOfViewDeg < 180))
+    throw UsageError(
+        "--perspective must be a field of view in degrees between 0 and 180 (exclusive), "
+        "e.g. --perspective 30");
+  // Perspective: the eye sees the bounding sphere under the half angle `half`, from
+  // `distance`; a pixel at unit distance spans `pixelAngle` (zoom narrows it), and at
+  // the centre's depth `pixel`, which places the centre plane's grid as a parallel
+  // view of that pixel would.
+  const double half = perspective ? glm::radians(cam.fieldOfViewDeg) / 2 : 0;
+  const double distance = perspective ? 0.5 * diameter / std::sin(half) : 0;
+  const double pixelAngle =
+      perspective ? 2 * std::tan(half) / double(std::min(cam.width, cam.height)) / cam.zoom : 0;
+  const double pixel = perspective ? pixelAngle * distance
+                                   : diameter / double(std::min(cam.width, cam.height)) / cam.zoom;
   const double minSpacing = std::min({spacing.x, spacing.y, spacing.z});
   const double stepWorld = cam.step * minSpacing;
   const double maxSpacing = std::max({spacing.x, spacing.y, spacing.z});
@@ -219,7 +250,29 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims,
   const int reach = int(halfSamples) + 2;
   g.kNear = -reach;
   g.kFar = reach;
+  if (perspective) {
+    g.perspective = true;
+    g.eyeD = toVolume(centre - distance * forward);
+    const double cx = 0.5 - 0.5 * cam.width + cam.pan.x, cy = 0.5 * cam.height - 0.5 + cam.pan.y;
+    g.w0 = forward + (cx * pixelAngle) * r2 + (cy * pixelAngle) * u2;
+    g.wx = pixelAngle * r2;
+    g.wy = -pixelAngle * u2;
+    g.volumeFromWorld =
+        map.diagonal ? glm::dmat3(glm::dvec3(1 / spacing.x, 0, 0), glm::dvec3(0, 1 / spacing.y, 0),
+                                  glm::dvec3(0, 0, 1 / spacing.z))
+                     : map.indexFromWorld;
+    g.eyeDistance = distance;
+    g.radius = 0.5 * diameter;
+    setPerspectiveDepths(g, cam.depthPhase * std::min(stepWorld, minSpacing) / stepWorld);
+    setPerspectiveProjection(g);
+  }
   return g;
+}
+
+GridRay ViewGrid::perspectiveRay(int32_t i, int32_t j) const {
+  const glm::dvec3 w = w0 + double(i) * wx + double(j) * wy;
+  const glm::dvec3 d = volumeFromWorld * (w * (double(stepWorld) / glm::length(w)));
+  return {glm::vec3(eyeD + firstStep * d), glm::vec3(d)};
 }
 
 ViewGrid sparserGrid(const ViewGrid& grid, double pixels) {
@@ -232,6 +285,11 @@ ViewGrid sparserGrid(const ViewGrid& grid, double pixels) {
   g.ey = glm::vec3(glm::dvec3(grid.ey) * pixels);
   g.gridFromVolume = glm::inverse(glm::dmat3(glm::dvec3(g.ex), glm::dvec3(g.ey), glm::dvec3(g.ez)));
   g.pixelsPerVoxel = grid.pixelsPerVoxel / pixels;
+  if (g.perspective) {
+    g.wx = grid.wx * pixels;
+    g.wy = grid.wy * pixels;
+    setPerspectiveProjection(g);
+  }
   return g;
 }
 
@@ -256,6 +314,14 @@ ViewGrid levelGrid(const ViewGrid& grid, int level) {
   const int half = int(std::ceil(double(grid.kFar - 2) / scale)) + 2;
   g.kNear = -half;
   g.kFar = half;
+  if (g.perspective) {
+    // The same eye and rays; a world vector is 1/scale as many of the level's voxels.
+    g.eyeD = (grid.eyeD - shift) / scale;
+    g.volumeFromWorld = grid.volumeFromWorld / scale;
+    const double phase = grid.firstStep - std::floor(grid.firstStep);
+    setPerspectiveDepths(g, phase / scale);
+    setPerspectiveProjection(g);
+  }
   return g;
 }
 

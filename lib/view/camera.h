@@ -1,4 +1,4 @@
-// The camera (parallel projection) and the one sample grid of a view.
+// The camera (parallel or perspective projection) and the one sample grid of a view.
 //
 // Every rendering path takes its samples from a ViewGrid: sample (i, j, k) is the
 // k-th point, one step apart, along the ray through the centre of pixel (i, j), and
@@ -10,6 +10,13 @@
 // k is anchored at the view plane through the volume centre (a third of a step past
 // it, so that axis-aligned views sample no voxel face exactly; see camera.cpp), so
 // the grid depends on the view only, not on any block.
+//
+// Under perspective (CameraSpec::fieldOfViewDeg) the rays leave one eye, each in its
+// own direction, so there is no shared ez: ray (i, j) is ViewGrid::ray(i, j), one
+// double-precision function rounded to float, and its sample k lies at
+// origin + k * dir, `step` apart along the ray (equal steps, so one opacity
+// correction serves every ray). All paths take the ray from that one function, so
+// they still sample bit-identical positions.
 #pragma once
 
 #include <cstdint>
@@ -39,6 +46,16 @@ struct CameraSpec {
   // default keeps axis-aligned views off the voxel faces (see camera.cpp); 0 puts
   // samples on that plane, for tests that need exact alignments. In [0, 1).
   double depthPhase = 1.0 / 3.0;
+  // Perspective: the full angle the smaller image side spans, in degrees, in (0, 180);
+  // 0 is a parallel view. The eye stands on the view axis where the volume's bounding
+  // sphere just fills that angle; zoom narrows the angle about the centre (the image
+  // grows by zoom there, as in a parallel view) and pan shifts the image plane.
+  double fieldOfViewDeg = 0;
+};
+
+// One ray of a grid: sample k at origin + float(k) * dir.
+struct GridRay {
+  glm::vec3 origin{0}, dir{0};
 };
 
 struct ViewGrid {
@@ -51,7 +68,31 @@ struct ViewGrid {
   glm::mat3 worldFromVolumeGradient{1.0};  // the same into world axes (its length is the same)
   float stepWorld = 1.0f;                  // world length of one step
   int kNear = 0, kFar = 0;                 // k range spanning the volume's bounding sphere
-  double pixelsPerVoxel = 1;               // the smallest voxel side over the pixel side
+  double pixelsPerVoxel = 1;  // the smallest voxel side over the pixel side (perspective:
+                              // a pixel at the volume centre's depth)
+
+  // Perspective only (base, ex, ey and ez are then the parallel grid of the view
+  // plane through the volume centre, for what needs only a rough direction): ray
+  // (i, j) runs from the eye along the world vector w0 + i wx + j wy (forward
+  // component 1), its sample k the world distance (firstStep + k) stepWorld from the
+  // eye; k in [kNear, kFar] = [0, kFar] spans the bounding sphere.
+  bool perspective = false;
+  glm::dvec3 eyeD{0};                  // the eye, volume coordinates
+  glm::dvec3 w0{0}, wx{0}, wy{0};      // world vectors, see above
+  glm::dmat3 volumeFromWorld{1.0};     // a world vector in volume coordinates
+  double firstStep = 0;                // a whole number of steps plus the depth phase
+  double eyeDistance = 0, radius = 0;  // world: eye to volume centre, bounding sphere
+  // Projection: v = pixelFromVolume * (p - eyeD) puts volume point p on pixel
+  // (v.x / v.z, v.y / v.z), v.z its world depth along the view axis (in front: > 0).
+  glm::dmat3 pixelFromVolume{1.0};
+
+  // The ray of pixel (i, j) (of a sparse grid's ray (i, j)): for a parallel grid
+  // {rayOrigin(i, j), ez}, the same bits as rayOrigin and ez.
+  GridRay ray(int32_t i, int32_t j) const {
+    if (!perspective) return {rayOrigin(i, j), ez};
+    return perspectiveRay(i, j);
+  }
+  GridRay perspectiveRay(int32_t i, int32_t j) const;
 
   // Evaluated as (base + i ex + j ey) + k ez, left to right: rayOrigin() is the
   // bracket, so a loop over k may hoist it and still get the same bits.

@@ -21,8 +21,7 @@ ClipPlane parseClipPlane(const std::string& text) {
   return {glm::dvec3(v[0], v[1], v[2]), v[3]};
 }
 
-RayClip::RayClip(std::span<const ClipPlane> planes, const glm::dmat4& worldFromVolume,
-                 const glm::vec3& ez) {
+RayClip::RayClip(std::span<const ClipPlane> planes, const glm::dmat4& worldFromVolume) {
   // n . (A v + t) + d = (A^T n) . v + (n . t + d).
   const glm::dmat3 a(worldFromVolume);
   const glm::dvec3 t(worldFromVolume[3]);
@@ -31,25 +30,25 @@ RayClip::RayClip(std::span<const ClipPlane> planes, const glm::dmat4& worldFromV
     const double len = glm::length(p.normal);
     const glm::dvec3 n = p.normal / len;
     const glm::dvec3 nv = glm::transpose(a) * n;
-    planes_.push_back(
-        {nv, glm::dot(n, t) + p.offset / len, glm::dot(nv, glm::dvec3(ez)), glm::length(nv)});
+    planes_.push_back({nv, glm::dot(n, t) + p.offset / len, glm::length(nv)});
   }
 }
 
-void RayClip::narrow(const ViewGrid& g, int32_t i, int32_t j, int32_t& k0, int32_t& k1) const {
-  const glm::dvec3 origin(g.rayOrigin(i, j));
+void RayClip::narrow(const GridRay& ray, int32_t& k0, int32_t& k1) const {
+  const glm::dvec3 origin(ray.origin), dir(ray.dir);
   for (const Plane& p : planes_) {
     if (k0 > k1) return;
     // Kept where at + k perStep >= 0.
     const double at = glm::dot(p.normal, origin) + p.offset;
-    if (p.perStep == 0) {
+    const double perStep = glm::dot(p.normal, dir);
+    if (perStep == 0) {
       if (!(at >= 0)) k1 = k0 - 1;
       continue;
     }
-    const double edge = -at / p.perStep;
+    const double edge = -at / perStep;
     // Beyond what an int holds the ray is wholly on one side.
     const double limit = 2147483647.0;
-    if (p.perStep > 0) {
+    if (perStep > 0) {
       const double first = std::ceil(edge);
       if (first > limit)
         k1 = k0 - 1;
@@ -66,11 +65,11 @@ void RayClip::narrow(const ViewGrid& g, int32_t i, int32_t j, int32_t& k0, int32
 }
 
 std::optional<RayClip> frameClip(std::span<const ClipPlane> planes,
-                                 const glm::dmat4& worldFromVolume, const glm::vec3& ez) {
+                                 const glm::dmat4& worldFromVolume) {
   if (planes.empty()) return std::nullopt;
   if (planes.size() > kMaxClipPlanes)
     throw UsageError("at most " + std::to_string(kMaxClipPlanes) + " --clip planes");
-  return RayClip(planes, worldFromVolume, ez);
+  return RayClip(planes, worldFromVolume);
 }
 
 std::vector<glm::vec4> RayClip::volumePlanes() const {

@@ -38,13 +38,12 @@ ClipPlane parseClipPlane(const std::string& text);
 class RayClip {
  public:
   // `worldFromVolume`: the level's index-to-world map in the camera's space (its
-  // translation too). `ez` is the grid's step.
-  RayClip(std::span<const ClipPlane> planes, const glm::dmat4& worldFromVolume,
-          const glm::vec3& ez);
+  // translation too).
+  RayClip(std::span<const ClipPlane> planes, const glm::dmat4& worldFromVolume);
 
-  // Narrows [k0, k1] to the samples of ray (i, j) of `grid` that every plane keeps
-  // (k0 > k1 when none). The same integers give the same range on any path.
-  void narrow(const ViewGrid& grid, int32_t i, int32_t j, int32_t& k0, int32_t& k1) const;
+  // Narrows [k0, k1] to the samples of `ray` (a grid's ViewGrid::ray) that every plane
+  // keeps (k0 > k1 when none). The same ray gives the same range on any path.
+  void narrow(const GridRay& ray, int32_t& k0, int32_t& k1) const;
   // Whether one plane removes the whole box [lo, hi] (volume coordinates), by a margin
   // of 1e-3 voxel so that no sample a ray keeps lies in it.
   bool removes(const glm::vec3& lo, const glm::vec3& hi) const;
@@ -57,7 +56,6 @@ class RayClip {
   struct Plane {
     glm::dvec3 normal;  // in volume coordinates (not unit)
     double offset;
-    double perStep;   // normal . ez
     double perVoxel;  // |normal|: the margin's scale
   };
   std::vector<Plane> planes_;
@@ -66,6 +64,6 @@ class RayClip {
 // A frame's RayClip, or none without planes. Throws UsageError for more than
 // kMaxClipPlanes.
 std::optional<RayClip> frameClip(std::span<const ClipPlane> planes,
-                                 const glm::dmat4& worldFromVolume, const glm::vec3& ez);
+                                 const glm::dmat4& worldFromVolume);
 
 }  // namespace octvol

@@ -90,7 +90,7 @@ TEST(BlockPartition, OrderPutsTheEnteredSideFirst) {
     for (int t = 0; t < 50; ++t) {
       glm::dvec3 d(n01(rng), n01(rng), n01(rng));
       if (t < 6) d = glm::dvec3(0), d[t / 2] = t % 2 ? -1 : 1;
-      const std::vector<int> order = p.frontToBack(d);
+      const std::vector<int> order = p.frontToBack(RaySource{d, std::nullopt});
       ASSERT_EQ(order.size(), size_t(parts));
       for (size_t i = 0; i < order.size(); ++i)
         for (size_t j = i + 1; j < order.size(); ++j) {
@@ -113,7 +113,7 @@ TEST(BlockPartition, ABoxOfOneBrickLeavesTheOtherPartsEmpty) {
   EXPECT_FALSE(p.box(0).empty());
   EXPECT_TRUE(p.box(1).empty());
   EXPECT_TRUE(p.box(2).empty());
-  EXPECT_EQ(p.frontToBack({1, 1, 1}).size(), 3u);
+  EXPECT_EQ(p.frontToBack(RaySource{{1, 1, 1}, std::nullopt}).size(), 3u);
 }
 
 // Renders part by part and composites the parts in the view's order.

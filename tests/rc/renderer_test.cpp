@@ -462,7 +462,7 @@ TEST(BlockOrder, FrontToBackIsAVisibilityOrder) {
   };
   std::sort(blocks.begin(), blocks.end(), [&](auto& a, auto& b) { return key(a) < key(b); });
   for (const glm::dvec3 d : {glm::dvec3(1, 2, 3), glm::dvec3(-1, 0.5, -2), glm::dvec3(0, 0, -1)}) {
-    const auto order = frontToBack(blocks, 4, d);
+    const auto order = frontToBack(blocks, 4, RaySource{d, std::nullopt});
     ASSERT_EQ(order.size(), blocks.size());
     for (size_t i = 0; i < order.size(); ++i)
       for (size_t j = i + 1; j < order.size(); ++j) {

@@ -106,6 +106,11 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                 "so azimuth 0, elevation 0 faces the subject with superior up)");
   cmd->add_option("--zoom", a.zoom, "1: the volume's bounding sphere fits the image")
       ->capture_default_str();
+  cmd->add_option("--perspective", a.perspective,
+                  "FOV: a perspective view whose smaller image side spans FOV degrees (0 < FOV <\n"
+                  "180), the eye where the bounding sphere just fills it; --zoom narrows the\n"
+                  "field. Every method draws it; rc then intersects each block with each ray,\n"
+                  "as rc-brute does (templates need parallel rays). Default: parallel");
   cmd->add_option("--pan", a.pan, "shift the image by x,y pixels");
   cmd->add_option("--step", a.step, "sample spacing along rays, in voxels")->capture_default_str();
   cmd->add_option("--clip", a.clip,
