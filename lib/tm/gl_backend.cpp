@@ -65,9 +65,23 @@ uniform mat3 viewFromGradient;
 uniform float flatLimit;
 uniform int clipCount;
 uniform vec4 clipPlane[6];
+uniform bool perspective;
+uniform sampler2D rayOrigin, rayDir;
+uniform vec3 texLo, texSize;
 out vec4 fragColour;
 void main() {
-  if (ownership || clipCount > 0) {
+  vec3 tex = vTex;
+  if (perspective) {
+    // The raycaster's sample k = vPlane of this pixel's ray; the polygon only covers
+    // the pixels, so the texture is read at that sample, and only the block owning
+    // it draws it.
+    ivec2 ij = ivec2(gl_FragCoord.xy);
+    vec3 p = texelFetch(rayOrigin, ij, 0).xyz + vPlane * texelFetch(rayDir, ij, 0).xyz;
+    if (any(lessThan(p, boxLo)) || any(greaterThanEqual(p, boxHi))) discard;
+    for (int i = 0; i < clipCount; ++i)
+      if (dot(clipPlane[i].xyz, p) + clipPlane[i].w < 0.0) discard;
+    tex = (p - texLo) / texSize;
+  } else if (ownership || clipCount > 0) {
     vec2 ij = floor(gl_FragCoord.xy);
     vec3 p = (base + ij.x * ex + ij.y * ey) + vPlane * ez;
     if (ownership && (any(lessThan(p, boxLo)) || any(greaterThanEqual(p, boxHi)))) discard;
@@ -77,7 +91,7 @@ void main() {
   vec4 c;
   if (postClassify) {
     // Classifier::locate, alpha() and colour(), in the same float arithmetic.
-    float x = (texture(colourTex, vTex).r - tfLo) * tfScale;
+    float x = (texture(colourTex, tex).r - tfLo) * tfScale;
     if (!(x >= 0.0) || x > tfLast) discard;
     int i = min(int(x), int(tfLast) - 1);
     float t = x - float(i);
@@ -86,11 +100,11 @@ void main() {
     if (alpha <= 0.0) discard;
     c = vec4((a.rgb + t * (b.rgb - a.rgb)) * alpha, alpha);
   } else {
-    c = texture(colourTex, vTex);
+    c = texture(colourTex, tex);
     if (c.a <= 0.0) discard;
   }
   if (shading) {
-    vec3 g = viewFromGradient * texture(gradientTex, vTex).xyz;
+    vec3 g = viewFromGradient * texture(gradientTex, tex).xyz;
     float len2 = dot(g, g);
     float cue = 1.0 - depthCue * (vPlane - kNear) / (kFar - kNear);
     vec3 rgb;
@@ -141,6 +155,7 @@ struct GlBackend::Impl {
   OSMesaContext context = nullptr;
   std::vector<uint8_t> dummy = std::vector<uint8_t>(4);
   GLuint program = 0, vao = 0, vbo = 0, ibo = 0, fbo = 0, colourBuffer = 0, tfTexture = 0;
+  GLuint rayTextures[2] = {0, 0};  // a perspective frame's ray origins and steps
   uint32_t width = 0, height = 0;
   bool shading = false;
   std::unordered_map<std::string, GLint> uniforms;
@@ -188,6 +203,25 @@ struct GlBackend::Impl {
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     glTexImage3D(GL_TEXTURE_3D, 0, internal, dims.x, dims.y, dims.z, 0, layout, type, data);
     return t;
+  }
+
+  // A perspective frame's rays as two float textures, texel (i, j) ray (i, j).
+  void uploadRays(const std::vector<float>& rays, uint32_t w, uint32_t h) {
+    OCTVOL_CHECK(rays.size() == size_t(w) * h * 6);
+    std::vector<float> part(size_t(w) * h * 3);
+    for (int t = 0; t < 2; ++t) {
+      for (size_t n = 0; n < size_t(w) * h; ++n)
+        for (int c = 0; c < 3; ++c) part[n * 3 + size_t(c)] = rays[n * 6 + size_t(t * 3 + c)];
+      if (!rayTextures[t]) glGenTextures(1, &rayTextures[t]);
+      glActiveTexture(GLenum(GL_TEXTURE3 + t));
+      glBindTexture(GL_TEXTURE_2D, rayTextures[t]);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+      glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+      glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
+      glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, GLsizei(w), GLsizei(h), 0, GL_RGB, GL_FLOAT,
+                   part.data());
+    }
+    if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OpenGL ray textures failed");
   }
 
   void upload(Resident& r, const TextureSource& src, bool needGradient) {
@@ -269,6 +303,8 @@ GlBackend::GlBackend(TextureFormat format, uint64_t budgetBytes, int threads, bo
   glUniform1i(m.uniform("colourTex"), 0);
   glUniform1i(m.uniform("gradientTex"), 1);
   glUniform1i(m.uniform("tfTable"), 2);
+  glUniform1i(m.uniform("rayOrigin"), 3);
+  glUniform1i(m.uniform("rayDir"), 4);
   glUniform1i(m.uniform("postClassify"), format == TextureFormat::kValue ? 1 : 0);
 
   glGenVertexArrays(1, &m.vao);
@@ -307,6 +343,7 @@ GlBackend::~GlBackend() {
   glDeleteVertexArrays(1, &m.vao);
   glDeleteRenderbuffers(1, &m.colourBuffer);
   if (m.tfTexture) glDeleteTextures(1, &m.tfTexture);
+  if (m.rayTextures[0]) glDeleteTextures(2, m.rayTextures);
   glDeleteFramebuffers(1, &m.fbo);
   glDeleteProgram(m.program);
   OSMesaDestroyContext(m.context);
@@ -337,6 +374,8 @@ void GlBackend::beginFrame(const SliceUniforms& u) {
   glUniform3fv(m.uniform("ey"), 1, glm::value_ptr(u.ey));
   glUniform3fv(m.uniform("ez"), 1, glm::value_ptr(u.ez));
   glUniform1i(m.uniform("ownership"), u.ownership ? 1 : 0);
+  glUniform1i(m.uniform("perspective"), u.rays ? 1 : 0);
+  if (u.rays) m.uploadRays(*u.rays, u.width, u.height);
   OCTVOL_CHECK(u.clip.size() <= 6);
   glUniform1i(m.uniform("clipCount"), GLint(u.clip.size()));
   if (!u.clip.empty())
@@ -441,6 +480,9 @@ void GlBackend::drawBlock(uint32_t id, const TextureSource& src, const glm::vec3
     glBindTexture(GL_TEXTURE_3D, r->gradient);
     ++m.counters.binds;
   }
+  const glm::vec3 texSize(src.dims);
+  glUniform3fv(m.uniform("texLo"), 1, glm::value_ptr(src.volumeLo));
+  glUniform3fv(m.uniform("texSize"), 1, glm::value_ptr(texSize));
   glUniform3fv(m.uniform("boxLo"), 1, glm::value_ptr(boxLo));
   glUniform3fv(m.uniform("boxHi"), 1, glm::value_ptr(boxHi));
   glDrawElements(GL_TRIANGLE_FAN, GLsizei(count), GL_UNSIGNED_INT,

@@ -31,6 +31,7 @@ struct TextureSource {
   const void* colour = nullptr;
   const uint16_t* gradient = nullptr;  // null: not available
   uint32_t generation = 0;             // a new generation replaces resident colour data
+  glm::vec3 volumeLo{0};  // volume position of texel 0's low corner (perspective frames)
 };
 
 struct SliceUniforms {
@@ -46,6 +47,11 @@ struct SliceUniforms {
   // Clipping planes in volume coordinates (RayClip::volumePlanes()), at most 6: a
   // fragment is drawn where dot(xyz, p) + w >= 0 for each.
   std::vector<glm::vec4> clip;
+  // A perspective frame: ray (i, j) of the raycaster's grid (ViewGrid::ray) as 6 floats
+  // (origin, dir) per pixel, rows from the top. Each fragment then reads its texture at
+  // sample k = the polygon's plane of its pixel's ray, not where the polygon lies,
+  // and always makes the ownership test. Null: a parallel frame.
+  const std::vector<float>* rays = nullptr;
 };
 
 struct GlCounters {

@@ -12,6 +12,7 @@
 #include "format/error.h"
 #include "format/voxel_type.h"
 #include "lib/blocks/block_scene.h"
+#include "lib/rc/ray_box.h"
 #include "lib/rc/rc_template.h"
 #include "lib/shade/classifier.h"
 #include "lib/shade/label_classifier.h"
@@ -67,6 +68,36 @@ void clipPolygon(std::vector<TmVertex>& in, const glm::dvec2& lo, const glm::dve
   }
 }
 
+// Under perspective a block's samples k of ray (i, j) lie on spheres about the eye,
+// which no plane polygon holds: the block is drawn as one rectangle per k, covering
+// the pixels of its footprint (boxFootprint, one pixel wider than its corners'
+// projections) at grid z = k, for every k some sample of which may lie in the box
+// (the world distances from the eye to the box's bounding sphere), back to front.
+// The shader reads each fragment's sample from the frame's rays and discards those
+// outside the box; `worldFromVolume` is the grid's volumeFromWorld inverted.
+void coverFromEye(const ViewGrid& grid, const glm::dmat3& worldFromVolume, const ClipBox& box,
+                  TmPolygons& out) {
+  const PixelRect rect = boxFootprint(grid, box);
+  if (rect.empty()) return;
+  const glm::dvec3 lo(box.lo), hi(box.hi);
+  const glm::dvec3 centre = worldFromVolume * (0.5 * (lo + hi) - grid.eyeD);
+  const double reach = 0.5 * glm::length(worldFromVolume * (hi - lo));
+  const double distance = glm::length(centre), step = double(grid.stepWorld);
+  const double k0 =
+      std::max(double(grid.kNear), std::floor((distance - reach) / step - grid.firstStep));
+  const double k1 =
+      std::min(double(grid.kFar), std::ceil((distance + reach) / step - grid.firstStep));
+  const double x0 = rect.lo.x - 0.5, x1 = rect.hi.x + 0.5, y0 = rect.lo.y - 0.5,
+               y1 = rect.hi.y + 0.5;
+  for (double k = k1; k >= k0; k -= 1.0) {
+    const uint32_t first = uint32_t(out.vertices.size());
+    for (const glm::dvec2& c :
+         {glm::dvec2(x0, y0), glm::dvec2(x1, y0), glm::dvec2(x1, y1), glm::dvec2(x0, y1)})
+      out.vertices.push_back({glm::dvec3(c, k), glm::dvec3(0)});
+    out.polygons.push_back({int32_t(k), first, 4});
+  }
+}
+
 }  // namespace
 
 const char* tmMethodName(TmMethod m) { return m == TmMethod::kTemplate ? "tm" : "tm-brute"; }
@@ -91,6 +122,7 @@ struct TmRenderer::Impl {
   std::vector<uint32_t> indices;
   std::vector<DrawJob> jobs;
   std::vector<TmVertex> clipped, clipScratch;
+  std::vector<float> rays;  // a perspective frame's, for the shader (SliceUniforms::rays)
 
   Impl(const format::OctvFile& f, TmSetup s) : levelFrame(f, s.space), setup(std::move(s)) {}
 
@@ -277,8 +309,21 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   std::vector<std::unique_ptr<TmBlockShape>> shapes(8);
   std::vector<std::unique_ptr<TmTemplate>> templates(8);
   t = Clock::now();
+  // Perspective: the frame's rays for the shader, and no plane templates (their
+  // samples are not on planes).
+  const glm::dmat3 worldFromVolume = glm::inverse(grid.volumeFromWorld);
+  if (grid.perspective) {
+    m.rays.resize(size_t(grid.width) * grid.height * 6);
+    tbb::parallel_for(uint32_t(0), grid.height, [&](uint32_t j) {
+      float* row = m.rays.data() + size_t(j) * grid.width * 6;
+      for (uint32_t i = 0; i < grid.width; ++i) {
+        const GridRay r = grid.ray(int32_t(i), int32_t(j));
+        for (int c = 0; c < 3; ++c) row[i * 6 + c] = r.origin[c], row[i * 6 + 3 + c] = r.dir[c];
+      }
+    });
+  }
   for (const auto& r : records)
-    if (!shapes[r.log2Size]) {
+    if (!grid.perspective && !shapes[r.log2Size]) {
       shapes[r.log2Size] = std::make_unique<TmBlockShape>(grid, r.log2Size, margin);
       if (m.setup.method == TmMethod::kTemplate)
         templates[r.log2Size] = std::make_unique<TmTemplate>(*shapes[r.log2Size]);
@@ -301,7 +346,9 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
       if (clip->removes(box.lo, box.hi)) continue;  // wholly on a removed side
     }
     m.polygons.clear();
-    if (m.setup.method == TmMethod::kTemplate)
+    if (grid.perspective)
+      coverFromEye(grid, worldFromVolume, blockBox(r, m.scene->clip()), m.polygons);
+    else if (m.setup.method == TmMethod::kTemplate)
       templates[r.log2Size]->paste(r, m.polygons);
     else
       intersectPlanes(*shapes[r.log2Size], r, m.polygons);
@@ -399,6 +446,7 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   u.kNear = float(grid.kNear);
   u.kFar = float(grid.kFar);
   if (clip) u.clip = clip->volumePlanes();
+  if (grid.perspective) u.rays = &m.rays;
   m.gl->resetCounters();
   m.gl->beginFrame(u);
   m.gl->setGeometry(m.vertices, m.indices);
@@ -408,6 +456,8 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
     src.colour = m.colour[job.block].data();
     src.gradient = frame.shading ? m.gradient[job.block].data() : nullptr;
     src.generation = m.generation;
+    const format::BlockRecord& r = records[job.block];
+    src.volumeLo = glm::vec3(r.x, r.y, r.z) - 0.5f - (m.setup.borders ? 1.0f : 0.0f);
     m.gl->drawBlock(job.block, src, job.box.lo, job.box.hi, job.firstIndex, job.indexCount);
     if (progress) progress->add();
   }
