@@ -39,4 +39,10 @@ PY
   --window 400,1800 --size 320x320 --azimuth 20 --elevation 10 -q -f
 "$bin/octrender" render "$work/ch2.octv" -o "$out/ch2_clipped.png" --clip 1,0,0,0 \
   --size 320x320 --azimuth -60 --elevation 15 -q -f
+# the same view in parallel and in perspective (70 degrees: the near side of the
+# head grows, the far side shrinks)
+close=(--size 320x320 --azimuth 35 --elevation 15 --zoom 0.9 -q -f)
+"$bin/octrender" render "$work/ch2.octv" -o "$out/ch2_parallel.png" "${close[@]}"
+"$bin/octrender" render "$work/ch2.octv" -o "$out/ch2_perspective.png" "${close[@]}" \
+  --perspective 70
 ls -l "$out"
