@@ -303,6 +303,65 @@ TEST_F(TmRendererTest, MipIsRefused) {
   EXPECT_THROW(tm.render(f), UsageError);
 }
 
+// Perspective: texture mapping draws each block as one rectangle per sample depth and
+// reads each fragment's sample from the raycaster's rays (lib/tm/tm_renderer.cpp's
+// coverFromEye), so post-classified tm takes the reference's samples there too and
+// meets the same bound as in a parallel view, on the hard views at two fields of
+// view and with an oblique clipping plane. Rectangles that miss the pixel at the
+// corners' projected bound, or an ownership test half a voxel too wide (samples drawn
+// by two blocks), break it by far more (measured: 0.9 and more).
+TEST_F(TmRendererTest, PostClassifiedDrawsTheReferenceImageUnderPerspective) {
+  build(blobs({40, 44, 36}, 2), {40, 44, 36}, "vis=20:255");
+  for (const char* preset : {"surface", "translucent"}) {
+    TmSetup post = tmSetup(preset);
+    post.textureFormat = TextureFormat::kValue;
+    TmRenderer tm(*file_, post), brute(*file_, [&] {
+      TmSetup b = post;
+      b.method = TmMethod::kBrute;
+      return b;
+    }());
+    Renderer ref(*file_, referenceSetup(preset));
+    double worst = 0;
+    for (double fov : {35.0, 100.0})
+      for (const CameraSpec& view : hardViews(64)) {
+        FrameOptions f;
+        f.camera = view;
+        f.camera.fieldOfViewDeg = fov;
+        f.earlyTermination = false;
+        f.exactShading = true;
+        if (fov > 90) f.clip = {{glm::dvec3(1, 2, -1), -3.0}};
+        const Image a = tm.render(f), truth = ref.render(f);
+        const ImageDifference d = compareImages(a, truth);
+        EXPECT_LE(d.maxAbs, kMaxPostClassifiedDifference)
+            << preset << " fov " << fov << ", " << describe(view);
+        worst = std::max(worst, d.maxAbs);
+        // Under perspective tm and tm-brute are one path.
+        EXPECT_TRUE(identical(a, brute.render(f))) << preset << " fov " << fov;
+      }
+    std::printf("%s perspective: largest deviation from the reference %.2e post-classified\n",
+                preset, worst);
+  }
+}
+
+// Pre-classified tm under perspective stays as close to the reference as it does in a
+// parallel view of the same camera (classifying before interpolation is the only
+// difference left): its PSNR may not drop more than 2 dB below the parallel one.
+TEST_F(TmRendererTest, PreClassifiedPerspectiveIsAsCloseAsParallel) {
+  build(blobs({40, 44, 36}, 2), {40, 44, 36}, "vis=20:255");
+  TmRenderer tm(*file_, tmSetup("translucent"));
+  Renderer ref(*file_, referenceSetup("translucent"));
+  FrameOptions f;
+  f.camera.width = f.camera.height = 80;
+  f.shading = false;
+  const double parallel = compareImages(tm.render(f), ref.render(f)).psnr;
+  f.camera.fieldOfViewDeg = 60;
+  const double perspective = compareImages(tm.render(f), ref.render(f)).psnr;
+  EXPECT_GE(perspective, parallel - 2.0) << "parallel " << parallel << " dB";
+  std::printf("pre-classified tm against the reference: %.1f dB parallel, %.1f perspective\n",
+              parallel, perspective);
+  EXPECT_GE(perspective, kMinPsnrUnshaded);
+}
+
 // Counting a frame's blocks for a progress display changes no pixel; the count
 // reaches its total: the blocks classified (the first frame's) and the blocks drawn.
 TEST_F(TmRendererTest, CountingProgressChangesNothingAndReachesTheTotal) {
