@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "format/error.h"
+#include "format/value_scaling.h"
 
 namespace octvol {
 
@@ -206,6 +207,29 @@ std::vector<uint32_t> frontToBack(std::span<const format::BlockRecord> blocks, i
   return out;
 }
 
+namespace {
+
+// "[a, b]" of the stored range [lo, hi] in the file's real units, as --range and
+// transfer functions give them.
+std::string realRange(const format::OctvFile& file, double lo, double hi) {
+  const format::ValueScaling s = format::valueScaling(file.header());
+  const double a = s.real(lo), b = s.real(hi);
+  std::ostringstream os;
+  os << "[" << std::min(a, b) << ", " << std::max(a, b) << "]";
+  return os.str();
+}
+
+// "lo:hi" of the same, for a --range hint.
+std::string realRangeFlag(const format::OctvFile& file, double lo, double hi) {
+  const format::ValueScaling s = format::valueScaling(file.header());
+  const double a = s.real(lo), b = s.real(hi);
+  std::ostringstream os;
+  os << std::min(a, b) << ":" << std::max(a, b);
+  return os.str();
+}
+
+}  // namespace
+
 ChosenSelection chooseSelection(const format::OctvFile& file, const std::string& name, double lo,
                                 double hi) {
   ChosenSelection c;
@@ -221,11 +245,11 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
     c.blocks.assign(b.begin(), b.end());
     c.name = name;
     std::ostringstream os;
-    os << "selection " << name << " [" << s->lo << ", " << s->hi << "]";
+    os << "selection " << name << " " << realRange(file, s->lo, s->hi);
     c.coversSupport = !(s->lo > lo || s->hi < hi);
     if (!c.coversSupport)
-      os << " does not cover the transfer function's support [" << lo << ", " << hi
-         << "]: parts it leaves out are not rendered";
+      os << " does not cover the transfer function's support " << realRange(file, lo, hi)
+         << ": parts it leaves out are not rendered";
     c.note = os.str();
     return c;
   }
@@ -237,16 +261,17 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
     auto b = file.blocks(*best);
     c.blocks.assign(b.begin(), b.end());
     c.name = nameOf(*best);
-    os << "selection " << c.name << " [" << best->lo << ", " << best->hi << "] covers the transfer "
-       << "function's support [" << lo << ", " << hi << "]";
+    os << "selection " << c.name << " " << realRange(file, best->lo, best->hi)
+       << " covers the transfer function's support " << realRange(file, lo, hi);
   } else {
     c.blocks = deriveFromNodes(file, lo, hi);
     c.name = "derived";
     c.derived = true;
-    os << "no stored selection covers the transfer function's support [" << lo << ", " << hi
-       << "]: derived " << c.blocks.size() << " blocks of " << (1 << file.header().leafLog2)
+    os << "no stored selection covers the transfer function's support " << realRange(file, lo, hi)
+       << ": derived " << c.blocks.size() << " blocks of " << (1 << file.header().leafLog2)
        << "^3 to " << (1 << std::max(file.header().brickLog2, file.header().leafLog2))
-       << "^3 from the min/max nodes (store one with octbuild --range " << lo << ":" << hi << ")";
+       << "^3 from the min/max nodes (store one with octbuild --range "
+       << realRangeFlag(file, lo, hi) << ")";
   }
   c.note = os.str();
   return c;

@@ -865,15 +865,20 @@ BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
       throw UsageError("--range: the name '" + r.name + "' is used twice");
     names.push_back(r.name);
   }
+  // --range is given in real units (HU for a CT); selections are made, and stored, in
+  // the voxels' own.
+  BuildOptions stored = options;
+  const format::ValueScaling scaling = format::valueScaling(info.sclSlope, info.sclInter);
+  for (RangeSpec& r : stored.ranges) r = storedRange(r, scaling);
   switch (info.type) {
     case format::VoxelType::kUInt8:
-      return buildTyped<uint8_t>(source, outPath, options);
+      return buildTyped<uint8_t>(source, outPath, stored);
     case format::VoxelType::kUInt16:
-      return buildTyped<uint16_t>(source, outPath, options);
+      return buildTyped<uint16_t>(source, outPath, stored);
     case format::VoxelType::kInt16:
-      return buildTyped<int16_t>(source, outPath, options);
+      return buildTyped<int16_t>(source, outPath, stored);
     case format::VoxelType::kFloat32:
-      return buildTyped<float>(source, outPath, options);
+      return buildTyped<float>(source, outPath, stored);
   }
   throw InputError("unknown voxel type");
 }

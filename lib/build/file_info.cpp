@@ -1,5 +1,6 @@
 #include "lib/build/file_info.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "format/space_unit.h"
+#include "format/value_scaling.h"
 #include "format/version.h"
 #include "format/voxel_type.h"
 #include "lib/build/pyramid.h"
@@ -225,9 +227,13 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
     }
     const double emptyInBlocks =
         s.coveredVoxels ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels) : 0;
+    const format::ValueScaling scaling = format::valueScaling(h);
+    const double realA = scaling.real(s.lo), realB = scaling.real(s.hi);
     sels.push_back({{"name", selectionName(s)},
                     {"lo", s.lo},
                     {"hi", s.hi},
+                    {"real_lo", std::min(realA, realB)},
+                    {"real_hi", std::max(realA, realB)},
                     {"blocks", s.blockCount},
                     {"blocks_by_size", bySize},
                     {"ratios", ratios},
@@ -300,7 +306,10 @@ std::string describeFile(const format::OctvFile& f) {
       const double emptyIn =
           s.coveredVoxels ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels)
                           : 0.0;
-      std::string range = num(s.lo) + ".." + num(s.hi);
+      // In real units, as --range takes them.
+      const format::ValueScaling scaling = format::valueScaling(h);
+      const double a = scaling.real(s.lo), b = scaling.real(s.hi);
+      std::string range = num(std::min(a, b)) + ".." + num(std::max(a, b));
       std::snprintf(line, sizeof(line),
                     "  %-16s %-18s %8llu %7llu %7llu %7llu %7llu %7llu %8.1f%% %12llu\n",
                     selectionName(s).c_str(), range.c_str(), (unsigned long long)s.blockCount,

@@ -9,14 +9,9 @@
 
 namespace octvol {
 
-ValueScaling valueScaling(const format::FileHeader& h) {
-  if (!(std::isfinite(h.sclSlope) && h.sclSlope != 0 && std::isfinite(h.sclInter))) return {};
-  return {h.sclSlope, h.sclInter};
-}
-
 std::pair<double, double> presetRange(const RenderOptions& o, const format::OctvFile& file) {
   if (o.window) return {o.window->x - 0.5 * o.window->y, o.window->x + 0.5 * o.window->y};
-  const ValueScaling s = valueScaling(file.header());
+  const format::ValueScaling s = format::valueScaling(file.header());
   // Format 1.4's histogram: the top kPresetTop of the voxels left out, so a few
   // outliers (a metal artefact, a hot pixel) do not stretch the range.
   const std::optional<double> top = file.valuePercentile(kPresetTop);
@@ -26,7 +21,7 @@ std::pair<double, double> presetRange(const RenderOptions& o, const format::Octv
 }
 
 TransferFunction runTransferFunction(const RenderOptions& o, const format::OctvFile& file) {
-  const ValueScaling s = valueScaling(file.header());
+  const format::ValueScaling s = format::valueScaling(file.header());
   if (!o.transferFunctionFile.empty())
     return TransferFunction::load(o.transferFunctionFile).overStoredValues(s.slope, s.inter);
   const auto [lo, hi] = presetRange(o, file);

@@ -6,21 +6,12 @@
 #include <utility>
 
 #include "format/reader.h"
+#include "format/value_scaling.h"
 #include "lib/render/render_options.h"
 #include "lib/shade/color_table.h"
 #include "lib/shade/transfer_function.h"
 
 namespace octvol {
-
-// real = stored * slope + inter.
-struct ValueScaling {
-  double slope = 1, inter = 0;
-  double real(double stored) const { return stored * slope + inter; }
-};
-
-// The header's scaling; the identity where it has no inverse (a slope of 0 or one
-// that is not finite: NIfTI's "no scaling").
-ValueScaling valueScaling(const format::FileHeader& header);
 
 // The real values a preset spans, low to high: --window's centre -+ width / 2, else
 // the file's real values from its minimum to the kPresetTop percentile of its

@@ -50,4 +50,12 @@ RangeSpec parseRangeSpec(std::string_view text) {
   return r;
 }
 
+RangeSpec storedRange(const RangeSpec& real, const format::ValueScaling& scaling) {
+  RangeSpec r = real;
+  const double a = scaling.stored(real.lo), b = scaling.stored(real.hi);
+  r.lo = std::fmin(a, b);
+  r.hi = std::fmax(a, b);
+  return r;
+}
+
 }  // namespace octvol

@@ -125,7 +125,7 @@ TEST(H5dumpInterop, ListsTheDatasetsAndReadsTheVoxelsBack) {
       r = test::run(h5dump("-d /levels/" + std::to_string(k) + "/voxels -b LE -o '" + levelBin +
                            "' '" + path + "'"));
       ASSERT_EQ(r.exitCode, 0) << r.out;
-      exportRaw(file->levelOf(k), levelRaw, {.overwrite = true});
+      exportRaw(file->levelOf(k), levelRaw, {.overwrite = true, .progress = nullptr});
       const std::vector<uint8_t> dumped = test::readFile(levelBin);
       const glm::u32vec3 d = file->levelOf(k).dims();
       EXPECT_EQ(dumped.size(), size_t(d.x) * d.y * d.z * 2);

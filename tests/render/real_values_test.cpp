@@ -37,7 +37,8 @@ std::vector<int16_t> ctVoxels(const glm::u32vec3& d) {
   return v;
 }
 
-std::string buildCt(test::TempDir& dir, const std::string& name, double slope, double inter) {
+std::string buildCt(test::TempDir& dir, const std::string& name, double slope, double inter,
+                    const std::vector<std::string>& ranges = {}) {
   const glm::u32vec3 d(24, 22, 20);
   const std::vector<int16_t> v = ctVoxels(d);
   test::MemorySource source(v, d, VoxelType::kInt16);
@@ -45,6 +46,7 @@ std::string buildCt(test::TempDir& dir, const std::string& name, double slope, d
   source.mutableInfo().sclInter = inter;
   BuildOptions opt;
   opt.brickLog2 = 3;
+  for (const std::string& r : ranges) opt.ranges.push_back(parseRangeSpec(r));
   const std::string path = dir.file(name);
   buildOctreeVolume(source, path, opt);
   return path;
@@ -91,6 +93,33 @@ TEST(RealValues, ATransferFunctionInHuSelectsWhatTheStoredOneShiftedBy1024Does) 
   // And the same HU function read as stored values shows another picture: soft
   // tissue, stored near 1064, lies past 700 there and shows as bone.
   EXPECT_GT(test::maxDifference(hu, render(plain, dir.file("hu.tf"))), 0.2f);
+}
+
+// octbuild --range is in real units too: bone=300:3000 on the CT (scl_inter -1024)
+// stores the blocks, and the stored-unit bounds, that bone=1324:4024 stores on the
+// same voxels without scaling; with a slope of -2 the ends swap. A range read as
+// stored values would select soft tissue here (stored near 1064).
+TEST(RealValues, OctbuildRangesAreInRealUnits) {
+  test::TempDir dir;
+  const std::string ct = buildCt(dir, "ct.octv", 1, -1024, {"bone=300:3000"});
+  const std::string plain = buildCt(dir, "plain.octv", 1, 0, {"bone=1324:4024"});
+  const std::string flipped = buildCt(dir, "flipped.octv", -2, 0, {"bone=-8048:-2648"});
+  const auto a = format::OctvFile::open(ct), b = format::OctvFile::open(plain),
+             c = format::OctvFile::open(flipped);
+  const format::SelectionRecord *sa = a->findSelection("bone"), *sb = b->findSelection("bone"),
+                                *sc = c->findSelection("bone");
+  ASSERT_TRUE(sa && sb && sc);
+  EXPECT_EQ(sa->lo, 1324);
+  EXPECT_EQ(sa->hi, 4024);
+  EXPECT_EQ(sc->lo, 1324);
+  EXPECT_EQ(sc->hi, 4024);
+  const auto ba = a->blocks(*sa), bb = b->blocks(*sb);
+  ASSERT_EQ(ba.size(), bb.size());
+  EXPECT_EQ(std::memcmp(ba.data(), bb.data(), ba.size() * sizeof(ba[0])), 0);
+  EXPECT_GT(ba.size(), 0u);
+  const std::string soft = buildCt(dir, "soft.octv", 1, 0, {"bone=300:3000"});
+  const auto d = format::OctvFile::open(soft);
+  EXPECT_GT(d->blocks(*d->findSelection("bone")).size(), ba.size());
 }
 
 TEST(RealValues, ANegativeSlopeTurnsTheFunctionRoundAndKeepsIt) {

@@ -126,9 +126,10 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
           ->group(raw);
   auto* sel = "Block selection";
   app.add_option("--range", a.flags.ranges,
-                 "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI]\n"
-                 "(default: one selection 'all' of every value above the background,\n"
-                 "or below it when the background is the type's largest value)")
+                 "[NAME=]LO:HI, repeatable: store a block selection for voxels in [LO,HI],\n"
+                 "in the input's real units (scl_slope/scl_inter or DICOM rescale applied:\n"
+                 "HU for CT) (default: one selection 'all' of every value above the\n"
+                 "background, or below it when the background is the type's largest value)")
       ->group(sel);
   app.add_option("--ratios", a.flags.ratios,
                  "SIZE:R list: a block of SIZE^3 is taken when its empty fraction is below R\n"
