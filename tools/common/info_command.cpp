@@ -11,8 +11,9 @@ namespace octvol::tools {
 CLI::App* addInfoCommand(CLI::App& app, InfoArgs& args) {
   CLI::App* cmd =
       app.add_subcommand("info",
-                         "Describe a .octv file: dims, type, spacing, value range, nodes, bricks,\n"
-                         "file size against raw size, and each selection's blocks per size.");
+                         "Describe a .octv file: dims, type, spacing, value range, content kind\n"
+                         "and percentiles, nodes, bricks, file size against raw size, and each\n"
+                         "selection's blocks per size.");
   cmd->add_option("file", args.file, "the .octv file")->required();
   cmd->add_flag("--json", args.json, "print the same as one JSON object");
   return cmd;

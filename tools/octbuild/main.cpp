@@ -20,12 +20,12 @@ int main(int argc, char** argv) {
            --range bone=300:3000 --range soft=-200:200 -o ct.octv
   octbuild scan.h5:/volumes/t1 -o t1.octv --ratios 32:0.4,16:0.5,8:0.6,4:1
   octbuild vessels.raw --dims 2048,2048,1024 --range vessels=76:255 --reduce max -o vessels.octv
-  octbuild aal.nii.gz --reduce mode --levels 3 -o aal.octv
+  octbuild aal.nii.gz --labels --levels 3 -o aal.octv   (a label map: levels by mode)
   octbuild ct-series/ -o ct.octv --range bone=300:3000        (a DICOM folder; values in HU)
   octbuild ct-series/ --series 1.2.840.113619.2.55.3.1234 -o ct.octv
   octbuild scan.nrrd -o scan.octv          (also .nhdr with detached raw or gzip data)
   octbuild stack.tif -o stack.octv         (multi-page; or 'slice_%04d.tif', or a folder)
-  octbuild labels-int32.nii.gz -o labels.octv   (int32 stored losslessly as uint16 if it fits)
+  octbuild labels-int32.nii.gz --labels -o labels.octv   (int32 stored as uint16 if it fits)
   octbuild dose-float64.nii --convert float32 -o dose.octv
   octbuild scan.nii.gz --levels 1 -o full-only.octv
   octbuild info ch2.octv
