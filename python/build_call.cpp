@@ -113,6 +113,7 @@ py::object build(py::handle source, py::handle out, const py::kwargs& kwargs) {
       {"background", [&](py::handle v) { flags.background = realArg(v, "background"); }},
       {"nan", text(flags.nan, "nan")},
       {"labels", [&](py::handle v) { flags.labels = flagArg(v, "labels"); }},
+      {"intensity", [&](py::handle v) { flags.intensity = flagArg(v, "intensity"); }},
       {"force", [&](py::handle v) { flags.force = flagArg(v, "force"); }},
       {"threads", [&](py::handle v) { threads = intArg(v, "threads"); }},
       {"spacing", [&](py::handle v) { flags.spacing = listText(v, "spacing"); }},
@@ -209,10 +210,13 @@ void addBuild(py::module_& m, py::class_<Volume>& /*volume*/) {
         "Builds the .octv file `out` as octbuild does and returns it opened (octvol.Volume). "
         "`source`: a NumPy array shaped (z, y, x) (x fastest, as Volume.voxels() returns) of "
         "uint8, uint16, int16 or float32, or the path of a volume octbuild reads (raw, NIfTI, "
-        "HDF5 'file.h5:/dataset', ...). Keywords are octbuild's flags: ranges='[NAME=]LO:HI' "
+        "HDF5 'file.h5:/dataset', ...). Keywords are octbuild's flags: ranges='[NAME=]LO:HI' (real "
+        "units) "
         "or a list of them (or (lo, hi) pairs, or a dict {name: (lo, hi)}), ratios, brick=32, "
         "level=3, levels='auto', reduce='mean' (mode with labels), labels=False (a label map: "
-        "integer voxels, levels by mode, default selection 'labels' of 1 up), background=0, "
+        "integer voxels, levels by mode, default selection 'labels' of 1 up; the default for an "
+        "input that says it holds labels), intensity=False (not a label map, whatever the "
+        "input says), background=0, "
         "nan='reject', force=False, "
         "threads=0, spacing=(x, y, z); for an array also affine= (4 x 4, index (x, y, z, 1) "
         "to world, RAS+); for a raw file dims, type, endian, header. Raises octvol.UsageError "

@@ -81,6 +81,7 @@ BuildOptions buildOptionsFromFlags(const BuildFlags& a) {
   opt.levels = parseLevels(a.levels);
   if (a.reduce) opt.reduction = parseReduction(*a.reduce);
   opt.labels = a.labels;
+  opt.intensity = a.intensity;
   opt.background = a.background;
   opt.overwrite = a.force;
   opt.commandLine = a.commandLine;

@@ -30,7 +30,8 @@ struct BuildFlags {
   std::optional<std::string> reduce;
   int brick = 32, level = 3;
   double background = 0.0;
-  bool labels = false;  // --labels: the volume is a label map
+  bool labels = false;     // --labels: the volume is a label map
+  bool intensity = false;  // --intensity: not one, whatever the input says
   bool force = false;
   std::string commandLine;  // recorded in the file's provenance
 };

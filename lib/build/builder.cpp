@@ -832,8 +832,19 @@ format::Reduction effectiveReduction(const BuildOptions& options) {
 }
 
 BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
-                              const BuildOptions& options) {
+                              const BuildOptions& given) {
   const VolumeInfo& info = source.info();
+  // An input that says it holds labels (a NIfTI atlas's intent code, a label .octv)
+  // is built as --labels builds it. --range is given in real units (HU for a CT);
+  // selections are made, and stored, in the voxels' own.
+  if (given.labels && given.intensity)
+    throw UsageError("--labels and --intensity contradict each other; give one");
+  BuildOptions options = given;
+  options.labels = given.labels || (info.labels && !given.intensity);
+  const std::string labelsFlag =
+      given.labels ? "--labels" : info.description + " (which says it holds labels)";
+  const format::ValueScaling scaling = format::valueScaling(info.sclSlope, info.sclInter);
+  for (RangeSpec& r : options.ranges) r = storedRange(r, scaling);
   // Wide input types (int32, uint32, float64) reach the builder only converted
   // (openVolume() wraps them); their slabs would not fit buffers of `info.type`.
   OCTVOL_CHECK(info.wide == WideType::kNone);
@@ -850,35 +861,32 @@ BuildReport buildOctreeVolume(VolumeSource& source, const std::string& outPath,
                      std::to_string(info.dims.z) + " volume has 1.." + std::to_string(most) +
                      " levels (the last one voxel); give a number in that range, or auto");
   if (options.labels && info.type == format::VoxelType::kFloat32)
-    throw UsageError("--labels: " + info.description +
+    throw UsageError(labelsFlag + ": " + info.description +
                      " holds float32 voxels, and a label map needs integer labels: store the "
                      "volume as uint8, uint16 or int16 (int32, uint32 or float64 input: "
                      "--convert uint16 or int16)");
   if (options.labels && options.reduction && *options.reduction != format::Reduction::kMode)
-    throw UsageError(std::string("--reduce ") + reductionName(*options.reduction) +
-                     " with --labels: a label map's levels are made by mode (a mean of two " +
-                     "labels names a third segment, a max favours the higher label); leave " +
-                     "--reduce out or give --reduce mode");
+    throw UsageError(std::string("--reduce ") + reductionName(*options.reduction) + " with " +
+                     labelsFlag +
+                     ": a label map's levels are made by mode (a mean of two labels names a "
+                     "third segment, a max favours the higher label); leave --reduce out or "
+                     "give --reduce mode" +
+                     (given.labels ? "" : ", or --intensity to build it as intensities"));
   std::vector<std::string> names;
   for (const RangeSpec& r : effectiveRanges(options, info.type)) {
     if (std::find(names.begin(), names.end(), r.name) != names.end())
       throw UsageError("--range: the name '" + r.name + "' is used twice");
     names.push_back(r.name);
   }
-  // --range is given in real units (HU for a CT); selections are made, and stored, in
-  // the voxels' own.
-  BuildOptions stored = options;
-  const format::ValueScaling scaling = format::valueScaling(info.sclSlope, info.sclInter);
-  for (RangeSpec& r : stored.ranges) r = storedRange(r, scaling);
   switch (info.type) {
     case format::VoxelType::kUInt8:
-      return buildTyped<uint8_t>(source, outPath, stored);
+      return buildTyped<uint8_t>(source, outPath, options);
     case format::VoxelType::kUInt16:
-      return buildTyped<uint16_t>(source, outPath, stored);
+      return buildTyped<uint16_t>(source, outPath, options);
     case format::VoxelType::kInt16:
-      return buildTyped<int16_t>(source, outPath, stored);
+      return buildTyped<int16_t>(source, outPath, options);
     case format::VoxelType::kFloat32:
-      return buildTyped<float>(source, outPath, stored);
+      return buildTyped<float>(source, outPath, options);
   }
   throw InputError("unknown voxel type");
 }

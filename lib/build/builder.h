@@ -59,7 +59,10 @@ struct BuildOptions {
   // The volume is a label map (format 1.4's content kind "labels"): its voxels must be
   // integers (float32 is a UsageError), its levels are reduced by mode (another
   // reduction given is a UsageError), and its default selection is "labels".
+  // An input that says it holds labels (VolumeInfo::labels) is built as one too,
+  // unless `intensity` (both set is a UsageError).
   bool labels = false;
+  bool intensity = false;
   NanPolicy nan = NanPolicy::kReject;
   bool overwrite = false;
   std::string commandLine;  // recorded in the file's provenance

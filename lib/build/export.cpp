@@ -102,6 +102,7 @@ void exportNifti(const format::OctvFile& file, const std::string& outPath,
   h.spaceUnit = unit;
   h.affine = affine;
   h.description = "octvol export of " + std::filesystem::path(file.path()).filename().string();
+  h.labels = file.labels();
 
   NiftiWriteOptions w;
   w.overwrite = options.overwrite;

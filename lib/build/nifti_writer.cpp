@@ -131,6 +131,7 @@ std::vector<uint8_t> headerBytes(const NiftiWriteHeader& h, ByteOrder order) {
   b.i16(40, 3);                     // dim[0]: rank
   for (int a = 0; a < 3; ++a) b.i16(42 + 2 * size_t(a), int16_t(h.dims[a]));
   for (size_t i = 4; i < 8; ++i) b.i16(40 + 2 * i, 1);
+  if (h.labels) b.i16(68, 1002);  // intent_code: NIFTI_INTENT_LABEL
   b.i16(70, datatypeCode(h.type));
   b.i16(72, int16_t(8 * format::voxelBytes(h.type)));  // bitpix
   for (size_t i = 4; i < 8; ++i) b.f32(76 + 4 * i, 1.0);

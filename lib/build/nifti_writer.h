@@ -39,6 +39,7 @@ struct NiftiWriteHeader {
   // unset: no orientation is written.
   std::optional<glm::dmat4> affine;
   std::string description;  // descrip: its first 79 bytes
+  bool labels = false;      // a label map: intent_code NIFTI_INTENT_LABEL (1002)
 };
 
 struct NiftiWriteOptions {

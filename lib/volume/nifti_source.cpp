@@ -89,6 +89,7 @@ class HeaderFields {
 // Offsets in nifti_1_header (nifti1.h).
 namespace n1 {
 constexpr size_t kDim = 40;            // short dim[8]
+constexpr size_t kIntentCode = 68;     // short
 constexpr size_t kDatatype = 70;       // short
 constexpr size_t kPixdim = 76;         // float pixdim[8]; pixdim[0] is qfac
 constexpr size_t kVoxOffset = 108;     // float
@@ -117,6 +118,7 @@ constexpr size_t kSformCode = 348;     // int32
 constexpr size_t kQuaternB = 352;      // double quatern_b, c, d, qoffset_x, y, z
 constexpr size_t kSrowX = 400;         // double srow_x[4], srow_y[4], srow_z[4]
 constexpr size_t kXyztUnits = 500;     // int32
+constexpr size_t kIntentCode = 504;    // int32
 constexpr double kMinVoxOffset = 544;  // header + the 4-byte extension flag
 }  // namespace n2
 
@@ -209,6 +211,7 @@ struct HeaderValues {
   double voxOffset = 0;
   double sclSlope = 0, sclInter = 0;
   int qformCode = 0, sformCode = 0;
+  int intentCode = 0;
   double quatern[3] = {};  // b, c, d
   double qoffset[3] = {};
   double srow[3][4] = {};
@@ -231,6 +234,7 @@ HeaderValues readValues(const HeaderFields& f, int version) {
     for (size_t r = 0; r < 3; ++r)
       for (size_t c = 0; c < 4; ++c) v.srow[r][c] = f.f32(n1::kSrowX + 16 * r + 4 * c);
     v.xyztUnits = f.u8(n1::kXyztUnits);
+    v.intentCode = f.i16(n1::kIntentCode);
   } else {
     for (size_t i = 0; i < 8; ++i) v.dim[i] = f.i64(n2::kDim + 8 * i);
     v.datatype = f.i16(n2::kDatatype);
@@ -246,6 +250,7 @@ HeaderValues readValues(const HeaderFields& f, int version) {
     for (size_t r = 0; r < 3; ++r)
       for (size_t c = 0; c < 4; ++c) v.srow[r][c] = f.f64(n2::kSrowX + 32 * r + 8 * c);
     v.xyztUnits = f.i32(n2::kXyztUnits);
+    v.intentCode = f.i32(n2::kIntentCode);
   }
   return v;
 }
@@ -501,6 +506,12 @@ NiftiHeader parseHeader(const unsigned char* h, const HeaderVersion& ver, const 
     out.info.sclSlope = v.sclSlope;
     out.info.sclInter = std::isfinite(v.sclInter) ? v.sclInter : 0.0;
   }
+
+  // NIFTI_INTENT_LABEL (1002): the values are indices of labels (atlases such as aal
+  // say so). Only integer voxels can be; a float volume's intent is left unread.
+  constexpr int kIntentLabel = 1002;
+  out.info.labels = v.intentCode == kIntentLabel && out.info.wide != WideType::kFloat64 &&
+                    out.info.type != VoxelType::kFloat32;
 
   out.info.description = out.info.format + " " + fileName;
   return out;

@@ -14,6 +14,7 @@
 #include <glm/geometric.hpp>
 
 #include "format/error.h"
+#include "format/reader.h"
 #include "format/voxel_type.h"
 #include "lib/image/tiff_stack.h"
 #include "lib/volume/volume_source.h"
@@ -244,6 +245,36 @@ void validateDims(const glm::u32vec3& dims, VoxelType type, const std::string& w
 
 namespace {
 
+// A source whose description says more than its reader could: --affine's world, or
+// what an .octv's header records of its values. The voxels are the reader's.
+class WithInfo : public VolumeSource {
+ public:
+  WithInfo(std::unique_ptr<VolumeSource> source, VolumeInfo info)
+      : source_(std::move(source)), info_(std::move(info)) {}
+  const VolumeInfo& info() const override { return info_; }
+  void readSlab(uint32_t z0, uint32_t nz, void* dst) override { source_->readSlab(z0, nz, dst); }
+  bool canPrefetch() const override { return source_->canPrefetch(); }
+  void prefetch(uint32_t z0, uint32_t nz) override { source_->prefetch(z0, nz); }
+  void release(uint32_t z0, uint32_t nz) override { source_->release(z0, nz); }
+
+ private:
+  std::unique_ptr<VolumeSource> source_;
+  VolumeInfo info_;
+};
+
+// Level 0 of an .octv file (its /voxels through HDF5), with the scaling to real units
+// and the content kind its header holds (HDF5's attributes do not carry them).
+std::unique_ptr<VolumeSource> openOctvVolume(const std::string& path,
+                                             const std::optional<glm::dvec3>& spacing) {
+  std::unique_ptr<VolumeSource> source = openHdf5Volume(path, "/voxels", spacing);
+  const auto file = format::OctvFile::open(path);
+  VolumeInfo info = source->info();
+  info.sclSlope = file->header().sclSlope;
+  info.sclInter = file->header().sclInter;
+  info.labels = file->labels();
+  return std::make_unique<WithInfo>(std::move(source), std::move(info));
+}
+
 // The reader for `spec`, before wide values are dealt with (openVolume()).
 std::unique_ptr<VolumeSource> openReader(const std::string& spec, const VolumeOverrides& given) {
   std::unique_ptr<VolumeSource> source;
@@ -254,7 +285,7 @@ std::unique_ptr<VolumeSource> openReader(const std::string& spec, const VolumeOv
   } else if (splitHdf5Spec(spec, file, dataset)) {
     source = openHdf5Volume(file, dataset, given.spacing);
   } else if (endsWith(spec, ".octv") && isFile(spec)) {
-    source = openHdf5Volume(spec, "/voxels", given.spacing);  // our own file, level 0
+    source = openOctvVolume(spec, given.spacing);  // our own file, level 0
   } else if (isNrrdName(spec)) {
     source = openNrrdVolume(spec, given.spacing);
   } else if (isNiftiName(spec) &&
@@ -322,26 +353,6 @@ std::unique_ptr<VolumeSource> openReader(const std::string& spec, const VolumeOv
 
 }  // namespace
 
-// A source with another world: --affine's map, and the spacing its columns give.
-class WithAffine : public VolumeSource {
- public:
-  WithAffine(std::unique_ptr<VolumeSource> source, const glm::dmat4& affine)
-      : source_(std::move(source)), info_(source_->info()) {
-    info_.affine = affine;
-    info_.affineSource = "--affine";
-    for (int a = 0; a < 3; ++a) info_.spacing[size_t(a)] = glm::length(glm::dvec3(affine[a]));
-  }
-  const VolumeInfo& info() const override { return info_; }
-  void readSlab(uint32_t z0, uint32_t nz, void* dst) override { source_->readSlab(z0, nz, dst); }
-  bool canPrefetch() const override { return source_->canPrefetch(); }
-  void prefetch(uint32_t z0, uint32_t nz) override { source_->prefetch(z0, nz); }
-  void release(uint32_t z0, uint32_t nz) override { source_->release(z0, nz); }
-
- private:
-  std::unique_ptr<VolumeSource> source_;
-  VolumeInfo info_;
-};
-
 std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOverrides& given) {
   if (given.affine && given.spacing)
     throw UsageError("--affine carries the spacing in its columns; drop --spacing");
@@ -352,7 +363,12 @@ std::unique_ptr<VolumeSource> openVolume(const std::string& spec, const VolumeOv
   for (int a = 0; a < 3; ++a) spacing[a] = glm::length(glm::dvec3((*given.affine)[a]));
   if (std::string why = spacingProblem(spacing, source->info().dims); !why.empty())
     throw UsageError("--affine: its columns give the spacing, and " + why);
-  return std::make_unique<WithAffine>(std::move(source), *given.affine);
+  // --affine: another world, and the spacing its columns give.
+  VolumeInfo info = source->info();
+  info.affine = *given.affine;
+  info.affineSource = "--affine";
+  info.spacing = spacing;
+  return std::make_unique<WithInfo>(std::move(source), std::move(info));
 }
 
 std::vector<std::string> volumeFiles(const std::string& spec) {

@@ -46,6 +46,10 @@ struct VolumeInfo {
   glm::dvec3 spacing{1.0};          // voxel spacing in x, y, z (positive)
   double sclSlope = 1.0;            // physical = stored * sclSlope + sclInter
   double sclInter = 0.0;
+  // The input says its voxels are label ids (NIfTI's intent code NIFTI_INTENT_LABEL on
+  // an integer volume, an .octv of content kind labels): octbuild then builds a label
+  // map as --labels does.
+  bool labels = false;
   // Index to world: (i, j, k, 1) of a voxel centre (0-based; x, y, z) to world
   // coordinates in spaceUnit, RAS+ as in NIfTI (+x toward the subject's Right, +y
   // Anterior, +z Superior); column-major, as glm stores it. Inputs in LPS (DICOM,

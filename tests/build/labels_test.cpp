@@ -3,6 +3,7 @@
 // every label but 0, and the kind recorded in the file for every level.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -11,6 +12,9 @@
 #include "format/reader.h"
 #include "lib/build/build_flags.h"
 #include "lib/build/builder.h"
+#include "lib/build/export.h"
+#include "lib/build/nifti_writer.h"
+#include "lib/volume/volume_source.h"
 #include "tests/memory_source.h"
 #include "tests/test_util.h"
 
@@ -129,6 +133,71 @@ TEST(Labels, ImplyModeAndRefuseAnotherReduction) {
   opt.levels = 2;
   buildOctreeVolume(source, dir.file("l.octv"), opt);
   EXPECT_EQ(OctvFile::open(dir.file("l.octv"))->reduction(1), Reduction::kMode);
+}
+
+// An input that says it holds labels is built as a label map without --labels: a
+// NIfTI whose intent code is NIFTI_INTENT_LABEL (aal and brodmann in mricron-data say
+// so), and an .octv label map rebuilt. --intensity overrides it, --labels with it is
+// refused, and so is another --reduce, naming --intensity. Exporting a label map to
+// NIfTI writes the intent back, so the round trip keeps the kind.
+TEST(Labels, AnInputThatSaysItHoldsLabelsIsBuiltAsOne) {
+  test::TempDir dir;
+  const std::vector<uint8_t> v = segments();
+  NiftiWriteHeader h;
+  h.dims = kDims;
+  h.labels = true;
+  const std::string atlas = dir.file("atlas.nii");
+  writeNifti1(atlas, h,
+              [&](uint32_t z0, uint32_t nz, void* dst) {
+                const size_t slice = size_t(kDims.x) * kDims.y;
+                std::memcpy(dst, v.data() + z0 * slice, nz * slice);
+              },
+              {});
+  auto build = [&](const std::string& in, const std::string& out, BuildOptions opt) {
+    const auto source = openVolume(in, VolumeOverrides{});
+    buildOctreeVolume(*source, out, opt);
+    return OctvFile::open(out);
+  };
+  BuildOptions plain;
+  plain.levels = 2;
+  const auto f = build(atlas, dir.file("a.octv"), plain);
+  EXPECT_TRUE(f->labels());
+  EXPECT_TRUE(f->findSelection("labels"));
+  EXPECT_EQ(f->reduction(1), Reduction::kMode);
+  BuildOptions intensity = plain;
+  intensity.intensity = true;
+  EXPECT_FALSE(build(atlas, dir.file("i.octv"), intensity)->labels());
+  BuildOptions both = intensity;
+  both.labels = true;
+  expectUsageError([&] { build(atlas, dir.file("x.octv"), both); }, "contradict");
+  BuildOptions mean = plain;
+  mean.reduction = Reduction::kMean;
+  expectUsageError([&] { build(atlas, dir.file("x.octv"), mean); }, "--intensity");
+  // Rebuilt from the .octv: still a label map.
+  EXPECT_TRUE(build(dir.file("a.octv"), dir.file("b.octv"), plain)->labels());
+  // Exported and read back: the intent code is there again.
+  exportNifti(*f, dir.file("back.nii"), {}, std::nullopt, SpaceUnit::kUnknown);
+  EXPECT_TRUE(openVolume(dir.file("back.nii"), VolumeOverrides{})->info().labels);
+  exportNifti(*OctvFile::open(dir.file("i.octv")), dir.file("plain.nii"), {}, std::nullopt,
+              SpaceUnit::kUnknown);
+  EXPECT_FALSE(openVolume(dir.file("plain.nii"), VolumeOverrides{})->info().labels);
+}
+
+// A rebuilt .octv keeps its scaling to real units (HDF5's attributes do not hold it;
+// the reader takes it from the header), so its --range is read in the same units.
+TEST(Labels, ARebuiltOctvKeepsItsScaling) {
+  test::TempDir dir;
+  const std::vector<uint8_t> v = segments();
+  test::MemorySource source(v, kDims, VoxelType::kUInt8);
+  source.mutableInfo().sclSlope = 2;
+  source.mutableInfo().sclInter = -10;
+  BuildOptions opt;
+  opt.levels = 1;
+  buildOctreeVolume(source, dir.file("s.octv"), opt);
+  const auto again = openVolume(dir.file("s.octv"), VolumeOverrides{});
+  EXPECT_EQ(again->info().sclSlope, 2);
+  EXPECT_EQ(again->info().sclInter, -10);
+  EXPECT_FALSE(again->info().labels);
 }
 
 // The flags as octbuild and octvol.build() spell them: --reduce counts only when given.

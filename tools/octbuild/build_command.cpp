@@ -156,7 +156,12 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
   app.add_flag("--labels", a.flags.labels,
                "the volume is a label map (integer voxels, 0 unlabelled): recorded in the\n"
                "file, its levels made by mode (another --reduce is refused), and without\n"
-               "--range one selection 'labels' of every label from 1 up")
+               "--range one selection 'labels' of every label from 1 up. The default for an\n"
+               "input that says it holds labels (NIfTI intent NIFTI_INTENT_LABEL, as aal's;\n"
+               "an .octv label map)")
+      ->group(store);
+  app.add_flag("--intensity", a.flags.intensity,
+               "build the volume as intensities even where the input says it holds labels")
       ->group(store);
   app.add_option("--background", a.flags.background,
                  "fill value: bricks holding only this value are not stored")
