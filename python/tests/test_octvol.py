@@ -88,6 +88,14 @@ RENDERS = [
     ({"size": (32, 24), "method": "tm", "texture_format": "value", "zoom": 1.5, "pan": (2, -3)},
      ["--size", "32x24", "--method", "tm", "--texture-format", "value", "--zoom", "1.5",
       "--pan", "2,-3"]),
+    ({"size": (40, 32), "perspective": 50, "clip": (1, 0, 0, -5), "window": (80, 120),
+      "preset": "translucent"},
+     ["--size", "40x32", "--perspective", "50", "--clip", "1,0,0,-5", "--window", "80,120",
+      "--preset", "translucent"]),
+    ({"size": (32, 32), "method": "tm", "perspective": 30,
+      "clip": [(0, 1, 0, 0), (0, 0, -1, 20)], "index_space": True},
+     ["--size", "32x32", "--method", "tm", "--perspective", "30", "--clip", "0,1,0,0",
+      "--clip", "0,0,-1,20", "--index-space"]),
 ]
 
 
@@ -232,6 +240,28 @@ def test_build_labels(tmp_path):
         octvol.build(a, tmp_path / "m.octv", labels=True, reduce="mean")
     with pytest.raises(octvol.UsageError, match="--labels: .* float32 voxels"):
         octvol.build(a.astype(np.float32), tmp_path / "f.octv", labels=True)
+    # An .octv label map rebuilt stays one, unless intensity=True.
+    assert octvol.build(tmp_path / "l.octv", tmp_path / "r.octv").info["content"] == "labels"
+    again = octvol.build(tmp_path / "l.octv", tmp_path / "n.octv", intensity=True)
+    assert again.info["content"] == "intensity"
+    with pytest.raises(octvol.UsageError, match="contradict"):
+        octvol.build(a, tmp_path / "c.octv", labels=True, intensity=True)
+
+
+def test_ranges_are_in_real_units(tmp_path):
+    # A NIfTI with scl_inter -1024 (as CT stores HU): ranges are given in HU, kept in
+    # stored units, and reported in both.
+    import nibabel as nib
+    a = np.zeros((16, 16, 16), np.int16)
+    a[4:12, 4:12, 4:12] = 2024  # 1000 HU
+    img = nib.Nifti1Image(a, np.eye(4))
+    img.header.set_slope_inter(1, -1024)
+    nib.save(img, tmp_path / "ct.nii")
+    v = octvol.build(tmp_path / "ct.nii", tmp_path / "ct.octv", ranges="bone=300:3000")
+    bone = [s for s in v.info["selections"] if s["name"] == "bone"][0]
+    assert (bone["lo"], bone["hi"]) == (1324, 4024)
+    assert (bone["real_lo"], bone["real_hi"]) == (300, 3000)
+    assert bone["blocks"] > 0
 
 
 def test_open_errors(tmp_path):
