@@ -56,6 +56,7 @@ add_executable(octvol_tests
   render/world_space_test.cpp
   render/real_values_test.cpp
   render/clip_planes_test.cpp
+  render/perspective_test.cpp
   render/label_map_test.cpp
   render/render_options_test.cpp
   tm/zplane_template_test.cpp

@@ -1,12 +1,13 @@
 // Parts for sort-last rendering: a partition of the bricks into boxes, balanced by
-// the blocks' cost, ordered front to back for any view; and the parts' images,
-// composited in that order, give the one-process image (in one process here; the
-// MPI transport is tested in tests/mpi/).
+// the blocks' cost, ordered front to back for any view (parallel or from an eye);
+// and the parts' images, composited in that order, give the one-process image (in
+// one process here; the MPI transport is tested in tests/mpi/).
 #include "lib/blocks/block_partition.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <glm/geometric.hpp>
 #include <numeric>
 #include <random>
 
@@ -106,6 +107,73 @@ TEST(BlockPartition, OrderPutsTheEnteredSideFirst) {
   }
 }
 
+// From an eye (perspective), every ray meets the parts in their order: for eyes
+// outside the grid, inside it, on the cuts themselves (each part box's faces, the
+// planes 8 c - 0.5) and within half a voxel of them, a ray's parts sorted by where
+// it enters them come in the order frontToBack gives.
+TEST(BlockPartition, RaysFromAnEyeMeetThePartsInTheirOrder) {
+  const glm::ivec3 grid(9, 6, 11);
+  const auto blocks = gridOfBlocks(grid, 3, [](const glm::ivec3& b) { return 1 + (b.y & 1); });
+  const glm::dvec3 gridLo(-0.5), gridHi = glm::dvec3(grid * 8) - 0.5;
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> n01;
+  size_t pairs = 0;
+  for (int parts : {2, 3, 6, 8}) {
+    const BlockPartition p(blocks, wholeClip(grid, 3), 3, grid, parts);
+    std::vector<glm::dvec3> lo, hi;
+    for (int i = 0; i < parts; ++i) {
+      lo.push_back(glm::dvec3(p.box(i).lo * 8) - 0.5);
+      hi.push_back(glm::dvec3(p.box(i).hi * 8) - 0.5);
+    }
+    std::vector<glm::dvec3> eyes = {glm::dvec3(-30, 20, 40), glm::dvec3(100, -5, 44),
+                                    glm::dvec3(35, 23.5, 200)};
+    for (int e = 0; e < 6; ++e)
+      eyes.push_back(gridLo + glm::dvec3(u(rng), u(rng), u(rng)) * (gridHi - gridLo));
+    for (int i = 0; i < parts; ++i) {  // on a part's faces: on the cuts beside it
+      eyes.push_back(
+          glm::dvec3(lo[size_t(i)].x, 0.5 * (lo[size_t(i)].y + hi[size_t(i)].y), hi[size_t(i)].z));
+      eyes.push_back(hi[size_t(i)]);
+      eyes.push_back(hi[size_t(i)] + 0.25);  // between the cut and the voxel boundary 8 c
+    }
+    for (const glm::dvec3& eye : eyes) {
+      const std::vector<int> order = p.frontToBack(RaySource{{0, 0, 1}, eye});
+      ASSERT_EQ(order.size(), size_t(parts));
+      std::vector<size_t> position(order.size());
+      for (size_t k = 0; k < order.size(); ++k) position[size_t(order[k])] = k;
+      for (int r = 0; r < 400; ++r) {
+        const glm::dvec3 d =
+            r % 2 ? glm::dvec3(n01(rng), n01(rng), n01(rng))
+                  : gridLo + glm::dvec3(u(rng), u(rng), u(rng)) * (gridHi - gridLo) - eye;
+        std::vector<std::pair<double, int>> hits;
+        for (int i = 0; i < parts; ++i) {
+          // The ray eye + t d, t >= 0, inside the part's box (half-open, as parts own
+          // samples: a ray in its high face is not in it), for more than a
+          // graze (an edge or a corner holds no sample of both).
+          double t0 = 0, t1 = 1e300;
+          for (int a = 0; a < 3; ++a) {
+            if (d[a] == 0) {
+              if (eye[a] < lo[size_t(i)][a] || eye[a] >= hi[size_t(i)][a]) t1 = -1;
+              continue;
+            }
+            double s0 = (lo[size_t(i)][a] - eye[a]) / d[a], s1 = (hi[size_t(i)][a] - eye[a]) / d[a];
+            if (s0 > s1) std::swap(s0, s1);
+            t0 = std::max(t0, s0);
+            t1 = std::min(t1, s1);
+          }
+          if ((t1 - t0) * glm::length(d) > 1e-6) hits.push_back({t0, i});
+        }
+        std::sort(hits.begin(), hits.end());
+        for (size_t h = 1; h < hits.size(); ++h, ++pairs)
+          EXPECT_LT(position[size_t(hits[h - 1].second)], position[size_t(hits[h].second)])
+              << parts << " parts, eye " << eye.x << "," << eye.y << "," << eye.z << ": part "
+              << hits[h - 1].second << " is met before part " << hits[h].second;
+      }
+    }
+  }
+  EXPECT_GT(pairs, 5000u) << "rays should cross several parts";
+}
+
 TEST(BlockPartition, ABoxOfOneBrickLeavesTheOtherPartsEmpty) {
   const glm::ivec3 grid(1, 1, 1);
   const auto blocks = gridOfBlocks(grid, 5, [](const glm::ivec3&) { return 1; });
@@ -153,11 +221,12 @@ class PartitionedRender : public testing::Test {
     file_ = format::OctvFile::open(path_);
   }
   // The largest difference from the one-process image over the hard views.
-  float worst(RenderSetup s, bool earlyTermination, bool mip, int parts) {
+  float worst(RenderSetup s, bool earlyTermination, bool mip, int parts, double fov = 0) {
     float most = 0;
     for (const CameraSpec& c : test::hardViews(48, 4)) {
       FrameOptions f;
       f.camera = c;
+      f.camera.fieldOfViewDeg = fov;
       f.earlyTermination = earlyTermination;
       f.mip = mip;
       Renderer one(*file_, s);
@@ -187,6 +256,24 @@ TEST_F(PartitionedRender, TranslucentAndMaximumIntensity) {
     EXPECT_LE(worst(s, false, false, parts), 2e-6f) << parts;
     EXPECT_LE(worst(s, true, false, parts), 1.0f / 255.0f) << parts;
     EXPECT_EQ(worst(s, true, true, parts), 0.0f) << parts;  // a maximum is exact
+  }
+}
+
+// Under perspective the parts are ordered from the eye (Renderer::partOrder), and
+// composited in that order they still give the one-process image: exactly but for
+// rounding without early termination, within 1/255 with it (each part stops on its
+// own); a maximum is exact. 60 degrees puts the eye two radii from the centre, 150
+// degrees 3.5% of a radius off the bounding sphere, where rays cross the cuts at
+// steep angles.
+TEST_F(PartitionedRender, PartsCompositeToTheWholeImageUnderPerspective) {
+  for (const auto& [fov, parts] : {std::pair{60.0, 8}, std::pair{150.0, 3}}) {
+    SCOPED_TRACE(testing::Message() << "field of view " << fov << ", " << parts << " parts");
+    RenderSetup s = test::surfaceSetup(RcMethod::kTemplate);
+    EXPECT_LE(worst(s, false, false, parts, fov), 2e-6f);
+    EXPECT_LE(worst(s, true, false, parts, fov), 1.0f / 255.0f);
+    EXPECT_EQ(worst(s, true, true, parts, fov), 0.0f);
+    s.transferFunction = TransferFunction::preset("translucent", 0, 255);
+    EXPECT_LE(worst(s, false, false, parts, fov), 2e-6f);
   }
 }
 
