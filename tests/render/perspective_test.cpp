@@ -11,8 +11,8 @@
 //   - blocks are ordered front to back from the eye: a ray from any eye (outside,
 //     inside, on a splitting plane) meets them in their order;
 //   - the image depends neither on the thread count nor on the memory budget;
-//   - texture mapping draws the perspective view or refuses it;
 //   - a field of view outside (0, 180) is refused, naming the flag.
+// Texture mapping under perspective is held in tests/tm/tm_renderer_test.cpp.
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
@@ -34,7 +34,6 @@
 #include "lib/build/builder.h"
 #include "lib/image/metrics.h"
 #include "lib/rc/renderer.h"
-#include "lib/tm/tm_renderer.h"
 #include "tests/memory_source.h"
 #include "tests/scenes.h"
 #include "tests/test_util.h"
@@ -692,43 +691,6 @@ TEST_F(Perspective, RaysFromAnyEyeMeetTheBlocksInTheirOrder) {
   test::buildPartsScene(dir_.file("parts.octv"), 1);
   const auto parts = format::OctvFile::open(dir_.file("parts.octv"));
   EXPECT_GT(expectOrderFromEyes(*parts, "vis", special), 20000u) << "rays cross many blocks";
-}
-
-// ---- Texture mapping --------------------------------------------------------------
-
-// octrender's help says every method draws --perspective. Texture mapping must then
-// draw the perspective view: unshaded, within the PSNR bound tm_renderer_test holds
-// for parallel views (36 dB; measured 47 dB there on this scene), or refuse the
-// field of view naming the flag, as it refuses --mip.
-TEST(PerspectiveTextureMapping, DrawsThePerspectiveViewOrRefusesIt) {
-  test::TempDir dir;
-  const glm::u32vec3 d(40, 44, 36);
-  const std::vector<uint8_t> v = test::blobs(d, 2, {.slope = 1.2});
-  test::MemorySource src(v, d, VoxelType::kUInt8);
-  BuildOptions opt;
-  opt.ranges = {parseRangeSpec("vis=20:255")};
-  buildOctreeVolume(src, dir.file("tm.octv"), opt);
-  const auto file = format::OctvFile::open(dir.file("tm.octv"));
-  TmSetup ts;
-  ts.transferFunction = TransferFunction::preset("translucent", 0, 255);
-  ts.threads = 2;
-  TmRenderer tm(*file, ts);
-  RenderSetup rs;
-  rs.method = RcMethod::kReference;
-  rs.transferFunction = ts.transferFunction;
-  Renderer ref(*file, rs);
-  FrameOptions f;
-  f.camera = test::hardViews(64)[0];
-  f.camera.fieldOfViewDeg = 60;
-  f.shading = false;
-  Image drawn;
-  try {
-    drawn = tm.render(f);
-  } catch (const UsageError& e) {
-    EXPECT_NE(std::string(e.what()).find("--perspective"), std::string::npos) << e.what();
-    return;
-  }
-  EXPECT_GE(compareImages(drawn, ref.render(f)).psnr, 36.0) << describe(f.camera);
 }
 
 // ---- Bad fields of view -----------------------------------------------------------
