@@ -7,6 +7,7 @@
 #include <glm/vector_relational.hpp>
 #include <limits>
 #include <sstream>
+#include <utility>
 
 #include "format/error.h"
 #include "format/value_scaling.h"
@@ -230,9 +231,25 @@ std::string realRangeFlag(const format::OctvFile& file, double lo, double hi) {
 
 }  // namespace
 
+// Whether the stored selection [s.lo, s.hi] holds every sample valued in [lo, hi]. For
+// integer voxels it holds (ceil(s.lo) - 1, floor(s.hi) + 1): a sample between two
+// integers n and n + 1 blends a voxel at most n with one at least n + 1, and when the
+// selection starts at n + 1 that voxel is in it or above it (the neighbourhood then
+// straddles the range: region_selector.h); so is the end. Float voxels hold [s.lo, s.hi].
+bool selectionCovers(const format::SelectionRecord& s, bool integral, double lo, double hi) {
+  if (!integral) return s.lo <= lo && s.hi >= hi;
+  return std::ceil(double(s.lo)) - 1 < lo && std::floor(double(s.hi)) + 1 > hi;
+}
+
+// The narrowest integer range whose selection covers [lo, hi] by that rule.
+std::pair<double, double> integralCover(double lo, double hi) {
+  return {std::ceil(lo + 1) - 1, std::floor(hi - 1) + 1};
+}
+
 ChosenSelection chooseSelection(const format::OctvFile& file, const std::string& name, double lo,
                                 double hi) {
   ChosenSelection c;
+  const bool integral = file.voxelType() != format::VoxelType::kFloat32;
   if (!name.empty()) {
     const format::SelectionRecord* s = file.findSelection(name);
     if (!s) {
@@ -246,7 +263,7 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
     c.name = name;
     std::ostringstream os;
     os << "selection " << name << " " << realRange(file, s->lo, s->hi);
-    c.coversSupport = !(s->lo > lo || s->hi < hi);
+    c.coversSupport = selectionCovers(*s, integral, lo, hi);
     if (!c.coversSupport)
       os << " does not cover the transfer function's support " << realRange(file, lo, hi)
          << ": parts it leaves out are not rendered";
@@ -255,7 +272,8 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
   }
   const format::SelectionRecord* best = nullptr;
   for (const auto& s : file.selections())
-    if (s.lo <= lo && s.hi >= hi && (!best || s.coveredVoxels < best->coveredVoxels)) best = &s;
+    if (selectionCovers(s, integral, lo, hi) && (!best || s.coveredVoxels < best->coveredVoxels))
+      best = &s;
   std::ostringstream os;
   if (best) {
     auto b = file.blocks(*best);
@@ -270,8 +288,9 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
     os << "no stored selection covers the transfer function's support " << realRange(file, lo, hi)
        << ": derived " << c.blocks.size() << " blocks of " << (1 << file.header().leafLog2)
        << "^3 to " << (1 << std::max(file.header().brickLog2, file.header().leafLog2))
-       << "^3 from the min/max nodes (store one with octbuild --range "
-       << realRangeFlag(file, lo, hi) << ")";
+       << "^3 from the min/max nodes (store one with octbuild --range ";
+    const auto [a, b] = integral ? integralCover(lo, hi) : std::pair<double, double>{lo, hi};
+    os << realRangeFlag(file, a, b) << ")";
   }
   c.note = os.str();
   return c;

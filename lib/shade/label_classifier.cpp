@@ -24,8 +24,15 @@ LabelClassifier::LabelClassifier(const ColorTable& table, double step) {
 }
 
 TransferFunction LabelClassifier::support(const ColorTable& table) {
-  const double top = double(std::max<int64_t>(table.maxId(), 1));
-  return TransferFunction({{0.5, 1, 1, 1, 1}, {top + 0.5, 1, 1, 1, 1}}, TfInterpolation::kLinear);
+  int64_t lowest = -1, highest = -1;
+  for (const LabelColor& c : table) {
+    if (c.id < 1 || c.a == 0) continue;
+    if (lowest < 0) lowest = c.id;  // entries are sorted by id
+    highest = c.id;
+  }
+  if (lowest < 0) lowest = 1, highest = std::max<int64_t>(table.maxId(), 1);
+  return TransferFunction({{double(lowest) - 0.5, 1, 1, 1, 1}, {double(highest) + 0.5, 1, 1, 1, 1}},
+                          TfInterpolation::kLinear);
 }
 
 }  // namespace octvol

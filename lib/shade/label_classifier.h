@@ -32,10 +32,12 @@ class LabelClassifier {
     return rgba_[size_t(i)];
   }
 
-  // A transfer function whose support covers every label the table colours (ids
-  // 1 .. maxId, as [0.5, maxId + 0.5]): what picks the block selection and marks
-  // cells transparent, so that cells of background alone are skipped. Its colours are
-  // never drawn.
+  // A transfer function whose support covers every label the table shows (ids >= 1
+  // with a > 0, lowest to highest, as [lowest - 0.5, highest + 0.5]; every id from 1
+  // when it shows none): what picks the block selection (so a table showing labels
+  // 37 and 38 draws from a selection octbuild stored for 37:38) and marks cells
+  // transparent, so that cells of hidden labels and background alone are skipped.
+  // Its colours are never drawn.
   static TransferFunction support(const ColorTable& table);
 
  private:

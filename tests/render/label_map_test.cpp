@@ -10,6 +10,7 @@
 
 #include "format/error.h"
 #include "lib/build/builder.h"
+#include "lib/build/export.h"
 #include "lib/rc/renderer.h"
 #include "lib/render/real_values.h"
 #include "lib/render/render_args.h"
@@ -151,6 +152,53 @@ TEST_F(LabelMap, ThePathsAgree) {
     EXPECT_TRUE(test::identical(a, brute.render(f))) << test::describe(c);
     EXPECT_LE(test::maxDifference(a, ref.render(f)), 1.0f / 255.0f) << test::describe(c);
   }
+}
+
+// A selection per label: octbuild --range right=3:3 stores the blocks of label 3, and a
+// table that shows label 3 alone draws from it (the support is [2.5, 3.5], which the
+// integer selection 3:3 covers), with fewer blocks than the whole map's selection and
+// the same image, bit for bit, on every path. A table showing 1 and 3 is not drawn
+// from it. (The selection rule: lib/blocks/block_order.cpp, selectionCovers.)
+TEST_F(LabelMap, ATableShowingOneLabelDrawsFromThatLabelsSelection) {
+  const glm::u32vec3 d = file_->dims();
+  std::vector<uint8_t> v(size_t(d.x) * d.y * d.z);
+  readVoxels(*file_, glm::u32vec3(0), d, v.data());
+  test::MemorySource source(v, d, VoxelType::kUInt8);
+  BuildOptions opt;
+  opt.brickLog2 = 3;
+  opt.labels = true;
+  opt.ranges = {parseRangeSpec("all=1:3"), parseRangeSpec("right=3:3")};
+  buildOctreeVolume(source, dir_.file("per_label.octv"), opt);
+  const auto perLabel = format::OctvFile::open(dir_.file("per_label.octv"));
+  const char* kRightOnly = "3 right_ball 0 255 0\n";
+  test::writeFile(dir_.file("right.txt"), kRightOnly, std::strlen(kRightOnly));
+  const ColorTable right = ColorTable::load(dir_.file("right.txt"));
+  auto setupFor = [&](RcMethod m, const ColorTable& t, const std::string& selection) {
+    RenderSetup s;
+    s.method = m;
+    s.labels = t;
+    s.transferFunction = LabelClassifier::support(t);
+    s.selection = selection;
+    return s;
+  };
+  Renderer chosen(*perLabel, setupFor(RcMethod::kTemplate, right, ""));
+  EXPECT_NE(chosen.setupStats().selectionNote.find("selection right"), std::string::npos)
+      << chosen.setupStats().selectionNote;
+  Renderer whole(*perLabel, setupFor(RcMethod::kTemplate, right, "all"));
+  EXPECT_LT(chosen.setupStats().blocks, whole.setupStats().blocks);
+  Renderer brute(*perLabel, setupFor(RcMethod::kBrute, right, ""));
+  Renderer ref(*perLabel, setupFor(RcMethod::kReference, right, ""));
+  for (const CameraSpec& c : test::hardViews(40, 2)) {
+    FrameOptions f;
+    f.camera = c;
+    const Image a = chosen.render(f);
+    EXPECT_TRUE(test::identical(a, whole.render(f))) << test::describe(c);
+    EXPECT_TRUE(test::identical(a, brute.render(f))) << test::describe(c);
+    EXPECT_LE(test::maxDifference(a, ref.render(f)), 1.0f / 255.0f) << test::describe(c);
+  }
+  Renderer both(*perLabel, setupFor(RcMethod::kTemplate, table_, ""));
+  EXPECT_NE(both.setupStats().selectionNote.find("selection all"), std::string::npos)
+      << both.setupStats().selectionNote;
 }
 
 TEST_F(LabelMap, FlagsAreChecked) {
