@@ -63,6 +63,7 @@ target_link_libraries(octvol_image PUBLIC octvol_format PRIVATE octvol_warnings 
 
 # lib/tm/: texture mapping through OSMesa; the only target that sees GL.
 add_library(octvol_tm STATIC
+  tm/eye_cover.cpp
   tm/gl_backend.cpp
   tm/tm_renderer.cpp
   tm/zplane_template.cpp)

@@ -12,10 +12,10 @@
 #include "format/error.h"
 #include "format/voxel_type.h"
 #include "lib/blocks/block_scene.h"
-#include "lib/rc/ray_box.h"
 #include "lib/rc/rc_template.h"
 #include "lib/shade/classifier.h"
 #include "lib/shade/label_classifier.h"
+#include "lib/tm/eye_cover.h"
 #include "lib/tm/gl_backend.h"
 #include "lib/tm/zplane_template.h"
 
@@ -65,36 +65,6 @@ void clipPolygon(std::vector<TmVertex>& in, const glm::dvec2& lo, const glm::dve
       }
     }
     in.swap(scratch);
-  }
-}
-
-// Under perspective a block's samples k of ray (i, j) lie on spheres about the eye,
-// which no plane polygon holds: the block is drawn as one rectangle per k, covering
-// the pixels of its footprint (boxFootprint, one pixel wider than its corners'
-// projections) at grid z = k, for every k some sample of which may lie in the box
-// (the world distances from the eye to the box's bounding sphere), back to front.
-// The shader reads each fragment's sample from the frame's rays and discards those
-// outside the box; `worldFromVolume` is the grid's volumeFromWorld inverted.
-void coverFromEye(const ViewGrid& grid, const glm::dmat3& worldFromVolume, const ClipBox& box,
-                  TmPolygons& out) {
-  const PixelRect rect = boxFootprint(grid, box);
-  if (rect.empty()) return;
-  const glm::dvec3 lo(box.lo), hi(box.hi);
-  const glm::dvec3 centre = worldFromVolume * (0.5 * (lo + hi) - grid.eyeD);
-  const double reach = 0.5 * glm::length(worldFromVolume * (hi - lo));
-  const double distance = glm::length(centre), step = double(grid.stepWorld);
-  const double k0 =
-      std::max(double(grid.kNear), std::floor((distance - reach) / step - grid.firstStep));
-  const double k1 =
-      std::min(double(grid.kFar), std::ceil((distance + reach) / step - grid.firstStep));
-  const double x0 = rect.lo.x - 0.5, x1 = rect.hi.x + 0.5, y0 = rect.lo.y - 0.5,
-               y1 = rect.hi.y + 0.5;
-  for (double k = k1; k >= k0; k -= 1.0) {
-    const uint32_t first = uint32_t(out.vertices.size());
-    for (const glm::dvec2& c :
-         {glm::dvec2(x0, y0), glm::dvec2(x1, y0), glm::dvec2(x1, y1), glm::dvec2(x0, y1)})
-      out.vertices.push_back({glm::dvec3(c, k), glm::dvec3(0)});
-    out.polygons.push_back({int32_t(k), first, 4});
   }
 }
 
@@ -311,8 +281,9 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   t = Clock::now();
   // Perspective: the frame's rays for the shader, and no plane templates (their
   // samples are not on planes).
-  const glm::dmat3 worldFromVolume = glm::inverse(grid.volumeFromWorld);
+  std::optional<EyeCover> eyeCover;
   if (grid.perspective) {
+    eyeCover.emplace(grid);
     m.rays.resize(size_t(grid.width) * grid.height * 6);
     tbb::parallel_for(uint32_t(0), grid.height, [&](uint32_t j) {
       float* row = m.rays.data() + size_t(j) * grid.width * 6;
@@ -346,8 +317,11 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
       if (clip->removes(box.lo, box.hi)) continue;  // wholly on a removed side
     }
     m.polygons.clear();
-    if (grid.perspective)
-      coverFromEye(grid, worldFromVolume, blockBox(r, m.scene->clip()), m.polygons);
+    if (eyeCover)
+      eyeCover->cover(
+          blockBox(r, m.scene->clip()),
+          m.setup.method == TmMethod::kTemplate ? EyeCoverKind::kSlabs : EyeCoverKind::kFootprint,
+          m.polygons);
     else if (m.setup.method == TmMethod::kTemplate)
       templates[r.log2Size]->paste(r, m.polygons);
     else

@@ -304,12 +304,14 @@ TEST_F(TmRendererTest, MipIsRefused) {
 }
 
 // Perspective: texture mapping draws each block as one rectangle per sample depth and
-// reads each fragment's sample from the raycaster's rays (lib/tm/tm_renderer.cpp's
-// coverFromEye), so post-classified tm takes the reference's samples there too and
-// meets the same bound as in a parallel view, on the hard views at two fields of
-// view and with an oblique clipping plane. Rectangles that miss the pixel at the
-// corners' projected bound, or an ownership test half a voxel too wide (samples drawn
-// by two blocks), break it by far more (measured: 0.9 and more).
+// reads each fragment's sample from the raycaster's rays (lib/tm/eye_cover.h), so
+// post-classified tm takes the reference's samples there too and meets the same bound
+// as in a parallel view, on the hard views at two fields of view and with an oblique
+// clipping plane. tm covers each depth by its slab of the block, tm-brute by the whole
+// footprint: the same fragments survive the shader, so the images are identical (a
+// slab of no thickness, t / |w|max on both sides, fails this). Rectangles that miss the pixel at
+// the corners' projected bound, or an ownership test half a voxel too wide (samples drawn by two
+// blocks), break it by far more (measured: 0.9 and more).
 TEST_F(TmRendererTest, PostClassifiedDrawsTheReferenceImageUnderPerspective) {
   build(blobs({40, 44, 36}, 2), {40, 44, 36}, "vis=20:255");
   for (const char* preset : {"surface", "translucent"}) {
@@ -335,7 +337,7 @@ TEST_F(TmRendererTest, PostClassifiedDrawsTheReferenceImageUnderPerspective) {
         EXPECT_LE(d.maxAbs, kMaxPostClassifiedDifference)
             << preset << " fov " << fov << ", " << describe(view);
         worst = std::max(worst, d.maxAbs);
-        // Under perspective tm and tm-brute are one path.
+        // The two covers keep the same fragments.
         EXPECT_TRUE(identical(a, brute.render(f))) << preset << " fov " << fov;
       }
     std::printf("%s perspective: largest deviation from the reference %.2e post-classified\n",
