@@ -56,6 +56,13 @@ KeywordTable renderKeywords(RenderArgs& a) {
       {"up", list(a.up, "up")},
       {"zoom", real(a.zoom, "zoom")},
       {"perspective", real(a.perspective, "perspective")},
+      {"distance",
+       [&a](py::handle v) {
+         if (v.is_none())
+           a.distance.reset();
+         else
+           a.distance = realArg(v, "distance");
+       }},
       {"pan", list(a.pan, "pan")},
       {"step", real(a.step, "step")},
       {"subvolume", list(a.subvolume, "subvolume")},
@@ -165,6 +172,7 @@ void addRender(py::class_<Volume>& volume) {
       "tf=PATH, window=(C, W), labels, lut=PATH, selection=NAME, size=(W, H) or 'WxH', "
       "azimuth=30, elevation=20, roll=0, "
       "direction=(x, y, z), up=(x, y, z), zoom=1, perspective=0 (a field of view in degrees), "
+      "distance (the perspective eye's, in bounding-sphere radii), "
       "pan=(x, y), step=1.0, subvolume=((x0, y0, "
       "z0), (x1, y1, z1)), gradient='zh', depth_cue=0, ray_spacing=1, refine=32, lod='auto', "
       "lod_bias=1, no_shading, exact_shading, mip, index_space, clip=(nx, ny, nz, d) or a "

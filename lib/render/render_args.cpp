@@ -125,6 +125,7 @@ FrameOptions frameFromArgs(const RenderArgs& a) {
   for (const std::string& c : a.clip) frame.clip.push_back(parseClipPlane(c));
   frame.camera.zoom = a.zoom;
   frame.camera.fieldOfViewDeg = a.perspective;
+  frame.camera.eyeDistance = a.distance;
   frame.camera.step = a.step;
   frame.shading = !a.noShading;
   frame.exactShading = a.exactShading;

@@ -22,7 +22,8 @@ struct RenderArgs {
   bool labels = false;            // draw the file as a label map
   std::vector<std::string> clip;  // "nx,ny,nz,d" each, in the camera's space
   double azimuth = 30, elevation = 20, roll = 0, zoom = 1, step = 1, orbit = 360, depthCue = 0;
-  double perspective = 0;  // --perspective: the field of view in degrees; 0: parallel
+  double perspective = 0;          // --perspective: the field of view in degrees; 0: parallel
+  std::optional<double> distance;  // --distance: the perspective eye's, in sphere radii
   std::string raySpacing = "1";
   double refine = 32.0;  // in 1/255 units
   std::string lod = "auto";

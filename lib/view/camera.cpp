@@ -170,11 +170,21 @@ ViewGrid makeViewGrid(const CameraSpec& cam, const glm::u32vec3& dims,
   // `distance`; a pixel at unit distance spans `pixelAngle` (zoom narrows it), and at
   // the centre's depth `pixel`, which places the centre plane's grid as a parallel
   // view of that pixel would.
+  if (cam.eyeDistance && !perspective)
+    throw UsageError("--distance places a perspective eye; give --perspective FOV too");
+  constexpr double kMaxEyeRadii = 1e6;
+  if (cam.eyeDistance && !(*cam.eyeDistance >= 0 && *cam.eyeDistance <= kMaxEyeRadii))
+    throw UsageError(
+        "--distance must be a number of bounding-sphere radii from 0 to 1e6 (below 1 the eye "
+        "is inside the volume's sphere), e.g. --distance 0.5");
   const double half = perspective ? glm::radians(cam.fieldOfViewDeg) / 2 : 0;
-  const double distance = perspective ? 0.5 * diameter / std::sin(half) : 0;
+  const double radius = 0.5 * diameter;
+  const double distance =
+      perspective ? radius * (cam.eyeDistance ? *cam.eyeDistance : 1 / std::sin(half)) : 0;
   const double pixelAngle =
       perspective ? 2 * std::tan(half) / double(std::min(cam.width, cam.height)) / cam.zoom : 0;
-  const double pixel = perspective ? pixelAngle * distance
+  // An eye inside the sphere measures pixels at one radius (the centre would give 0).
+  const double pixel = perspective ? pixelAngle * std::max(distance, radius)
                                    : diameter / double(std::min(cam.width, cam.height)) / cam.zoom;
   const double minSpacing = std::min({spacing.x, spacing.y, spacing.z});
   const double stepWorld = cam.step * minSpacing;

@@ -51,6 +51,10 @@ struct CameraSpec {
   // sphere just fills that angle; zoom narrows the angle about the centre (the image
   // grows by zoom there, as in a parallel view) and pan shifts the image plane.
   double fieldOfViewDeg = 0;
+  // Perspective: the eye's distance from the volume centre in radii of the bounding
+  // sphere; below 1 the eye is inside it (a fly-through). Unset: 1 / sin(FOV / 2),
+  // where the sphere just fills the field.
+  std::optional<double> eyeDistance;
 };
 
 // One ray of a grid: sample k at origin + float(k) * dir.

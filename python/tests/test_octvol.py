@@ -92,6 +92,8 @@ RENDERS = [
       "preset": "translucent"},
      ["--size", "40x32", "--perspective", "50", "--clip", "1,0,0,-5", "--window", "80,120",
       "--preset", "translucent"]),
+    ({"size": (32, 32), "perspective": 90, "distance": 0.4, "preset": "translucent"},
+     ["--size", "32x32", "--perspective", "90", "--distance", "0.4", "--preset", "translucent"]),
     ({"size": (32, 32), "method": "tm", "perspective": 30,
       "clip": [(0, 1, 0, 0), (0, 0, -1, 20)], "index_space": True},
      ["--size", "32x32", "--method", "tm", "--perspective", "30", "--clip", "0,1,0,0",

@@ -11,7 +11,8 @@
 //   - blocks are ordered front to back from the eye: a ray from any eye (outside,
 //     inside, on a splitting plane) meets them in their order;
 //   - the image depends neither on the thread count nor on the memory budget;
-//   - a field of view outside (0, 180) is refused, naming the flag.
+//   - an eye inside the volume (--distance below 1) keeps the paths in agreement;
+//   - a field of view outside (0, 180), or a bad eye distance, is refused, naming the flag.
 // Texture mapping under perspective is held in tests/tm/tm_renderer_test.cpp.
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -694,6 +695,57 @@ TEST_F(Perspective, RaysFromAnyEyeMeetTheBlocksInTheirOrder) {
 }
 
 // ---- Bad fields of view -----------------------------------------------------------
+
+// An eye inside the volume (CameraSpec::eyeDistance below one radius: a fly-through):
+// blocks around and behind the eye, rays that start inside blocks, footprints of the
+// whole image. The paths still agree, at the centre, off it, on the sphere and just
+// outside, and the eye's distance changes the picture (the flag is not ignored). The
+// block order from eyes inside is held by RaysFromAnyEyeMeetTheBlocksInTheirOrder.
+TEST_F(Perspective, AnEyeInsideTheVolumeKeepsThePathsInAgreement) {
+  ThreePaths paths(*file_, setup("translucent"));
+  const std::vector<CameraSpec> views = perspectiveViews(48, 90, 0);
+  for (double distance : {0.0, 0.35, 0.8, 1.0, 1.2})
+    for (size_t v : {0u, 5u, 10u, 13u}) {
+      FrameOptions f;
+      f.camera = views[v];
+      f.camera.eyeDistance = distance;
+      f.earlyTermination = distance < 0.5;
+      SCOPED_TRACE(testing::Message() << "eye at " << distance << " radii");
+      paths.expectAgree(f);
+    }
+  FrameOptions near, far;
+  near.camera = far.camera = views[13];
+  near.camera.eyeDistance = 0.35;
+  EXPECT_GT(maxDifference(paths.rc.render(near), paths.rc.render(far)), 0.1f);
+}
+
+TEST(PerspectiveFlags, AnEyeDistanceIsCheckedAndNeedsAPerspective) {
+  CameraSpec c;
+  c.width = c.height = 32;
+  c.eyeDistance = 0.5;
+  try {
+    makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
+    ADD_FAILURE() << "a distance without --perspective was accepted";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("--perspective"), std::string::npos) << e.what();
+  }
+  c.fieldOfViewDeg = 60;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (double bad : {-0.1, 2e6, std::nan(""), inf}) {
+    c.eyeDistance = bad;
+    try {
+      makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
+      ADD_FAILURE() << "accepted an eye distance of " << bad;
+    } catch (const UsageError& e) {
+      EXPECT_NE(std::string(e.what()).find("--distance"), std::string::npos) << e.what();
+    }
+  }
+  c.eyeDistance = 0;
+  const ViewGrid g = makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
+  EXPECT_NEAR(glm::length(g.eyeD - glm::dvec3(9.5)), 0.0, 1e-9);  // the centre
+  EXPECT_EQ(g.kNear, 0);
+  EXPECT_NEAR(g.firstStep, 1.0 / 3.0, 1e-12);  // the depth phase from the eye
+}
 
 TEST(PerspectiveFlags, AFieldOfViewOutsideZeroTo180IsRefusedNamingTheFlag) {
   const double inf = std::numeric_limits<double>::infinity();

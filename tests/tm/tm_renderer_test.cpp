@@ -306,12 +306,12 @@ TEST_F(TmRendererTest, MipIsRefused) {
 // Perspective: texture mapping draws each block as one rectangle per sample depth and
 // reads each fragment's sample from the raycaster's rays (lib/tm/eye_cover.h), so
 // post-classified tm takes the reference's samples there too and meets the same bound
-// as in a parallel view, on the hard views at two fields of view and with an oblique
-// clipping plane. tm covers each depth by its slab of the block, tm-brute by the whole
-// footprint: the same fragments survive the shader, so the images are identical (a
-// slab of no thickness, t / |w|max on both sides, fails this). Rectangles that miss the pixel at
-// the corners' projected bound, or an ownership test half a voxel too wide (samples drawn by two
-// blocks), break it by far more (measured: 0.9 and more).
+// as in a parallel view, on the hard views at two fields of view, the wider one with
+// the eye inside the volume and an oblique clipping plane. tm covers each depth by its slab of the
+// block, tm-brute by the whole footprint: the same fragments survive the shader, so the images are
+// identical (a slab of no thickness, t / |w|max on both sides, fails this). Rectangles that miss
+// the pixel at the corners' projected bound, or an ownership test half a voxel too wide (samples
+// drawn by two blocks), break it by far more (measured: 0.9 and more).
 TEST_F(TmRendererTest, PostClassifiedDrawsTheReferenceImageUnderPerspective) {
   build(blobs({40, 44, 36}, 2), {40, 44, 36}, "vis=20:255");
   for (const char* preset : {"surface", "translucent"}) {
@@ -332,6 +332,7 @@ TEST_F(TmRendererTest, PostClassifiedDrawsTheReferenceImageUnderPerspective) {
         f.earlyTermination = false;
         f.exactShading = true;
         if (fov > 90) f.clip = {{glm::dvec3(1, 2, -1), -3.0}};
+        if (fov > 90) f.camera.eyeDistance = 0.6;  // inside the volume: a fly-through
         const Image a = tm.render(f), truth = ref.render(f);
         const ImageDifference d = compareImages(a, truth);
         EXPECT_LE(d.maxAbs, kMaxPostClassifiedDifference)

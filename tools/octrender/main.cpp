@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   octrender render ch2.octv -o turn.png --frames 36 --orbit 360 --method rc --force
   octrender render ch2.octv -o mip.png --mip --background white
   octrender render ch2.octv -o persp.png --perspective 40 --azimuth 30 --elevation 15
+  octrender render ch2.octv -o inside.png --perspective 90 --distance 0.45 --preset translucent
   octrender render ch2.octv -o ch2.png --background transparent
   octrender render ch2.octv -o big.png --size 1024x1024 --ray-spacing auto
   octrender render big.octv -o first.png --progressive --stats

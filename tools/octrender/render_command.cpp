@@ -111,6 +111,10 @@ CLI::App* addRenderCommand(CLI::App& app, RenderArgs& a) {
                   "180), the eye where the bounding sphere just fills it; --zoom narrows the\n"
                   "field. Every method draws it; rc then intersects each block with each ray,\n"
                   "as rc-brute does (templates need parallel rays). Default: parallel");
+  cmd->add_option("--distance", a.distance,
+                  "with --perspective: the eye's distance from the volume centre in radii of\n"
+                  "its bounding sphere; below 1 the eye is inside (a fly-through). Default:\n"
+                  "where the sphere just fills the field");
   cmd->add_option("--pan", a.pan, "shift the image by x,y pixels");
   cmd->add_option("--step", a.step, "sample spacing along rays, in voxels")->capture_default_str();
   cmd->add_option("--clip", a.clip,
