@@ -34,6 +34,15 @@ KeywordTable renderKeywords(RenderArgs& a) {
   const auto real = [](double& field, const char* key) {
     return [&field, key](py::handle v) { field = realArg(v, key); };
   };
+  // None unsets the field (the tool's default).
+  const auto optionalReal = [](std::optional<double>& field, const char* key) {
+    return [&field, key](py::handle v) {
+      if (v.is_none())
+        field.reset();
+      else
+        field = realArg(v, key);
+    };
+  };
   const auto flag = [](bool& field, const char* key) {
     return [&field, key](py::handle v) { field = flagArg(v, key); };
   };
@@ -56,13 +65,7 @@ KeywordTable renderKeywords(RenderArgs& a) {
       {"up", list(a.up, "up")},
       {"zoom", real(a.zoom, "zoom")},
       {"perspective", real(a.perspective, "perspective")},
-      {"distance",
-       [&a](py::handle v) {
-         if (v.is_none())
-           a.distance.reset();
-         else
-           a.distance = realArg(v, "distance");
-       }},
+      {"distance", optionalReal(a.distance, "distance")},
       {"pan", list(a.pan, "pan")},
       {"step", real(a.step, "step")},
       {"subvolume", list(a.subvolume, "subvolume")},
@@ -91,13 +94,7 @@ KeywordTable renderKeywords(RenderArgs& a) {
       {"no_early_termination", flag(a.noEarlyTermination, "no_early_termination")},
       {"texture_memory", real(a.textureMemoryMB, "texture_memory")},
       {"texture_format", text(a.textureFormat, "texture_format")},
-      {"memory",
-       [&a](py::handle v) {
-         if (v.is_none())
-           a.memoryMB.reset();
-         else
-           a.memoryMB = realArg(v, "memory");
-       }},
+      {"memory", optionalReal(a.memoryMB, "memory")},
       {"supersample", whole(a.supersample, "supersample")},
       {"threads", whole(a.threads, "threads")},
       {"background", list(a.background, "background")},

@@ -719,26 +719,26 @@ TEST_F(Perspective, AnEyeInsideTheVolumeKeepsThePathsInAgreement) {
   EXPECT_GT(maxDifference(paths.rc.render(near), paths.rc.render(far)), 0.1f);
 }
 
+// That the grid of camera `c` is refused with a UsageError naming `flag`.
+void expectGridRefused(const CameraSpec& c, const std::string& flag, const std::string& what) {
+  try {
+    makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
+    ADD_FAILURE() << "accepted " << what;
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find(flag), std::string::npos) << e.what();
+  }
+}
+
 TEST(PerspectiveFlags, AnEyeDistanceIsCheckedAndNeedsAPerspective) {
   CameraSpec c;
   c.width = c.height = 32;
   c.eyeDistance = 0.5;
-  try {
-    makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
-    ADD_FAILURE() << "a distance without --perspective was accepted";
-  } catch (const UsageError& e) {
-    EXPECT_NE(std::string(e.what()).find("--perspective"), std::string::npos) << e.what();
-  }
+  expectGridRefused(c, "--perspective", "a distance without --perspective");
   c.fieldOfViewDeg = 60;
   const double inf = std::numeric_limits<double>::infinity();
   for (double bad : {-0.1, 2e6, std::nan(""), inf}) {
     c.eyeDistance = bad;
-    try {
-      makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
-      ADD_FAILURE() << "accepted an eye distance of " << bad;
-    } catch (const UsageError& e) {
-      EXPECT_NE(std::string(e.what()).find("--distance"), std::string::npos) << e.what();
-    }
+    expectGridRefused(c, "--distance", "an eye distance of " + std::to_string(bad));
   }
   c.eyeDistance = 0;
   const ViewGrid g = makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
@@ -753,12 +753,7 @@ TEST(PerspectiveFlags, AFieldOfViewOutsideZeroTo180IsRefusedNamingTheFlag) {
     CameraSpec c;
     c.width = c.height = 32;
     c.fieldOfViewDeg = bad;
-    try {
-      makeViewGrid(c, {20, 20, 20}, glm::dvec3(1));
-      ADD_FAILURE() << "accepted a field of view of " << bad;
-    } catch (const UsageError& e) {
-      EXPECT_NE(std::string(e.what()).find("--perspective"), std::string::npos) << e.what();
-    }
+    expectGridRefused(c, "--perspective", "a field of view of " + std::to_string(bad));
   }
   CameraSpec ok;
   ok.fieldOfViewDeg = 179.9;
