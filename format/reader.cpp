@@ -29,6 +29,22 @@ int ceilLog2(uint32_t v) {
   return k;
 }
 
+// The header extension T at `offset` of the mapped file `map` with header `h`, once the
+// header is long enough to hold it and its checksum matches; `what` names it in the
+// error ("world extension (bytes 344..455)").
+template <class T>
+T readExtension(const MappedFile& map, const FileHeader& h, size_t offset, const char* what) {
+  if (h.headerBytes < offset + sizeof(T))
+    throw FormatError(map.path() + ": header size " + std::to_string(h.headerBytes) +
+                      " is too small for format 1." + std::to_string(h.minor) +
+                      ", the file is damaged");
+  T ext;
+  std::memcpy(&ext, map.data() + offset, sizeof(ext));
+  if (checksum64(&ext, offsetof(T, checksum)) != ext.checksum)
+    throw FormatError(map.path() + ": " + what + " checksum mismatch, the file is damaged");
+  return ext;
+}
+
 }  // namespace
 
 OctvFile::OctvFile(const std::string& path) : map_(std::make_shared<const MappedFile>(path)) {}
@@ -152,15 +168,8 @@ void OctvFile::validateWorld() {
   for (int a = 0; a < 3; ++a) world_.affine[a][a] = h.spacing[a];
   if (h.minor < kMinorWorld) return;
   const std::string& p = path();
-  if (h.headerBytes < kWorldExtensionOffset + sizeof(WorldExtension))
-    throw FormatError(p + ": header size " + std::to_string(h.headerBytes) +
-                      " is too small for format 1." + std::to_string(h.minor) +
-                      ", the file is damaged");
-  WorldExtension w;
-  std::memcpy(&w, map_->data() + kWorldExtensionOffset, sizeof(w));
-  if (checksum64(&w, offsetof(WorldExtension, checksum)) != w.checksum)
-    throw FormatError(p +
-                      ": world extension (bytes 344..455) checksum mismatch, the file is damaged");
+  const auto w = readExtension<WorldExtension>(*map_, h, kWorldExtensionOffset,
+                                               "world extension (bytes 344..455)");
   if (w.spaceUnit > uint8_t(SpaceUnit::kMicrometre) || w.oriented > 1)
     throw FormatError(p +
                       ": world extension holds an unknown space unit or flag, the file is damaged");
@@ -184,15 +193,8 @@ void OctvFile::validateValues() {
   const FileHeader& h = header_;
   if (h.minor < kMinorValues) return;
   const std::string& p = path();
-  if (h.headerBytes < kValueExtensionOffset + sizeof(ValueExtension))
-    throw FormatError(p + ": header size " + std::to_string(h.headerBytes) +
-                      " is too small for format 1." + std::to_string(h.minor) +
-                      ", the file is damaged");
-  ValueExtension v;
-  std::memcpy(&v, map_->data() + kValueExtensionOffset, sizeof(v));
-  if (checksum64(&v, offsetof(ValueExtension, checksum)) != v.checksum)
-    throw FormatError(p +
-                      ": value extension (bytes 456..535) checksum mismatch, the file is damaged");
+  const auto v = readExtension<ValueExtension>(*map_, h, kValueExtensionOffset,
+                                               "value extension (bytes 456..535)");
   if (v.content > uint8_t(ContentKind::kLabels) || v.counted > 1)
     throw FormatError(p +
                       ": value extension holds an unknown content kind or flag, the file is "
@@ -242,16 +244,8 @@ void OctvFile::validateLevels() {
   levelZeroDims_ = dims();
   if (header_.minor < kMinorLevels) return;
   const std::string& p = path();
-  if (header_.headerBytes < kHeaderExtensionOffset + sizeof(HeaderExtension))
-    throw FormatError(p + ": header size " + std::to_string(header_.headerBytes) +
-                      " is too small for format 1." + std::to_string(header_.minor) +
-                      ", the file is damaged");
-  HeaderExtension ext;
-  std::memcpy(&ext, map_->data() + kHeaderExtensionOffset, sizeof(ext));
-  if (checksum64(&ext, offsetof(HeaderExtension, checksum)) != ext.checksum)
-    throw FormatError(p +
-                      ": header extension (bytes 304..343) checksum mismatch, the file is "
-                      "damaged");
+  const auto ext = readExtension<HeaderExtension>(*map_, header_, kHeaderExtensionOffset,
+                                                  "header extension (bytes 304..343)");
   const auto records = table<LevelRecord>(ext.levels, "/levels/table");
   if (checksum64(records.data(), ext.levels.bytes) != ext.levelsChecksum)
     throw FormatError(p +

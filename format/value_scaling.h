@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <utility>
 
 #include "format/layout.h"
 
@@ -14,6 +15,18 @@ struct ValueScaling {
   double slope = 1, inter = 0;
   double real(double stored) const { return stored * slope + inter; }
   double stored(double real) const { return (real - inter) / slope; }
+  // A range's ends moved one way or the other, low to high (a negative slope swaps them).
+  std::pair<double, double> realRange(double lo, double hi) const {
+    return ordered(real(lo), real(hi));
+  }
+  std::pair<double, double> storedRange(double lo, double hi) const {
+    return ordered(stored(lo), stored(hi));
+  }
+
+ private:
+  static std::pair<double, double> ordered(double a, double b) {
+    return {std::fmin(a, b), std::fmax(a, b)};
+  }
 };
 
 // The scaling slope, inter; the identity where it has no inverse (a slope of 0 or one

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <cstdio>
 #include <cstring>
+#include <glm/gtc/matrix_transform.hpp>
 #include <random>
 
 #include "format/brick_codec.h"
@@ -77,6 +78,26 @@ std::vector<CameraSpec> hardViews(uint32_t size, int randomViews) {
   std::normal_distribution<double> n(0, 1);
   for (int i = 0; i < randomViews; ++i) dir(n(rng), n(rng), n(rng), 0.7 + (i % 4) * 0.5);
   return views;
+}
+
+glm::dmat3 obliqueRotation() {
+  return glm::dmat3(glm::rotate(glm::dmat4(1.0), 0.5, glm::normalize(glm::dvec3(1, 2, 3))));
+}
+
+void setObliqueWorld(VolumeInfo& info) {
+  const glm::dvec3 spacing(0.9, 1.1, 1.3);
+  glm::dmat4 a(obliqueRotation() * glm::dmat3(glm::scale(glm::dmat4(1.0), spacing)));
+  a[3] = glm::dvec4(-40, 12, 7, 1);
+  info.spacing = spacing;
+  info.affine = a;
+  info.affineSource = "test";
+}
+
+CameraSpec obliqueTurnedBack(CameraSpec c) {
+  const glm::dmat3 back = glm::transpose(obliqueRotation());
+  c.direction = back * *c.direction;
+  c.up = back * c.up;
+  return c;
 }
 
 void setSpacing(const std::string& octvPath, const glm::dvec3& spacing) {

@@ -11,6 +11,7 @@
 #include "lib/image/image.h"
 #include "lib/rc/renderer.h"
 #include "lib/view/camera.h"
+#include "lib/volume/volume_source.h"
 
 namespace octvol::test {
 
@@ -40,6 +41,14 @@ void buildPartsScene(const std::string& path, int levels);
 // diagonals, directions 1e-7..1e-5 off an axis, zoom x8 and x1/8, two fixed oblique
 // views, then `randomViews` seeded random directions at zooms 0.7..2.2.
 std::vector<CameraSpec> hardViews(uint32_t size, int randomViews = 0);
+
+// The oblique world the world-space tests draw in: voxels spaced (0.9, 1.1, 1.3),
+// turned by obliqueRotation() (0.5 rad about (1, 2, 3)) and moved. setObliqueWorld()
+// gives it to an input; obliqueTurnedBack() is a world camera (with a direction) in
+// that input's index axes, which shows what the world camera shows.
+glm::dmat3 obliqueRotation();
+void setObliqueWorld(VolumeInfo& info);
+CameraSpec obliqueTurnedBack(CameraSpec world);
 
 // Rewrites the spacing in a built file's header, and the header's checksum: a
 // test-only shortcut to an anisotropic volume.

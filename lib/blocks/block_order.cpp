@@ -210,22 +210,12 @@ std::vector<uint32_t> frontToBack(std::span<const format::BlockRecord> blocks, i
 
 namespace {
 
-// "[a, b]" of the stored range [lo, hi] in the file's real units, as --range and
+// "[a, b]": the stored range [lo, hi] in the file's real units, as --range and
 // transfer functions give them.
 std::string realRange(const format::OctvFile& file, double lo, double hi) {
-  const format::ValueScaling s = format::valueScaling(file.header());
-  const double a = s.real(lo), b = s.real(hi);
+  const auto [a, b] = format::valueScaling(file.header()).realRange(lo, hi);
   std::ostringstream os;
-  os << "[" << std::min(a, b) << ", " << std::max(a, b) << "]";
-  return os.str();
-}
-
-// "lo:hi" of the same, for a --range hint.
-std::string realRangeFlag(const format::OctvFile& file, double lo, double hi) {
-  const format::ValueScaling s = format::valueScaling(file.header());
-  const double a = s.real(lo), b = s.real(hi);
-  std::ostringstream os;
-  os << std::min(a, b) << ":" << std::max(a, b);
+  os << "[" << a << ", " << b << "]";
   return os.str();
 }
 
@@ -290,7 +280,8 @@ ChosenSelection chooseSelection(const format::OctvFile& file, const std::string&
        << "^3 to " << (1 << std::max(file.header().brickLog2, file.header().leafLog2))
        << "^3 from the min/max nodes (store one with octbuild --range ";
     const auto [a, b] = integral ? integralCover(lo, hi) : std::pair<double, double>{lo, hi};
-    os << realRangeFlag(file, a, b) << ")";
+    const auto [realA, realB] = format::valueScaling(file.header()).realRange(a, b);
+    os << realA << ":" << realB << ")";
   }
   c.note = os.str();
   return c;

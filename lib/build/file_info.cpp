@@ -227,13 +227,12 @@ nlohmann::json describeFileJson(const format::OctvFile& f) {
     }
     const double emptyInBlocks =
         s.coveredVoxels ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels) : 0;
-    const format::ValueScaling scaling = format::valueScaling(h);
-    const double realA = scaling.real(s.lo), realB = scaling.real(s.hi);
+    const auto [realLo, realHi] = format::valueScaling(h).realRange(s.lo, s.hi);
     sels.push_back({{"name", selectionName(s)},
                     {"lo", s.lo},
                     {"hi", s.hi},
-                    {"real_lo", std::min(realA, realB)},
-                    {"real_hi", std::max(realA, realB)},
+                    {"real_lo", realLo},
+                    {"real_hi", realHi},
                     {"blocks", s.blockCount},
                     {"blocks_by_size", bySize},
                     {"ratios", ratios},
@@ -307,9 +306,8 @@ std::string describeFile(const format::OctvFile& f) {
           s.coveredVoxels ? double(s.coveredVoxels - s.nonEmptyVoxels) / double(s.coveredVoxels)
                           : 0.0;
       // In real units, as --range takes them.
-      const format::ValueScaling scaling = format::valueScaling(h);
-      const double a = scaling.real(s.lo), b = scaling.real(s.hi);
-      std::string range = num(std::min(a, b)) + ".." + num(std::max(a, b));
+      const auto [realLo, realHi] = format::valueScaling(h).realRange(s.lo, s.hi);
+      std::string range = num(realLo) + ".." + num(realHi);
       std::snprintf(line, sizeof(line),
                     "  %-16s %-18s %8llu %7llu %7llu %7llu %7llu %7llu %8.1f%% %12llu\n",
                     selectionName(s).c_str(), range.c_str(), (unsigned long long)s.blockCount,

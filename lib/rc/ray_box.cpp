@@ -25,16 +25,11 @@ bool slab(const glm::dvec3& a, const glm::dvec3& d, const glm::dvec3& lo, const 
   return t0 <= t1;
 }
 
-PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dvec3& lo,
-                     const glm::dvec3& hi) {
-  glm::dvec2 mn(std::numeric_limits<double>::infinity()), mx(-mn);
-  for (int c = 0; c < 8; ++c) {
-    const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
-    const glm::dvec3 u = g.gridFromVolume * (corner - origin);
-    mn = glm::min(mn, glm::dvec2(u));
-    mx = glm::max(mx, glm::dvec2(u));
-  }
-  // fmax/fmin also take a NaN (a degenerate grid) to the far bound.
+namespace {
+
+// The pixels from floor(mn) - 1 to ceil(mx) + 1, clamped to +-kFarPixel (fmax/fmin
+// also take a NaN, a degenerate grid, to the far bound).
+PixelRect widenedRect(const glm::dvec2& mn, const glm::dvec2& mx) {
   auto far = [](double v) {
     return std::fmin(std::fmax(v, -double(kFarPixel)), double(kFarPixel));
   };
@@ -43,32 +38,34 @@ PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dve
   r.hi = glm::ivec2(int(far(std::ceil(mx.x))), int(far(std::ceil(mx.y)))) + 1;
   return r;
 }
-
-namespace {
 
 // The pixel rectangle of the box [lo, hi] seen from a perspective grid's eye, one pixel
 // wider on every side; the whole far range when a corner is not in front of the eye.
 PixelRect projectBoxFromEye(const ViewGrid& g, const glm::dvec3& lo, const glm::dvec3& hi) {
   glm::dvec2 mn(std::numeric_limits<double>::infinity()), mx(-mn);
   for (int c = 0; c < 8; ++c) {
-    const glm::dvec3 corner((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
-    const glm::dvec3 v = g.pixelFromVolume * (corner - g.eyeD);
+    const glm::dvec3 v = g.pixelFromVolume * (boxCorner(lo, hi, c) - g.eyeD);
     // At or behind the eye's plane (or nearly: a thousandth of the eye's distance)
     // the projection grows without bound: take every pixel.
     if (!(v.z > 1e-3 * g.eyeDistance)) return {glm::ivec2(-kFarPixel), glm::ivec2(kFarPixel)};
     mn = glm::min(mn, glm::dvec2(v) / v.z);
     mx = glm::max(mx, glm::dvec2(v) / v.z);
   }
-  auto far = [](double v) {
-    return std::fmin(std::fmax(v, -double(kFarPixel)), double(kFarPixel));
-  };
-  PixelRect r;
-  r.lo = glm::ivec2(int(far(std::floor(mn.x))), int(far(std::floor(mn.y)))) - 1;
-  r.hi = glm::ivec2(int(far(std::ceil(mx.x))), int(far(std::ceil(mx.y)))) + 1;
-  return r;
+  return widenedRect(mn, mx);
 }
 
 }  // namespace
+
+PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dvec3& lo,
+                     const glm::dvec3& hi) {
+  glm::dvec2 mn(std::numeric_limits<double>::infinity()), mx(-mn);
+  for (int c = 0; c < 8; ++c) {
+    const glm::dvec3 u = g.gridFromVolume * (boxCorner(lo, hi, c) - origin);
+    mn = glm::min(mn, glm::dvec2(u));
+    mx = glm::max(mx, glm::dvec2(u));
+  }
+  return widenedRect(mn, mx);
+}
 
 PixelRect boxFootprint(const ViewGrid& g, const ClipBox& box) {
   PixelRect r = g.perspective ? projectBoxFromEye(g, glm::dvec3(box.lo), glm::dvec3(box.hi))

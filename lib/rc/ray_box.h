@@ -41,6 +41,11 @@ bool slab(const glm::dvec3& a, const glm::dvec3& d, const glm::dvec3& lo, const 
 // beyond any image (16384 a side), and sums of two such stay inside int.
 constexpr int kFarPixel = 1 << 29;
 
+// Corner c of the box [lo, hi]: bit 0 takes hi.x, bit 1 hi.y, bit 2 hi.z.
+inline glm::dvec3 boxCorner(const glm::dvec3& lo, const glm::dvec3& hi, int c) {
+  return glm::dvec3((c & 1) ? hi.x : lo.x, (c & 2) ? hi.y : lo.y, (c & 4) ? hi.z : lo.z);
+}
+
 // Pixel rectangle of the box [lo, hi] in grid coordinates relative to `origin`, one
 // pixel wider on every side (not clipped to the image; clamped to +-kFarPixel).
 PixelRect projectBox(const ViewGrid& g, const glm::dvec3& origin, const glm::dvec3& lo,

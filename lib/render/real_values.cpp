@@ -16,8 +16,7 @@ std::pair<double, double> presetRange(const RenderOptions& o, const format::Octv
   // outliers (a metal artefact, a hot pixel) do not stretch the range.
   const std::optional<double> top = file.valuePercentile(kPresetTop);
   const double lo = file.header().valueMin, hi = top && *top > lo ? *top : file.header().valueMax;
-  const double a = s.real(lo), b = s.real(hi);
-  return {std::min(a, b), std::max(a, b)};
+  return s.realRange(lo, hi);
 }
 
 TransferFunction runTransferFunction(const RenderOptions& o, const format::OctvFile& file) {

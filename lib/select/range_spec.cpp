@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
+#include <tuple>
 
 #include "format/error.h"
 
@@ -52,9 +53,7 @@ RangeSpec parseRangeSpec(std::string_view text) {
 
 RangeSpec storedRange(const RangeSpec& real, const format::ValueScaling& scaling) {
   RangeSpec r = real;
-  const double a = scaling.stored(real.lo), b = scaling.stored(real.hi);
-  r.lo = std::fmin(a, b);
-  r.hi = std::fmax(a, b);
+  std::tie(r.lo, r.hi) = scaling.storedRange(real.lo, real.hi);
   return r;
 }
 

@@ -15,14 +15,6 @@ namespace {
 // Float rounding of sample positions is far below this, in voxels: boxes grow by it.
 constexpr double kBoxSlack = 1e-2;
 
-glm::dvec3 corner(const glm::dvec3& lo, const glm::dvec3& hi, int c) {
-  return glm::dvec3(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z);
-}
-
-// The 12 edges of a box, as corner pairs differing in one bit.
-constexpr int kEdges[12][2] = {{0, 1}, {2, 3}, {4, 5}, {6, 7}, {0, 2}, {1, 3},
-                               {4, 6}, {5, 7}, {0, 4}, {1, 5}, {2, 6}, {3, 7}};
-
 void appendRect(double k, const glm::dvec2& lo, const glm::dvec2& hi, TmPolygons& out) {
   const uint32_t first = uint32_t(out.vertices.size());
   for (const glm::dvec2& c : {glm::dvec2(lo.x, lo.y), glm::dvec2(hi.x, lo.y),
@@ -60,14 +52,15 @@ void EyeCover::cover(const ClipBox& box, EyeCoverKind kind, TmPolygons& out) con
   glm::dvec3 v[8];  // corners projected: (x, y) times depth, and the planar depth
   double zLo = 1e300, zHi = -1e300;
   for (int c = 0; c < 8; ++c) {
-    v[c] = g.pixelFromVolume * (corner(lo, hi, c) - g.eyeD);
+    v[c] = g.pixelFromVolume * (boxCorner(lo, hi, c) - g.eyeD);
     zLo = std::min(zLo, v[c].z);
     zHi = std::max(zHi, v[c].z);
   }
   if (kind == EyeCoverKind::kSlabs) {
     double farthest = 0;
     for (int c = 0; c < 8; ++c)
-      farthest = std::max(farthest, glm::length(worldFromVolume_ * (corner(lo, hi, c) - g.eyeD)));
+      farthest =
+          std::max(farthest, glm::length(worldFromVolume_ * (boxCorner(lo, hi, c) - g.eyeD)));
     near = std::max(near, zLo);
     far = std::min(far, farthest);
   }
@@ -98,8 +91,8 @@ void EyeCover::cover(const ClipBox& box, EyeCoverKind kind, TmPolygons& out) con
     };
     for (int c = 0; c < 8; ++c)
       if (v[c].z >= a && v[c].z <= b) take(v[c]);
-    for (const auto& e : kEdges) {
-      const glm::dvec3 &p = v[e[0]], &q = v[e[1]];
+    for (const BoxEdge& e : kBoxEdges) {
+      const glm::dvec3 &p = v[e.a], &q = v[e.b];
       for (const double z : {a, b})
         if ((p.z - z) * (q.z - z) < 0) take(p + (z - p.z) / (q.z - p.z) * (q - p));
     }

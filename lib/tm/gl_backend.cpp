@@ -205,13 +205,12 @@ struct GlBackend::Impl {
     return t;
   }
 
-  // A perspective frame's rays as two float textures, texel (i, j) ray (i, j).
+  // A perspective frame's rays (SliceUniforms::rays) as two float textures, texel (i, j)
+  // ray (i, j): the origins, then the directions.
   void uploadRays(const std::vector<float>& rays, uint32_t w, uint32_t h) {
-    OCTVOL_CHECK(rays.size() == size_t(w) * h * 6);
-    std::vector<float> part(size_t(w) * h * 3);
+    const size_t plane = size_t(w) * h * 3;
+    OCTVOL_CHECK(rays.size() == 2 * plane);
     for (int t = 0; t < 2; ++t) {
-      for (size_t n = 0; n < size_t(w) * h; ++n)
-        for (int c = 0; c < 3; ++c) part[n * 3 + size_t(c)] = rays[n * 6 + size_t(t * 3 + c)];
       if (!rayTextures[t]) glGenTextures(1, &rayTextures[t]);
       glActiveTexture(GLenum(GL_TEXTURE3 + t));
       glBindTexture(GL_TEXTURE_2D, rayTextures[t]);
@@ -219,7 +218,7 @@ struct GlBackend::Impl {
       glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
       glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
       glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, GLsizei(w), GLsizei(h), 0, GL_RGB, GL_FLOAT,
-                   part.data());
+                   rays.data() + size_t(t) * plane);
     }
     if (glGetError() != GL_NO_ERROR) throw std::runtime_error("OpenGL ray textures failed");
   }

@@ -47,8 +47,9 @@ struct SliceUniforms {
   // Clipping planes in volume coordinates (RayClip::volumePlanes()), at most 6: a
   // fragment is drawn where dot(xyz, p) + w >= 0 for each.
   std::vector<glm::vec4> clip;
-  // A perspective frame: ray (i, j) of the raycaster's grid (ViewGrid::ray) as 6 floats
-  // (origin, dir) per pixel, rows from the top. Each fragment then reads its texture at
+  // A perspective frame: ray (i, j) of the raycaster's grid (ViewGrid::ray), as two
+  // planes of 3 floats per pixel, rows from the top: every pixel's origin, then every
+  // pixel's dir. Each fragment then reads its texture at
   // sample k = the polygon's plane of its pixel's ray, not where the polygon lies,
   // and always makes the ownership test. Null: a parallel frame.
   const std::vector<float>* rays = nullptr;

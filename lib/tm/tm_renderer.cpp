@@ -284,12 +284,14 @@ void TmRenderer::render(const FrameOptions& frame, Image& image, TmFrameStats* s
   std::optional<EyeCover> eyeCover;
   if (grid.perspective) {
     eyeCover.emplace(grid);
-    m.rays.resize(size_t(grid.width) * grid.height * 6);
+    const size_t plane = size_t(grid.width) * grid.height * 3;
+    m.rays.resize(2 * plane);
     tbb::parallel_for(uint32_t(0), grid.height, [&](uint32_t j) {
-      float* row = m.rays.data() + size_t(j) * grid.width * 6;
+      float* origins = m.rays.data() + size_t(j) * grid.width * 3;
+      float* dirs = origins + plane;
       for (uint32_t i = 0; i < grid.width; ++i) {
         const GridRay r = grid.ray(int32_t(i), int32_t(j));
-        for (int c = 0; c < 3; ++c) row[i * 6 + c] = r.origin[c], row[i * 6 + 3 + c] = r.dir[c];
+        for (int c = 0; c < 3; ++c) origins[i * 3 + c] = r.origin[c], dirs[i * 3 + c] = r.dir[c];
       }
     });
   }

@@ -22,8 +22,8 @@
 #include <cstdio>
 #include <functional>
 #include <glm/geometric.hpp>
-#include <glm/gtc/matrix_transform.hpp>
 #include <glm/matrix.hpp>
+#include <glm/trigonometric.hpp>
 #include <limits>
 #include <random>
 #include <string>
@@ -419,13 +419,7 @@ TEST(PerspectiveWorld, AnObliqueAffineKeepsThePathsInAgreement) {
   const glm::u32vec3 d(30, 26, 22);
   const std::vector<uint8_t> v = test::blobs(d, 7, {.count = 5, .minRadius = 3, .slope = 1.5});
   test::MemorySource src(v, d, VoxelType::kUInt8);
-  const glm::dmat3 rotation(glm::rotate(glm::dmat4(1.0), 0.5, glm::normalize(glm::dvec3(1, 2, 3))));
-  const glm::dvec3 spacing(0.9, 1.1, 1.3);
-  glm::dmat4 a(rotation * glm::dmat3(glm::scale(glm::dmat4(1.0), spacing)));
-  a[3] = glm::dvec4(-40, 12, 7, 1);
-  src.mutableInfo().spacing = {spacing.x, spacing.y, spacing.z};
-  src.mutableInfo().affine = a;
-  src.mutableInfo().affineSource = "test";
+  test::setObliqueWorld(src.mutableInfo());
   BuildOptions opt;
   opt.brickLog2 = 3;
   buildOctreeVolume(src, dir.file("oblique.octv"), opt);
@@ -438,8 +432,7 @@ TEST(PerspectiveWorld, AnObliqueAffineKeepsThePathsInAgreement) {
     FrameOptions f;
     f.camera = c;
     const Image world = paths.expectAgree(f);
-    f.camera.direction = glm::transpose(rotation) * *c.direction;
-    f.camera.up = glm::transpose(rotation) * c.up;
+    f.camera = test::obliqueTurnedBack(c);
     EXPECT_LE(maxDifference(world, index.render(f)), kTolerance) << describe(c);
   }
 }

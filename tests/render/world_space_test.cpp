@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <glm/gtc/matrix_transform.hpp>
 #include <string>
 #include <vector>
 
@@ -237,28 +236,15 @@ class ObliqueWorld : public testing::Test {
         for (uint32_t x = 0; x < d.x; ++x)
           voxels_[(size_t(z) * d.y + y) * d.x + x] = objectAt(glm::dvec3(x, y, z));
     test::MemorySource source(voxels_, d, VoxelType::kUInt8);
-    rotation_ = glm::dmat3(glm::rotate(glm::dmat4(1.0), 0.5, glm::normalize(glm::dvec3(1, 2, 3))));
-    const glm::dvec3 spacing(0.9, 1.1, 1.3);
-    glm::dmat4 a(rotation_ * glm::dmat3(glm::scale(glm::dmat4(1.0), spacing)));
-    a[3] = glm::dvec4(-40, 12, 7, 1);
-    source.mutableInfo().spacing = {spacing.x, spacing.y, spacing.z};
-    source.mutableInfo().affine = a;
-    source.mutableInfo().affineSource = "test";
+    test::setObliqueWorld(source.mutableInfo());
     BuildOptions opt;
     opt.brickLog2 = 3;
     const std::string path = dir_.file("oblique.octv");
     buildOctreeVolume(source, path, opt);
     file_ = format::OctvFile::open(path);
   }
-  // `world` turned into index space's axes (the spacing's frame).
-  CameraSpec turnedBack(CameraSpec c) const {
-    c.direction = glm::transpose(rotation_) * *c.direction;
-    c.up = glm::transpose(rotation_) * c.up;
-    return c;
-  }
   test::TempDir dir_;
   std::vector<uint8_t> voxels_;
-  glm::dmat3 rotation_{1.0};
   std::unique_ptr<format::OctvFile> file_;
 };
 
@@ -268,7 +254,7 @@ TEST_F(ObliqueWorld, RendersWhatIndexSpaceRendersFromTheTurnedView) {
   for (const CameraSpec& c : test::hardViews(40, 4)) {
     FrameOptions a, b;
     a.camera = c;
-    b.camera = turnedBack(c);
+    b.camera = test::obliqueTurnedBack(c);
     const Image wi = world.render(a), ii = index.render(b);
     EXPECT_LE(maxDifference(wi, ii), kTolerance) << test::describe(c);
   }
@@ -304,7 +290,7 @@ TEST_F(ObliqueWorld, TextureMappingFollowsTheWorldToo) {
   for (const CameraSpec& c : test::hardViews(40)) {
     FrameOptions a, b;
     a.camera = c;
-    b.camera = turnedBack(c);
+    b.camera = test::obliqueTurnedBack(c);
     EXPECT_LE(maxDifference(world.render(a), index.render(b)), kTolerance) << test::describe(c);
   }
 }
